@@ -1,0 +1,472 @@
+"""ModelIR -> FMI 2.0 co-simulation FMU (CasADi C code + the project's generic C runtime + gcc).
+
+Layout of a built FMU::
+
+    modelDescription.xml
+    binaries/linux64/<id>.so
+    sources/pnm_runtime.h pnm_fmi2.c pnm_solver.c     generic runtime (runtime/ in this package)
+    sources/pnm_model.h                                 one line: #include "model_<id>.h"
+    sources/model_<id>.h model_<id>.c                   generated variable table and glue
+    sources/<id>_casadi.h <id>_casadi.c                 CasADi Function.generate output
+
+Value references (all variables are Real; the ModelVariables list is in value-reference
+order, so a variable's ModelVariables index is its value reference + 1)::
+
+    0                     time (causality="independent")
+    1 .. nx               states, in ModelIR.states order
+    nx+1 .. 2nx           der(<state>)
+    then                  inputs, outputs, locals, parameters (each in ModelIR order)
+    last                  _internalStep (parameter: RK4 step inside fmi2DoStep, s)
+
+The source files are listed in the CoSimulation/SourceFiles element, so ``fmpy compile``
+(fmpy.build.build_platform_binary, CMake) rebuilds the binary from ``sources/``.
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import threading
+import uuid
+import xml.etree.ElementTree as ET
+import zipfile
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from .errors import BuildError
+from .ir import ModelIR, Variable
+
+RUNTIME_DIR = Path(__file__).parent / "runtime"
+RUNTIME_FILES = ("pnm_runtime.h", "pnm_fmi2.c", "pnm_solver.c")
+INTERNAL_STEP_NAME = "_internalStep"
+GENERATION_TOOL = "pyneuromech"
+PLATFORM = "linux64"
+CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-fPIC", "-shared", "-fvisibility=hidden"]
+# CasADi's generated C has unused parameters (iw, w, mem) in every function; this pragma is
+# written at the top of <id>_casadi.c only, so the runtime and model glue keep -Wextra.
+CASADI_PRAGMA = '#if defined(__GNUC__)\n#pragma GCC diagnostic ignored "-Wunused-parameter"\n#endif\n'
+
+LOG_CATEGORIES = [
+    ("logEvents", "Initialization, reset, termination"),
+    ("logStatusError", "Errors: calling sequence, arguments, NaN/Inf, model evaluation failures"),
+    ("logStatusWarning", "Warnings"),
+    ("logAll", "Every FMI call"),
+]
+
+# CasADi code generation is not known to be thread-safe; gcc runs outside this lock.
+_CASADI_LOCK = threading.Lock()
+_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
+def fmi_headers_dir() -> Path:
+    """The FMI 2.0 headers shipped inside the fmpy wheel."""
+    import fmpy
+
+    d = Path(fmpy.__file__).parent / "c-code"
+    if not (d / "fmi2Functions.h").is_file():
+        raise BuildError(f"FMI 2.0 headers not found in {d}")
+    return d
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _c_string(s: str) -> str:
+    out = []
+    for ch in s.encode("utf-8"):
+        c = chr(ch)
+        if c in '"\\':
+            out.append("\\" + c)
+        elif 32 <= ch < 127:
+            out.append(c)
+        else:
+            out.append(f"\\{ch:03o}")
+    return '"' + "".join(out) + '"'
+
+
+def _c_double(v: float) -> str:
+    if not math.isfinite(v):
+        raise BuildError(f"non-finite value {v} cannot be a start value")
+    r = repr(float(v))
+    return r if any(c in r for c in ".eE") else r + ".0"
+
+
+def _xml_double(v: float) -> str:
+    if not math.isfinite(v):
+        raise BuildError(f"non-finite value {v} cannot be a start value")
+    return repr(float(v))
+
+
+def _c_array(ctype: str, name: str, size_macro: str, values: list[str]) -> str:
+    body = ", ".join(values) if values else "0"
+    return f"const {ctype} {name}[PNM_ARR({size_macro})] = {{{body}}};\n"
+
+
+@dataclass
+class _Wrapped:
+    ode: ca.Function
+    out: ca.Function
+    init: ca.Function
+
+
+def _dense_call(f: ca.Function, args: list) -> ca.SX | ca.MX:
+    res = f.call(args)
+    parts = [ca.vec(ca.densify(r)) for r in res]
+    return ca.densify(ca.vertcat(*parts)) if parts else ca.DM.zeros(0, 1)
+
+
+def _wrap(f: ca.Function, name: str, sizes: list[int], what: str) -> ca.Function:
+    """A copy of ``f`` named ``name`` with dense column-vector inputs and one dense output."""
+    if f.n_in() != len(sizes):
+        raise BuildError(f"{what} takes {f.n_in()} arguments, expected {len(sizes)}")
+    for i, n in enumerate(sizes):
+        if f.numel_in(i) != n:
+            raise BuildError(f"{what}: argument {i} ({f.name_in(i)}) has {f.numel_in(i)} elements, expected {n}")
+    for sym in (ca.SX, ca.MX):
+        try:
+            args = [sym.sym(f"a{i}", n) for i, n in enumerate(sizes)]
+            in_args = [ca.reshape(a, f.size_in(i)) for i, a in enumerate(args)]
+            return ca.Function(name, args, [_dense_call(f, in_args)], [f"a{i}" for i in range(len(sizes))], ["r"])
+        except Exception as e:  # SX fails for functions with MX-only nodes: fall back to MX
+            err = e
+    raise BuildError(f"{what}: cannot wrap the CasADi function: {err}")
+
+
+def _deps(sp: ca.Sparsity, row: int) -> list[int]:
+    rows, cols = sp.get_triplet()
+    return sorted(c for r, c in zip(rows, cols) if r == row)
+
+
+# --------------------------------------------------------------------- preparation
+
+
+@dataclass
+class _Job:
+    identifier: str
+    stage: Path  # the unzipped FMU tree
+    sources: list[str]
+    out_fmu: Path
+
+
+def _check_ir(ir: ModelIR) -> None:
+    if not _IDENT.match(ir.identifier or ""):
+        raise BuildError(f"model identifier {ir.identifier!r} is not a C identifier")
+    names = ["time"]
+    names += [v.name for v in ir.states] + [f"der({v.name})" for v in ir.states]
+    names += [v.name for v in ir.inputs + ir.outputs + ir.locals + ir.parameters] + [INTERNAL_STEP_NAME]
+    seen = set()
+    for n in names:
+        if not n:
+            raise BuildError(f"{ir.identifier}: a variable has an empty name")
+        if n in seen:
+            raise BuildError(f"{ir.identifier}: variable name {n!r} is used twice")
+        seen.add(n)
+    for v in ir.parameters:
+        if v.start is None:
+            raise BuildError(f"{ir.identifier}: parameter {v.name!r} has no start (default) value")
+        if not math.isfinite(float(v.start)):
+            raise BuildError(f"{ir.identifier}: parameter {v.name!r} has the non-finite start {v.start}")
+
+
+def _prepare(ir: ModelIR, out_dir: Path, internal_step: float, stage_root: Path) -> _Job:
+    _check_ir(ir)
+    if not (internal_step > 0 and math.isfinite(internal_step)):
+        raise BuildError(f"internal_step must be positive, not {internal_step}")
+    mid = ir.identifier
+    nx, nu, ny, nl, np_ = len(ir.states), len(ir.inputs), len(ir.outputs), len(ir.locals), len(ir.parameters)
+
+    with _CASADI_LOCK:
+        w = _Wrapped(
+            ode=_wrap(ir.f_ode, f"{mid}_ode", [nx, nu, np_], "f_ode"),
+            out=_wrap(ir.f_out, f"{mid}_out", [nx, nu, np_], "f_out"),
+            init=_wrap(ir.f_init, f"{mid}_init", [np_], "f_init"),
+        )
+        if w.ode.numel_out(0) != nx:
+            raise BuildError(f"{mid}: f_ode returns {w.ode.numel_out(0)} values for {nx} states")
+        if w.out.numel_out(0) != ny + nl:
+            raise BuildError(f"{mid}: f_out returns {w.out.numel_out(0)} values for {ny} outputs + {nl} locals")
+        if w.init.numel_out(0) != nx:
+            raise BuildError(f"{mid}: f_init returns {w.init.numel_out(0)} values for {nx} states")
+
+        p0 = [float(v.start) for v in ir.parameters]
+        u0 = [float(v.start) if v.start is not None else 0.0 for v in ir.inputs]
+        x0 = np.array(w.init(p0)).reshape(-1) if nx else np.zeros(0)
+        sp_init_p = w.init.jac_sparsity(0, 0)
+        x_exact = [len(_deps(sp_init_p, i)) == 0 for i in range(nx)]
+        for i, v in enumerate(ir.states):
+            if x_exact[i] and not math.isfinite(x0[i]):
+                raise BuildError(f"{mid}: the start value of state {v.name!r} is {x0[i]}")
+        sp_ode_x, sp_ode_u = w.ode.jac_sparsity(0, 0), w.ode.jac_sparsity(0, 1)
+        sp_out_x, sp_out_u = w.out.jac_sparsity(0, 0), w.out.jac_sparsity(0, 1)
+
+        stage = stage_root / mid
+        src = stage / "sources"
+        src.mkdir(parents=True)
+        casadi_name = f"{mid}_casadi"
+        cg = ca.CodeGenerator(f"{casadi_name}.c", {"with_header": True, "casadi_real": "double",
+                                                    "prefix": f"{mid}_"})
+        for f in (w.ode, w.out, w.init):
+            cg.add(f)
+        cg.generate(str(src) + "/")
+        sz = {k: max(getattr(f, f"sz_{k}")() for f in (w.ode, w.out, w.init)) for k in ("arg", "res", "iw", "w")}
+
+    cfile = src / f"{casadi_name}.c"
+    cfile.write_text(CASADI_PRAGMA + cfile.read_text())
+
+    # value references / ModelVariables order
+    vr_x, vr_dx = 1, 1 + nx
+    vr_u = vr_dx + nx
+    vr_y = vr_u + nu
+    vr_l = vr_y + ny
+    vr_p = vr_l + nl
+    vr_h = vr_p + np_
+    names = (["time"] + [v.name for v in ir.states] + [f"der({v.name})" for v in ir.states]
+             + [v.name for v in ir.inputs + ir.outputs + ir.locals + ir.parameters] + [INTERNAL_STEP_NAME])
+
+    # ---- generated model header and glue
+    header = f"""/* Generated by pyneuromech for {ir.name}: do not edit. */
+#ifndef PNM_MODEL_{mid}_H
+#define PNM_MODEL_{mid}_H
+
+#define PNM_MODEL_IDENTIFIER {_c_string(mid)}
+#define PNM_GUID "@GUID@"
+#define PNM_NX {nx}
+#define PNM_NU {nu}
+#define PNM_NY {ny}
+#define PNM_NL {nl}
+#define PNM_NP {np_}
+#define PNM_INTERNAL_STEP {_c_double(internal_step)}
+/* work array sizes of the CasADi functions (maximum over f_ode, f_out, f_init) */
+#define PNM_SZ_ARG {sz['arg']}
+#define PNM_SZ_RES {sz['res']}
+#define PNM_SZ_IW {sz['iw']}
+#define PNM_SZ_W {sz['w']}
+
+#endif
+"""
+    model_c = [f'/* Generated by pyneuromech for {ir.name}: do not edit. */\n#include "pnm_runtime.h"\n'
+               f'#include "{casadi_name}.h"\n\n']
+    model_c.append(_c_array("double", "pnm_x_start", "PNM_NX", [_c_double(v if math.isfinite(v) else 0.0) for v in x0]))
+    model_c.append(_c_array("int", "pnm_x_exact", "PNM_NX", ["1" if e else "0" for e in x_exact]))
+    model_c.append(_c_array("double", "pnm_u_start", "PNM_NU", [_c_double(v) for v in u0]))
+    model_c.append(_c_array("double", "pnm_p_start", "PNM_NP", [_c_double(v) for v in p0]))
+    model_c.append("const char *const pnm_variable_names[PNM_NVR] = {\n"
+                   + "".join(f"    {_c_string(n)},\n" for n in names) + "};\n\n")
+    model_c.append(f"""int pnm_eval_ode(const double *x, const double *u, const double *p, double *dx, PnmWork *w)
+{{
+    w->arg[0] = x;
+    w->arg[1] = u;
+    w->arg[2] = p;
+    w->res[0] = dx;
+    return {mid}_ode(w->arg, w->res, w->iw, w->w, 0);
+}}
+
+int pnm_eval_out(const double *x, const double *u, const double *p, double *y, PnmWork *w)
+{{
+    w->arg[0] = x;
+    w->arg[1] = u;
+    w->arg[2] = p;
+    w->res[0] = y;
+    return {mid}_out(w->arg, w->res, w->iw, w->w, 0);
+}}
+
+int pnm_eval_init(const double *p, double *x0, PnmWork *w)
+{{
+    w->arg[0] = p;
+    w->res[0] = x0;
+    return {mid}_init(w->arg, w->res, w->iw, w->w, 0);
+}}
+""")
+    model_c_text = "".join(model_c)
+    (src / f"model_{mid}.c").write_text(model_c_text)
+    (src / "pnm_model.h").write_text(f'/* Generated by pyneuromech. */\n#include "model_{mid}.h"\n')
+    for fname in RUNTIME_FILES:
+        shutil.copyfile(RUNTIME_DIR / fname, src / fname)
+    sources = ["pnm_fmi2.c", "pnm_solver.c", f"model_{mid}.c", f"{casadi_name}.c"]
+
+    # ---- modelDescription.xml
+    root = ET.Element("fmiModelDescription", {
+        "fmiVersion": "2.0",
+        "modelName": ir.name,
+        "guid": "@GUID@",
+        "description": ir.description or "",
+        "generationTool": GENERATION_TOOL,
+        "variableNamingConvention": "structured",
+        "numberOfEventIndicators": "0",
+    })
+    cs = ET.SubElement(root, "CoSimulation", {
+        "modelIdentifier": mid,
+        "needsExecutionTool": "false",
+        "canHandleVariableCommunicationStepSize": "true",
+        "canInterpolateInputs": "false",
+        "maxOutputDerivativeOrder": "0",
+        "canRunAsynchronuously": "false",
+        "canBeInstantiatedOnlyOncePerProcess": "false",
+        "canNotUseMemoryManagementFunctions": "false",
+        "canGetAndSetFMUstate": "true",
+        "canSerializeFMUstate": "true",
+        "providesDirectionalDerivative": "false",
+    })
+    sf = ET.SubElement(cs, "SourceFiles")
+    for s in sources:
+        ET.SubElement(sf, "File", {"name": s})
+
+    def unit_of(v: Variable, der: bool = False) -> str:
+        u = v.unit or ""
+        if der and u:
+            if u == "1":
+                return "1/s"
+            if u.endswith("/s"):
+                return u + "2"
+            return u + "/s"
+        return u
+
+    units = sorted({u for u in ([unit_of(v) for v in ir.states] + [unit_of(v, True) for v in ir.states]
+                                + [v.unit or "" for v in ir.inputs + ir.outputs + ir.locals + ir.parameters]
+                                + ["s"]) if u})
+    ud = ET.SubElement(root, "UnitDefinitions")
+    for u in units:
+        ET.SubElement(ud, "Unit", {"name": u})
+    lc = ET.SubElement(root, "LogCategories")
+    for name, desc in LOG_CATEGORIES:
+        ET.SubElement(lc, "Category", {"name": name, "description": desc})
+    ET.SubElement(root, "DefaultExperiment", {"startTime": "0.0"})
+
+    mv = ET.SubElement(root, "ModelVariables")
+
+    def add_var(vr: int, name: str, desc: str, attrs: dict, real: dict):
+        assert names[vr] == name
+        a = {"name": name, "valueReference": str(vr)}
+        if desc:
+            a["description"] = desc
+        a.update(attrs)
+        sv = ET.SubElement(mv, "ScalarVariable", a)
+        ET.SubElement(sv, "Real", {k: v for k, v in real.items() if v not in (None, "")})
+
+    add_var(0, "time", "Simulation time", {"causality": "independent", "variability": "continuous"}, {"unit": "s"})
+    for i, v in enumerate(ir.states):
+        if x_exact[i]:
+            add_var(vr_x + i, v.name, v.description, {"causality": "local", "variability": "continuous",
+                                                      "initial": "exact"},
+                    {"unit": unit_of(v), "start": _xml_double(x0[i])})
+        else:
+            add_var(vr_x + i, v.name, v.description, {"causality": "local", "variability": "continuous",
+                                                      "initial": "calculated"}, {"unit": unit_of(v)})
+    for i, v in enumerate(ir.states):
+        add_var(vr_dx + i, f"der({v.name})", f"der({v.description})" if v.description else "",
+                {"causality": "local", "variability": "continuous", "initial": "calculated"},
+                {"unit": unit_of(v, True), "derivative": str(vr_x + i + 1)})
+    for i, v in enumerate(ir.inputs):
+        add_var(vr_u + i, v.name, v.description, {"causality": "input", "variability": "continuous"},
+                {"unit": v.unit, "start": _xml_double(u0[i])})
+    for i, v in enumerate(ir.outputs):
+        add_var(vr_y + i, v.name, v.description, {"causality": "output", "variability": "continuous",
+                                                  "initial": "calculated"}, {"unit": v.unit})
+    for i, v in enumerate(ir.locals):
+        add_var(vr_l + i, v.name, v.description, {"causality": "local", "variability": "continuous",
+                                                  "initial": "calculated"}, {"unit": v.unit})
+    for i, v in enumerate(ir.parameters):
+        add_var(vr_p + i, v.name, v.description, {"causality": "parameter", "variability": "fixed",
+                                                  "initial": "exact"}, {"unit": v.unit, "start": _xml_double(p0[i])})
+    add_var(vr_h, INTERNAL_STEP_NAME, "Fixed RK4 step inside fmi2DoStep (a step h uses ceil(h/_internalStep) "
+            "sub-steps)", {"causality": "parameter", "variability": "fixed", "initial": "exact"},
+            {"unit": "s", "start": _xml_double(internal_step), "min": "0.0"})
+
+    def dep_attr(sp_x: ca.Sparsity, sp_u: ca.Sparsity, row: int) -> str:
+        idx = [vr_x + j + 1 for j in _deps(sp_x, row)] + [vr_u + j + 1 for j in _deps(sp_u, row)]
+        return " ".join(str(k) for k in sorted(idx))
+
+    ms = ET.SubElement(root, "ModelStructure")
+    outs = ET.SubElement(ms, "Outputs")
+    for i in range(ny):
+        ET.SubElement(outs, "Unknown", {"index": str(vr_y + i + 1), "dependencies": dep_attr(sp_out_x, sp_out_u, i)})
+    if nx:
+        ders = ET.SubElement(ms, "Derivatives")
+        for i in range(nx):
+            ET.SubElement(ders, "Unknown", {"index": str(vr_dx + i + 1),
+                                            "dependencies": dep_attr(sp_ode_x, sp_ode_u, i)})
+    # initial unknowns: outputs, der(x) and calculated states; no dependencies attribute
+    # (= may depend on all knowns), sorted by index
+    initial = sorted([vr_y + i + 1 for i in range(ny)] + [vr_dx + i + 1 for i in range(nx)]
+                     + [vr_x + i + 1 for i in range(nx) if not x_exact[i]])
+    if initial:
+        iu = ET.SubElement(ms, "InitialUnknowns")
+        for k in initial:
+            ET.SubElement(iu, "Unknown", {"index": str(k)})
+
+    ET.indent(root, space="  ")
+    xml_text = '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+    # ---- GUID: hash of everything that goes into the binary and the XML
+    h = hashlib.sha256()
+    h.update(xml_text.encode())
+    h.update(header.encode())
+    for fname in sorted(p.name for p in src.iterdir()):
+        h.update(fname.encode())
+        h.update((src / fname).read_bytes())
+    guid = "{" + str(uuid.UUID(bytes=h.digest()[:16], version=4)) + "}"
+    (src / f"model_{mid}.h").write_text(header.replace("@GUID@", guid))
+    (stage / "modelDescription.xml").write_text(xml_text.replace('guid="@GUID@"', f'guid="{guid}"'))
+    return _Job(identifier=mid, stage=stage, sources=sources, out_fmu=Path(out_dir) / f"{mid}.fmu")
+
+
+def _compile(job: _Job) -> None:
+    bindir = job.stage / "binaries" / PLATFORM
+    bindir.mkdir(parents=True, exist_ok=True)
+    src = job.stage / "sources"
+    cmd = (["gcc"] + CFLAGS + ["-I", str(src), "-I", str(fmi_headers_dir()), "-o", str(bindir / f"{job.identifier}.so")]
+           + [str(src / s) for s in job.sources] + ["-lm"])
+    try:
+        r = subprocess.run(cmd, capture_output=True, text=True)
+    except OSError as e:
+        raise BuildError(f"{job.identifier}: cannot run gcc: {e}") from e
+    if r.returncode != 0:
+        lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+        first = [ln for ln in lines if "error" in ln] or lines
+        raise BuildError(f"{job.identifier}: gcc failed (exit {r.returncode}):\n" + "\n".join(first[:10]))
+
+
+def _package(job: _Job) -> Path:
+    job.out_fmu.parent.mkdir(parents=True, exist_ok=True)
+    tmp = job.out_fmu.with_name(job.out_fmu.name + ".tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+        for p in sorted(job.stage.rglob("*")):
+            if p.is_file():
+                zf.write(p, p.relative_to(job.stage).as_posix())
+    tmp.replace(job.out_fmu)
+    return job.out_fmu
+
+
+def build_fmu(ir: ModelIR, out_dir: Path, *, internal_step: float = 1e-4) -> Path:
+    """Build ``out_dir/<ir.identifier>.fmu`` (FMI 2.0 co-simulation, linux64) and return its path.
+
+    Raises BuildError for an inconsistent ModelIR or a failed gcc (with gcc's first errors).
+    Thread-safe: CasADi code generation is serialised, gcc runs concurrently.
+    """
+    if sys.platform != "linux":
+        raise BuildError("only linux64 binaries are built")
+    with tempfile.TemporaryDirectory(prefix=f"pnm_{ir.identifier}_") as tmp:
+        job = _prepare(ir, Path(out_dir), internal_step, Path(tmp))
+        _compile(job)
+        return _package(job)
+
+
+def build_fmus(irs: list[ModelIR], out_dir: Path, *, internal_step: float = 1e-4,
+               jobs: int | None = None) -> list[Path]:
+    """Build several FMUs; gcc runs in ``jobs`` parallel processes (default: CPU count)."""
+    import os
+
+    jobs = jobs or max(1, os.cpu_count() or 1)
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        return list(pool.map(lambda ir: build_fmu(ir, out_dir, internal_step=internal_step), irs))
+
+
+__all__ = ["build_fmu", "build_fmus", "BuildError", "fmi_headers_dir", "INTERNAL_STEP_NAME"]

@@ -1,0 +1,731 @@
+/*
+ * pyneuromech FMI 2.0 runtime: the FMI 2.0 co-simulation entry points.
+ *
+ * Every entry point checks the instance pointer, the calling sequence (the phase of
+ * the instance) and its arguments, and reports problems through the fmi2CallbackLogger.
+ * Rejected calls return fmi2Error and leave the instance unchanged; a failed
+ * computation (NaN/Inf, model evaluation error) puts the instance into the error
+ * phase, from which fmi2SetFMUstate, fmi2Reset or fmi2FreeInstance recover.
+ *
+ * Log categories: logEvents, logStatusError, logStatusWarning, logAll.  Error and
+ * warning messages are enabled by default; logEvents and logAll follow the loggingOn
+ * argument of fmi2Instantiate.  fmi2SetDebugLogging(on, 0, NULL) switches logEvents and
+ * logAll; naming categories explicitly switches exactly those (including the status
+ * categories).
+ */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "pnm_runtime.h"
+
+#define ALL_PHASES (PNM_INSTANTIATED | PNM_INIT_MODE | PNM_STEP_COMPLETE | PNM_STEP_FAILED | PNM_TERMINATED | PNM_ERROR)
+#define GET_PHASES (PNM_INIT_MODE | PNM_STEP_COMPLETE | PNM_STEP_FAILED | PNM_TERMINATED | PNM_ERROR)
+#define SET_PHASES (PNM_INSTANTIATED | PNM_INIT_MODE | PNM_STEP_COMPLETE)
+#define STATE_PHASES ALL_PHASES
+
+#define SERIAL_MAGIC "PNMFMUS1"
+#define SERIAL_MAGIC_LEN 8
+#define SERIAL_SIZE (SERIAL_MAGIC_LEN + sizeof(unsigned long long) + sizeof(PnmState))
+
+/* ------------------------------------------------------------------------ logging */
+
+void pnm_log(PnmInstance *inst, fmi2Status status, const char *category, const char *fmt, ...)
+{
+    char buf[1024];
+    char escaped[2048];
+    size_t i, j;
+    va_list args;
+    int enabled;
+
+    if (!inst || !inst->logger) {
+        return;
+    }
+    if (strcmp(category, "logStatusError") == 0) {
+        enabled = inst->log_status_error || inst->log_all;
+    } else if (strcmp(category, "logStatusWarning") == 0) {
+        enabled = inst->log_status_warning || inst->log_all;
+    } else if (strcmp(category, "logEvents") == 0) {
+        enabled = inst->log_events || inst->log_all;
+    } else {
+        enabled = inst->log_all;
+    }
+    if (!enabled) {
+        return;
+    }
+    va_start(args, fmt);
+    vsnprintf(buf, sizeof(buf), fmt, args);
+    va_end(args);
+    /* the logger interprets the message as a format string: escape '%' */
+    for (i = 0, j = 0; buf[i] != '\0' && j + 2 < sizeof(escaped); i++) {
+        if (buf[i] == '%') {
+            escaped[j++] = '%';
+        }
+        escaped[j++] = buf[i];
+    }
+    escaped[j] = '\0';
+    inst->logger(inst->environment, inst->instance_name ? inst->instance_name : "?", status, category, escaped);
+}
+
+static const char *phase_name(int phase)
+{
+    switch (phase) {
+    case PNM_INSTANTIATED: return "instantiated";
+    case PNM_INIT_MODE: return "initialization mode";
+    case PNM_STEP_COMPLETE: return "step complete";
+    case PNM_STEP_FAILED: return "step failed";
+    case PNM_TERMINATED: return "terminated";
+    case PNM_ERROR: return "error";
+    default: return "unknown";
+    }
+}
+
+/* Check the instance pointer and the calling sequence. */
+static int invalid_call(PnmInstance *inst, const char *function, int allowed)
+{
+    if (!inst) {
+        return 1; /* nothing to log to */
+    }
+    if (inst->log_all) {
+        pnm_log(inst, fmi2OK, "logAll", "%s called in phase \"%s\".", function, phase_name(inst->s.phase));
+    }
+    if (!(inst->s.phase & allowed)) {
+        pnm_log_error(inst, "%s must not be called in phase \"%s\".", function, phase_name(inst->s.phase));
+        return 1;
+    }
+    return 0;
+}
+
+static int null_argument(PnmInstance *inst, const char *function, const char *name, const void *pointer)
+{
+    if (pointer == NULL) {
+        pnm_log_error(inst, "%s: argument %s must not be NULL.", function, name);
+        return 1;
+    }
+    return 0;
+}
+
+#define CHECK_CALL(function, allowed) \
+    PnmInstance *inst = (PnmInstance *)c; \
+    if (invalid_call(inst, function, allowed)) return fmi2Error
+
+#define CHECK_NOT_NULL(function, arg) \
+    if (null_argument(inst, function, #arg, (const void *)(arg))) return fmi2Error
+
+/* ------------------------------------------------------------------ defaults */
+
+static void set_defaults(PnmInstance *inst)
+{
+    PnmState *s = &inst->s;
+    memset(s, 0, sizeof(*s));
+    strncpy(s->guid, PNM_GUID, PNM_GUID_CAPACITY - 1);
+    s->phase = PNM_INSTANTIATED;
+    s->h_int = PNM_INTERNAL_STEP;
+    memcpy(s->x, pnm_x_start, sizeof(s->x));
+    memcpy(s->u, pnm_u_start, sizeof(s->u));
+    memcpy(s->p, pnm_p_start, sizeof(s->p));
+    s->initial_valid = 0;
+}
+
+/* ---------------------------------------------------------- common functions */
+
+const char *fmi2GetTypesPlatform(void)
+{
+    return fmi2TypesPlatform;
+}
+
+const char *fmi2GetVersion(void)
+{
+    return fmi2Version;
+}
+
+static int set_category(PnmInstance *inst, const char *name, int on)
+{
+    if (strcmp(name, "logEvents") == 0) inst->log_events = on;
+    else if (strcmp(name, "logStatusError") == 0) inst->log_status_error = on;
+    else if (strcmp(name, "logStatusWarning") == 0) inst->log_status_warning = on;
+    else if (strcmp(name, "logAll") == 0) inst->log_all = on;
+    else return 1;
+    return 0;
+}
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories, const fmi2String categories[])
+{
+    size_t i;
+    CHECK_CALL("fmi2SetDebugLogging", ALL_PHASES);
+    if (nCategories == 0) {
+        inst->log_events = loggingOn ? 1 : 0;
+        inst->log_all = loggingOn ? 1 : 0;
+        return fmi2OK;
+    }
+    CHECK_NOT_NULL("fmi2SetDebugLogging", categories);
+    for (i = 0; i < nCategories; i++) {
+        if (categories[i] == NULL || set_category(inst, categories[i], loggingOn ? 1 : 0) != 0) {
+            pnm_log_error(inst, "fmi2SetDebugLogging: unknown log category \"%s\" (known: logEvents, "
+                          "logStatusError, logStatusWarning, logAll).", categories[i] ? categories[i] : "(null)");
+            return fmi2Error;
+        }
+    }
+    return fmi2OK;
+}
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn)
+{
+    PnmInstance *inst;
+    size_t len;
+    (void)fmuResourceLocation;
+    (void)visible;
+
+    if (!functions || !functions->allocateMemory || !functions->freeMemory) {
+        if (functions && functions->logger) {
+            functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "logStatusError",
+                              "fmi2Instantiate: allocateMemory and freeMemory callbacks are required.");
+        }
+        return NULL;
+    }
+    if (!functions->logger) {
+        return NULL; /* the logger is required by FMI 2.0 */
+    }
+    if (!instanceName || instanceName[0] == '\0') {
+        functions->logger(functions->componentEnvironment, "?", fmi2Error, "logStatusError",
+                          "fmi2Instantiate: instanceName must be a non-empty string.");
+        return NULL;
+    }
+    if (fmuType != fmi2CoSimulation) {
+        functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "logStatusError",
+                          "fmi2Instantiate: this FMU supports co-simulation only.");
+        return NULL;
+    }
+    if (!fmuGUID || strcmp(fmuGUID, PNM_GUID) != 0) {
+        functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "logStatusError",
+                          "fmi2Instantiate: the GUID does not match the GUID of this binary.");
+        return NULL;
+    }
+
+    inst = (PnmInstance *)functions->allocateMemory(1, sizeof(PnmInstance));
+    if (!inst) {
+        functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "logStatusError",
+                          "fmi2Instantiate: out of memory.");
+        return NULL;
+    }
+    memset(inst, 0, sizeof(*inst));
+    len = strlen(instanceName);
+    inst->instance_name = (char *)functions->allocateMemory(len + 1, 1);
+    if (!inst->instance_name) {
+        functions->freeMemory(inst);
+        return NULL;
+    }
+    memcpy(inst->instance_name, instanceName, len + 1);
+    inst->logger = functions->logger;
+    inst->allocate_memory = functions->allocateMemory;
+    inst->free_memory = functions->freeMemory;
+    inst->environment = functions->componentEnvironment;
+    inst->log_status_error = 1;
+    inst->log_status_warning = 1;
+    inst->log_events = loggingOn ? 1 : 0;
+    inst->log_all = 0;
+    set_defaults(inst);
+    pnm_log(inst, fmi2OK, "logEvents", "Instantiated %s (%s).", PNM_MODEL_IDENTIFIER, PNM_GUID);
+    return (fmi2Component)inst;
+}
+
+void fmi2FreeInstance(fmi2Component c)
+{
+    PnmInstance *inst = (PnmInstance *)c;
+    fmi2CallbackFreeMemory free_memory;
+    if (!inst) {
+        return;
+    }
+    if (inst->log_all) {
+        pnm_log(inst, fmi2OK, "logAll", "fmi2FreeInstance called in phase \"%s\".", phase_name(inst->s.phase));
+    }
+    free_memory = inst->free_memory;
+    free_memory(inst->instance_name);
+    free_memory(inst);
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+{
+    CHECK_CALL("fmi2SetupExperiment", PNM_INSTANTIATED);
+    (void)toleranceDefined;
+    (void)tolerance;
+    if (!isfinite(startTime)) {
+        pnm_log_error(inst, "fmi2SetupExperiment: startTime must be finite.");
+        return fmi2Error;
+    }
+    if (stopTimeDefined && !(stopTime >= startTime)) {
+        pnm_log_error(inst, "fmi2SetupExperiment: stopTime = %g is before startTime = %g.", stopTime, startTime);
+        return fmi2Error;
+    }
+    inst->s.start_time = startTime;
+    inst->s.time = startTime;
+    inst->s.grid_origin = startTime;
+    inst->s.steps = 0;
+    inst->s.stop_time_defined = stopTimeDefined ? 1 : 0;
+    inst->s.stop_time = stopTimeDefined ? stopTime : 0.0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c)
+{
+    CHECK_CALL("fmi2EnterInitializationMode", PNM_INSTANTIATED);
+    inst->s.phase = PNM_INIT_MODE;
+    inst->s.initial_valid = 0;
+    inst->s.outputs_valid = 0;
+    inst->s.derivatives_valid = 0;
+    pnm_log(inst, fmi2OK, "logEvents", "Entered initialization mode at t = %.17g.", inst->s.time);
+    return fmi2OK;
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+{
+    int i;
+    CHECK_CALL("fmi2ExitInitializationMode", PNM_INIT_MODE);
+    if (pnm_update_initial(inst) != fmi2OK) {
+        inst->s.phase = PNM_ERROR;
+        return fmi2Error;
+    }
+    for (i = 0; i < PNM_NX; i++) {
+        if (!isfinite(inst->s.x[i])) {
+            pnm_log_error(inst, "The start value of the state \"%s\" is %g.",
+                          pnm_variable_names[PNM_VR_X + (unsigned)i], inst->s.x[i]);
+            inst->s.phase = PNM_ERROR;
+            return fmi2Error;
+        }
+    }
+    if (pnm_update_outputs(inst) != fmi2OK) {
+        inst->s.phase = PNM_ERROR;
+        return fmi2Error;
+    }
+    inst->s.grid_origin = inst->s.time;
+    inst->s.steps = 0;
+    inst->s.last_successful_time = inst->s.time;
+    inst->s.phase = PNM_STEP_COMPLETE;
+    pnm_log(inst, fmi2OK, "logEvents", "Initialized at t = %.17g (internal step %g s).", inst->s.time, inst->s.h_int);
+    return fmi2OK;
+}
+
+fmi2Status fmi2Terminate(fmi2Component c)
+{
+    CHECK_CALL("fmi2Terminate", PNM_STEP_COMPLETE | PNM_STEP_FAILED);
+    inst->s.phase = PNM_TERMINATED;
+    pnm_log(inst, fmi2OK, "logEvents", "Terminated at t = %.17g.", inst->s.time);
+    return fmi2OK;
+}
+
+fmi2Status fmi2Reset(fmi2Component c)
+{
+    CHECK_CALL("fmi2Reset", ALL_PHASES);
+    set_defaults(inst);
+    pnm_log(inst, fmi2OK, "logEvents", "Reset.");
+    return fmi2OK;
+}
+
+/* ------------------------------------------------------------ get / set values */
+
+/* The storage of a (valid) value reference. */
+static double *real_slot(PnmState *s, fmi2ValueReference r)
+{
+    if (r == PNM_VR_TIME) return &s->time;
+#if PNM_NX > 0
+    if (r < PNM_VR_DX) return &s->x[r - PNM_VR_X];
+    if (r < PNM_VR_U) return &s->dx[r - PNM_VR_DX];
+#endif
+#if PNM_NU > 0
+    if (r < PNM_VR_Y) return &s->u[r - PNM_VR_U];
+#endif
+#if PNM_NY + PNM_NL > 0
+    if (r < PNM_VR_P) return &s->y[r - PNM_VR_Y];
+#endif
+#if PNM_NP > 0
+    if (r < PNM_VR_HINT) return &s->p[r - PNM_VR_P];
+#endif
+    return &s->h_int;
+}
+
+static fmi2Status check_vrs(PnmInstance *inst, const char *function, const fmi2ValueReference vr[], size_t nvr,
+                            const void *values)
+{
+    size_t i;
+    if (nvr == 0) {
+        return fmi2OK;
+    }
+    CHECK_NOT_NULL(function, vr);
+    CHECK_NOT_NULL(function, values);
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] >= PNM_NVR) {
+            pnm_log_error(inst, "%s: unknown value reference %u.", function, (unsigned)vr[i]);
+            return fmi2Error;
+        }
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+{
+    size_t i;
+    int need_out = 0, need_der = 0;
+    CHECK_CALL("fmi2GetReal", GET_PHASES);
+    if (check_vrs(inst, "fmi2GetReal", vr, nvr, value) != fmi2OK) return fmi2Error;
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] >= PNM_VR_Y && vr[i] < PNM_VR_P) need_out = 1;
+        if (vr[i] >= PNM_VR_DX && vr[i] < PNM_VR_U) need_der = 1;
+    }
+    if (inst->s.phase == PNM_INIT_MODE || need_out || need_der) {
+        if (inst->s.phase == PNM_INIT_MODE && pnm_update_initial(inst) != fmi2OK) return fmi2Error;
+        if (need_out && pnm_update_outputs(inst) != fmi2OK) return fmi2Error;
+        if (need_der && pnm_update_derivatives(inst) != fmi2OK) return fmi2Error;
+    }
+    for (i = 0; i < nvr; i++) {
+        value[i] = *real_slot(&inst->s, vr[i]);
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
+{
+    size_t i;
+    int phase;
+    CHECK_CALL("fmi2SetReal", SET_PHASES);
+    if (check_vrs(inst, "fmi2SetReal", vr, nvr, value) != fmi2OK) return fmi2Error;
+    phase = inst->s.phase;
+    /* check everything first so that a rejected call changes nothing */
+    for (i = 0; i < nvr; i++) {
+        fmi2ValueReference r = vr[i];
+        const char *name = pnm_variable_names[r];
+        int before_init = (phase == PNM_INSTANTIATED || phase == PNM_INIT_MODE);
+        if (r >= PNM_VR_U && r < PNM_VR_Y) {
+            continue; /* inputs: always settable */
+        }
+        if (r >= PNM_VR_P) {
+            if (!before_init) {
+                pnm_log_error(inst, "fmi2SetReal: the fixed parameter \"%s\" cannot be set after initialization.", name);
+                return fmi2Error;
+            }
+            if (r == PNM_VR_HINT && !(value[i] > 0.0 && isfinite(value[i]))) {
+                pnm_log_error(inst, "fmi2SetReal: \"%s\" must be positive and finite, not %g.", name, value[i]);
+                return fmi2Error;
+            }
+            continue;
+        }
+#if PNM_NX > 0
+        if (r >= PNM_VR_X && r < PNM_VR_DX && pnm_x_exact[r - PNM_VR_X]) {
+            if (!before_init) {
+                pnm_log_error(inst, "fmi2SetReal: the start value of the state \"%s\" cannot be set after initialization.", name);
+                return fmi2Error;
+            }
+            continue;
+        }
+#endif
+        if (r == PNM_VR_TIME) {
+            pnm_log_error(inst, "fmi2SetReal: the independent variable \"%s\" cannot be set.", name);
+        } else if (r >= PNM_VR_Y && r < PNM_VR_L) {
+            pnm_log_error(inst, "fmi2SetReal: \"%s\" is an output and cannot be set.", name);
+        } else {
+            pnm_log_error(inst, "fmi2SetReal: \"%s\" is calculated by the model and cannot be set.", name);
+        }
+        return fmi2Error;
+    }
+    for (i = 0; i < nvr; i++) {
+        *real_slot(&inst->s, vr[i]) = value[i];
+        if (vr[i] >= PNM_VR_P && vr[i] < PNM_VR_HINT) {
+            inst->s.initial_valid = 0;
+        }
+    }
+    if (nvr > 0) {
+        inst->s.outputs_valid = 0;
+        inst->s.derivatives_valid = 0;
+    }
+    return fmi2OK;
+}
+
+static fmi2Status no_such_variables(PnmInstance *inst, const char *function, const fmi2ValueReference vr[],
+                                    size_t nvr, const void *values)
+{
+    if (nvr == 0) {
+        return fmi2OK;
+    }
+    CHECK_NOT_NULL(function, vr);
+    CHECK_NOT_NULL(function, values);
+    pnm_log_error(inst, "%s: unknown value reference %u (this FMU has no variables of this type).", function,
+                  (unsigned)vr[0]);
+    return fmi2Error;
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
+{
+    CHECK_CALL("fmi2GetInteger", GET_PHASES);
+    return no_such_variables(inst, "fmi2GetInteger", vr, nvr, value);
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
+{
+    CHECK_CALL("fmi2GetBoolean", GET_PHASES);
+    return no_such_variables(inst, "fmi2GetBoolean", vr, nvr, value);
+}
+
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
+{
+    CHECK_CALL("fmi2GetString", GET_PHASES);
+    return no_such_variables(inst, "fmi2GetString", vr, nvr, value);
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
+{
+    CHECK_CALL("fmi2SetInteger", SET_PHASES);
+    return no_such_variables(inst, "fmi2SetInteger", vr, nvr, value);
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
+{
+    CHECK_CALL("fmi2SetBoolean", SET_PHASES);
+    return no_such_variables(inst, "fmi2SetBoolean", vr, nvr, value);
+}
+
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
+{
+    CHECK_CALL("fmi2SetString", SET_PHASES);
+    return no_such_variables(inst, "fmi2SetString", vr, nvr, value);
+}
+
+/* ------------------------------------------------------------------ FMU state */
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+{
+    CHECK_CALL("fmi2GetFMUstate", STATE_PHASES);
+    CHECK_NOT_NULL("fmi2GetFMUstate", FMUstate);
+    if (*FMUstate == NULL) {
+        *FMUstate = (fmi2FMUstate)inst->allocate_memory(1, sizeof(PnmState));
+        if (*FMUstate == NULL) {
+            pnm_log_error(inst, "fmi2GetFMUstate: out of memory.");
+            return fmi2Error;
+        }
+    }
+    memcpy(*FMUstate, &inst->s, sizeof(PnmState));
+    return fmi2OK;
+}
+
+static fmi2Status check_state(PnmInstance *inst, const char *function, const PnmState *s)
+{
+    if (strncmp(s->guid, PNM_GUID, PNM_GUID_CAPACITY) != 0) {
+        pnm_log_error(inst, "%s: the FMU state belongs to a different model.", function);
+        return fmi2Error;
+    }
+    if (!(s->phase & ALL_PHASES)) {
+        pnm_log_error(inst, "%s: the FMU state is corrupt.", function);
+        return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
+{
+    CHECK_CALL("fmi2SetFMUstate", STATE_PHASES);
+    CHECK_NOT_NULL("fmi2SetFMUstate", FMUstate);
+    if (check_state(inst, "fmi2SetFMUstate", (const PnmState *)FMUstate) != fmi2OK) return fmi2Error;
+    memcpy(&inst->s, FMUstate, sizeof(PnmState));
+    return fmi2OK;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+{
+    CHECK_CALL("fmi2FreeFMUstate", STATE_PHASES);
+    CHECK_NOT_NULL("fmi2FreeFMUstate", FMUstate);
+    if (*FMUstate) {
+        inst->free_memory(*FMUstate);
+        *FMUstate = NULL;
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
+{
+    CHECK_CALL("fmi2SerializedFMUstateSize", STATE_PHASES);
+    CHECK_NOT_NULL("fmi2SerializedFMUstateSize", FMUstate);
+    CHECK_NOT_NULL("fmi2SerializedFMUstateSize", size);
+    *size = SERIAL_SIZE;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size)
+{
+    unsigned long long n = (unsigned long long)sizeof(PnmState);
+    CHECK_CALL("fmi2SerializeFMUstate", STATE_PHASES);
+    CHECK_NOT_NULL("fmi2SerializeFMUstate", FMUstate);
+    CHECK_NOT_NULL("fmi2SerializeFMUstate", serializedState);
+    if (size < SERIAL_SIZE) {
+        pnm_log_error(inst, "fmi2SerializeFMUstate: the buffer has %u bytes, %u are needed.", (unsigned)size,
+                      (unsigned)SERIAL_SIZE);
+        return fmi2Error;
+    }
+    memcpy(serializedState, SERIAL_MAGIC, SERIAL_MAGIC_LEN);
+    memcpy(serializedState + SERIAL_MAGIC_LEN, &n, sizeof(n));
+    memcpy(serializedState + SERIAL_MAGIC_LEN + sizeof(n), FMUstate, sizeof(PnmState));
+    return fmi2OK;
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
+                                   fmi2FMUstate *FMUstate)
+{
+    unsigned long long n;
+    PnmState tmp;
+    CHECK_CALL("fmi2DeSerializeFMUstate", STATE_PHASES);
+    CHECK_NOT_NULL("fmi2DeSerializeFMUstate", serializedState);
+    CHECK_NOT_NULL("fmi2DeSerializeFMUstate", FMUstate);
+    if (size != SERIAL_SIZE || memcmp(serializedState, SERIAL_MAGIC, SERIAL_MAGIC_LEN) != 0) {
+        pnm_log_error(inst, "fmi2DeSerializeFMUstate: not a serialized state of this FMU (size %u, expected %u).",
+                      (unsigned)size, (unsigned)SERIAL_SIZE);
+        return fmi2Error;
+    }
+    memcpy(&n, serializedState + SERIAL_MAGIC_LEN, sizeof(n));
+    if (n != (unsigned long long)sizeof(PnmState)) {
+        pnm_log_error(inst, "fmi2DeSerializeFMUstate: state size mismatch.");
+        return fmi2Error;
+    }
+    memcpy(&tmp, serializedState + SERIAL_MAGIC_LEN + sizeof(n), sizeof(PnmState));
+    if (check_state(inst, "fmi2DeSerializeFMUstate", &tmp) != fmi2OK) return fmi2Error;
+    if (*FMUstate == NULL) {
+        *FMUstate = (fmi2FMUstate)inst->allocate_memory(1, sizeof(PnmState));
+        if (*FMUstate == NULL) {
+            pnm_log_error(inst, "fmi2DeSerializeFMUstate: out of memory.");
+            return fmi2Error;
+        }
+    }
+    memcpy(*FMUstate, &tmp, sizeof(PnmState));
+    return fmi2OK;
+}
+
+/* ------------------------------------------------------- unsupported features */
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
+                                        const fmi2ValueReference vKnown_ref[], size_t nKnown,
+                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[])
+{
+    CHECK_CALL("fmi2GetDirectionalDerivative", ALL_PHASES);
+    (void)vUnknown_ref; (void)nUnknown; (void)vKnown_ref; (void)nKnown; (void)dvKnown; (void)dvUnknown;
+    pnm_log_error(inst, "fmi2GetDirectionalDerivative is not supported (providesDirectionalDerivative=false).");
+    return fmi2Error;
+}
+
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                       const fmi2Integer order[], const fmi2Real value[])
+{
+    CHECK_CALL("fmi2SetRealInputDerivatives", ALL_PHASES);
+    (void)vr; (void)order; (void)value;
+    if (nvr == 0) return fmi2OK;
+    pnm_log_error(inst, "fmi2SetRealInputDerivatives is not supported (canInterpolateInputs=false).");
+    return fmi2Error;
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                        const fmi2Integer order[], fmi2Real value[])
+{
+    CHECK_CALL("fmi2GetRealOutputDerivatives", ALL_PHASES);
+    (void)vr; (void)order; (void)value;
+    if (nvr == 0) return fmi2OK;
+    pnm_log_error(inst, "fmi2GetRealOutputDerivatives is not supported (maxOutputDerivativeOrder=0).");
+    return fmi2Error;
+}
+
+/* ---------------------------------------------------------------- co-simulation */
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
+                      fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+{
+    PnmState *s;
+    double tol;
+    CHECK_CALL("fmi2DoStep", PNM_STEP_COMPLETE);
+    (void)noSetFMUStatePriorToCurrentPoint;
+    s = &inst->s;
+    if (!isfinite(currentCommunicationPoint) || !isfinite(communicationStepSize) || communicationStepSize < 0.0) {
+        pnm_log_error(inst, "fmi2DoStep: invalid arguments currentCommunicationPoint = %g, communicationStepSize = %g.",
+                      currentCommunicationPoint, communicationStepSize);
+        return fmi2Error;
+    }
+    tol = 1e-9 * (fabs(s->time) > 1.0 ? fabs(s->time) : 1.0);
+    if (fabs(currentCommunicationPoint - s->time) > tol) {
+        pnm_log_error(inst, "fmi2DoStep: currentCommunicationPoint = %.17g does not match the FMU time %.17g.",
+                      currentCommunicationPoint, s->time);
+        return fmi2Error;
+    }
+    if (s->stop_time_defined && currentCommunicationPoint + communicationStepSize > s->stop_time + tol) {
+        pnm_log_error(inst, "fmi2DoStep: the step to t = %.17g goes beyond the stop time %.17g.",
+                      currentCommunicationPoint + communicationStepSize, s->stop_time);
+        return fmi2Error;
+    }
+    if (communicationStepSize == 0.0) {
+        return fmi2OK;
+    }
+    return pnm_do_step(inst, s->time, communicationStepSize);
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c)
+{
+    CHECK_CALL("fmi2CancelStep", ALL_PHASES);
+    pnm_log_error(inst, "fmi2CancelStep: fmi2DoStep never returns fmi2Pending, so there is nothing to cancel.");
+    return fmi2Error;
+}
+
+#define STATUS_PHASES (PNM_STEP_COMPLETE | PNM_STEP_FAILED | PNM_TERMINATED | PNM_ERROR)
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
+{
+    CHECK_CALL("fmi2GetStatus", STATUS_PHASES);
+    CHECK_NOT_NULL("fmi2GetStatus", value);
+    (void)s;
+    pnm_log_error(inst, "fmi2GetStatus: no status of this kind (fmi2DoStep is synchronous).");
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
+{
+    CHECK_CALL("fmi2GetRealStatus", STATUS_PHASES);
+    CHECK_NOT_NULL("fmi2GetRealStatus", value);
+    if (s == fmi2LastSuccessfulTime) {
+        *value = inst->s.last_successful_time;
+        return fmi2OK;
+    }
+    pnm_log_error(inst, "fmi2GetRealStatus: only fmi2LastSuccessfulTime is a real status.");
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
+{
+    CHECK_CALL("fmi2GetIntegerStatus", STATUS_PHASES);
+    CHECK_NOT_NULL("fmi2GetIntegerStatus", value);
+    (void)s;
+    pnm_log_error(inst, "fmi2GetIntegerStatus: there is no integer status.");
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
+{
+    CHECK_CALL("fmi2GetBooleanStatus", STATUS_PHASES);
+    CHECK_NOT_NULL("fmi2GetBooleanStatus", value);
+    if (s == fmi2Terminated) {
+        *value = fmi2False; /* the FMU never requests termination */
+        return fmi2OK;
+    }
+    pnm_log_error(inst, "fmi2GetBooleanStatus: only fmi2Terminated is a boolean status.");
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
+{
+    CHECK_CALL("fmi2GetStringStatus", STATUS_PHASES);
+    CHECK_NOT_NULL("fmi2GetStringStatus", value);
+    if (s == fmi2PendingStatus) {
+        *value = "fmi2DoStep is synchronous: nothing is pending.";
+        return fmi2OK;
+    }
+    pnm_log_error(inst, "fmi2GetStringStatus: only fmi2PendingStatus is a string status.");
+    return fmi2Discard;
+}
+
+/* ------------------------------------------ model exchange (not provided) ----
+ * This is a co-simulation-only FMU: fmi2Instantiate refuses fmi2ModelExchange, so the
+ * model-exchange functions are not exported. */

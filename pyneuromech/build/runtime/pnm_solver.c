@@ -1,0 +1,179 @@
+/*
+ * pyneuromech FMI 2.0 runtime: fixed-step RK4 between communication points.
+ *
+ * A communication step h is split into n = ceil(h / h_int) sub-steps.  When h is an
+ * integer multiple of h_int (the normal case of a fixed communication step), the
+ * sub-steps are exactly h_int and time is grid_origin + steps * h_int from an integer
+ * counter, so no floating-point error accumulates over a long run.  Otherwise the step
+ * uses n equal sub-steps of h / n and the grid restarts at the new communication point.
+ */
+#include <math.h>
+#include <string.h>
+
+#include "pnm_runtime.h"
+
+static fmi2Status model_failed(PnmInstance *inst, const char *what, double t)
+{
+    pnm_log_error(inst, "Evaluation of the model %s failed at t = %.17g.", what, t);
+    return fmi2Error;
+}
+
+/* index of the first non-finite entry, or -1 */
+static int first_nonfinite(const double *v, int n)
+{
+    int i;
+    for (i = 0; i < n; i++) {
+        if (!isfinite(v[i])) {
+            return i;
+        }
+    }
+    return -1;
+}
+
+fmi2Status pnm_update_initial(PnmInstance *inst)
+{
+    PnmState *s = &inst->s;
+    if (s->initial_valid) {
+        return fmi2OK;
+    }
+#if PNM_NX > 0
+    {
+        double x0[PNM_ARR(PNM_NX)];
+        int i;
+        if (pnm_eval_init(s->p, x0, &inst->work) != 0) {
+            return model_failed(inst, "start values (f_init)", s->time);
+        }
+        for (i = 0; i < PNM_NX; i++) {
+            if (!pnm_x_exact[i]) {
+                s->x[i] = x0[i];
+            }
+        }
+    }
+#endif
+    s->initial_valid = 1;
+    s->outputs_valid = 0;
+    s->derivatives_valid = 0;
+    return fmi2OK;
+}
+
+fmi2Status pnm_update_outputs(PnmInstance *inst)
+{
+    PnmState *s = &inst->s;
+    if (s->outputs_valid) {
+        return fmi2OK;
+    }
+#if PNM_NY + PNM_NL > 0
+    {
+        int bad;
+        if (pnm_eval_out(s->x, s->u, s->p, s->y, &inst->work) != 0) {
+            return model_failed(inst, "outputs (f_out)", s->time);
+        }
+        bad = first_nonfinite(s->y, PNM_NY + PNM_NL);
+        if (bad >= 0) {
+            pnm_log_error(inst, "The %s \"%s\" is %g at t = %.17g.", bad < PNM_NY ? "output" : "local",
+                          pnm_variable_names[PNM_VR_Y + (unsigned)bad], s->y[bad], s->time);
+            return fmi2Error;
+        }
+    }
+#endif
+    s->outputs_valid = 1;
+    return fmi2OK;
+}
+
+fmi2Status pnm_update_derivatives(PnmInstance *inst)
+{
+    PnmState *s = &inst->s;
+    if (s->derivatives_valid) {
+        return fmi2OK;
+    }
+#if PNM_NX > 0
+    if (pnm_eval_ode(s->x, s->u, s->p, s->dx, &inst->work) != 0) {
+        return model_failed(inst, "derivatives (f_ode)", s->time);
+    }
+#endif
+    s->derivatives_valid = 1;
+    return fmi2OK;
+}
+
+#if PNM_NX > 0
+/* one RK4 step of size hs from s->x (in place); returns 0 on success */
+static int rk4(PnmInstance *inst, double hs)
+{
+    PnmState *s = &inst->s;
+    PnmWork *w = &inst->work;
+    int i;
+
+    if (pnm_eval_ode(s->x, s->u, s->p, w->k1, w) != 0) return 1;
+    for (i = 0; i < PNM_NX; i++) w->xs[i] = s->x[i] + 0.5 * hs * w->k1[i];
+    if (pnm_eval_ode(w->xs, s->u, s->p, w->k2, w) != 0) return 1;
+    for (i = 0; i < PNM_NX; i++) w->xs[i] = s->x[i] + 0.5 * hs * w->k2[i];
+    if (pnm_eval_ode(w->xs, s->u, s->p, w->k3, w) != 0) return 1;
+    for (i = 0; i < PNM_NX; i++) w->xs[i] = s->x[i] + hs * w->k3[i];
+    if (pnm_eval_ode(w->xs, s->u, s->p, w->k4, w) != 0) return 1;
+    for (i = 0; i < PNM_NX; i++) {
+        s->x[i] += hs / 6.0 * (w->k1[i] + 2.0 * w->k2[i] + 2.0 * w->k3[i] + w->k4[i]);
+    }
+    return 0;
+}
+#endif
+
+fmi2Status pnm_do_step(PnmInstance *inst, double t, double h)
+{
+    PnmState *s = &inst->s;
+    double ratio = h / s->h_int;
+    double nd = ceil(ratio - 1e-9 * ratio);
+    unsigned long long n, i;
+    int on_grid;
+    double hs;
+
+    if (!(nd < 1e15)) {
+        pnm_log_error(inst, "The communication step size h = %g needs too many internal steps of %g s.", h, s->h_int);
+        return fmi2Error;
+    }
+    n = nd < 1.0 ? 1u : (unsigned long long)nd;
+    on_grid = fabs((double)n * s->h_int - h) <= 1e-9 * h;
+    hs = on_grid ? s->h_int : h / (double)n;
+
+    if (!on_grid) {
+        /* restart the grid at the current communication point */
+        s->grid_origin = t;
+        s->steps = 0;
+    }
+
+    s->outputs_valid = 0;
+    s->derivatives_valid = 0;
+    for (i = 0; i < n; i++) {
+#if PNM_NX > 0
+        int bad;
+        double t_sub = on_grid ? s->grid_origin + (double)(s->steps + 1) * s->h_int : t + (double)(i + 1) * hs;
+        if (rk4(inst, hs) != 0) {
+            s->phase = PNM_ERROR;
+            return model_failed(inst, "derivatives (f_ode)", t_sub);
+        }
+        bad = first_nonfinite(s->x, PNM_NX);
+        if (bad >= 0) {
+            s->phase = PNM_ERROR;
+            pnm_log_error(inst, "The state \"%s\" became %g in the internal step ending at t = %.17g "
+                          "(communication step from t = %.17g, h = %g, internal step %g).",
+                          pnm_variable_names[PNM_VR_X + (unsigned)bad], s->x[bad], t_sub, t, h, hs);
+            return fmi2Error;
+        }
+#endif
+        s->steps++;
+    }
+#if PNM_NX == 0
+    (void)hs; /* nothing to integrate */
+#endif
+
+    s->time = on_grid ? s->grid_origin + (double)s->steps * s->h_int : t + h;
+    if (!on_grid) {
+        s->grid_origin = s->time;
+        s->steps = 0;
+    }
+    if (pnm_update_outputs(inst) != fmi2OK) {
+        s->phase = PNM_ERROR;
+        return fmi2Error;
+    }
+    s->last_successful_time = s->time;
+    return fmi2OK;
+}
