@@ -1,0 +1,185 @@
+within NeuroMechanic;
+package Components "Finger, Hill muscle and buttons (docs/DESIGN.md sections 2-4)"
+  import SI = NeuroMechanic.Units;
+
+  model Finger "Rigid finger bone with a unilateral nonlinear pulp (DESIGN.md section 2)"
+    parameter SI.Position s_start = 0 "Initial position of the undeformed pulp lower surface";
+    parameter SI.Acceleration g = 0 "Gravitational acceleration (0: weight carried by muscle tone, DESIGN.md 2)";
+    constant Real pi = 3.14159265358979 "Ratio of circumference to diameter of a circle (local: pymoca cannot read package constants)";
+    parameter SI.Length radius = 0.007 "Bone radius (cylinder)";
+    parameter SI.Length length = 0.06 "Bone length (cylinder)";
+    parameter SI.Density rho = 985 "Bone density";
+    parameter SI.Mass m = rho*pi*radius^2*length "Bone mass (9.12 g with the defaults)";
+    parameter SI.TranslationalSpringConstant k0 = 300 "Pulp stiffness at zero compression (Serina et al. 1997 law)";
+    parameter SI.ReciprocalLength k_m = 1200 "Pulp stiffening exponent (1 N at 1.38 mm)";
+    parameter SI.TranslationalDampingConstant c_f = 1.5 "Pulp damping";
+    NeuroMechanic.Interfaces.Flange_a flange_a "Pulp side: connect to the surface the finger presses (cap top)";
+    NeuroMechanic.Interfaces.Flange_b flange_b "Bone side: muscle insertions";
+    NeuroMechanic.Interfaces.RealInput v_cap(unit="m/s") "Velocity of the surface at flange_a (flanges carry no velocity)";
+    SI.Position s(start=s_start, fixed=true) "Position of the undeformed pulp lower surface (= bone position)";
+    SI.Velocity v(start=0, fixed=true) "Finger velocity";
+    SI.Distance delta "Pulp compression max(0, s_cap - s)";
+    SI.Force f_contact "Contact force of the pulp on the surface (>= 0, pushes the surface down)";
+  equation
+    flange_b.s = s;
+    der(s) = v;
+    m*der(v) = flange_b.f + flange_a.f - m*g;
+    delta = noEvent(max(0, flange_a.s - s));
+    // Unilateral: the pulp pushes, never pulls (DESIGN.md 2)
+    f_contact = noEvent(if flange_a.s - s > 0 then max(0, k0/k_m*(exp(k_m*delta) - 1) + c_f*(v_cap - v)) else 0);
+    flange_a.f = f_contact;
+    annotation (Documentation(info="<html><p>Bone: cylinder of radius 7 mm, length 60 mm, density 985 kg/m3.
+Pulp: F_k = (k0/k_m)(exp(k_m delta) - 1) plus damping c_f d(delta)/dt, clipped at zero.
+The pulp is lumped into this model because its compression rate needs the finger velocity,
+which the position-only flange does not carry.</p></html>"));
+  end Finger;
+
+  model HillMuscle "Hill-type muscle with 2nd-order activation dynamics (DESIGN.md section 3)"
+    extends NeuroMechanic.Interfaces.PartialCompliant;
+    constant Real pi = 3.14159265358979 "Ratio of circumference to diameter of a circle (local: pymoca cannot read package constants)";
+    parameter SI.Length L0 = 0.3 "Rest length (length at the start pose)";
+    parameter SI.Area PCSA = 4e-4 "Physiological cross-sectional area";
+    parameter Real sigma_p(unit="N/m2") = 8000 "Passive stress scale (0.8 N/cm2)";
+    parameter SI.Force k_s = sigma_p*PCSA "Passive stiffness scale of Eq. 4 (3.2 N)";
+    parameter SI.Impulse k_d = 0.1*k_s "Passive damping of Eq. 4";
+    parameter Real k_c(unit="1") = 6 "Passive exponential shape of Eq. 4";
+    parameter SI.TranslationalSpringConstant k_max = 100 "Slope of the linearised force-length relation";
+    parameter SI.Length l_m = 0.2 "Length at which the force-length relation vanishes";
+    parameter SI.Velocity v_m = 1.5 "Maximum shortening velocity of the force-velocity relation";
+    parameter SI.Frequency f_n = 4 "Natural frequency of the activation filter";
+    parameter Real zeta(unit="1") = 0.5 "Damping ratio of the activation filter";
+    parameter Real w_n(unit="rad/s") = 2*pi*f_n "Natural angular frequency of the activation filter";
+    NeuroMechanic.Interfaces.RealInput u(unit="1") "Neural excitation (clamped to [0, 1])";
+    NeuroMechanic.Interfaces.RealInput ldot(unit="m/s") "Lengthening velocity der(s_rel) (flanges carry no velocity)";
+    SI.Length l "Muscle length";
+    Real e(unit="1") "Strain (L0 - l)/L0, positive when shortened";
+    Real edot(unit="1/s") "Strain rate";
+    Real u_c(unit="1") "Excitation clamped to [0, 1]";
+    Real y(unit="1", start=0, fixed=true) "Activation filter output";
+    Real yd(unit="1/s", start=0, fixed=true) "Activation filter output rate";
+    Real a(unit="1") "Activation (filter output clamped to [0, 1])";
+    SI.Force f_p "Parallel (passive) element force, pushes the flanges apart";
+    SI.Force F_l "Force-length factor (force scale)";
+    Real F_v(unit="1") "Force-velocity factor";
+    SI.Force f_c "Contractile element force";
+  equation
+    l = s_rel;
+    e = (L0 - l)/L0;
+    edot = -ldot/L0;
+    f_p = noEvent(max(0, k_s*(exp(k_c*e) - 1) + k_d*edot));
+    u_c = noEvent(min(1, max(0, u)));
+    der(y) = yd;
+    der(yd) = w_n^2*(u_c - y) - 2*zeta*w_n*yd;
+    a = noEvent(min(1, max(0, y)));
+    F_l = noEvent(max(0, k_max*(l - l_m)));
+    F_v = noEvent(max(0, 1 + min(ldot, 0)/v_m));
+    f_c = a*F_l*F_v;
+    f = f_c - f_p;
+  end HillMuscle;
+
+  partial model PartialTableButton "Button cap on a table-driven spring with press/release hysteresis and stops (DESIGN.md 4)"
+    // Arrays are declared as Real with 'each unit' rather than with SI types:
+    // pymoca 0.12 drops the dimensions of arrays declared with a type class.
+    parameter SI.Mass m_cap = 0.002 "Moving mass (cap + stem)";
+    parameter SI.TranslationalDampingConstant c_cap = 0.1 "Button damping";
+    parameter Real x_tab[8](each unit="m") "Travel points of the force-displacement table (increasing, x = -s)";
+    parameter Real f_press[8](each unit="N") "Spring force on the press branch at x_tab";
+    parameter Real f_release[8](each unit="N") "Spring force on the release branch at x_tab";
+    parameter SI.Velocity v_eps = 1e-3 "Velocity scale of the press/release blend tanh(v_down/v_eps)";
+    parameter SI.TranslationalSpringConstant k_top = 1e5 "Top stop stiffness";
+    parameter SI.TranslationalDampingConstant c_top = 15 "Top stop damping";
+    parameter SI.TranslationalSpringConstant k_bottom = 1e5 "Bottom stop stiffness";
+    parameter SI.TranslationalDampingConstant c_bottom = 15 "Bottom stop damping";
+    parameter SI.Length x_bottom = 0.004 "Travel at which the bottom stop engages";
+    parameter SI.Position s_top = -0.5*(f_press[1] + f_release[1])/k_top "Top stop engagement position (rest at s = 0)";
+    NeuroMechanic.Interfaces.Flange_a flange "Cap top (the contact surface)";
+    NeuroMechanic.Interfaces.RealInput s_finger(unit="m") "Finger pulp surface position (for transducers that need it)";
+    SI.Position s(start=0, fixed=true) "Cap top position";
+    SI.Velocity v(start=0, fixed=true) "Cap velocity";
+    SI.Distance x "Button travel (= -s)";
+    Real w_press(unit="1") "Weight of the press branch";
+    SI.Force f_p "Press-branch spring force";
+    SI.Force f_r "Release-branch spring force";
+    SI.Force f_spring "Spring force on the cap (positive up)";
+    SI.Force f_top "Top stop force (<= 0)";
+    SI.Force f_bottom "Bottom stop force (>= 0)";
+    Real seg_p[7](each unit="N") "Press-branch contribution of each table segment";
+    Real seg_r[7](each unit="N") "Release-branch contribution of each table segment";
+  equation
+    flange.s = s;
+    der(s) = v;
+    x = -s;
+    // Piecewise-linear interpolation, constant outside the table
+    for i in 1:7 loop
+      seg_p[i] = (f_press[i + 1] - f_press[i])/(x_tab[i + 1] - x_tab[i])*noEvent(min(max(x - x_tab[i], 0), x_tab[i + 1] - x_tab[i]));
+      seg_r[i] = (f_release[i + 1] - f_release[i])/(x_tab[i + 1] - x_tab[i])*noEvent(min(max(x - x_tab[i], 0), x_tab[i + 1] - x_tab[i]));
+    end for;
+    f_p = f_press[1] + sum(seg_p);
+    f_r = f_release[1] + sum(seg_r);
+    w_press = 0.5*(1 + tanh(-v/v_eps));
+    f_spring = w_press*f_p + (1 - w_press)*f_r;
+    f_top = noEvent(if s > s_top then -max(0, k_top*(s - s_top) + c_top*v) else 0);
+    f_bottom = noEvent(if x > x_bottom then max(0, k_bottom*(x - x_bottom) - c_bottom*v) else 0);
+    m_cap*der(v) = flange.f + f_spring - c_cap*v + f_top + f_bottom;
+  end PartialTableButton;
+
+  model LinearButton "Linear switch (Cherry MX Black-like, datasheet values, DESIGN.md 4)"
+    extends NeuroMechanic.Components.PartialTableButton(
+      m_cap = 0.002,
+      x_tab = {0, 0.0005, 0.001, 0.0015, 0.002, 0.0025, 0.003, 0.004},
+      f_press = {0.40, 0.445, 0.49, 0.535, 0.58, 0.625, 0.67, 0.76},
+      f_release = {0.35, 0.395, 0.44, 0.485, 0.53, 0.575, 0.62, 0.71});
+    parameter SI.Position x_make = 0.002 "Activation when x_b >= x_make";
+    parameter SI.Position x_break = 0.0019 "Release when x_b <= x_break";
+    SI.Position x_b "Transducer signal: travel";
+  equation
+    x_b = x;
+  end LinearButton;
+
+  model TactileButton "Tactile switch (Cherry MX Blue-like, datasheet values, DESIGN.md 4)"
+    extends NeuroMechanic.Components.PartialTableButton(
+      m_cap = 0.002,
+      x_tab = {0, 0.0005, 0.001, 0.00145, 0.00175, 0.0022, 0.003, 0.004},
+      f_press = {0.30, 0.40, 0.48, 0.57, 0.645, 0.47, 0.55, 0.64},
+      f_release = {0.25, 0.34, 0.38, 0.28, 0.36, 0.40, 0.50, 0.59});
+    parameter SI.Position x_make = 0.0022 "Activation when x_b >= x_make";
+    parameter SI.Position x_break = 0.0015 "Release when x_b <= x_break";
+    SI.Position x_b "Transducer signal: travel";
+  equation
+    x_b = x;
+  end TactileButton;
+
+  model TouchButton "Touch surface: near-rigid, transducer = contact area (DESIGN.md 4)"
+    extends NeuroMechanic.Components.PartialTableButton(
+      m_cap = 0.15,
+      c_cap = 50,
+      x_tab = {0, 0.001, 0.002, 0.003, 0.004, 0.005, 0.006, 0.01},
+      f_press = {0, 100, 200, 300, 400, 500, 600, 1000},
+      f_release = {0, 100, 200, 300, 400, 500, 600, 1000},
+      x_bottom = 0.01);
+    constant Real pi = 3.14159265358979 "Ratio of circumference to diameter of a circle (local: pymoca cannot read package constants)";
+    parameter SI.Length R = 0.007 "Fingertip radius for the contact area";
+    parameter SI.Area x_make = 1e-5 "Activation when x_b >= x_make (10 mm2)";
+    parameter SI.Area x_break = 5e-6 "Release when x_b <= x_break (5 mm2)";
+    SI.Distance d_c "Pulp compression seen by the transducer, limited to R";
+    SI.Area x_b "Transducer signal: contact area pi (2 R d - d^2)";
+  equation
+    d_c = noEvent(min(R, max(0, s - s_finger)));
+    x_b = pi*(2*R*d_c - d_c^2);
+  end TouchButton;
+
+  model MidAirButton "Mid-air button: no surface, transducer = fingertip travel below the start height (DESIGN.md 4)"
+    parameter SI.Position s_far = -1 "Position of the (absent) surface: far below, so no contact ever occurs";
+    parameter SI.Position s_finger_start = 0.03 "Finger start height";
+    parameter SI.Position x_make = 0.03 "Activation when x_b >= x_make";
+    parameter SI.Position x_break = 0.025 "Release when x_b <= x_break";
+    NeuroMechanic.Interfaces.Flange_a flange "The absent surface (fixed far below)";
+    NeuroMechanic.Interfaces.RealInput s_finger(unit="m") "Finger pulp surface position";
+    SI.Velocity v "Surface velocity (always 0)";
+    SI.Position x_b "Transducer signal: fingertip travel below the start height";
+  equation
+    flange.s = s_far;
+    v = 0;
+    x_b = s_finger_start - s_finger;
+  end MidAirButton;
+end Components;

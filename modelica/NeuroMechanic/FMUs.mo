@@ -1,0 +1,144 @@
+within NeuroMechanic;
+package FMUs "Causal wrappers exported as the separate co-simulation FMUs (button contract: docs/DESIGN.md 4)"
+  import SI = NeuroMechanic.Units;
+
+  model Finger "FMU: finger bone + pulp; the cap position and velocity come from the button"
+    parameter SI.Position s_start = 0 "Initial s_finger (undeformed pulp surface)";
+    parameter SI.Acceleration g = 0 "Gravitational acceleration";
+    parameter SI.Length radius = 0.007 "Bone radius";
+    parameter SI.Length length = 0.06 "Bone length";
+    parameter SI.Density rho = 985 "Bone density";
+    parameter SI.TranslationalSpringConstant k0 = 300 "Pulp stiffness at zero compression";
+    parameter SI.ReciprocalLength k_m = 1200 "Pulp stiffening exponent";
+    parameter SI.TranslationalDampingConstant c_f = 1.5 "Pulp damping";
+    NeuroMechanic.Interfaces.RealInput f_drive(unit="N") "Net external (muscle) force on the bone, positive up";
+    NeuroMechanic.Interfaces.RealInput s_cap(unit="m") "Cap top (surface) position";
+    NeuroMechanic.Interfaces.RealInput v_cap(unit="m/s") "Cap top (surface) velocity";
+    NeuroMechanic.Interfaces.RealOutput s_finger(unit="m") "Finger pulp surface position";
+    NeuroMechanic.Interfaces.RealOutput v_finger(unit="m/s") "Finger velocity";
+    NeuroMechanic.Interfaces.RealOutput f_contact(unit="N") "Contact force (>= 0, pushes the cap down)";
+    NeuroMechanic.Interfaces.RealOutput delta(unit="m") "Pulp compression";
+    NeuroMechanic.Components.Finger finger(s_start=s_start, g=g, radius=radius, length=length, rho=rho, k0=k0, k_m=k_m, c_f=c_f) "Finger";
+    NeuroMechanic.Sources.Force drive "Muscle force on the bone";
+    NeuroMechanic.Sources.Position cap "Cap position imposed on the pulp";
+  equation
+    connect(drive.flange, finger.flange_b);
+    connect(cap.flange, finger.flange_a);
+    drive.f = f_drive;
+    cap.s_ref = s_cap;
+    finger.v_cap = v_cap;
+    s_finger = finger.s;
+    v_finger = finger.v;
+    f_contact = finger.f_contact;
+    delta = finger.delta;
+  end Finger;
+
+  model HillMuscle "FMU: one Hill muscle (agonist or antagonist), driven by its length and lengthening velocity"
+    parameter SI.Length L0 = 0.3 "Rest length";
+    parameter SI.Area PCSA = 4e-4 "Physiological cross-sectional area";
+    parameter Real k_c(unit="1") = 6 "Passive exponential shape of Eq. 4";
+    parameter SI.TranslationalSpringConstant k_max = 100 "Slope of the force-length relation";
+    parameter SI.Length l_m = 0.2 "Length at which the force-length relation vanishes";
+    parameter SI.Velocity v_m = 1.5 "Maximum shortening velocity";
+    parameter SI.Frequency f_n = 4 "Natural frequency of the activation filter";
+    parameter Real zeta(unit="1") = 0.5 "Damping ratio of the activation filter";
+    NeuroMechanic.Interfaces.RealInput u(unit="1") "Neural excitation";
+    NeuroMechanic.Interfaces.RealInput l(unit="m") "Muscle length";
+    NeuroMechanic.Interfaces.RealInput ldot(unit="m/s") "Muscle lengthening velocity";
+    NeuroMechanic.Interfaces.RealOutput f(unit="N") "Muscle tension (positive pulls the flanges together)";
+    NeuroMechanic.Interfaces.RealOutput a(unit="1") "Activation";
+    NeuroMechanic.Interfaces.RealOutput f_c(unit="N") "Contractile (active) force a*F_l*F_v";
+    NeuroMechanic.Components.HillMuscle muscle(L0=L0, PCSA=PCSA, k_c=k_c, k_max=k_max, l_m=l_m, v_m=v_m, f_n=f_n, zeta=zeta) "Muscle";
+    NeuroMechanic.Interfaces.Fixed origin "Muscle origin at 0";
+    NeuroMechanic.Sources.Position insertion "Muscle insertion at length l";
+  equation
+    connect(origin.flange, muscle.flange_a);
+    connect(insertion.flange, muscle.flange_b);
+    insertion.s_ref = l;
+    muscle.u = u;
+    muscle.ldot = ldot;
+    f = muscle.f;
+    a = muscle.a;
+    f_c = muscle.f_c;
+  end HillMuscle;
+
+  model LinearButton "FMU: Linear switch (MX Black-like); button contract (DESIGN.md 4)"
+    parameter SI.Position x_make = 0.002 "Activation when x_b >= x_make";
+    parameter SI.Position x_break = 0.0019 "Release when x_b <= x_break";
+    parameter SI.Position s_finger_start = 0.0 "Finger start height (mid-air transducer reference)";
+    NeuroMechanic.Interfaces.RealInput f_contact(unit="N") "Contact force (>= 0) pushing the cap down";
+    NeuroMechanic.Interfaces.RealInput s_finger(unit="m") "Finger pulp surface position";
+    NeuroMechanic.Interfaces.RealOutput s_cap(unit="m") "Cap top (surface) position";
+    NeuroMechanic.Interfaces.RealOutput v_cap(unit="m/s") "Cap top (surface) velocity";
+    NeuroMechanic.Interfaces.RealOutput x_b(unit="m") "Transducer signal: travel x = -s_cap";
+    NeuroMechanic.Components.LinearButton button(x_make=x_make, x_break=x_break) "Button";
+    NeuroMechanic.Sources.Force push "Contact force on the cap";
+  equation
+    connect(push.flange, button.flange);
+    push.f = -f_contact;
+    button.s_finger = s_finger;
+    s_cap = button.flange.s;
+    v_cap = button.v;
+    x_b = button.x_b;
+  end LinearButton;
+
+  model TactileButton "FMU: Tactile switch (MX Blue-like); button contract (DESIGN.md 4)"
+    parameter SI.Position x_make = 0.0022 "Activation when x_b >= x_make";
+    parameter SI.Position x_break = 0.0015 "Release when x_b <= x_break";
+    parameter SI.Position s_finger_start = 0.0 "Finger start height (mid-air transducer reference)";
+    NeuroMechanic.Interfaces.RealInput f_contact(unit="N") "Contact force (>= 0) pushing the cap down";
+    NeuroMechanic.Interfaces.RealInput s_finger(unit="m") "Finger pulp surface position";
+    NeuroMechanic.Interfaces.RealOutput s_cap(unit="m") "Cap top (surface) position";
+    NeuroMechanic.Interfaces.RealOutput v_cap(unit="m/s") "Cap top (surface) velocity";
+    NeuroMechanic.Interfaces.RealOutput x_b(unit="m") "Transducer signal: travel x = -s_cap";
+    NeuroMechanic.Components.TactileButton button(x_make=x_make, x_break=x_break) "Button";
+    NeuroMechanic.Sources.Force push "Contact force on the cap";
+  equation
+    connect(push.flange, button.flange);
+    push.f = -f_contact;
+    button.s_finger = s_finger;
+    s_cap = button.flange.s;
+    v_cap = button.v;
+    x_b = button.x_b;
+  end TactileButton;
+
+  model TouchButton "FMU: Touch surface; button contract (DESIGN.md 4)"
+    parameter SI.Area x_make = 1e-05 "Activation when x_b >= x_make";
+    parameter SI.Area x_break = 5e-06 "Release when x_b <= x_break";
+    parameter SI.Position s_finger_start = 0.03 "Finger start height (mid-air transducer reference)";
+    NeuroMechanic.Interfaces.RealInput f_contact(unit="N") "Contact force (>= 0) pushing the cap down";
+    NeuroMechanic.Interfaces.RealInput s_finger(unit="m") "Finger pulp surface position";
+    NeuroMechanic.Interfaces.RealOutput s_cap(unit="m") "Cap top (surface) position";
+    NeuroMechanic.Interfaces.RealOutput v_cap(unit="m/s") "Cap top (surface) velocity";
+    NeuroMechanic.Interfaces.RealOutput x_b(unit="m2") "Transducer signal: contact area";
+    NeuroMechanic.Components.TouchButton button(x_make=x_make, x_break=x_break) "Button";
+    NeuroMechanic.Sources.Force push "Contact force on the cap";
+  equation
+    connect(push.flange, button.flange);
+    push.f = -f_contact;
+    button.s_finger = s_finger;
+    s_cap = button.flange.s;
+    v_cap = button.v;
+    x_b = button.x_b;
+  end TouchButton;
+
+  model MidAirButton "FMU: Mid-air button (no surface); button contract (DESIGN.md 4)"
+    parameter SI.Position x_make = 0.03 "Activation when x_b >= x_make";
+    parameter SI.Position x_break = 0.025 "Release when x_b <= x_break";
+    parameter SI.Position s_finger_start = 0.03 "Finger start height (mid-air transducer reference)";
+    NeuroMechanic.Interfaces.RealInput f_contact(unit="N") "Contact force (>= 0) pushing the cap down";
+    NeuroMechanic.Interfaces.RealInput s_finger(unit="m") "Finger pulp surface position";
+    NeuroMechanic.Interfaces.RealOutput s_cap(unit="m") "Cap top (surface) position";
+    NeuroMechanic.Interfaces.RealOutput v_cap(unit="m/s") "Cap top (surface) velocity";
+    NeuroMechanic.Interfaces.RealOutput x_b(unit="m") "Transducer signal: fingertip travel below s_finger_start";
+    NeuroMechanic.Components.MidAirButton button(s_finger_start=s_finger_start, x_make=x_make, x_break=x_break) "Button";
+    NeuroMechanic.Sources.Force push "Contact force on the cap";
+  equation
+    connect(push.flange, button.flange);
+    push.f = -f_contact;
+    button.s_finger = s_finger;
+    s_cap = button.flange.s;
+    v_cap = button.v;
+    x_b = button.x_b;
+  end MidAirButton;
+end FMUs;

@@ -1,0 +1,557 @@
+"""Modelica front end: pymoca flattening -> explicit ODE as CasADi functions (:class:`ModelIR`).
+
+Steps of :func:`load_model`:
+
+1. Lexical scan of every ``.mo`` file under ``modelica_dir`` (``pymoca_adapter.scan_source``):
+   unsupported constructs (``when``, ``pre``, ``reinit``, ...) in the requested class or any
+   class it uses raise :class:`BuildError` with ``file:line``.
+2. Parse all files once (pymoca), apply the adapter's workarounds, cache the merged tree
+   (keyed by file paths and mtimes), and flatten the requested class with pymoca's CasADi
+   generator. pymoca's ``simplify`` (alias elimination) is NOT used.
+3. Scalarise: array parameters/variables become scalars named ``name[i]`` (1-based, as
+   OpenModelica writes them). Parameters whose binding is a literal are the free (tunable)
+   parameters; parameters bound to expressions of other parameters are substituted and
+   reported as ``locals``. Inputs/outputs of sub-components (``finger.v_cap``) are unknowns
+   of the flattened model, not model inputs/outputs.
+4. Solve the DAE residual ``F(xdot, z, x, u, p) = 0`` for ``(xdot, z)``: block-triangular
+   ordering of the Jacobian sparsity (``Sparsity.btf``), each block must be affine in its own
+   unknowns (checked symbolically with ``jacobian`` / ``depends_on``) and is solved exactly
+   (``solve`` of the small block), forward substitution in SX. A structurally singular
+   system (e.g. ``der()`` of an algebraic variable: no index reduction here) or a non-affine
+   block raise :class:`BuildError`.
+"""
+from __future__ import annotations
+
+import logging
+import re
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from . import pymoca_adapter as adapter
+from .errors import BuildError
+from .ir import ModelIR, Variable
+from .models import identifier as _identifier
+
+logger = logging.getLogger(__name__)
+
+__all__ = ["load_model", "BuildError", "clear_cache"]
+
+
+@dataclass
+class _Library:
+    tree: object
+    scans: dict[str, adapter.SourceScan]  # file -> scan
+    classes: dict[str, adapter.ClassSpan]
+    files: list[str]
+
+
+_CACHE: dict[tuple, _Library] = {}
+
+
+def clear_cache() -> None:
+    _CACHE.clear()
+
+
+def _rel(path: Path) -> str:
+    """Path as shown in messages: relative to the cwd when possible."""
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
+def _library(modelica_dir: Path) -> _Library:
+    modelica_dir = Path(modelica_dir)
+    if not modelica_dir.is_dir():
+        raise BuildError(f"{modelica_dir}: Modelica directory not found")
+    files = sorted(p for p in modelica_dir.rglob("*.mo") if p.is_file())
+    if not files:
+        raise BuildError(f"{modelica_dir}: no .mo files")
+    key = (str(modelica_dir.resolve()),) + tuple((str(f), f.stat().st_mtime_ns) for f in files)
+    lib = _CACHE.get(key)
+    if lib is not None:
+        return lib
+    from pymoca import parser  # slow import (antlr), only when parsing
+
+    tree = None
+    scans: dict[str, adapter.SourceScan] = {}
+    classes: dict[str, adapter.ClassSpan] = {}
+    short_causal: dict[str, str] = {}
+    texts = {}
+    for f in files:
+        text = f.read_text(encoding="utf-8")
+        shown = _rel(f)
+        scan = adapter.scan_source(text, shown)
+        scans[shown] = scan
+        classes.update(scan.classes)
+        short_causal.update(scan.short_causal)
+        texts[shown] = text
+    for shown, text in texts.items():
+        try:
+            parsed = parser.parse(adapter.strip_noevent(text))
+        except Exception as exc:  # pymoca raises bare Exceptions / NotImplementedError
+            raise BuildError(f"{shown}: pymoca cannot parse this file: {exc}") from exc
+        if parsed is None:
+            raise BuildError(f"{shown}: pymoca cannot parse this file")
+        if tree is None:
+            tree = parsed
+        else:
+            tree.extend(parsed)
+    adapter.fix_short_causal_connectors(tree, short_causal)
+    adapter.fix_modifier_scope(tree)
+    lib = _Library(tree, scans, classes, [_rel(f) for f in files])
+    _CACHE[key] = lib
+    return lib
+
+
+def _check_constructs(class_name: str, lib: _Library) -> list[str]:
+    """Raise BuildError for unsupported constructs used by ``class_name``; return its files."""
+    if class_name not in lib.classes:
+        raise BuildError(f"class {class_name} not found in {', '.join(lib.files)}")
+    deps = adapter.dependency_closure(class_name, lib.classes)
+    hits = [h for scan in lib.scans.values() for h in scan.hits if h.class_name in deps]
+    if hits:
+        raise BuildError("; ".join(h.message() for h in hits))
+    return sorted({lib.classes[c].file for c in deps})
+
+
+def _locate_der(name: str, files: list[str]) -> str:
+    """Best-effort 'file:line' of der(<last component of name>) in ``files``."""
+    last = name.rsplit(".", 1)[-1]
+    pat = re.compile(r"\bder\s*\(\s*" + re.escape(last) + r"\s*\)")
+    for f in files:
+        try:
+            masked = adapter.mask_comments_and_strings(Path(f).read_text(encoding="utf-8"))
+        except OSError:
+            continue
+        m = pat.search(masked)
+        if m:
+            return f"{f}:{masked.count(chr(10), 0, m.start()) + 1}"
+    return files[0] if files else "?"
+
+
+def _to_float(value) -> float | None:
+    """A numeric literal (possibly DM / numpy) -> float list, else None."""
+    if value is None:
+        return None
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        v = float(value)
+        return None if np.isnan(v) else v
+    return None
+
+
+def _numeric_array(value, n: int):
+    """Literal value of a parameter of size n, or None if it is an expression."""
+    if isinstance(value, ca.MX):
+        if value.is_constant():
+            value = ca.DM(ca.evalf(value))
+        else:
+            return None
+    if isinstance(value, ca.DM):
+        arr = np.array(value, dtype=float).ravel(order="F")
+    elif isinstance(value, (list, tuple, np.ndarray)):
+        try:
+            arr = np.array(value, dtype=float).ravel()
+        except (TypeError, ValueError):
+            return None
+    else:
+        v = _to_float(value)
+        if v is None:
+            return None
+        arr = np.array([v])
+    if arr.size == 1 and n > 1:
+        arr = np.full(n, arr[0])
+    if arr.size != n or np.any(np.isnan(arr)):
+        return None
+    return arr
+
+
+def _scalar_names(sym: ca.MX) -> list[str]:
+    n = sym.numel()
+    name = sym.name()
+    return [name] if n == 1 else [f"{name}[{i + 1}]" for i in range(n)]
+
+
+def _meta(var, attr, default=""):
+    v = getattr(var, attr, default)
+    return v if isinstance(v, str) else default
+
+
+def load_model(class_name: str, modelica_dir: Path) -> ModelIR:
+    """Flatten ``class_name`` from the Modelica sources under ``modelica_dir`` to a ModelIR."""
+    t0 = time.perf_counter()
+    lib = _library(Path(modelica_dir))
+    source_files = _check_constructs(class_name, lib)
+    from pymoca.backends.casadi import generator
+
+    try:
+        model = generator.generate(lib.tree, class_name)
+    except Exception as exc:
+        raise BuildError(f"{class_name} ({', '.join(source_files)}): pymoca cannot flatten "
+                         f"this model: {type(exc).__name__}: {exc}") from exc
+    ir = _build_ir(class_name, model, source_files, lib)
+    logger.info("loaded %s in %.2f s", class_name, time.perf_counter() - t0)
+    return ir
+
+
+def _build_ir(class_name: str, model, source_files: list[str], lib: _Library) -> ModelIR:
+    where = f"{class_name} ({', '.join(source_files)})"
+    if model.initial_equations:
+        raise BuildError(f"{where}: initial equations are not supported; use start/fixed")
+    if getattr(model, "delay_states", None):
+        raise BuildError(f"{where}: delay() is not supported by the pymoca build")
+
+    # ---- classify symbols -------------------------------------------------------------
+    states = list(model.states)
+    der_states = list(model.der_states)
+    # Causality from the class's own declarations (pymoca drops input/output of
+    # components declared with a type class, e.g. RealInput; see pymoca_adapter).
+    decl_in, decl_out = adapter.top_level_causality(lib.tree, class_name)
+    pool = {v.symbol.name(): v for v in list(model.inputs) + list(model.alg_states)}
+    missing_in = [n for n in decl_in if n not in pool]
+    if missing_in:
+        raise BuildError(f"{where}: declared inputs lost in flattening: {missing_in}")
+    top_inputs = [pool[n] for n in decl_in]
+    in_set = set(decl_in)
+    algs = [v for v in list(model.alg_states) + list(model.inputs)
+            if v.symbol.name() not in in_set]
+    out_names = list(decl_out)
+
+    # ---- parameters: free (literal) vs dependent (expression) -------------------------
+    free_syms, free_vars, dep = [], [], []  # dep: (mx symbol, value expr, var)
+    for v in model.parameters:
+        n = v.symbol.numel()
+        arr = _numeric_array(v.value, n)
+        if arr is None and isinstance(v.value, ca.MX):
+            dep.append(v)
+        elif arr is None:
+            # no binding at all: free, start from 'start' if numeric
+            arr = _numeric_array(getattr(v, "start", None), n)
+            free_vars.append((v, arr))
+        else:
+            free_vars.append((v, arr))
+    consts_mx = [c.symbol for c in model.constants]
+    consts_vals = [ca.MX(c.value) if not isinstance(c.value, ca.MX) else c.value
+                  for c in model.constants]
+
+    # ---- scalar SX symbols -------------------------------------------------------------
+    def sx_for(sym: ca.MX) -> ca.SX:
+        return ca.vertcat(*[ca.SX.sym(nm) for nm in _scalar_names(sym)])
+
+    x_mx = [v.symbol for v in states]
+    xd_mx = [v.symbol for v in der_states]
+    z_mx = [v.symbol for v in algs]
+    u_mx = [v.symbol for v in top_inputs]
+    p_mx = [v.symbol for v, _ in free_vars]
+    d_mx = [v.symbol for v in dep]
+    t_mx = model.time
+
+    x_sx = [sx_for(s) for s in x_mx]
+    xd_sx = [sx_for(s) for s in xd_mx]
+    z_sx = [sx_for(s) for s in z_mx]
+    u_sx = [sx_for(s) for s in u_mx]
+    p_sx = [sx_for(s) for s in p_mx]
+    t_sx = ca.SX.sym("time")
+
+    # Dependent parameters and constants: substitute until only free parameters remain.
+    sub_from = d_mx + consts_mx
+    sub_to = [ca.MX(v.value) for v in dep] + consts_vals
+    sub_cat = ca.vertcat(*[ca.vec(a) for a in sub_from]) if sub_from else None
+
+    def resolve_params(exprs: list) -> list:
+        exprs = [ca.MX(e) for e in exprs]
+        if not sub_from:
+            return exprs
+        for _ in range(len(sub_from) + 2):
+            if not any(ca.depends_on(ca.vec(e), sub_cat) for e in exprs if e.numel()):
+                return exprs
+            exprs = ca.substitute(exprs, sub_from, sub_to)
+        raise BuildError(f"{where}: cyclic parameter bindings")
+
+    dep_vals = resolve_params([v.value for v in dep])
+
+    # ---- residual in SX ----------------------------------------------------------------
+    eqs = [ca.vec(ca.MX(e)) for e in model.equations]
+    res_mx = ca.vertcat(*eqs) if eqs else ca.MX(0, 1)
+    res_mx = resolve_params([res_mx])[0]
+    mx_in = [t_mx] + x_mx + xd_mx + z_mx + u_mx + p_mx
+    sx_in = [t_sx] + x_sx + xd_sx + z_sx + u_sx + p_sx
+    try:
+        f_res = ca.Function("res", mx_in, [res_mx], {"allow_free": True})
+        if f_res.has_free():
+            raise BuildError(f"{where}: equations use unknown symbols {f_res.get_free()}")
+        res = f_res.expand()(*sx_in)
+    except RuntimeError as exc:
+        raise BuildError(f"{where}: cannot turn the flattened equations into CasADi SX: {exc}")
+    dep_fun = ca.Function("dep", [t_mx] + p_mx, dep_vals) if dep_vals else None
+    dep_sx = [ca.vec(e) for e in dep_fun.expand()(t_sx, *p_sx)] if dep_fun else []
+    if not isinstance(dep_sx, list):
+        dep_sx = [dep_sx]
+
+    X = ca.vertcat(*x_sx) if x_sx else ca.SX(0, 1)
+    XD = ca.vertcat(*xd_sx) if xd_sx else ca.SX(0, 1)
+    Z = ca.vertcat(*z_sx) if z_sx else ca.SX(0, 1)
+    U = ca.vertcat(*u_sx) if u_sx else ca.SX(0, 1)
+    P = ca.vertcat(*p_sx) if p_sx else ca.SX(0, 1)
+    W = ca.vertcat(XD, Z)
+    nw = W.numel()
+    if res.numel() > nw:
+        # Equations without any unknown constrain states: der() was applied to a variable that
+        # an algebraic equation fixes (index > 1), which needs index reduction.
+        Jw = ca.jacobian(res, W).sparsity()
+        x_names_ = [nm for s in x_mx for nm in _scalar_names(s)]
+        culprits = []
+        rows_with_unknowns = set(Jw.row())
+        for r in range(res.numel()):
+            if r not in rows_with_unknowns:
+                for i, nm in enumerate(x_names_):
+                    if ca.depends_on(res[r], X[i]) and nm not in culprits:
+                        culprits.append(nm)
+        if culprits:
+            raise BuildError(
+                f"{'; '.join(_locate_der(nm, source_files) for nm in culprits)}: der() of a "
+                f"variable fixed by an algebraic equation (one of {culprits}) needs index "
+                f"reduction, which the pymoca build does not do; write an explicit velocity "
+                f"state (der(s) = v)")
+    if res.numel() != nw:
+        raise BuildError(f"{where}: model is not balanced: {res.numel()} scalar equations for "
+                         f"{nw} unknowns ({XD.numel()} derivatives, {Z.numel()} algebraics)")
+    if ca.depends_on(res, t_sx):
+        logger.debug("%s: equations depend on time", class_name)
+
+    sol = _solve_explicit(res, W, where, source_files,
+                          [nm for s in xd_mx for nm in _scalar_names(s)],
+                          [nm for s in z_mx for nm in _scalar_names(s)])
+    # sol expresses W in terms of (t, X, U, P)
+    xdot = sol[:XD.numel()]
+    zsol = sol[XD.numel():]
+
+    # ---- outputs / locals --------------------------------------------------------------
+    x_names = [nm for s in x_mx for nm in _scalar_names(s)]
+    z_names = [nm for s in z_mx for nm in _scalar_names(s)]
+    value_of = {}
+    for i, nm in enumerate(x_names):
+        value_of[nm] = X[i]
+    for i, nm in enumerate(z_names):
+        value_of[nm] = zsol[i]
+    missing = [n for n in out_names if n not in value_of]
+    if missing:
+        raise BuildError(f"{where}: declared outputs lost in flattening: {missing}")
+    var_by_name = {}
+    for v in list(states) + list(algs) + list(top_inputs) + [fv for fv, _ in free_vars] + dep:
+        for nm in _scalar_names(v.symbol):
+            var_by_name[nm] = v
+    descr = _descriptions(lib, class_name)
+
+    def mkvar(nm, start=None):
+        v = var_by_name.get(nm)
+        unit = ""
+        if v is not None:
+            unit = _meta(v, "unit", "")
+        return Variable(name=nm, description=descr.get(nm, ""), unit=unit, start=start)
+
+    outputs = [mkvar(n) for n in out_names]
+    out_exprs = [value_of[n] for n in out_names]
+    local_names = [n for n in z_names if n not in set(out_names)]
+    # sub-component inputs are locals too; dependent parameters are reported as locals
+    loc_exprs = [value_of[n] for n in local_names]
+    locals_ = [mkvar(n) for n in local_names]
+    for v, e in zip(dep, dep_sx):
+        if v.symbol.name().rsplit(".", 1)[-1].startswith(adapter.ALIAS_PREFIX):
+            continue  # hidden alias of the modifier-scope workaround
+        for i, nm in enumerate(_scalar_names(v.symbol)):
+            locals_.append(mkvar(nm))
+            loc_exprs.append(e[i])
+
+    # ---- initial states ----------------------------------------------------------------
+    x0 = []
+    for v in states:
+        start = v.start
+        n = v.symbol.numel()
+        if isinstance(start, ca.MX):
+            e = resolve_params([start])[0]
+            fe = ca.Function("x0", [t_mx] + p_mx, [ca.vec(e)], {"allow_free": True})
+            if fe.has_free():
+                raise BuildError(f"{where}: start value of {v.symbol.name()} uses non-parameters "
+                                 f"{fe.get_free()}")
+            ex = fe.expand()(0, *p_sx)
+            x0.extend([ex[i] for i in range(n)] if ex.numel() == n else [ex[0]] * n)
+        else:
+            arr = _numeric_array(getattr(start, "value", start), n)
+            if arr is None:
+                arr = np.zeros(n)
+            x0.extend([ca.SX(float(a)) for a in arr])
+        if not getattr(v, "fixed", True):
+            logger.debug("%s: state %s has fixed=false; start used as initial value",
+                         class_name, v.symbol.name())
+
+    # time never appears in the shipped models; keep it out of the IR's signature
+    subs_t = lambda e: ca.substitute(e, t_sx, ca.SX(0))  # noqa: E731
+    if ca.depends_on(ca.vertcat(xdot, *out_exprs, *loc_exprs) if (out_exprs or loc_exprs)
+                     else xdot, t_sx):
+        raise BuildError(f"{where}: explicit dependence on time is not supported")
+    f_ode = ca.Function("f_ode", [X, U, P], [subs_t(xdot)], ["x", "u", "p"], ["xdot"])
+    y = ca.vertcat(*out_exprs, *loc_exprs) if (out_exprs or loc_exprs) else ca.SX(0, 1)
+    f_out = ca.Function("f_out", [X, U, P], [subs_t(y)], ["x", "u", "p"], ["y"])
+    x0v = ca.vertcat(*x0) if x0 else ca.SX(0, 1)
+    f_init = ca.Function("f_init", [P], [subs_t(x0v)], ["p"], ["x0"])
+
+    st_vars = [mkvar(nm) for nm in x_names]
+    x0_num = np.array(f_init(np.concatenate([a if a is not None else np.zeros(fv.symbol.numel())
+                                             for fv, a in free_vars]) if free_vars else []),
+                      dtype=float).ravel() if x_names else []
+    for var, val in zip(st_vars, x0_num):
+        var.start = float(val)
+    in_vars = []
+    for v in top_inputs:
+        s = _numeric_array(getattr(v.start, "value", v.start), v.symbol.numel())
+        for i, nm in enumerate(_scalar_names(v.symbol)):
+            in_vars.append(mkvar(nm, float(s[i]) if s is not None else 0.0))
+    par_vars = []
+    for v, arr in free_vars:
+        for i, nm in enumerate(_scalar_names(v.symbol)):
+            par_vars.append(mkvar(nm, float(arr[i]) if arr is not None else None))
+    no_default = [p.name for p in par_vars if p.start is None]
+    if no_default:
+        raise BuildError(f"{where}: parameters without a value: {no_default}")
+    # Outputs equal to inputs at t=0 etc. are fine; check numerics once
+    p0 = np.array([p.start for p in par_vars], dtype=float)
+    u0 = np.array([u.start for u in in_vars], dtype=float)
+    xdot0 = np.array(f_ode(np.array(x0_num), u0, p0), dtype=float)
+    if not np.all(np.isfinite(xdot0)):
+        raise BuildError(f"{where}: right-hand side not finite at the start point")
+
+    cls_span = lib.classes.get(class_name)
+    return ModelIR(
+        name=class_name,
+        identifier=_identifier(class_name),
+        description=descr.get("", ""),
+        states=st_vars,
+        inputs=in_vars,
+        outputs=outputs,
+        parameters=par_vars,
+        f_ode=f_ode,
+        f_out=f_out,
+        f_init=f_init,
+        locals=locals_,
+        source_files=source_files if cls_span else [],
+    )
+
+
+def _solve_explicit(res: ca.SX, W: ca.SX, where: str, files: list[str],
+                    der_names: list[str], z_names: list[str]) -> ca.SX:
+    """Solve ``res(W, ...) = 0`` for W block by block; every block must be affine in W."""
+    nw = W.numel()
+    names = der_names + z_names
+    if nw == 0:
+        return ca.SX(0, 1)
+    J = ca.jacobian(res, W)
+    sp = J.sparsity()
+    if ca.sprank(sp) < nw:
+        # Find unknowns that cannot be matched: typically der() of an algebraic variable.
+        unmatched = _unmatched_columns(sp)
+        ders = [names[c] for c in unmatched if c < len(der_names)]
+        if ders:
+            locs = [_locate_der(d[4:-1], files) for d in ders]
+            raise BuildError("; ".join(
+                f"{loc}: der() of a variable fixed by an algebraic equation ({d}) needs index "
+                f"reduction, which the pymoca build does not do; write an explicit velocity "
+                f"state (der(s) = v)" for loc, d in zip(locs, ders)))
+        raise BuildError(f"{where}: structurally singular equation system; cannot determine "
+                         f"{[names[c] for c in unmatched]}")
+    nb, rowperm, colperm, rowblock, colblock, _, _ = sp.btf()
+    blocks = [(list(rowperm[rowblock[b]:rowblock[b + 1]]), list(colperm[colblock[b]:colblock[b + 1]]))
+              for b in range(nb)]
+    # Order blocks so each depends only on unknowns solved before it.
+    order = []
+    solved_cols: set[int] = set()
+    pending = list(range(nb))
+    dep_cols = []
+    for rows, cols in blocks:
+        dc = set()
+        for r in rows:
+            dc |= set(J[r, :].sparsity().get_col())
+        dep_cols.append(dc - set(cols))
+    while pending:
+        progress = False
+        for b in list(pending):
+            if dep_cols[b] <= solved_cols:
+                order.append(b)
+                solved_cols |= set(blocks[b][1])
+                pending.remove(b)
+                progress = True
+        if not progress:
+            raise BuildError(f"{where}: cannot order the equation blocks (internal error)")
+    sol = [None] * nw
+    done_syms, done_vals = [], []
+    for b in order:
+        rows, cols = blocks[b]
+        Rb = ca.vertcat(*[res[r] for r in rows])
+        Wb = ca.vertcat(*[W[c] for c in cols])
+        if done_syms:
+            Rb = ca.substitute(Rb, ca.vertcat(*done_syms), ca.vertcat(*done_vals))
+        A = ca.jacobian(Rb, Wb)
+        if ca.depends_on(A, Wb):
+            raise BuildError(f"{where}: the equations for {[names[c] for c in cols]} are not "
+                             f"affine in them (nonlinear algebraic loop); the pymoca build "
+                             f"needs an explicit ODE: make the loop explicit or add a state")
+        b0 = ca.substitute(Rb, Wb, ca.SX.zeros(Wb.shape))
+        if len(cols) == 1:
+            xb = -b0 / A
+        else:
+            xb = -ca.solve(A, b0)
+        for k, c in enumerate(cols):
+            sol[c] = xb[k]
+            done_syms.append(W[c])
+            done_vals.append(xb[k])
+    return ca.vertcat(*sol)
+
+
+def _unmatched_columns(sp: ca.Sparsity) -> list[int]:
+    """Columns left unmatched by a maximum bipartite matching of the sparsity pattern."""
+    rows_of = [list(sp.get_row()[sp.colind()[c]:sp.colind()[c + 1]]) for c in range(sp.size2())]
+    match_row: dict[int, int] = {}
+
+    def augment(c, seen):
+        for r in rows_of[c]:
+            if r in seen:
+                continue
+            seen.add(r)
+            if r not in match_row or augment(match_row[r], seen):
+                match_row[r] = c
+                return True
+        return False
+
+    unmatched = []
+    for c in range(sp.size2()):
+        if not augment(c, set()):
+            unmatched.append(c)
+    return unmatched
+
+
+_DECL = re.compile(r"(?P<name>[A-Za-z_]\w*)\s*(?:\[[^\]]*\])?\s*(?:\([^;\"]*?\))?\s*"
+                   r"(?:=\s*[^;\"]*?)?\s*\"(?P<descr>[^\"]*)\"\s*;")
+
+
+def _descriptions(lib: _Library, class_name: str) -> dict[str, str]:
+    """Description strings of the top-level declarations of ``class_name`` and its parents
+    (lexical, best effort); key "" is the class's own description."""
+    out: dict[str, str] = {}
+    span = lib.classes.get(class_name)
+    if span is None:
+        return out
+    try:
+        text = Path(span.file).read_text(encoding="utf-8")
+    except OSError:
+        return out
+    body = text[span.start:span.end]
+    m = re.match(r"[^\"]*?\b" + re.escape(class_name.rsplit(".", 1)[-1]) + r"\s*\"([^\"]*)\"", body)
+    if m:
+        out[""] = m.group(1)
+    for md in _DECL.finditer(body):
+        out.setdefault(md.group("name"), md.group("descr"))
+    return out

@@ -1,0 +1,440 @@
+"""The one place where the build works around pymoca 0.12 limitations.
+
+Every workaround here keeps the Modelica sources standard (OpenModelica, Dymola and rumoca
+read them as written); none changes what a model means.
+
+1. ``noEvent(expr)``: pymoca does not know the builtin and fails with "Unknown function
+   noEvent". The FMUs have no event handling anyway, so ``noEvent(e)`` means ``e`` here:
+   :func:`strip_noevent` rewrites ``noEvent(`` to ``(`` in the source text (outside comments
+   and strings) before parsing.
+2. ``connector RealInput = input Real``: pymoca's parser drops the ``input``/``output`` base
+   prefix of a short class definition, and it does not flatten a short *connector* of
+   ``Real`` at all (components of that type vanish). :func:`fix_short_causal_connectors`
+   turns such classes into ``type``\\ s and puts the lost prefix on every component declared
+   with them (matched by the class's last name component).
+   Independently of that, pymoca 0.12's flattening strips ``input``/``output`` from any
+   component declared with a type class (``input SI.Force f`` loses its causality), so the
+   front end takes the top-level causality from the parsed class with
+   :func:`top_level_causality` instead of from pymoca's input/output lists.
+3. Modifier scope: pymoca resolves the names in a component modifier in the *component's*
+   scope when the component has a member of the same name, so ``finger(s_start=s_start)``
+   binds ``finger.s_start`` to itself (MLS: the enclosing scope). :func:`fix_modifier_scope`
+   rewrites each such reference to a hidden alias parameter ``_pnm_outer_<name> = <name>``
+   declared in the enclosing class (the front end substitutes and hides these aliases).
+4. Package constants (``P.pi``) are not visible to pymoca's generator; the Modelica declares
+   the few constants it needs locally (``constant Real pi``), which is standard Modelica.
+5. Not used here, so not worked around: functions declared in a package (dotted names CasADi's
+   ``Function`` refuses), ``codegen=True`` (needs the removed ``distutils``), pymoca's
+   ``simplify`` with alias detection (can drop an output aliasing a state). The front end
+   never calls ``simplify``: it solves the raw flattened DAE itself (``frontend.py``).
+6. Unsupported constructs (``when``, ``pre``, ``reinit``, ...): pymoca either rejects or
+   silently ignores them, and its tree carries no line numbers. :func:`scan_source` finds
+   them lexically (outside comments and strings) with their line and enclosing class, so the
+   front end can fail with ``file:line`` in the message.
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+# Constructs pymoca 0.12 cannot build (or would silently drop), with the advice to give.
+UNSUPPORTED = {
+    "when": "'when' equations are not supported by the pymoca build; "
+            "write the switching as noEvent(if ...)",
+    "elsewhen": "'elsewhen' is not supported by the pymoca build; "
+                "write the switching as noEvent(if ...)",
+    "pre": "'pre' is not supported by the pymoca build (no discrete states); "
+           "keep discrete logic in the orchestrator or use a continuous state",
+    "reinit": "'reinit' is not supported by the pymoca build (no events); "
+              "model impacts with stiff springs instead",
+    "edge": "'edge' is not supported by the pymoca build (no events)",
+    "change": "'change' is not supported by the pymoca build (no events)",
+    "sample": "'sample' is not supported by the pymoca build (no events)",
+    "initial": "'initial()' / initial equations are not supported by the pymoca build; "
+               "give states start values with fixed=true",
+    "terminal": "'terminal()' is not supported by the pymoca build",
+    "algorithm": "'algorithm' sections outside functions are not supported by the pymoca build; "
+                 "write equations",
+}
+# Keywords that are unsupported by themselves, and those only when called like a function.
+_KEYWORDS = {"when", "elsewhen", "algorithm"}
+_CALLS = {"pre", "reinit", "edge", "change", "sample", "initial", "terminal"}
+
+_CLASS_KINDS = r"(model|block|class|connector|package|function|record|type|operator)"
+_TOKEN = re.compile(r"[A-Za-z_][A-Za-z_0-9]*(?:\s*\.\s*[A-Za-z_][A-Za-z_0-9]*)*")
+
+
+def mask_comments_and_strings(text: str) -> str:
+    """Return ``text`` with comments and string literals replaced by spaces (newlines kept)."""
+    out = []
+    i, n = 0, len(text)
+    while i < n:
+        c = text[i]
+        if text.startswith("//", i):
+            j = text.find("\n", i)
+            j = n if j < 0 else j
+            out.append(" " * (j - i))
+            i = j
+        elif text.startswith("/*", i):
+            j = text.find("*/", i + 2)
+            j = n if j < 0 else j + 2
+            out.append(re.sub(r"[^\n]", " ", text[i:j]))
+            i = j
+        elif c == '"':
+            j = i + 1
+            while j < n and text[j] != '"':
+                j += 2 if text[j] == "\\" else 1
+            j = min(j + 1, n)
+            out.append('"' + re.sub(r"[^\n]", " ", text[i + 1:j - 1]) + '"')
+            i = j
+        else:
+            out.append(c)
+            i += 1
+    return "".join(out)
+
+
+def strip_noevent(text: str) -> str:
+    """Rewrite ``noEvent(`` to ``(`` outside comments and strings (workaround 1)."""
+    masked = mask_comments_and_strings(text)
+    parts, last = [], 0
+    for m in re.finditer(r"\bnoEvent\s*\(", masked):
+        parts.append(text[last:m.start()])
+        parts.append("(")
+        last = m.end()
+    parts.append(text[last:])
+    return "".join(parts)
+
+
+@dataclass
+class ClassSpan:
+    """A class found lexically in a source file."""
+
+    name: str  # fully qualified
+    file: str
+    start: int  # offset of the class header
+    end: int  # offset after 'end Name;' (or the ';' of a short definition)
+    kind: str = "class"  # model, block, function, package, ...
+    imports: dict[str, str] = field(default_factory=dict)  # alias -> qualified name
+    body_tokens: set[str] = field(default_factory=set)
+
+
+@dataclass
+class Hit:
+    """An unsupported construct found in a source file."""
+
+    construct: str
+    file: str
+    line: int
+    class_name: str  # innermost enclosing class, fully qualified ("" if none)
+
+    def message(self) -> str:
+        return f"{self.file}:{self.line}: {UNSUPPORTED[self.construct]}"
+
+
+@dataclass
+class SourceScan:
+    classes: dict[str, ClassSpan]
+    hits: list[Hit]
+    short_causal: dict[str, str]  # short connector class name (last component) -> prefix
+
+
+def scan_source(text: str, file: str) -> SourceScan:
+    """Lexically index classes, unsupported constructs and short causal connectors."""
+    masked = mask_comments_and_strings(text)
+    line_starts = [0] + [m.end() for m in re.finditer(r"\n", masked)]
+
+    def line_of(pos: int) -> int:
+        lo, hi = 0, len(line_starts) - 1
+        while lo < hi:
+            mid = (lo + hi + 1) // 2
+            if line_starts[mid] <= pos:
+                lo = mid
+            else:
+                hi = mid - 1
+        return lo + 1
+
+    within = ""
+    m = re.match(r"\s*within\s*([A-Za-z_][\w.]*)?\s*;", masked)
+    if m and m.group(1):
+        within = m.group(1)
+    header = re.compile(
+        r"\b(?:(?:partial|encapsulated|final|replaceable|expandable|pure|impure|operator)\s+)*"
+        + _CLASS_KINDS + r"\s+(?P<name>[A-Za-z_]\w*)\s*(?P<short>=)?")
+    end_re = re.compile(r"\bend\s+([A-Za-z_]\w*)\s*;")
+    events = []
+    for mh in header.finditer(masked):
+        events.append((mh.start(), "open", mh))
+    for me in end_re.finditer(masked):
+        events.append((me.start(), "close", me))
+    events.sort(key=lambda e: e[0])
+    stack: list[ClassSpan] = []
+    classes: dict[str, ClassSpan] = {}
+    spans: list[ClassSpan] = []
+    short_causal: dict[str, str] = {}
+    for pos, kind, mm in events:
+        if kind == "open":
+            name = mm.group("name")
+            parent = stack[-1].name if stack else within
+            qual = f"{parent}.{name}" if parent else name
+            if mm.group("short"):  # short class definition: ends at the next ';'
+                semi = masked.find(";", mm.end())
+                span = ClassSpan(qual, file, pos, semi + 1 if semi >= 0 else len(masked), mm.group(1))
+                classes[qual] = span
+                spans.append(span)
+                rhs = masked[mm.end():span.end]
+                mc = re.match(r"\s*(input|output)\s+Real\b", rhs)
+                if mc and mm.group(1) == "connector":
+                    short_causal[name] = mc.group(1)
+                span.body_tokens = {t.replace(" ", "") for t in _TOKEN.findall(rhs)}
+                continue
+            span = ClassSpan(qual, file, pos, len(masked), mm.group(1))
+            stack.append(span)
+            classes[qual] = span
+            spans.append(span)
+        else:
+            if stack and stack[-1].name.rsplit(".", 1)[-1] == mm.group(1):
+                span = stack.pop()
+                span.end = mm.end()
+    # Imports and referenced names of each class (its own text, nested classes excluded).
+    for span in spans:
+        own = list(masked[span.start:span.end])
+        for other in spans:
+            if other is not span and span.start < other.start and other.end <= span.end:
+                for k in range(other.start, other.end):
+                    own[k - span.start] = " "
+        own_text = "".join(own)
+        for mi in re.finditer(r"\bimport\s+([A-Za-z_]\w*)\s*=\s*([A-Za-z_][\w.]*)\s*;", own_text):
+            span.imports[mi.group(1)] = mi.group(2)
+        for mi in re.finditer(r"\bimport\s+([A-Za-z_][\w.]*?)(\.\*)?\s*;", own_text):
+            if mi.group(2) is None:
+                span.imports[mi.group(1).rsplit(".", 1)[-1]] = mi.group(1)
+        span.body_tokens |= {t.replace(" ", "") for t in _TOKEN.findall(own_text)}
+    # Unsupported constructs, attributed to the innermost enclosing class.
+    hits: list[Hit] = []
+    pattern = re.compile(r"\b(" + "|".join(sorted(_KEYWORDS | _CALLS)) + r")\b(\s*\()?")
+    for mk in pattern.finditer(masked):
+        word = mk.group(1)
+        initial_section = word == "initial" and re.match(r"\s*(equation|algorithm)\b",
+                                                         masked[mk.end(1):])
+        if word in _CALLS and not mk.group(2) and not initial_section:
+            continue
+        if word == "algorithm" and re.search(r"\binitial\s*$", masked[max(0, mk.start() - 12):mk.start()]):
+            continue  # reported as 'initial'
+        # 'end when;' closes a when that was already reported
+        if re.search(r"\bend\s*$", masked[max(0, mk.start() - 10):mk.start()]):
+            continue
+        enclosing = [s for s in spans if s.start <= mk.start() < s.end]
+        enclosing.sort(key=lambda s: s.end - s.start)
+        if word == "algorithm" and enclosing and enclosing[0].kind == "function":
+            continue  # algorithms inside functions are fine
+        hits.append(Hit(word, file, line_of(mk.start()), enclosing[0].name if enclosing else ""))
+    return SourceScan(classes, hits, short_causal)
+
+
+def resolve(token: str, scope: str, classes: dict[str, ClassSpan]) -> str | None:
+    """Resolve a (possibly dotted) name as Modelica lookup would, lexically, from ``scope``."""
+    head, _, rest = token.partition(".")
+    s = scope
+    while True:
+        span = classes.get(s)
+        if span is not None and head in span.imports:
+            cand = span.imports[head] + ("." + rest if rest else "")
+            return cand if cand in classes else None
+        cand = f"{s}.{token}" if s else token
+        if cand in classes:
+            return cand
+        if not s:
+            return None
+        s = s.rsplit(".", 1)[0] if "." in s else ""
+
+
+def dependency_closure(class_name: str, classes: dict[str, ClassSpan]) -> set[str]:
+    """Classes ``class_name`` uses (extends, component types, ...), found lexically."""
+    seen: set[str] = set()
+    todo = [class_name]
+    while todo:
+        c = todo.pop()
+        if c in seen or c not in classes:
+            continue
+        seen.add(c)
+        scope = c
+        for tok in classes[c].body_tokens:
+            r = resolve(tok, scope, classes)
+            if r is not None and r not in seen:
+                todo.append(r)
+    return seen
+
+
+def fix_short_causal_connectors(tree, short_causal: dict[str, str]) -> None:
+    """Workaround 2: make ``connector X = input Real`` usable by pymoca (mutates ``tree``)."""
+    if not short_causal:
+        return
+
+    def walk(cls):
+        for name, sub in cls.classes.items():
+            if name in short_causal and getattr(sub, "is_short_class_definition", False):
+                sub.type = "type"
+            walk(sub)
+        for sym in cls.symbols.values():
+            t = getattr(sym, "type", None)
+            tname = getattr(t, "name", None)
+            if tname is None:
+                continue
+            last = _last_name(t)
+            prefix = short_causal.get(last)
+            if prefix and prefix not in sym.prefixes:
+                sym.prefixes.append(prefix)
+
+    walk(tree)
+
+
+def _last_name(cref) -> str:
+    while getattr(cref, "child", None):
+        cref = cref.child[0]
+    return cref.name.rsplit(".", 1)[-1]
+
+
+ALIAS_PREFIX = "_pnm_outer_"
+
+
+def fix_modifier_scope(tree) -> None:
+    """Workaround 3: make component modifiers refer to the enclosing class (mutates ``tree``).
+
+    Only references to parameters/constants declared in the enclosing class are rewritten.
+    """
+    import copy
+
+    from pymoca import ast
+
+    def crefs(node, out):
+        if isinstance(node, ast.ComponentRef):
+            out.append(node)
+            for idx in node.indices:
+                for e in idx or []:
+                    if e is not None:
+                        crefs(e, out)
+        elif isinstance(node, ast.Expression):
+            for o in node.operands:
+                crefs(o, out)
+        elif isinstance(node, ast.IfExpression):
+            for o in list(node.conditions) + list(node.expressions):
+                crefs(o, out)
+        elif isinstance(node, ast.Array):
+            for o in node.values:
+                crefs(o, out)
+
+    def mod_values(cmod, out):
+        for arg in getattr(cmod, "arguments", []):
+            em = arg.value
+            if not isinstance(em, ast.ElementModification):
+                continue
+            for m in em.modifications:
+                if isinstance(m, ast.ClassModification):
+                    mod_values(m, out)
+                else:
+                    crefs(m, out)
+
+    simple = {"Real", "Integer", "Boolean", "String"}
+
+    def collect_types(cls):
+        for name, sub in cls.classes.items():
+            if sub.type == "type" or getattr(sub, "is_short_class_definition", False):
+                simple.add(name)
+            collect_types(sub)
+
+    collect_types(tree)
+
+    def walk(cls):
+        for sub in cls.classes.values():
+            walk(sub)
+        own = cls.symbols
+        new = {}
+        for sym in list(own.values()):
+            cmod = getattr(sym, "class_modification", None)
+            if cmod is None or _last_name(sym.type) in simple:
+                continue  # attribute modifiers of simple types are resolved correctly
+            refs = []
+            mod_values(cmod, refs)
+            for ref in refs:
+                target = own.get(ref.name)
+                if target is None or ref.name.startswith(ALIAS_PREFIX):
+                    continue
+                if not ({"parameter", "constant"} & set(target.prefixes)):
+                    continue
+                alias = ALIAS_PREFIX + ref.name
+                if alias not in own and alias not in new:
+                    a = copy.copy(target)
+                    a.name = alias
+                    a.prefixes = ["parameter"]
+                    a.comment = "alias of " + ref.name + " (pymoca modifier-scope workaround)"
+                    a.class_modification = copy.deepcopy(target.class_modification) \
+                        if target.class_modification is not None else None
+                    # bind the alias to the original: replace (or add) the 'value' modification
+                    binding = [ast.ComponentRef(name=ref.name)]
+                    if a.class_modification is None:
+                        a.class_modification = ast.ClassModification()
+                    vals = [g for g in a.class_modification.arguments
+                            if isinstance(g.value, ast.ElementModification)
+                            and g.value.component.name == "value"]
+                    if vals:
+                        for g in vals:
+                            g.value.modifications = binding
+                    else:
+                        arg = ast.ClassModificationArgument()
+                        arg.value = ast.ElementModification(
+                            component=ast.ComponentRef(name="value"), modifications=binding)
+                        arg.scope = cls
+                        a.class_modification.arguments.append(arg)
+                    a.value = ast.ComponentRef(name=ref.name)
+                    a.order = target.order
+                    new[alias] = a
+                ref.name = alias
+        own.update(new)
+
+    walk(tree)
+
+
+def _find_class(tree, dotted: str):
+    cls = tree
+    for part in dotted.split("."):
+        cls = cls.classes.get(part)
+        if cls is None:
+            return None
+    return cls
+
+
+def top_level_causality(tree, class_name: str) -> tuple[list[str], list[str]]:
+    """Names of the inputs and outputs declared in ``class_name`` (and the classes it
+    extends, looked up by name), in declaration order."""
+    inputs: list[str] = []
+    outputs: list[str] = []
+    seen = set()
+
+    def visit(cls, scope: str):
+        if id(cls) in seen:
+            return
+        seen.add(id(cls))
+        for ext in getattr(cls, "extends", []):
+            comp = getattr(ext, "component", None)
+            if comp is None:
+                continue
+            ename = str(comp) if not hasattr(comp, "to_tuple") else ".".join(comp.to_tuple())
+            s = scope
+            while True:
+                base = _find_class(tree, f"{s}.{ename}" if s else ename)
+                if base is not None:
+                    visit(base, (f"{s}.{ename}" if s else ename).rsplit(".", 1)[0])
+                    break
+                if not s:
+                    break
+                s = s.rsplit(".", 1)[0] if "." in s else ""
+        for sym in sorted(cls.symbols.values(), key=lambda x: x.order):
+            if "input" in sym.prefixes and sym.name not in inputs:
+                inputs.append(sym.name)
+            elif "output" in sym.prefixes and sym.name not in outputs:
+                outputs.append(sym.name)
+
+    cls = _find_class(tree, class_name)
+    if cls is not None:
+        visit(cls, class_name.rsplit(".", 1)[0] if "." in class_name else "")
+    return inputs, outputs

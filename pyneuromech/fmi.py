@@ -1,0 +1,380 @@
+"""A thin, typed layer over fmpy's FMI 2.0 co-simulation calls.
+
+`Slave` opens one FMU instance (any FMI 2.0 CS FMU, ours or a third party's), maps
+variable names to value references, and offers `Port`s: preallocated ctypes arrays for the
+set/get batches of a co-simulation loop (about 4 us per call instead of 7 us through fmpy's
+list-based helpers). Every failure is raised as `FMUError` with a one-line message naming
+the FMU and what to do; the FMU's own log lines are kept in `Slave.log`.
+"""
+from __future__ import annotations
+
+import atexit
+import ctypes
+import math
+import os
+import shutil
+import tempfile
+import xml.etree.ElementTree as ET
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy import platform as fmpy_platform
+from fmpy.fmi1 import FMICallException
+from fmpy.model_description import ValidationError
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2Real,
+    fmi2ValueReference,
+)
+from fmpy import calloc, free
+
+__all__ = ["FMUError", "Slave", "Port", "describe"]
+
+
+class FMUError(RuntimeError):
+    """An FMU could not be opened, does not conform, or failed during a simulation.
+
+    `problems` holds the individual problems when there are several (e.g. every schema
+    violation of a modelDescription.xml); `str()` is always one line.
+    """
+
+    def __init__(self, message: str, problems: list[str] | None = None):
+        super().__init__(_one_line(message))
+        self.problems = list(problems or [])
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+_EXTRACTED: dict[tuple[str, float], str] = {}
+_TMP_ROOT: list[str] = []
+
+
+def _cleanup() -> None:
+    for d in _TMP_ROOT:
+        shutil.rmtree(d, ignore_errors=True)
+
+
+atexit.register(_cleanup)
+
+
+def _unzipped(path: Path) -> str:
+    """Extract an FMU once per process (keyed by path and mtime)."""
+    key = (str(path.resolve()), path.stat().st_mtime)
+    if key not in _EXTRACTED:
+        if not _TMP_ROOT:
+            _TMP_ROOT.append(tempfile.mkdtemp(prefix="pyneuromech-fmus-"))
+        target = tempfile.mkdtemp(dir=_TMP_ROOT[0])
+        try:
+            _EXTRACTED[key] = extract(str(path), unzipdir=target)
+        except Exception as exc:
+            raise FMUError(f"{path}: cannot extract the FMU ({_one_line(exc)}); re-export it") from None
+    return _EXTRACTED[key]
+
+
+def _raw_root(path: Path) -> ET.Element:
+    """The root element of modelDescription.xml, after the checks no schema can make."""
+    if path.is_dir():
+        raise FMUError(f"{path}: a directory, not an .fmu file; pass the zipped .fmu")
+    if not path.is_file():
+        raise FMUError(f"{path}: no such FMU file; run 'pyneuromech build-fmus' or check the path")
+    if not zipfile.is_zipfile(path):
+        raise FMUError(f"{path}: not an FMU (not a zip archive); pass a .fmu exported as FMI 2.0 co-simulation")
+    try:
+        with zipfile.ZipFile(path) as zf:
+            if "modelDescription.xml" not in zf.namelist():
+                raise FMUError(f"{path}: not an FMU (the archive has no modelDescription.xml at its top level); "
+                               f"re-export it as FMI 2.0 co-simulation")
+            data = zf.read("modelDescription.xml")
+    except (zipfile.BadZipFile, OSError, RuntimeError) as exc:
+        if isinstance(exc, FMUError):
+            raise
+        raise FMUError(f"{path}: the FMU archive is damaged ({_one_line(exc)}); re-export it") from None
+    try:
+        root = ET.fromstring(data)
+    except ET.ParseError as exc:
+        raise FMUError(f"{path}: modelDescription.xml is not well-formed XML ({exc}); re-export the FMU") from None
+    if root.tag != "fmiModelDescription":
+        raise FMUError(f"{path}: modelDescription.xml has the root element <{root.tag}>, not "
+                       f"<fmiModelDescription>; re-export the FMU")
+    version = root.get("fmiVersion")
+    if version != "2.0":
+        raise FMUError(f"{path}: FMI version {version or '(none)'}, pyneuromech needs FMI 2.0; "
+                       f"re-export it as FMI 2.0 co-simulation")
+    return root
+
+
+def describe(path: str | os.PathLike, *, need_cosimulation: bool = True):
+    """Read and check an FMU's modelDescription; raise `FMUError` if it is unusable.
+
+    With ``need_cosimulation=False`` a model-exchange-only FMU is read too (for checkers that
+    report every problem at once).
+    """
+    path = Path(path)
+    root = _raw_root(path)
+    if need_cosimulation and root.find("CoSimulation") is None:
+        kinds = " and ".join(k for k in ("ModelExchange",) if root.find(k) is not None) or "no"
+        raise FMUError(f"{path}: no CoSimulation interface ({kinds} interface only); "
+                       f"export it as an FMI 2.0 co-simulation FMU")
+    try:
+        md = read_model_description(str(path))
+    except ValidationError as exc:
+        probs = [_one_line(p) for p in exc.problems] or ["schema validation failed"]
+        more = f" and {len(probs) - 1} more" if len(probs) > 1 else ""
+        raise FMUError(f"{path}: invalid modelDescription.xml ({probs[0]}{more}); re-export the FMU",
+                       problems=probs) from None
+    except Exception as exc:  # fmpy raises plain Exceptions for other problems
+        first = _one_line(exc) or type(exc).__name__
+        raise FMUError(f"{path}: invalid modelDescription.xml ({first}); re-export the FMU",
+                       problems=[first]) from None
+    return md
+
+
+@dataclass
+class Port:
+    """Preallocated value references and values for a batch of `fmi2SetReal`/`fmi2GetReal`.
+
+    `Slave.get` returns a numpy view of the port's buffer: the next `get` on the same port
+    overwrites it, so copy it to keep it.
+    """
+
+    names: tuple[str, ...]
+    _vr: ctypes.Array
+    _val: ctypes.Array
+    _n: int
+    _view: np.ndarray
+
+    @classmethod
+    def make(cls, names: list[str], vrs: list[int]) -> "Port":
+        n = len(names)
+        val = (fmi2Real * n)()
+        view = np.ctypeslib.as_array(val) if n else np.zeros(0)
+        return cls(tuple(names), (fmi2ValueReference * n)(*vrs), val, n, view)
+
+
+_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+
+class Slave:
+    """One instance of an FMI 2.0 co-simulation FMU, reused across runs: call `start()` again.
+
+    Each Slave owns its callbacks (logger, memory functions) and keeps them alive for the
+    life of the instance; fmpy's logger proxy is not used because it keeps one logger per
+    process (every instance would log into the last one created, and into freed memory once
+    that one is gone). Messages are the ones the FMU passes to the logger: FMUs that send
+    printf-style templates with arguments are logged as templates.
+    """
+
+    def __init__(self, path: str | os.PathLike, instance_name: str | None = None, *, logging_on: bool = False):
+        self.path = Path(path)
+        self.md = describe(self.path)
+        self.name = instance_name or self.md.coSimulation.modelIdentifier
+        self.records: list[tuple[int, str, str]] = []  # (status, category, message)
+        self.variables = {v.name: v for v in self.md.modelVariables}
+        self._vr = {v.name: v.valueReference for v in self.md.modelVariables if v.type == "Real"}
+        self._fmu = None
+        self._dirty = False
+        unzipdir = _unzipped(self.path)
+        try:
+            self._fmu = FMU2Slave(
+                guid=self.md.guid,
+                unzipDirectory=unzipdir,
+                modelIdentifier=self.md.coSimulation.modelIdentifier,
+                instanceName=self.name,
+            )
+        except Exception as exc:
+            raise FMUError(f"{self.path}: cannot load its binary for {fmpy_platform} ({_one_line(exc)}); rebuild it "
+                           f"for this platform ('fmpy compile {self.path.name}' if it ships sources)") from None
+        self._callbacks = self._make_callbacks()
+        try:
+            self._call("fmi2Instantiate", lambda: self._fmu.instantiate(callbacks=self._callbacks,
+                                                                         loggingOn=logging_on),
+                       hint="check that the FMU is intact (GUID) and re-export it")
+        except FMUError:
+            self._free_library()
+            raise
+
+    @property
+    def log(self) -> list[str]:
+        """The FMU's log messages, oldest first (the last few hundred)."""
+        return [m for _, _, m in self.records]
+
+    def _make_callbacks(self) -> fmi2CallbackFunctions:
+        records = self.records
+
+        def logger(env, instance, status, category, message):  # noqa: ARG001
+            try:
+                text = message.decode("utf-8", "replace") if message else ""
+                # messages reach the logger as format strings: our runtime escapes '%'
+                records.append((int(status), category.decode("utf-8", "replace") if category else "",
+                                _one_line(text.replace("%%", "%"))))
+                if len(records) > 400:
+                    del records[:200]
+            except Exception:  # never raise into C
+                pass
+
+        # every ctypes object the FMU may call back into is kept on the instance
+        self._logger_fn = fmi2CallbackLoggerTYPE(logger)
+        self._alloc_fn = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._free_fn = fmi2CallbackFreeMemoryTYPE(free)
+        cb = fmi2CallbackFunctions()
+        cb.logger = self._logger_fn
+        cb.allocateMemory = self._alloc_fn
+        cb.freeMemory = self._free_fn
+        return cb
+
+    def _failure(self, what: str, n_before: int, exc: BaseException | None, hint: str) -> FMUError:
+        new = self.records[n_before:] if n_before <= len(self.records) else self.records
+        said = [m for s, _, m in new if s >= 2 and m] or [m for _, _, m in new if m]
+        status = ""
+        if isinstance(exc, FMICallException):
+            status = f" with status {exc.status} ({_STATUS[exc.status] if 0 <= exc.status < 6 else 'illegal'})"
+        elif exc is not None:
+            status = f" ({_one_line(exc)})"
+        told = f": {said[-1].rstrip('.')}" if said else " (the FMU logged no message)"
+        return FMUError(f"{self.name} ({self.path.name}): {what} failed{status}{told}; {hint}")
+
+    def _closed(self, what: str) -> FMUError:
+        return FMUError(f"{self.name} ({self.path.name}): {what} on a closed instance; create a new Slave")
+
+    def _call(self, what: str, fn, hint: str = "check the inputs and parameters, then start() again"):
+        if self._fmu is None or (self._fmu.component is None and what != "fmi2Instantiate"):
+            raise self._closed(what)
+        n = len(self.records)
+        try:
+            return fn()
+        except FMUError:
+            raise
+        except Exception as exc:
+            raise self._failure(what, n, exc, hint) from None
+
+    # -- variables -------------------------------------------------------------------------
+    def has(self, name: str) -> bool:
+        return name in self._vr
+
+    def vr(self, name: str) -> int:
+        try:
+            return self._vr[name]
+        except KeyError:
+            raise FMUError(f"{self.name} ({self.path.name}): has no Real variable '{name}'; "
+                           f"check the name against the FMU's modelDescription.xml "
+                           f"(buttons: the contract in fmus/README.md)") from None
+
+    def start_value(self, name: str) -> float | None:
+        v = self.variables.get(name)
+        return None if v is None or v.start is None else float(v.start)
+
+    def port(self, names: list[str]) -> Port:
+        return Port.make(list(names), [self.vr(n) for n in names])
+
+    def set(self, port: Port, values) -> None:
+        try:
+            port._view[:] = values
+        except (ValueError, TypeError) as exc:
+            raise FMUError(f"{self.name} ({self.path.name}): cannot set {list(port.names)} to {values!r} "
+                           f"({_one_line(exc)}); pass {port._n} numbers") from None
+        if self._fmu is None or self._fmu.component is None:
+            raise self._closed("fmi2SetReal")
+        n = len(self.records)
+        try:
+            self._fmu.fmi2SetReal(self._fmu.component, port._vr, port._n, port._val)
+        except Exception as exc:
+            raise self._failure(f"fmi2SetReal of {', '.join(port.names)}", n, exc,
+                                "set only inputs, or parameters before start()") from None
+
+    def get(self, port: Port) -> np.ndarray:
+        if self._fmu is None or self._fmu.component is None:
+            raise self._closed("fmi2GetReal")
+        n = len(self.records)
+        try:
+            self._fmu.fmi2GetReal(self._fmu.component, port._vr, port._n, port._val)
+        except Exception as exc:
+            raise self._failure(f"fmi2GetReal of {', '.join(port.names)}", n, exc,
+                                "call start() before reading values") from None
+        return port._view
+
+    def set_values(self, values: dict[str, float]) -> None:
+        if values:
+            p = self.port(list(values))
+            self.set(p, list(values.values()))
+
+    # -- life cycle --------------------------------------------------------------------------
+    def start(self, parameters: dict[str, float] | None = None, start_time: float = 0.0) -> None:
+        """(Re)initialise: reset if used before, set parameters, enter and exit initialisation."""
+        if self._fmu is None or self._fmu.component is None:
+            raise self._closed("start()")
+        parameters = dict(parameters or {})
+        for name, value in parameters.items():
+            self.vr(name)
+            try:
+                ok = math.isfinite(float(value))
+            except (TypeError, ValueError):
+                ok = False
+            if not ok:
+                raise FMUError(f"{self.name} ({self.path.name}): parameter '{name}' = {value!r} is not a "
+                               f"finite number; pass a finite float")
+        if self._dirty:
+            self._call("fmi2Reset", self._fmu.reset)
+        self._dirty = True
+        self._call("fmi2SetupExperiment", lambda: self._fmu.setupExperiment(startTime=start_time))
+        if parameters:
+            p = self.port(list(parameters))
+            p._view[:] = [float(v) for v in parameters.values()]
+            self._call(f"setting the parameters {', '.join(parameters)}",
+                       lambda: self._fmu.fmi2SetReal(self._fmu.component, p._vr, p._n, p._val),
+                       hint="pass only parameters and inputs of this FMU, with valid values")
+        self._call("fmi2EnterInitializationMode", self._fmu.enterInitializationMode,
+                   hint="check the parameter values")
+        self._call("fmi2ExitInitializationMode", self._fmu.exitInitializationMode,
+                   hint="check the parameter values")
+
+    def do_step(self, t: float, h: float) -> None:
+        fmu = self._fmu
+        if fmu is None or fmu.component is None:
+            raise self._closed("fmi2DoStep")
+        n = len(self.records)
+        try:
+            fmu.fmi2DoStep(fmu.component, t, h, 1)
+        except Exception as exc:
+            raise self._failure(f"fmi2DoStep from t = {t:.6g} s (h = {h:.3g} s)", n, exc,
+                                "lower the inputs or the step, or check the parameters; "
+                                "start() resets the instance") from None
+
+    def _free_library(self) -> None:
+        if self._fmu is not None:
+            try:
+                self._fmu.freeLibrary()
+            except Exception:
+                pass
+            self._fmu = None
+
+    def close(self) -> None:
+        """Terminate and free the instance and unload its library; safe to call twice."""
+        fmu = self._fmu
+        if fmu is None:
+            return
+        if fmu.component is not None:
+            try:
+                fmu.fmi2Terminate(fmu.component)
+            except Exception:
+                pass
+            try:
+                fmu.fmi2FreeInstance(fmu.component)
+            except Exception:
+                pass
+            fmu.component = None
+        self._free_library()
+
+    def __enter__(self) -> "Slave":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,44 @@
+"""Where the Modelica sources and the built FMUs live, and building them on first use."""
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+MODELICA_DIR = ROOT / "modelica"
+BUILD_SOURCES = Path(__file__).resolve().parent / "build"
+
+
+def fmu_dir() -> Path:
+    """The folder of built FMUs: $PYNEUROMECH_FMU_DIR, else the repository's fmus/."""
+    return Path(os.environ.get("PYNEUROMECH_FMU_DIR", ROOT / "fmus"))
+
+
+def sources_digest() -> str:
+    """A hash of everything an FMU is built from (Modelica, build code, C runtime)."""
+    h = hashlib.sha256()
+    files = sorted(MODELICA_DIR.rglob("*.mo")) + sorted(MODELICA_DIR.rglob("package.order"))
+    files += sorted(p for p in BUILD_SOURCES.rglob("*") if p.suffix in {".py", ".c", ".h"})
+    for p in files:
+        h.update(str(p.relative_to(ROOT)).encode())
+        h.update(p.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def ensure_fmus(progress=print) -> Path:
+    """Build the FMU set unless fmus/ already holds a build of the current sources."""
+    out = fmu_dir()
+    stamp = out / ".stamp"
+    digest = sources_digest()
+    if stamp.is_file() and stamp.read_text().strip() == digest:
+        return out
+    from .build.all import build_all
+
+    build_all(out, progress=progress)
+    stamp.write_text(digest + "\n")
+    return out
+
+
+def fmu_path(identifier: str) -> Path:
+    return ensure_fmus() / f"{identifier}.fmu"

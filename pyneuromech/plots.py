@@ -1,0 +1,126 @@
+"""Figures a researcher expects (paper Figs. 6, 8-10): press time series, DV and FD curves,
+p-center distributions, optimiser convergence. All PNG, written with matplotlib's Agg."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Iterable, Mapping, Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+CUE_LABELS = {
+    "mech_indent": "mechanoreception (indentation)",
+    "mech_retract": "mechanoreception (retraction)",
+    "proprio": "proprioception",
+    "audio": "audition",
+    "visual": "vision",
+}
+
+
+def _g(tr, key):
+    return tr[key] if isinstance(tr, Mapping) else getattr(tr, key)
+
+
+def _save(fig, path: Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def press_timeseries(tr, path: Path, title: str = "") -> Path:
+    """Displacement, velocity, pulp compression, muscle and contact forces over time."""
+    t = _g(tr, "t") * 1e3
+    fig, axes = plt.subplots(5, 1, figsize=(7, 9), sharex=True)
+    axes[0].plot(t, _g(tr, "s_finger") * 1e3, label="finger")
+    axes[0].plot(t, _g(tr, "s_cap") * 1e3, label="cap / surface")
+    axes[0].set_ylabel("position (mm)")
+    axes[0].legend(fontsize=8)
+    axes[1].plot(t, _g(tr, "v_finger"))
+    axes[1].set_ylabel("velocity (m/s)")
+    axes[2].plot(t, _g(tr, "delta") * 1e3)
+    axes[2].set_ylabel("pulp compr. (mm)")
+    axes[3].plot(t, _g(tr, "f_ag"), label="agonist tension")
+    axes[3].plot(t, _g(tr, "f_an"), label="antagonist tension")
+    fc = _g(tr, "fc_ag") if (isinstance(tr, Mapping) and "fc_ag" in tr) or getattr(tr, "fc_ag", None) is not None else None
+    if fc is not None:
+        axes[3].plot(t, fc, "--", label="agonist active force")
+    axes[3].set_ylabel("muscle force (N)")
+    axes[3].legend(fontsize=8)
+    axes[4].plot(t, _g(tr, "f_contact"))
+    axes[4].set_ylabel("contact force (N)")
+    axes[4].set_xlabel("time (ms)")
+    if title:
+        axes[0].set_title(title)
+    return _save(fig, path)
+
+
+def dv_curves(per_button: Mapping[str, Sequence], path: Path) -> Path:
+    """Displacement–velocity curves of the test presses, one panel per button (Fig. 8)."""
+    names = list(per_button)
+    fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3.2), squeeze=False)
+    for ax, name in zip(axes[0], names):
+        for tr in per_button[name]:
+            s = _g(tr, "s_finger")
+            ax.plot((s[0] - s) * 1e3, -_g(tr, "v_finger"), lw=0.6, alpha=0.5)
+        ax.set_title(name)
+        ax.set_xlabel("displacement (mm)")
+        ax.axhline(0, color="k", lw=0.5)
+    axes[0][0].set_ylabel("velocity, down + (m/s)")
+    return _save(fig, path)
+
+
+def fd_curves(per_button: Mapping[str, Sequence], path: Path) -> Path:
+    """Force–displacement curves traced by the test presses: contact force vs cap travel."""
+    names = list(per_button)
+    fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3.2), squeeze=False)
+    for ax, name in zip(axes[0], names):
+        for tr in per_button[name]:
+            ax.plot(-_g(tr, "s_cap") * 1e3, _g(tr, "f_contact"), lw=0.6, alpha=0.5)
+        ax.set_title(name)
+        ax.set_xlabel("button travel (mm)")
+    axes[0][0].set_ylabel("contact force (N)")
+    return _save(fig, path)
+
+
+def pcenter_distributions(pcs: Iterable[Mapping[str, float]], pc_o: Sequence[float], path: Path,
+                          title: str = "") -> Path:
+    """Per-modality and integrated p-center distributions over the test presses (Fig. 6)."""
+    pcs = list(pcs)
+    keys = [k for k in CUE_LABELS if any(np.isfinite(p.get(k, np.nan)) for p in pcs)]
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    all_vals = [np.array([p.get(k, np.nan) for p in pcs]) for k in keys] + [np.asarray(pc_o, float)]
+    finite = np.concatenate([v[np.isfinite(v)] for v in all_vals]) if all_vals else np.zeros(1)
+    lo, hi = (finite.min(), finite.max()) if finite.size else (0.0, 1.0)
+    bins = np.linspace(lo * 1e3 - 5, hi * 1e3 + 5, 60)
+    for k, vals in zip(keys, all_vals):
+        vals = vals[np.isfinite(vals)] * 1e3
+        ax.hist(vals, bins=bins, alpha=0.45, label=f"{CUE_LABELS[k]} (n={vals.size})")
+    v = np.asarray(pc_o, float)
+    v = v[np.isfinite(v)] * 1e3
+    ax.hist(v, bins=bins, histtype="step", color="k", lw=1.6, label=f"integrated pc_o (n={v.size})")
+    ax.set_xlabel("p-center (ms from command)")
+    ax.set_ylabel("presses")
+    ax.legend(fontsize=7)
+    if title:
+        ax.set_title(title)
+    return _save(fig, path)
+
+
+def convergence(scores: Sequence[float], path: Path, title: str = "") -> Path:
+    """Objective score per trial and the best so far."""
+    s = np.asarray(scores, float)
+    fig, ax = plt.subplots(figsize=(6, 3.4))
+    ax.plot(np.arange(1, s.size + 1), s, ".", label="trial score")
+    ax.plot(np.arange(1, s.size + 1), np.minimum.accumulate(s), "-", label="best so far")
+    ax.set_xlabel("trial")
+    ax.set_ylabel("objective (Eq. 2)")
+    ax.legend(fontsize=8)
+    if title:
+        ax.set_title(title)
+    return _save(fig, path)

@@ -1,0 +1,407 @@
+"""The experiment protocol (paper "Training and testing", "Simulating Button Presses").
+
+One-call functions:
+
+- `simulate_press(button, command, ...)`: one attempt, with its trajectory, activation,
+  p-centers, integrated p-center and cost terms.
+- `train(button, trials=60, omega=0.33, seed=1, out=...)`: Bayesian motor learning over
+  (θ, pc_e), each trial 10 attempts with one command scored by their mean (Eq. 2); then the
+  best command tested on 100 independent presses; `result.json`, trajectories, figures.
+- `table2(trials=60, seed=1, out=...)`: all four buttons, the paper's Table 2.
+
+Randomness: attempt a of trial k draws from ``default_rng([seed, k, a])`` and test press i
+from ``default_rng([seed, TEST_STREAM, i])``, so a run is bit-for-bit repeatable and does not
+depend on the order the presses are simulated in. Draw order within a press: start height,
+neural channel, sensors.
+"""
+from __future__ import annotations
+
+import json
+import math
+import signal
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from . import neural, sensing
+from .cosim import CoupledPress, FusedPress
+from .cues import Percept, perceive
+from .neural import Command, Pacemaker, excitation
+from .objective import OMEGA, AttemptCost, attempt_cost_from_trajectory, trial_score
+from .sensing import SensoryNoise, detect_activation, draw_start_height
+from .trajectory import Trajectory
+
+BUTTONS = ("linear", "tactile", "touch", "midair")
+FUSED_FMU = {"linear": "LinearPress", "tactile": "TactilePress", "touch": "TouchPress", "midair": "MidAirPress"}
+BUTTON_FMU = {"linear": "LinearButton", "tactile": "TactileButton", "touch": "TouchButton", "midair": "MidAirButton"}
+TEST_STREAM = 1_000_003
+DEFAULT_TRIALS = 60
+#: A moderate command for a single demonstration press (μ s, τ, σ s) and its pc_e.
+DEFAULT_COMMAND = (0.10, 0.35, 0.12)
+
+#: Table 2 of the paper (reproduction target).
+PAPER_TABLE2 = {
+    "linear": dict(perceptual_error_ms=47, perceptual_error_sd_ms=31, activation_time_sd_ms=52,
+                   activation_success=0.92, peak_muscle_force_n=1.65),
+    "tactile": dict(perceptual_error_ms=40, perceptual_error_sd_ms=26, activation_time_sd_ms=43,
+                    activation_success=0.82, peak_muscle_force_n=1.41),
+    "touch": dict(perceptual_error_ms=34, perceptual_error_sd_ms=76, activation_time_sd_ms=90,
+                  activation_success=0.94, peak_muscle_force_n=2.6),
+    "midair": dict(perceptual_error_ms=178, perceptual_error_sd_ms=47, activation_time_sd_ms=51,
+                   activation_success=0.54, peak_muscle_force_n=2.9),
+}
+METRICS = ("perceptual_error_ms", "perceptual_error_sd_ms", "activation_time_sd_ms",
+           "activation_success", "peak_muscle_force_n")
+
+
+class ProtocolError(ValueError):
+    """A bad argument to the protocol (unknown button, command out of bounds, ...)."""
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Protocol constants; every field is a parameter a researcher may change."""
+
+    window: float = neural.WINDOW  # s, one press window from the command
+    h: float = 1e-3  # s, communication step of the fused path
+    h_coupled: float = 1e-4  # s, communication step of the separate-FMU path (DESIGN.md §6)
+    dt_neural: float = 1e-3  # s, sample period of the neural channel
+    attempts: int = 10  # attempts per trial (paper)
+    test_presses: int = 100  # independent test presses of the best command (paper)
+    omega: float = OMEGA  # ergonomics weight ω of Eq. 2
+    sigma_n: float = neural.SIGMA_N
+    noise: SensoryNoise = field(default_factory=SensoryNoise)
+    noise_model: str = "command"  # neural noise on the sent command θ, or "signal" (neural.py)
+    pacemaker_period: float = neural.PACEMAKER_PERIOD
+    pacemaker_random_phase: bool = False
+    start_sd_on_cap: float = 1e-3
+    start_sd_hover: float = 7e-3
+    best: str = "mean"  # how the best command is chosen: lowest GP mean over visited points
+
+    def with_(self, **kw) -> "Settings":
+        d = {k: getattr(self, k) for k in self.__dataclass_fields__}
+        d.update(kw)
+        return Settings(**d)
+
+
+@dataclass
+class Attempt:
+    """One simulated press and what the model perceived of it."""
+
+    command: Command
+    pc_e: float
+    start_height: float
+    onset: float
+    trajectory: Trajectory
+    activation_time: float | None
+    percept: Percept
+    cost: AttemptCost
+
+    @property
+    def activated(self) -> bool:
+        return self.activation_time is not None
+
+    @property
+    def perceptual_error(self) -> float:
+        return abs(self.pc_e - self.percept.pc_o) if math.isfinite(self.percept.pc_o) else math.nan
+
+
+def _kind(button: str) -> str:
+    if button not in BUTTONS:
+        raise ProtocolError(f"unknown button '{button}'; choose one of {', '.join(BUTTONS)}")
+    return button
+
+
+class Presser:
+    """Owns the FMU instance(s) of one button and simulates attempts with them."""
+
+    def __init__(self, button: str, *, path: str = "fused", button_fmu: str | Path | None = None,
+                 settings: Settings | None = None, fmu_dir: Path | None = None):
+        from .paths import ensure_fmus
+
+        self.kind = _kind(button)
+        self.settings = settings or Settings()
+        d = Path(fmu_dir) if fmu_dir else ensure_fmus()
+        if button_fmu is not None:
+            path = "coupled"
+        if path == "fused":
+            self.sim = FusedPress(d / f"{FUSED_FMU[self.kind]}.fmu")
+            self.h = self.settings.h
+            self.extra = {}
+        elif path == "coupled":
+            bfmu = Path(button_fmu) if button_fmu else d / f"{BUTTON_FMU[self.kind]}.fmu"
+            self.sim = CoupledPress(d / "Finger.fmu", d / "HillMuscle.fmu", bfmu)
+            self.h = self.settings.h_coupled
+            self.extra = {"record_every": max(1, int(round(self.settings.h / self.settings.h_coupled)))}
+        else:
+            raise ProtocolError(f"unknown path '{path}'; use 'fused' or 'coupled'")
+        self.path = path
+        self.pacemaker = Pacemaker(self.settings.pacemaker_period, self.settings.pacemaker_random_phase)
+        n = int(round(self.settings.window / self.settings.dt_neural))
+        self.t_neural = np.arange(n) * self.settings.dt_neural
+
+    def press(self, command: Command, pc_e: float, rng: np.random.Generator) -> Attempt:
+        st = self.settings
+        s0 = draw_start_height(self.kind, rng, sd_on_cap=st.start_sd_on_cap, sd_hover=st.start_sd_hover)
+        exc = excitation(command, self.t_neural, rng, st.sigma_n, self.pacemaker, st.noise_model)
+        out = self.sim.run(s0, exc.u_ag, exc.u_an, duration=st.window, dt_neural=st.dt_neural,
+                           h=self.h, **self.extra)
+        traj = Trajectory.from_mapping(out)
+        t_act = detect_activation(traj)
+        percept = perceive(traj, t_act, rng, st.noise)
+        cost = attempt_cost_from_trajectory(traj, pc_e, percept.pc_o, t_act, button_kind=self.kind,
+                                            include_antagonist=command.has_antagonist, omega=st.omega)
+        return Attempt(command, pc_e, s0, exc.onset, traj, t_act, percept, cost)
+
+    def close(self) -> None:
+        self.sim.close()
+
+
+def _command(x) -> tuple[Command, float]:
+    """(θ, pc_e) from a learner point [μ, τ, σ, pc_e, (μ_an, τ_an, σ_an)]."""
+    if len(x) == 7:
+        return Command(x[0], x[1], x[2], x[4], x[5], x[6]), float(x[3])
+    return Command(x[0], x[1], x[2]), float(x[3])
+
+
+def simulate_press(button: str, command=DEFAULT_COMMAND, pc_e: float | None = None, seed: int = 0,
+                   *, path: str = "fused", button_fmu=None, settings: Settings | None = None) -> Attempt:
+    """One press of ``button`` with command θ = (μ, τ, σ) (paper Eq. 1)."""
+    cmd = command if isinstance(command, Command) else Command(*map(float, command))
+    if not cmd.in_bounds():
+        raise ProtocolError(f"command {tuple(command)} is outside the bounds {neural.COMMAND_BOUNDS}")
+    presser = Presser(button, path=path, button_fmu=button_fmu, settings=settings)
+    try:
+        return presser.press(cmd, cmd.mu + 0.1 if pc_e is None else pc_e, np.random.default_rng(seed))
+    finally:
+        presser.close()
+
+
+# -- metrics ------------------------------------------------------------------------------
+
+def metrics(attempts: list[Attempt]) -> dict:
+    """Table 2's measures over test presses (perceptual error over presses with a p-center)."""
+    err = np.array([a.perceptual_error for a in attempts])
+    err = err[np.isfinite(err)]
+    act = np.array([a.activation_time for a in attempts if a.activated])
+    peak = np.array([float(np.max(a.trajectory.muscle_force)) for a in attempts])
+    vpeak = np.array([float(np.max(-a.trajectory.v_finger)) for a in attempts])
+    fpeak = np.array([float(np.max(a.trajectory.f_contact)) for a in attempts])
+    contact = np.mean([float(np.max(a.trajectory.delta) > 0) for a in attempts])
+    sd = lambda v: float(np.std(v, ddof=1)) if v.size > 1 else math.nan  # noqa: E731
+    return {
+        "perceptual_error_ms": float(np.mean(err) * 1e3) if err.size else math.nan,
+        "perceptual_error_sd_ms": sd(err) * 1e3,
+        "activation_time_sd_ms": sd(act) * 1e3,
+        "activation_success": float(len(act) / len(attempts)),
+        "peak_muscle_force_n": float(np.mean(peak)),
+        "peak_velocity_m_s": float(np.mean(vpeak)),
+        "peak_contact_force_n": float(np.mean(fpeak)),
+        "contact_rate": float(contact),
+        "presses": len(attempts),
+        "presses_with_p_center": int(err.size),
+        "mean_activation_time_ms": float(np.mean(act) * 1e3) if act.size else math.nan,
+    }
+
+
+# -- training -----------------------------------------------------------------------------
+
+@contextmanager
+def _interrupt_as_flag():
+    """Turn SIGINT into a flag checked between trials, so a trial is never half-recorded."""
+    state = {"hit": False}
+
+    def handler(signum, frame):  # noqa: ARG001
+        if state["hit"]:
+            raise KeyboardInterrupt
+        state["hit"] = True
+
+    try:
+        old = signal.signal(signal.SIGINT, handler)
+    except ValueError:  # not in the main thread
+        old = None
+    try:
+        yield state
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGINT, old)
+
+
+def _json_default(o):
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o).__name__)
+
+
+def _write_json(path: Path, data) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(data, indent=2, default=_json_default, allow_nan=True))
+    tmp.replace(path)
+
+
+def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed: int = 1,
+          out: str | Path | None = None, *, antagonist: bool = False, path: str = "fused",
+          button_fmu=None, settings: Settings | None = None, figures: bool = True,
+          progress: Callable[[str], None] | None = print) -> dict:
+    """Learn a command for ``button`` and test it (paper "Training and testing").
+
+    Returns (and writes to ``out/result.json``) Table 2's measures plus the learned command,
+    trials, seed, the learning history and the test presses' p-centers. An interrupt (Ctrl-C)
+    stops after the current trial; the trials done so far are kept and the best of them tested.
+    """
+    from .optimizer import MotorLearner, command_space
+
+    kind = _kind(button) if button_fmu is None else button
+    if trials < 1:
+        raise ProtocolError(f"--trials must be at least 1 (got {trials})")
+    if not (omega >= 0 and math.isfinite(omega)):
+        raise ProtocolError(f"--omega must be a non-negative number (got {omega})")
+    st = (settings or Settings()).with_(omega=float(omega))
+    outdir = Path(out) if out is not None else None
+    if outdir:
+        outdir.mkdir(parents=True, exist_ok=True)
+    say = progress or (lambda s: None)
+    presser = Presser(kind, path=path, button_fmu=button_fmu, settings=st)
+    learner = MotorLearner(command_space(antagonist=antagonist), seed)
+    t0 = time.perf_counter()
+    history = []
+    interrupted = False
+    try:
+        with _interrupt_as_flag() as intr:
+            for k in range(trials):
+                x = learner.ask()
+                cmd, pc_e = _command(x)
+                atts = [presser.press(cmd, pc_e, np.random.default_rng([seed, k, a])) for a in range(st.attempts)]
+                score = trial_score([a.cost for a in atts])
+                learner.tell(x, score)
+                history.append({"trial": k + 1, "x": x, "score": score,
+                                "success": float(np.mean([a.activated for a in atts]))})
+                best = min(h["score"] for h in history)
+                say(f"[{kind}] trial {k + 1}/{trials}: score {score:.4f}, best so far {best:.4f} "
+                    f"({time.perf_counter() - t0:.0f} s)")
+                if outdir:
+                    _write_json(outdir / "history.json", {"button": kind, "seed": seed, "trials": history})
+                if intr["hit"]:
+                    interrupted = True
+                    say(f"[{kind}] interrupted after {k + 1} trials; testing the best command so far")
+                    break
+        x_best, est = learner.best(st.best)
+        cmd, pc_e = _command(x_best)
+        say(f"[{kind}] testing the best command on {st.test_presses} presses")
+        tests = [presser.press(cmd, pc_e, np.random.default_rng([seed, TEST_STREAM, i]))
+                 for i in range(st.test_presses)]
+    finally:
+        presser.close()
+    result = metrics(tests)
+    names = ["mu", "tau", "sigma", "pc_e"] + (["mu_an", "tau_an", "sigma_an"] if antagonist else [])
+    result.update({
+        "button": kind,
+        "command": dict(zip(names, map(float, x_best))),
+        "estimated_score": est,
+        "trials": len(history),
+        "trials_requested": trials,
+        "interrupted": interrupted,
+        "seed": seed,
+        "omega": float(omega),
+        "path": presser.path,
+        "seconds": time.perf_counter() - t0,
+        "history": history,
+        "p_centers": [a.percept.pcs for a in tests],
+        "pc_o": [a.percept.pc_o for a in tests],
+        "cue_weights_mean": {k: float(np.mean([a.percept.weights.get(k, 0.0) for a in tests]))
+                             for k in sensing.CUE_NAMES},
+    })
+    if outdir:
+        _write_json(outdir / "result.json", result)
+        _save_trajectories(outdir, tests)
+        if figures:
+            _figures(outdir, kind, result, tests)
+    result["_tests"] = tests
+    return result
+
+
+def _save_trajectories(outdir: Path, tests: list[Attempt]) -> None:
+    keys = ("t", "s_finger", "v_finger", "delta", "f_contact", "x_b", "f_ag", "f_an", "a_ag", "a_an",
+            "s_cap", "v_cap", "fc_ag", "fc_an")
+    arrays = {k: np.stack([getattr(a.trajectory, k) for a in tests]) for k in keys
+              if getattr(tests[0].trajectory, k) is not None}
+    np.savez_compressed(outdir / "test_trajectories.npz", **arrays,
+                        activation_time=np.array([a.activation_time if a.activated else np.nan for a in tests]))
+    tests[0].trajectory.to_csv(outdir / "test_press_001.csv")
+
+
+def _figures(outdir: Path, kind: str, result: dict, tests: list[Attempt]) -> None:
+    from . import plots
+
+    trajs = [a.trajectory for a in tests]
+    plots.dv_curves({kind: trajs}, outdir / "dv.png")
+    plots.fd_curves({kind: trajs}, outdir / "fd.png")
+    plots.pcenter_distributions(result["p_centers"], result["pc_o"], outdir / "p_centers.png", title=kind)
+    plots.convergence([h["score"] for h in result["history"]], outdir / "convergence.png", title=kind)
+    plots.press_timeseries(trajs[0], outdir / "test_press_001.png", title=f"{kind}: test press 1")
+
+
+def _public(result: dict) -> dict:
+    return {k: v for k, v in result.items() if not k.startswith("_")}
+
+
+def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/table2", *,
+           omega: float = OMEGA, buttons=BUTTONS, settings: Settings | None = None,
+           progress: Callable[[str], None] | None = print) -> dict:
+    """Train and test every button; write table2.json/.csv/.md and the figures to ``out``."""
+    from . import plots
+
+    outdir = Path(out)
+    outdir.mkdir(parents=True, exist_ok=True)
+    results, tests = {}, {}
+    for b in buttons:
+        r = train(b, trials=trials, omega=omega, seed=seed, out=outdir / b, settings=settings,
+                  progress=progress)
+        tests[b] = r.pop("_tests")
+        results[b] = r
+        _write_table(outdir, results, trials, seed)  # after each button: nothing is lost
+        if r["interrupted"]:
+            break
+    plots.dv_curves({b: [a.trajectory for a in t] for b, t in tests.items()}, outdir / "dv_curves.png")
+    plots.fd_curves({b: [a.trajectory for a in t] for b, t in tests.items()}, outdir / "fd_curves.png")
+    return _write_table(outdir, results, trials, seed)
+
+
+def _write_table(outdir: Path, results: dict, trials: int, seed: int) -> dict:
+    table = {"buttons": {b: {k: v for k, v in _public(r).items() if k not in ("history", "p_centers", "pc_o")}
+                         for b, r in results.items()},
+             "trials": trials, "seed": seed, "paper": PAPER_TABLE2}
+    _write_json(outdir / "table2.json", table)
+    cols = list(results)
+    lines = ["metric," + ",".join(cols)]
+    for m in METRICS:
+        lines.append(m + "," + ",".join(f"{results[b][m]:.6g}" for b in cols))
+    (outdir / "table2.csv").write_text("\n".join(lines) + "\n")
+    fmt = {"perceptual_error_ms": "{:.0f} ms", "perceptual_error_sd_ms": "{:.0f} ms",
+           "activation_time_sd_ms": "{:.0f} ms", "activation_success": "{:.0%}",
+           "peak_muscle_force_n": "{:.2f} N"}
+    label = {"perceptual_error_ms": "Perceptual error", "perceptual_error_sd_ms": "SD of perc. error",
+             "activation_time_sd_ms": "SD of activation time", "activation_success": "Activation success",
+             "peak_muscle_force_n": "Peak muscle force"}
+    md = [f"Table 2 reproduced: {trials} trials x 10 attempts per button, 100 test presses, seed {seed}.",
+          "Each cell: pyneuromech (paper).", "",
+          "| | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
+    for m in METRICS:
+        cells = []
+        for b in cols:
+            v = results[b][m]
+            ours = "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else fmt[m].format(v)
+            cells.append(f"{ours} ({fmt[m].format(PAPER_TABLE2[b][m])})")
+        md.append(f"| {label[m]} | " + " | ".join(cells) + " |")
+    (outdir / "table2.md").write_text("\n".join(md) + "\n")
+    return table
+
+
+__all__ = ["simulate_press", "train", "table2", "Settings", "Presser", "Attempt", "metrics",
+           "ProtocolError", "BUTTONS", "PAPER_TABLE2"]

@@ -1,0 +1,240 @@
+"""Start height, activation detection ("Display") and the four sensory p-centers.
+
+Paper: "Display" (activation event when x_b passes a threshold; Gaussian event-to-beep and
+event-to-display delays), "Sensory Feedback and Computation of p-Centers" (mechanoreception,
+proprioception, audition, vision; each p-center is the time of the peak of its noisy
+signal), Table 1 (σ_m, σ_p, σ_a, σ_v), "Simulating button presses" / MODEL.md §2 (start
+heights).
+
+Choices (one line each):
+- Start height, physical buttons: |N(0, 1 mm)| above the cap (finger rests on it, SD 1 mm;
+  folded so the finger never starts inside the cap).
+- Start height, touch and mid-air: N(30 mm, 7 mm) above s = 0, clipped to >= 1 mm (a
+  finger cannot start on or below the surface / the mid-air activation plane's reference).
+- Activation: first sample with x_b >= x_make (from below), release: first later x_b <= x_break
+  (make/break hysteresis, DESIGN.md §4); event times linearly interpolated between samples.
+- "Pulp compression signal" = the compression RATE d(delta)/dt (m/s, np.gradient): only the
+  rate has the "negative and positive components" the paper names, its positive part is
+  indentation and its negative part retraction, each with one peak per press; delta itself
+  is >= 0 and has a single peak.  σ_m = 1e-8 is therefore in m/s.
+- Noise is added per sample BEFORE rectification (the paper: peak "after signal-specific
+  Gaussian noise is applied"); the peak of max(r + n, 0) is argmax(r + n), of max(−r − n, 0)
+  is argmin(r + n).
+- Proprioception: downward finger travel from the start, s_finger[0] − s_finger (m), plus
+  N(0, σ_p = 8e-7 m) per sample; p-center = time of its maximum.
+- p-centers are sample times (no sub-sample refinement: the paper takes "the maximum").
+- Missing cues are NaN, decided on the noiseless signal: no contact (delta never > 0) => no
+  mechanoreception; no indentation / retraction phase => that one is NaN; finger never moved
+  down => no proprioception; no activation => no audio / visual.
+- Audio / visual onsets = activation + latency, latency ~ N(mean, σ), clipped at >= 0
+  (feedback cannot precede its event).  Table 1's σ_a = 5e-4 and σ_v = 2e-2 are taken in s.
+- Mean latencies are not in the paper; chosen audio 20 ms, visual 50 ms (engineering
+  estimates: the switch click is immediate and a computer beep takes a few audio buffers;
+  a 60 Hz display pipeline takes about three frames).  Only their order is from the paper
+  ("auditory modality is faster and more reliable than the visual" [3]); with MLE weights
+  that depend only on variances, a mean latency shifts pc_o by a constant that pc_e learns.
+- rng draws per press, always in this order and count (so the stream does not depend on the
+  outcome): n rate-noise samples, n proprioception samples, audio latency, visual latency.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, Mapping
+
+import numpy as np
+
+from .trajectory import Trajectory
+
+ButtonKind = Literal["linear", "tactile", "touch", "midair"]
+PHYSICAL_KINDS = frozenset({"linear", "tactile"})
+CUE_NAMES = ("mech_indent", "mech_retract", "proprio", "audio", "visual")
+
+
+def normalize_kind(button_kind: str) -> str:
+    """'mid-air' / 'mid_air' / 'MidAir' -> 'midair'; validates the kind."""
+    k = button_kind.lower().replace("-", "").replace("_", "")
+    if k not in ("linear", "tactile", "touch", "midair"):
+        raise ValueError(f"unknown button kind {button_kind!r}")
+    return k
+
+
+def draw_start_height(
+    button_kind: str,
+    rng: np.random.Generator,
+    *,
+    sd_on_cap: float = 1e-3,
+    mean_hover: float = 30e-3,
+    sd_hover: float = 7e-3,
+    min_hover: float = 1e-3,
+) -> float:
+    """Start height of the pulp above s = 0 (m) for one press (MODEL.md §2)."""
+    if normalize_kind(button_kind) in PHYSICAL_KINDS:
+        return float(abs(rng.normal(0.0, sd_on_cap)))
+    return float(max(min_hover, rng.normal(mean_hover, sd_hover)))
+
+
+@dataclass(frozen=True)
+class SensoryNoise:
+    """Sensor noise (Table 1) and feedback latencies.
+
+    sigma_m: m/s per sample on d(delta)/dt; sigma_p: m per sample on finger travel;
+    sigma_a / sigma_v: s, SD of the audio / visual latency; mean_a / mean_v: s, their means.
+    """
+
+    sigma_m: float = 1e-8
+    sigma_p: float = 8e-7
+    sigma_a: float = 5e-4
+    sigma_v: float = 2e-2
+    mean_a: float = 0.020
+    mean_v: float = 0.050
+
+
+@dataclass(frozen=True)
+class ActivationDetector:
+    """Make/break threshold detector on the transducer signal x_b (paper "Display")."""
+
+    x_make: float
+    x_break: float
+
+    def __post_init__(self) -> None:
+        if not self.x_break < self.x_make:
+            raise ValueError("x_break must be below x_make (hysteresis)")
+
+    @classmethod
+    def for_trajectory(cls, traj: Trajectory) -> "ActivationDetector":
+        return cls(traj.x_make, traj.x_break)
+
+    def events(self, t: np.ndarray, x_b: np.ndarray) -> list[tuple[float, float | None]]:
+        """All (activation, release-or-None) pairs, interpolated crossing times (s)."""
+        t = np.asarray(t, dtype=float)
+        x = np.asarray(x_b, dtype=float)
+        idx = np.arange(x.size)
+        last_above = np.maximum.accumulate(np.where(x >= self.x_make, idx, -1))
+        last_below = np.maximum.accumulate(np.where(x <= self.x_break, idx, -1))
+        on = (last_above > last_below).astype(np.int8)
+        d = np.diff(on)
+        rises = list(np.flatnonzero(d == 1) + 1)
+        falls = list(np.flatnonzero(d == -1) + 1)
+
+        def cross(i: int, level: float) -> float:
+            if i == 0:
+                return float(t[0])
+            x0, x1 = x[i - 1], x[i]
+            return float(t[i - 1] + (level - x0) / (x1 - x0) * (t[i] - t[i - 1]))
+
+        act = ([float(t[0])] if on[0] else []) + [cross(i, self.x_make) for i in rises]
+        rel = [cross(i, self.x_break) for i in falls]
+        return [(a, rel[j] if j < len(rel) else None) for j, a in enumerate(act)]
+
+    def activation_time(self, t: np.ndarray, x_b: np.ndarray) -> float | None:
+        """Time of the first activation event (s), or None if x_b never reaches x_make."""
+        ev = self.events(t, x_b)
+        return ev[0][0] if ev else None
+
+    def release_time(self, t: np.ndarray, x_b: np.ndarray) -> float | None:
+        """Time of the first release after the first activation (s), or None."""
+        ev = self.events(t, x_b)
+        return ev[0][1] if ev else None
+
+
+def detect_activation(traj: Trajectory) -> float | None:
+    """First activation time of a trajectory with its own make/break thresholds."""
+    return ActivationDetector.for_trajectory(traj).activation_time(traj.t, traj.x_b)
+
+
+def contact_made(traj: Trajectory) -> bool:
+    """True if the pulp was ever compressed (delta > 0): the cap / surface was touched."""
+    return bool(np.any(traj.delta > 0.0))
+
+
+def feedback_onsets(
+    activation_time: float | None, rng: np.random.Generator, noise: SensoryNoise
+) -> tuple[float, float]:
+    """(audio, visual) onset times, s: activation + N(mean, σ) latency clipped at 0; NaN
+    if not activated.  Always draws two normals (audio first)."""
+    lat_a = max(0.0, rng.normal(noise.mean_a, noise.sigma_a))
+    lat_v = max(0.0, rng.normal(noise.mean_v, noise.sigma_v))
+    if activation_time is None or not np.isfinite(activation_time):
+        return float("nan"), float("nan")
+    return float(activation_time + lat_a), float(activation_time + lat_v)
+
+
+def pulp_rate(traj: Trajectory) -> np.ndarray:
+    """Noiseless mechanoreceptive signal d(delta)/dt, m/s (positive = indentation)."""
+    return np.gradient(traj.delta, traj.dt)
+
+
+def finger_travel(traj: Trajectory) -> np.ndarray:
+    """Noiseless proprioceptive signal: downward finger travel from the start, m."""
+    return traj.s_finger[0] - traj.s_finger
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What the sensors delivered for one press: the noisy signals and the feedback onsets.
+
+    rate / travel are the noisy mechanoreceptive (m/s) and proprioceptive (m) signals;
+    has_* say (from the noiseless signal) whether that cue exists at all.
+    """
+
+    t: np.ndarray
+    rate: np.ndarray
+    travel: np.ndarray
+    has_indent: bool
+    has_retract: bool
+    has_proprio: bool
+    audio: float
+    visual: float
+
+    @property
+    def dt(self) -> float:
+        return float(self.t[1] - self.t[0])
+
+    def p_centers(self) -> dict[str, float]:
+        """The five single-cue p-centers (s), NaN for a missing cue."""
+        nan = float("nan")
+        return {
+            "mech_indent": float(self.t[np.argmax(self.rate)]) if self.has_indent else nan,
+            "mech_retract": float(self.t[np.argmin(self.rate)]) if self.has_retract else nan,
+            "proprio": float(self.t[np.argmax(self.travel)]) if self.has_proprio else nan,
+            "audio": self.audio,
+            "visual": self.visual,
+        }
+
+
+def observe(
+    traj: Trajectory,
+    activation_time: float | None,
+    rng: np.random.Generator,
+    noise: SensoryNoise = SensoryNoise(),
+) -> Observation:
+    """Apply the sensors' noise to one trajectory (paper "Sensory Feedback ...")."""
+    rate_clean = pulp_rate(traj)
+    travel_clean = finger_travel(traj)
+    rate = rate_clean + rng.normal(0.0, noise.sigma_m, traj.n)
+    travel = travel_clean + rng.normal(0.0, noise.sigma_p, traj.n)
+    audio, visual = feedback_onsets(activation_time, rng, noise)
+    contact = contact_made(traj)
+    return Observation(
+        t=traj.t,
+        rate=rate,
+        travel=travel,
+        has_indent=contact and bool(np.any(rate_clean > 0.0)),
+        has_retract=contact and bool(np.any(rate_clean < 0.0)),
+        has_proprio=bool(np.max(travel_clean) > 0.0),
+        audio=audio,
+        visual=visual,
+    )
+
+
+def p_centers(
+    traj: Trajectory | Mapping,
+    activation_time: float | None,
+    rng: np.random.Generator,
+    noise: SensoryNoise = SensoryNoise(),
+) -> dict[str, float]:
+    """Single-cue p-centers (s) with keys CUE_NAMES; missing cues are NaN."""
+    if not isinstance(traj, Trajectory):
+        traj = Trajectory.from_mapping(traj)
+    return observe(traj, activation_time, rng, noise).p_centers()

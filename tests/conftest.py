@@ -1,0 +1,23 @@
+"""Shared fixtures: the toy FMUs of tests/toy_fmus.py, built once per test session."""
+from __future__ import annotations
+
+import pytest
+
+from toy_fmus import button_ir, nan_ir
+
+
+@pytest.fixture(scope="session")
+def toy_fmus(tmp_path_factory):
+    """{key: path} of the conforming toy button, its non-conforming variants and the NaN model."""
+    from pyneuromech.build.fmu import build_fmus
+
+    irs = {
+        "button": button_ir("ToyButton"),
+        "no_make": button_ir("NoMake", drop=("x_make",)),
+        "x_b_param": button_ir("XbParameter", x_b_as_parameter=True),
+        "mm": button_ir("CapInMm", units={"s_cap": "mm"}),
+        "hysteresis": button_ir("BadHysteresis", x_make=1.0e-3, x_break=1.5e-3),
+        "nan": nan_ir("NanTank"),
+    }
+    paths = build_fmus(list(irs.values()), tmp_path_factory.mktemp("toy_fmus"))
+    return dict(zip(irs, paths))

@@ -1,0 +1,136 @@
+"""check_button_file / button_problems / check_button on toy FMUs built from hand-made ModelIRs.
+
+Every non-conforming variant differs from the conforming toy button in one respect and must
+produce exactly one problem, which names the variable (or the file problem) and what to do.
+"""
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import pytest
+
+from pyneuromech.contract import button_problems, check_button, check_button_file
+from pyneuromech.fmi import FMUError, Slave, describe
+from toy_fmus import edited_copy, without_member
+
+ADVICE = ("re-export", "export it", "fmpy compile", "pass a", "check the path")
+
+
+def only_problem(path) -> str:
+    problems = check_button_file(path)
+    assert len(problems) == 1, problems
+    p = problems[0]
+    assert "\n" not in p and any(a in p for a in ADVICE), p
+    return p
+
+
+def model_exchange_only(text: str) -> str:
+    root = ET.fromstring(text)
+    cs = root.find("CoSimulation")
+    i = list(root).index(cs)
+    root.remove(cs)
+    root.insert(i, ET.Element("ModelExchange", {"modelIdentifier": cs.get("modelIdentifier")}))
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode")
+
+
+def test_conforming_button_has_no_problems(toy_fmus):
+    assert check_button_file(toy_fmus["button"]) == []
+    check_button(toy_fmus["button"])  # does not raise
+    md = describe(toy_fmus["button"])
+    assert button_problems(md) == []
+
+
+def test_missing_x_make(toy_fmus):
+    p = only_problem(toy_fmus["no_make"])
+    assert "lacks the parameter 'x_make'" in p and "parameter Real x_make" in p
+
+
+def test_x_b_as_parameter(toy_fmus):
+    p = only_problem(toy_fmus["x_b_param"])
+    assert "'x_b' has causality 'parameter'" in p and "needs 'output'" in p and "output Real x_b" in p
+
+
+def test_s_cap_in_millimetres(toy_fmus):
+    p = only_problem(toy_fmus["mm"])
+    assert "'s_cap' is in 'mm'" in p and "needs 'm'" in p
+
+
+def test_x_break_not_below_x_make(toy_fmus):
+    p = only_problem(toy_fmus["hysteresis"])
+    assert p.startswith("x_break (0.0015) must lie below x_make (0.001)") and "hysteresis" in p
+
+
+def test_not_a_zip(tmp_path):
+    f = tmp_path / "Button.fmu"
+    f.write_text("<fmiModelDescription/>")
+    p = only_problem(f)
+    assert "not a zip archive" in p and "Button.fmu" in p
+
+
+def test_missing_file(tmp_path):
+    p = only_problem(tmp_path / "Nope.fmu")
+    assert "no such FMU file" in p
+
+
+def test_zip_without_model_description(toy_fmus, tmp_path):
+    f = without_member(toy_fmus["button"], tmp_path / "NoXml.fmu", "modelDescription.xml")
+    p = only_problem(f)
+    assert "no modelDescription.xml" in p
+
+
+def test_fmi3_description(toy_fmus, tmp_path):
+    f = edited_copy(toy_fmus["button"], tmp_path / "Fmi3.fmu",
+                    lambda t: t.replace('fmiVersion="2.0"', 'fmiVersion="3.0"'))
+    p = only_problem(f)
+    assert "FMI version 3.0" in p and "needs FMI 2.0" in p
+    with pytest.raises(FMUError, match="FMI version 3.0"):
+        Slave(f)
+
+
+def test_model_exchange_only(toy_fmus, tmp_path):
+    f = edited_copy(toy_fmus["button"], tmp_path / "MeOnly.fmu", model_exchange_only)
+    p = only_problem(f)
+    assert "no CoSimulation interface (model exchange only)" in p and "co-simulation" in p
+    with pytest.raises(FMUError, match="no CoSimulation interface") as e:
+        Slave(f)
+    assert "\n" not in str(e.value)
+
+
+def test_missing_binary_with_sources(toy_fmus, tmp_path):
+    f = without_member(toy_fmus["button"], tmp_path / "NoBin.fmu", "binaries/linux64/ToyButton.so")
+    p = only_problem(f)
+    assert "no binary for linux64" in p and "fmpy compile NoBin.fmu" in p
+    with pytest.raises(FMUError, match="cannot load its binary"):
+        Slave(f)
+
+
+def test_schema_problems_are_each_reported(toy_fmus, tmp_path):
+    f = edited_copy(toy_fmus["button"], tmp_path / "Banana.fmu",
+                    lambda t: t.replace('causality="input"', 'causality="banana"'))
+    problems = check_button_file(f)
+    assert len(problems) == 2  # f_contact and s_finger
+    assert all(p.startswith("fmpy validation: ") and "banana" in p and "re-export" in p for p in problems)
+    with pytest.raises(FMUError, match=r"invalid modelDescription.xml .*banana.* and 1 more"):
+        describe(f)
+
+
+def test_several_problems_at_once(toy_fmus, tmp_path):
+    def wreck(t: str) -> str:
+        t = t.replace('unit="m/s"', 'unit="km/h"')  # v_cap (and der(cap.s)) in km/h
+        return t.replace('name="x_break"', 'name="x_release"')
+    f = edited_copy(toy_fmus["button"], tmp_path / "Wrecked.fmu", wreck)
+    problems = check_button_file(f)
+    assert any("'v_cap' is in 'km/h'" in p for p in problems), problems
+    assert any("lacks the parameter 'x_break'" in p for p in problems), problems
+    # km/h is not in UnitDefinitions: fmpy's validation says so, prefixed
+    assert any(p.startswith("fmpy validation: ") and "km/h" in p and "v_cap" in p for p in problems), problems
+    assert all("\n" not in p for p in problems)
+
+
+def test_check_button_raises_one_line(toy_fmus):
+    md = describe(toy_fmus["mm"])
+    with pytest.raises(FMUError) as e:
+        check_button(md, "CapInMm.fmu")
+    msg = str(e.value)
+    assert msg.startswith("CapInMm.fmu does not meet the button contract: ") and "'s_cap' is in 'mm'" in msg
+    assert "\n" not in msg

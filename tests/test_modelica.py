@@ -1,0 +1,337 @@
+"""Modelica package and front end: names, balance (rumoca), unsupported constructs, physics.
+
+The physics checks here integrate the ModelIR's f_ode with scipy: a quick check of the
+Modelica, not a substitute for the FMU-level tests.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from pyneuromech.build.errors import BuildError
+from pyneuromech.build.frontend import load_model
+from pyneuromech.build.models import FMU_MODELS, identifier
+
+ROOT = Path(__file__).resolve().parents[1]
+MODELICA = ROOT / "modelica"
+PACKAGE = MODELICA / "NeuroMechanic" / "package.mo"
+
+BUTTON_IO = (["f_contact", "s_finger"], ["s_cap", "v_cap", "x_b"],
+             ["x_make", "x_break", "s_finger_start"])
+PRESS_IO = (["u_ag", "u_an"],
+            ["s_finger", "v_finger", "f_contact", "delta", "s_cap", "v_cap", "x_b",
+             "f_ag", "f_an", "a_ag", "a_an", "fc_ag", "fc_an"],
+            ["s_start", "x_make", "x_break", "g", "L0"])
+EXPECTED = {
+    "NeuroMechanic.FMUs.Finger": (["f_drive", "s_cap", "v_cap"],
+                                  ["s_finger", "v_finger", "f_contact", "delta"],
+                                  ["s_start", "g", "radius", "length", "rho", "k0", "k_m", "c_f"]),
+    "NeuroMechanic.FMUs.HillMuscle": (["u", "l", "ldot"], ["f", "a", "f_c"],
+                                      ["L0", "PCSA", "k_c", "k_max", "l_m", "v_m", "f_n", "zeta"]),
+    **{m: BUTTON_IO for m in FMU_MODELS if m.endswith("Button")},
+    **{m: PRESS_IO for m in FMU_MODELS if m.endswith("Press")},
+}
+STATES = {
+    "NeuroMechanic.FMUs.Finger": {"finger.s", "finger.v"},
+    "NeuroMechanic.FMUs.HillMuscle": {"muscle.y", "muscle.yd"},
+    "NeuroMechanic.FMUs.LinearButton": {"button.s", "button.v"},
+    "NeuroMechanic.FMUs.TactileButton": {"button.s", "button.v"},
+    "NeuroMechanic.FMUs.TouchButton": {"button.s", "button.v"},
+    "NeuroMechanic.FMUs.MidAirButton": set(),
+    "NeuroMechanic.Examples.MidAirPress": {"finger.s", "finger.v", "agonist.y", "agonist.yd",
+                                           "antagonist.y", "antagonist.yd"},
+}
+for _m in ("Linear", "Tactile", "Touch"):
+    STATES[f"NeuroMechanic.Examples.{_m}Press"] = STATES["NeuroMechanic.Examples.MidAirPress"] | {
+        "button.s", "button.v"}
+
+
+@pytest.fixture(scope="module")
+def irs():
+    t0 = time.perf_counter()
+    out = {m: load_model(m, MODELICA) for m in FMU_MODELS}
+    out["_seconds"] = time.perf_counter() - t0
+    return out
+
+
+def test_fmu_model_list():
+    assert len(FMU_MODELS) == 10 and len(set(map(identifier, FMU_MODELS))) == 10
+    assert set(EXPECTED) == set(FMU_MODELS)
+
+
+def test_all_models_load_fast(irs):
+    # parse once (cached tree), flatten and solve each: seconds, not minutes
+    assert irs["_seconds"] < 30, irs["_seconds"]
+
+
+@pytest.mark.parametrize("name", FMU_MODELS)
+def test_model_interface(irs, name):
+    ir = irs[name]
+    inputs, outputs, params = EXPECTED[name]
+    assert ir.name == name and ir.identifier == name.rsplit(".", 1)[-1]
+    assert [v.name for v in ir.inputs] == inputs
+    assert [v.name for v in ir.outputs] == outputs
+    pnames = [v.name for v in ir.parameters]
+    for p in params:
+        assert p in pnames, (p, pnames)
+    assert {v.name for v in ir.states} == STATES[name]
+    assert all(v.start is not None for v in ir.parameters)
+    assert all(v.unit for v in ir.outputs), [(v.name, v.unit) for v in ir.outputs]
+    # function signatures per ir.py
+    nx, nu, npar = len(ir.states), len(ir.inputs), len(ir.parameters)
+    assert ir.f_ode.size1_in(0) == nx and ir.f_ode.size1_in(1) == nu and ir.f_ode.size1_in(2) == npar
+    assert ir.f_ode.size1_out(0) == nx
+    assert ir.f_out.size1_out(0) == len(ir.outputs) + len(ir.locals)
+    assert ir.f_init.size1_out(0) == nx
+    p = np.array([v.start for v in ir.parameters])
+    x0 = np.array(ir.f_init(p)).ravel()
+    u0 = np.array([v.start for v in ir.inputs])
+    assert np.all(np.isfinite(np.array(ir.f_ode(x0, u0, p)))), name
+    assert np.all(np.isfinite(np.array(ir.f_out(x0, u0, p)))), name
+    assert not any("_pnm_" in v.name for v in ir.parameters + ir.locals)
+
+
+@pytest.mark.parametrize("name", FMU_MODELS)
+def test_rumoca_balanced(name):
+    rm = pytest.importorskip("rumoca")
+    session = rm.Session(roots=[str(MODELICA)])
+    model = session.load(str(PACKAGE), model=name)
+    st = model.structure()
+    assert st.is_balanced and st.n_equations == st.n_unknowns, (name, st)
+    assert st.n_states == len(STATES[name])
+
+
+def test_rumoca_no_errors():
+    rm = pytest.importorskip("rumoca")
+    for name in FMU_MODELS:
+        diags = rm.validate(str(PACKAGE), model=name)
+        errors = [d for d in diags if d.level == "error"]
+        assert not errors, [(d.message, d.file, d.line) for d in errors]
+
+
+BAD_WHEN = """model BadWhen "bouncing ball with an event"
+  Real h(start = 1, fixed = true) "height";
+  Real v(start = 0, fixed = true) "velocity";
+equation
+  der(h) = v;
+  der(v) = -9.81;
+  // a comment mentioning when and pre(v) must not count
+  when h < 0 then
+    reinit(v, -0.8*v);
+  end when;
+end BadWhen;
+"""
+
+BAD_PRE = """model BadPre "discrete memory"
+  Real x(start = 0, fixed = true) "state";
+  Real y "algebraic";
+  String s = "pre(x) in a string";
+equation
+  der(x) = 1;
+  y = pre(x);
+end BadPre;
+"""
+
+
+def test_when_raises_builderror(tmp_path):
+    f = tmp_path / "BadWhen.mo"
+    f.write_text(BAD_WHEN)
+    with pytest.raises(BuildError) as e:
+        load_model("BadWhen", tmp_path)
+    msg = str(e.value)
+    assert "BadWhen.mo:8:" in msg and "'when'" in msg, msg
+    assert "BadWhen.mo:9:" in msg and "'reinit'" in msg, msg
+    assert "noEvent" in msg
+    assert ":7:" not in msg  # the comment
+
+
+def test_pre_raises_builderror(tmp_path):
+    f = tmp_path / "BadPre.mo"
+    f.write_text(BAD_PRE)
+    with pytest.raises(BuildError) as e:
+        load_model("BadPre", tmp_path)
+    msg = str(e.value)
+    assert "BadPre.mo:7:" in msg and "'pre'" in msg, msg
+    assert ":4:" not in msg  # the string
+
+
+def test_bad_model_in_package_does_not_break_others(tmp_path):
+    (tmp_path / "Good.mo").write_text(
+        'model Good "ok"\n  Real x(start = 1, fixed = true) "x";\nequation\n  der(x) = -x;\nend Good;\n')
+    (tmp_path / "BadWhen.mo").write_text(BAD_WHEN)
+    ir = load_model("Good", tmp_path)
+    assert [v.name for v in ir.states] == ["x"]
+    with pytest.raises(BuildError):
+        load_model("BadWhen", tmp_path)
+
+
+def test_der_of_algebraic_raises(tmp_path):
+    (tmp_path / "Idx.mo").write_text(
+        'model Idx "needs index reduction"\n  Real x(start = 0, fixed = true) "x";\n'
+        '  Real y "y";\nequation\n  der(x) = 1;\n  y = 2*x;\n  der(y) = x;\nend Idx;\n')
+    with pytest.raises(BuildError) as e:
+        load_model("Idx", tmp_path)
+    assert "der()" in str(e.value) and "Idx.mo:" in str(e.value)
+
+
+# ---------------------------------------------------------------- physics (ModelIR level)
+
+def _jac(ir):
+    import casadi as ca
+    x = ca.SX.sym("x", len(ir.states))
+    u = ca.SX.sym("u", len(ir.inputs))
+    p = ca.SX.sym("p", len(ir.parameters))
+    return ca.Function("dfdx", [x, u, p], [ca.jacobian(ir.f_ode(x, u, p), x)])
+
+
+def _sim(ir, ufun, T, pover=None, max_step=1e-3, method="Radau"):
+    pover = pover or {}
+    p = np.array([pover.get(v.name, v.start) for v in ir.parameters])
+    x0 = np.array(ir.f_init(p)).ravel()
+    jac = _jac(ir)
+    r = solve_ivp(lambda t, x: np.array(ir.f_ode(x, ufun(t, x), p)).ravel(), (0, T), x0,
+                  method=method, max_step=max_step, rtol=1e-7, atol=1e-10,
+                  jac=lambda t, x: np.array(jac(x, ufun(t, x), p)))
+    names = [v.name for v in ir.outputs]
+    Y = np.array([np.array(ir.f_out(r.y[:, k], ufun(r.t[k], r.y[:, k]), p)).ravel()[:len(names)]
+                  for k in range(len(r.t))])
+    return r.t, r.y, {n: Y[:, i] for i, n in enumerate(names)}
+
+
+def test_finger_free_fall(irs):
+    ir = irs["NeuroMechanic.FMUs.Finger"]
+    t, _, y = _sim(ir, lambda t, x: np.array([0.0, -1.0, 0.0]), 0.2, {"g": 9.81})
+    assert y["s_finger"][-1] == pytest.approx(-0.5 * 9.81 * 0.2**2, rel=1e-6)
+    assert np.all(y["f_contact"] == 0)
+
+
+def test_finger_pulp_never_pulls(irs):
+    ir = irs["NeuroMechanic.FMUs.Finger"]
+    # finger pushed onto a fixed cap, then pulled away quickly
+    t, _, y = _sim(ir, lambda t, x: np.array([-1.0 if t < 0.1 else 3.0, 0.0, 0.0]), 0.25,
+                   {"s_start": 0.0}, max_step=2e-4)
+    assert y["f_contact"].min() >= 0.0
+    assert y["f_contact"].max() > 0.9
+    assert np.all(y["delta"] >= 0)
+    # 1 N compresses the pulp by 1-2 mm (MODEL.md): F_k = 1 N at ln(5)/1200 = 1.34 mm
+    k0, km = 300.0, 1200.0
+    assert k0 / km * (np.exp(km * 1.341e-3) - 1) == pytest.approx(1.0, rel=0.01)
+
+
+def _fd(ir, T=2.0, kv=2e4):
+    def xt(t):
+        return 0.0045 * (t / (T / 2) if t < T / 2 else (T - t) / (T / 2)) - 0.0002
+
+    def u(t, x):
+        return np.array([max(0.0, kv * (xt(t) + x[0])), 0.0])
+
+    t, x, y = _sim(ir, u, T, max_step=5e-4, method="LSODA")
+    X = -y["s_cap"]
+    F = np.array([u(t[k], x[:, k])[0] for k in range(len(t))])
+    up = t < T / 2
+
+    def at(xq, press=True):
+        m = up if press else ~up
+        return F[m][np.argmin(np.abs(X[m] - xq))]
+
+    return X, at
+
+
+def test_linear_button_fd(irs):
+    X, at = _fd(irs["NeuroMechanic.FMUs.LinearButton"])
+    assert at(1e-4) == pytest.approx(0.41, abs=0.02)  # preload 0.40 N
+    assert at(0.002) == pytest.approx(0.58, abs=0.02)
+    assert at(0.002) - at(0.002, press=False) == pytest.approx(0.05, abs=0.02)
+    assert X.max() < 0.0042  # bottom-out at 4 mm
+    assert at(0.0041) > 2.0
+
+
+def test_tactile_button_fd(irs):
+    X, at = _fd(irs["NeuroMechanic.FMUs.TactileButton"])
+    assert at(0.00175) == pytest.approx(0.645, abs=0.02)
+    assert at(0.0022) == pytest.approx(0.47, abs=0.02)
+    assert at(0.0035) > at(0.0022)  # rising to bottom-out
+    assert at(0.00145, press=False) < at(0.001, press=False)  # release dip
+    assert all(at(x, press=False) < at(x) for x in (0.0005, 0.001, 0.00175, 0.003))
+
+
+def test_touch_button(irs):
+    ir = irs["NeuroMechanic.FMUs.TouchButton"]
+    t, _, y = _sim(ir, lambda t, x: np.array([2.0, -0.001]), 0.05, max_step=1e-4)
+    assert y["s_cap"][-1] == pytest.approx(-2.0 / 1e5, rel=0.05)  # near-rigid
+    d = y["s_cap"][-1] + 0.001
+    assert y["x_b"][-1] == pytest.approx(np.pi * (2 * 0.007 * d - d * d), rel=1e-9)
+
+
+def test_midair_button(irs):
+    ir = irs["NeuroMechanic.FMUs.MidAirButton"]
+    p = np.array([v.start for v in ir.parameters])
+    y = dict(zip([v.name for v in ir.outputs],
+                 np.array(ir.f_out([], [0.0, -0.005], p)).ravel()))
+    assert y["s_cap"] == -1.0 and y["v_cap"] == 0.0
+    assert y["x_b"] == pytest.approx(0.03 + 0.005)
+
+
+def test_muscle_activation_filter(irs):
+    ir = irs["NeuroMechanic.FMUs.HillMuscle"]
+    t, _, y = _sim(ir, lambda t, x: np.array([0.3 if t < 0.1 else 0.0, 0.3, 0.0]), 0.8)
+    a = y["a"]
+    assert a.max() > 0.2 and 0.05 < t[np.argmax(a)] < 0.2  # rises with the 4 Hz filter
+    assert a[-1] < 0.01 and a.min() >= 0  # decays, clamped at 0
+    # full activation at rest length: F_l(L0) = 10 N
+    t, _, y = _sim(ir, lambda t, x: np.array([1.0, 0.3, 0.0]), 1.0)
+    assert y["a"][-1] == pytest.approx(1.0, abs=1e-3) and y["f"][-1] == pytest.approx(10.0, rel=1e-3)
+    # passive element pushes apart when shortened (Eq. 4)
+    t, _, y = _sim(ir, lambda t, x: np.array([0.0, 0.28, 0.0]), 0.05)
+    assert y["f"][-1] == pytest.approx(-3.2 * (np.exp(6 * 0.02 / 0.3) - 1), rel=1e-6)
+
+
+@pytest.mark.parametrize("btn,s0", [("Linear", 0.0), ("Tactile", 0.0), ("Touch", 0.03),
+                                    ("MidAir", 0.03)])
+def test_composite_equals_coupled_separate_models(irs, btn, s0):
+    comp = irs[f"NeuroMechanic.Examples.{btn}Press"]
+    fi, mu = irs["NeuroMechanic.FMUs.Finger"], irs["NeuroMechanic.FMUs.HillMuscle"]
+    bu = irs[f"NeuroMechanic.FMUs.{btn}Button"]
+
+    def uf(t):
+        return (0.3 if t < 0.15 else 0.0, 0.05 if t >= 0.15 else 0.0)
+
+    t, _, y = _sim(comp, lambda t, x: np.array(uf(t)), 0.4, max_step=5e-4)
+    assert y["f_contact"].min() >= 0
+
+    def P(ir, **kw):
+        return np.array([kw.get(v.name, v.start) for v in ir.parameters])
+
+    def out(ir, x, u, p):
+        return dict(zip([v.name for v in ir.outputs], np.array(ir.f_out(x, u, p)).ravel()))
+
+    pf, pm, pb = P(fi, s_start=s0), P(mu), P(bu, s_finger_start=s0)
+    nf, nm = len(fi.states), len(mu.states)
+    L0 = 0.3
+
+    def rhs(tt, X):
+        xf, xa, xn, xb = X[:nf], X[nf:nf + nm], X[nf + nm:nf + 2 * nm], X[nf + 2 * nm:]
+        u_ag, u_an = uf(tt)
+        of = out(fi, xf, [0, 0, 0], pf)
+        ob = out(bu, xb, [0.0, of["s_finger"]], pb)
+        of = out(fi, xf, [0, ob["s_cap"], ob["v_cap"]], pf)
+        ua = [u_ag, of["s_finger"] - (s0 - L0), of["v_finger"]]
+        un = [u_an, (s0 + L0) - of["s_finger"], -of["v_finger"]]
+        fd = out(mu, xn, un, pm)["f"] - out(mu, xa, ua, pm)["f"]
+        d = [fi.f_ode(xf, [fd, ob["s_cap"], ob["v_cap"]], pf), mu.f_ode(xa, ua, pm),
+             mu.f_ode(xn, un, pm)]
+        if len(bu.states):
+            d.append(bu.f_ode(xb, [of["f_contact"], of["s_finger"]], pb))
+        return np.concatenate([np.array(e).ravel() for e in d])
+
+    X0 = np.concatenate([np.array(f).ravel() for f in
+                         (fi.f_init(pf), mu.f_init(pm), mu.f_init(pm), bu.f_init(pb))])
+    r = solve_ivp(rhs, (0, 0.4), X0, method="LSODA", max_step=5e-4, rtol=1e-7, atol=1e-10,
+                  dense_output=True)
+    assert np.abs(r.sol(t)[0] - y["s_finger"]).max() < 1e-7
+    if btn in ("Linear", "Tactile"):
+        assert y["x_b"].max() > 0.0022  # the press activates the button

@@ -1,0 +1,69 @@
+"""Bayesian motor learner: finds a noisy minimum, deterministic per seed, survives interrupt."""
+
+import numpy as np
+import pytest
+
+from pyneuromech.optimizer import MotorLearner, command_space, minimize
+
+OPT = np.array([0.3, -0.4])
+BOX = [(-1.0, 1.0), (-1.0, 1.0)]
+
+
+def noisy_quadratic(seed):
+    rng = np.random.default_rng(seed)
+    return lambda x: float(np.sum((np.asarray(x) - OPT) ** 2) + rng.normal(0.0, 0.05))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_finds_minimum_of_noisy_quadratic_in_40_trials(seed):
+    lr = minimize(noisy_quadratic(100 + seed), BOX, 40, seed=seed)
+    assert len(lr.history) == 40
+    x_mean, _ = lr.best("mean")
+    assert np.linalg.norm(np.array(x_mean) - OPT) < 0.2   # 40-point random search: median 0.19, max 0.55 (20 seeds)
+    x_obs, s_obs = lr.best()
+    assert s_obs == min(s.score for s in lr.history)
+    assert np.sum((np.array(x_obs) - OPT) ** 2) < 0.1
+    # after the 10 initial points the learner concentrates near the optimum
+    late = np.array([s.x for s in lr.history[-10:]])
+    assert np.median(np.linalg.norm(late - OPT, axis=1)) < 0.4
+
+
+def test_same_seed_identical_asks_different_seed_differs():
+    def run(seed):
+        return [s.x for s in minimize(noisy_quadratic(5), BOX, 15, seed=seed).history]
+
+    a, b, c = run(3), run(3), run(4)
+    assert a == b            # bit-identical floats
+    assert a != c and a[0] != c[0] and a[-1] != c[-1]
+
+
+def test_exploration_margin_and_ask_tell_protocol():
+    lr = MotorLearner(command_space(), seed=0, n_initial_points=3)
+    assert [d.name for d in lr.dims] == ["mu", "tau", "sigma", "pc_e"]
+    scores = [1.0, 2.0, 4.0, 3.0]
+    for s in scores:
+        x = lr.ask()
+        assert lr.ask() == x                         # asking again does not advance
+        assert all(d.low <= v <= d.high for d, v in zip(lr.dims, x))
+        lr.tell(x, s)
+    xi = [st.xi for st in lr.history]
+    assert xi[0] == 0.0
+    assert xi[-1] == pytest.approx(0.2 * np.std(scores))
+    assert lr.best() == (list(lr.history[0].x), 1.0)
+
+
+def test_callback_stop_and_keyboard_interrupt_keep_history():
+    lr = minimize(noisy_quadratic(1), BOX, 30, seed=0, callback=lambda l, s: len(l.history) == 4)
+    assert len(lr.history) == 4 and not lr.interrupted
+    calls = []
+
+    def fn(x):
+        calls.append(x)
+        if len(calls) == 6:
+            raise KeyboardInterrupt
+        return 0.0
+
+    lr = minimize(fn, BOX, 30, seed=0)
+    assert lr.interrupted and len(lr.history) == 5
+    lr = minimize(noisy_quadratic(1), BOX, 3, seed=0, learner=lr)   # continue where it stopped
+    assert len(lr.history) == 8

@@ -1,0 +1,96 @@
+"""Hand-made CasADi ModelIRs for the orchestrator tests (test_contract.py, test_fmi_layer.py).
+
+- `button_ir`: a toy button that meets the contract in fmus/README.md: a cap of mass m on a
+  spring k and damper d, pushed down by f_contact; s_cap, v_cap; x_b = travel = -s_cap (m).
+  Keyword arguments make non-conforming variants.
+- `nan_ir`: der(x) = -sqrt(x), x(0) = x0: x crosses 0 at t = 2 sqrt(x0) and becomes NaN.
+"""
+from __future__ import annotations
+
+import math
+import shutil
+import zipfile
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from pyneuromech.build.ir import ModelIR, Variable
+
+M, K, D = 0.01, 400.0, 2.0  # kg, N/m, N.s/m: omega0 = 200 rad/s, zeta = 0.5
+X_MAKE, X_BREAK = 2.0e-3, 1.2e-3
+
+
+def button_ir(identifier: str = "ToyButton", *, drop: tuple[str, ...] = (), x_b_as_parameter: bool = False,
+              units: dict[str, str] | None = None, x_make: float = X_MAKE, x_break: float = X_BREAK,
+              with_start: bool = True) -> ModelIR:
+    units = {"f_contact": "N", "s_finger": "m", "s_cap": "m", "v_cap": "m/s", "x_b": "m", **(units or {})}
+    params = [Variable("m", "cap mass", "kg", M), Variable("k", "spring rate", "N/m", K),
+              Variable("d", "damping", "N.s/m", D)]
+    params += [Variable("x_make", "make travel", "m", x_make), Variable("x_break", "break travel", "m", x_break)]
+    if with_start:
+        params.append(Variable("s_finger_start", "finger start height", "m", 0.01))
+    if x_b_as_parameter:
+        params.append(Variable("x_b", "transducer (wrongly a parameter)", units["x_b"], 0.0))
+    params = [p for p in params if p.name not in drop]
+    pi = {p.name: i for i, p in enumerate(params)}
+    x, u, p = ca.SX.sym("x", 2), ca.SX.sym("u", 2), ca.SX.sym("p", len(params))
+    m, k, d = p[pi["m"]], p[pi["k"]], p[pi["d"]]
+    force = -u[0] - k * x[0] - d * x[1]
+    outs = [Variable("s_cap", "cap top position", units["s_cap"]), Variable("v_cap", "cap velocity", units["v_cap"])]
+    y = [x[0], x[1]]
+    if not x_b_as_parameter:
+        outs.append(Variable("x_b", "travel", units["x_b"]))
+        y.append(-x[0])
+    return ModelIR(
+        name="Toy.Button", identifier=identifier, description="mass-spring-damper button",
+        states=[Variable("cap.s", "cap position", "m"), Variable("cap.v", "cap velocity", "m/s")],
+        inputs=[Variable("f_contact", "contact force, down", units["f_contact"], 0.0),
+                Variable("s_finger", "finger pulp surface", units["s_finger"], 0.01)],
+        outputs=outs, parameters=params,
+        f_ode=ca.Function("f_ode", [x, u, p], [ca.vertcat(x[1], force / m)]),
+        f_out=ca.Function("f_out", [x, u, p], [ca.vertcat(*y)]),
+        f_init=ca.Function("f_init", [p], [ca.DM([0.0, 0.0])]),
+    )
+
+
+def nan_ir(identifier: str = "NanTank") -> ModelIR:
+    x, u, p = ca.SX.sym("x", 1), ca.SX.sym("u", 0), ca.SX.sym("p", 1)
+    return ModelIR(
+        name="Toy.NanTank", identifier=identifier, description="der(x) = -sqrt(x): NaN after t = 2 sqrt(x0)",
+        states=[Variable("tank.x", "level", "m")], inputs=[], outputs=[Variable("level", "level", "m")],
+        parameters=[Variable("x0", "initial level", "m", 1.0)],
+        f_ode=ca.Function("f_ode", [x, u, p], [-ca.sqrt(x[0])]),
+        f_out=ca.Function("f_out", [x, u, p], [x[0]]),
+        f_init=ca.Function("f_init", [p], [p[0]]),
+    )
+
+
+def msd_step_response(t, F, m=M, k=K, d=D):
+    """Cap position and velocity for a constant force F (down) from rest at 0."""
+    a = d / (2 * m)
+    wd = math.sqrt(k / m - a * a)
+    A = F / k  # s(t) = -F/k + A e^{-at}(cos + a/wd sin)
+    e = np.exp(-a * t)
+    s = -F / k + A * e * (np.cos(wd * t) + a / wd * np.sin(wd * t))
+    v = -A * e * (a * a / wd + wd) * np.sin(wd * t)
+    return s, v
+
+
+def edited_copy(src: Path, dst: Path, edit) -> Path:
+    """A copy of the FMU ``src`` whose modelDescription.xml text is ``edit(text)``."""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                data = edit(data.decode()).encode()
+            zout.writestr(item, data)
+    return dst
+
+
+def without_member(src: Path, dst: Path, member: str) -> Path:
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            if item.filename != member:
+                zout.writestr(item, zin.read(item.filename))
+    return dst
