@@ -8,6 +8,8 @@ from pathlib import Path
 
 EXIT_USER = 2
 EXIT_INTERRUPT = 130
+#: Buttons driven by the FD table, with their datasheet make/break (m) for --force-curve.
+TABLE_BUTTONS = {"linear": (2.0e-3, 1.9e-3), "tactile": (2.2e-3, 1.5e-3)}
 
 
 def _command(text: str):
@@ -51,16 +53,46 @@ def cmd_build(args) -> int:
     return 0
 
 
+def _curve_parameters(args) -> tuple[dict | None, str | None]:
+    """(button_parameters, credit) for --force-curve FILE [--make MM --break MM], or (None, None)."""
+    from .protocol import ProtocolError
+
+    if args.force_curve is None:
+        if args.make is not None or args.break_ is not None:
+            raise ProtocolError("--make/--break need --force-curve FILE")
+        return None, None
+    from . import forcecurves
+
+    if args.button not in TABLE_BUTTONS:
+        raise ProtocolError(f"--force-curve drives the table button; use --button linear or tactile "
+                            f"(got {args.button})")
+    if args.button_fmu:
+        raise ProtocolError("--force-curve sets the shipped table button's parameters; "
+                            "it cannot be combined with --button-fmu")
+    make, brk = TABLE_BUTTONS[args.button]
+    make = make if args.make is None else args.make * 1e-3
+    brk = brk if args.break_ is None else args.break_ * 1e-3
+    curve = forcecurves.load(args.force_curve, n=forcecurves.LOAD_POINTS)
+    params = forcecurves.button_parameters(curve, x_make=make, x_break=brk)
+    print(f"button: {args.button} table button with the measured curve of {curve.name} "
+          f"(make {make * 1e3:g} mm, break {brk * 1e3:g} mm)")
+    print(forcecurves.CREDIT)
+    return params, forcecurves.CREDIT
+
+
 def cmd_press(args) -> int:
     from . import plots
     from .protocol import simulate_press
 
-    a = simulate_press(args.button, args.command, args.pc_e, args.seed, path=args.path, button_fmu=args.button_fmu)
+    params, credit = _curve_parameters(args)
+    a = simulate_press(args.button, args.command, args.pc_e, args.seed, path=args.path, button_fmu=args.button_fmu,
+                       button_parameters=params)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     stem = f"press_{args.button}"
     a.trajectory.to_csv(out / f"{stem}.csv")
-    plots.press_timeseries(a.trajectory, out / f"{stem}.png", title=f"{args.button}: θ={args.command}")
+    title = f"{args.button}: θ={args.command}" + (f"\n{credit}" if credit else "")
+    plots.press_timeseries(a.trajectory, out / f"{stem}.png", title=title)
     act = "not activated" if a.activation_time is None else f"activated at {a.activation_time * 1e3:.1f} ms"
     print(f"{args.button}: onset {a.onset * 1e3:.0f} ms, {act}, peak agonist active force "
           f"{a.trajectory.muscle_force.max():.2f} N, pc_o {a.percept.pc_o * 1e3:.1f} ms")
@@ -71,13 +103,19 @@ def cmd_press(args) -> int:
 def cmd_train(args) -> int:
     from .protocol import train
 
+    params, credit = _curve_parameters(args)
     r = train(args.button, trials=args.trials, omega=args.omega, seed=args.seed, out=args.out,
-              antagonist=args.antagonist, path=args.path, button_fmu=args.button_fmu)
+              antagonist=args.antagonist, path=args.path, button_fmu=args.button_fmu,
+              button_parameters=params, credit=credit)
     r.pop("_tests", None)
     keys = ("perceptual_error_ms", "perceptual_error_sd_ms", "activation_time_sd_ms",
             "activation_success", "peak_muscle_force_n", "command")
     print(json.dumps({k: r[k] for k in keys}, indent=2))
     print(f"result, trajectories and figures: {Path(args.out).resolve()}")
+    if credit:
+        (Path(args.out) / "CREDIT.txt").write_text(
+            f"The results and figures in this folder use a measured force curve.\n{credit}\n")
+        print(credit)
     return EXIT_INTERRUPT if r["interrupted"] else 0
 
 
@@ -135,6 +173,15 @@ def parser() -> argparse.ArgumentParser:
     b.add_argument("--only", nargs="*", help="Modelica class names to build")
     b.set_defaults(fn=cmd_build)
 
+    def curve_options(sp):
+        sp.add_argument("--force-curve", metavar="FILE",
+                        help="a measured force curve (ThereminGoat CSV: force gf, displacement mm) "
+                             "as the FD table of the linear/tactile button")
+        sp.add_argument("--make", type=_nonneg_float, metavar="MM",
+                        help="make (activation) travel, mm, with --force-curve (default: the button's datasheet value)")
+        sp.add_argument("--break", dest="break_", type=_nonneg_float, metavar="MM",
+                        help="break (release) travel, mm, with --force-curve (default: the button's datasheet value)")
+
     def common(sp, trials=True):
         sp.add_argument("--seed", type=int, default=1)
         if trials:
@@ -148,6 +195,7 @@ def parser() -> argparse.ArgumentParser:
     pr.add_argument("--path", choices=("fused", "coupled"), default="fused")
     pr.add_argument("--button-fmu", help="a third-party button FMU (implies --path coupled)")
     pr.add_argument("--out", default="runs/press")
+    curve_options(pr)
     common(pr, trials=False)
     pr.set_defaults(fn=cmd_press)
 
@@ -157,6 +205,7 @@ def parser() -> argparse.ArgumentParser:
     tr.add_argument("--antagonist", action="store_true", help="also learn an active antagonist command")
     tr.add_argument("--path", choices=("fused", "coupled"), default="fused")
     tr.add_argument("--button-fmu", help="a third-party button FMU (implies --path coupled)")
+    curve_options(tr)
     common(tr)
     tr.set_defaults(fn=cmd_train)
 

@@ -116,7 +116,7 @@ class CoupledPress:
         if record_every < 1:
             raise FMUError(f"record_every must be >= 1 (got {record_every})")
         p = dict(parameters or {})
-        bparams = {k: p.pop(k) for k in list(p) if k in ("x_make", "x_break")}
+        bparams = {k: p.pop(k) for k in list(p) if self.button.has(k)}
         if self._has_start:
             bparams["s_finger_start"] = s_start
         self.finger.start({"s_start": s_start, **p})

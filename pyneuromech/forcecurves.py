@@ -52,25 +52,182 @@ def load(path: str | Path, n: int = 81, max_travel: float | None = None) -> Forc
     """Load one measured curve and resample both branches on ``n`` travel points."""
     path = Path(path)
     try:
-        with path.open(newline="") as fh:
-            rows = list(csv.DictReader(fh))
+        with path.open(newline="", encoding="utf-8") as fh:
+            reader = csv.DictReader(fh)
+            rows = list(reader)
+            columns = set(reader.fieldnames or ())
     except OSError as exc:
         raise ForceCurveError(f"{path}: cannot read ({exc.strerror}); check the path") from None
-    if not rows or not {"force", "displacement"} <= set(rows[0]):
-        raise ForceCurveError(f"{path}: not a force-curve CSV (needs columns force, displacement)")
-    try:
-        f = np.array([float(r["force"]) for r in rows]) * GF
-        d = np.array([float(r["displacement"]) for r in rows]) * 1e-3
-    except (TypeError, ValueError) as exc:
-        raise ForceCurveError(f"{path}: a non-numeric force or displacement ({exc}); the file is corrupt") from None
-    if d.size < 20 or not np.all(np.isfinite(f)) or not np.all(np.isfinite(d)):
-        raise ForceCurveError(f"{path}: too few or non-finite samples; the file is corrupt")
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise ForceCurveError(f"{path}: not a readable CSV text file ({exc}); the file is corrupt") from None
+    if not columns:
+        raise ForceCurveError(f"{path}: the file is empty; expected a force-curve CSV "
+                              f"(columns force, displacement)")
+    if not {"force", "displacement"} <= columns:
+        missing = ", ".join(sorted({"force", "displacement"} - columns))
+        raise ForceCurveError(f"{path}: not a force-curve CSV (missing column {missing}; "
+                              f"needs force in gf and displacement in mm)")
+    if not rows:
+        raise ForceCurveError(f"{path}: has a header but no data rows")
+    values = np.empty((len(rows), 2))
+    for i, r in enumerate(rows):
+        try:
+            values[i] = float(r["force"]), float(r["displacement"])
+        except (TypeError, ValueError):
+            cells = (r.get("force"), r.get("displacement"))
+            raise ForceCurveError(f"{path}: line {i + 2}: force, displacement = {cells[0]!r}, {cells[1]!r} "
+                                  f"is not a pair of numbers; the file is corrupt") from None
+    bad = np.nonzero(~np.all(np.isfinite(values), axis=1))[0]
+    if bad.size:
+        raise ForceCurveError(f"{path}: line {bad[0] + 2}: non-finite force or displacement (NaN/inf); "
+                              f"the file is corrupt")
+    if len(rows) < 20:
+        raise ForceCurveError(f"{path}: only {len(rows)} samples; a measured press and release has thousands")
+    f = values[:, 0] * GF
+    d = values[:, 1] * 1e-3
     k = int(np.argmax(d))
     if k < 10 or d.size - k < 10:
-        raise ForceCurveError(f"{path}: no press followed by a release (peak travel at row {k + 2})")
+        raise ForceCurveError(f"{path}: no press followed by a release (peak travel at line {k + 2})")
     top = d[k] if max_travel is None else min(d[k], max_travel)
+    if not top > 0:
+        raise ForceCurveError(f"{path}: the displacement never leaves 0; the file is corrupt")
     grid = np.linspace(0.0, top, n)
-    press = _branch(d[: k + 1], f[: k + 1], grid)
-    release = _branch(d[k:], f[k:], grid)
+    try:
+        press = _branch(d[: k + 1], f[: k + 1], grid)
+        release = _branch(d[k:], f[k:], grid)
+    except ForceCurveError as exc:
+        raise ForceCurveError(f"{path}: {exc}; the file is corrupt") from None
     name = rows[0].get("name") or path.stem
     return ForceCurve(name=name, travel=grid, press=np.maximum(press, 0.0), release=np.maximum(release, 0.0))
+
+
+# -- measured curve -> table button parameters ----------------------------------------------
+
+#: Points of the FD table of the shipped table buttons (Components.PartialTableButton, DESIGN.md 4).
+TABLE_POINTS = 24
+#: Resampling for a table: ``load(path, n=LOAD_POINTS)`` gives ~0.02 mm bins (~6 raw samples each).
+LOAD_POINTS = 201
+#: Bottom-out travel of the shipped table buttons (parameter button.x_bottom), m.
+X_BOTTOM = 4.0e-3
+#: Datasheet make/break (Cherry MX: actuation at 2.0 mm; break as the shipped LinearButton), m.
+X_MAKE, X_BREAK = 2.0e-3, 1.9e-3
+#: Press force that marks first contact of the tester with the cap (20x the sensor noise), N.
+CONTACT_FORCE = 0.02
+#: Resolution on which the knots of the table are chosen, m.
+KNOT_GRID = 1.0e-5
+#: Bottom-out detection: the press slope over BOTTOM_WINDOW stays above BOTTOM_SLOPE to the end.
+BOTTOM_SLOPE, BOTTOM_WINDOW = 3000.0, 5.0e-5  # N/m, m
+
+
+@dataclass(frozen=True)
+class FDTable:
+    """An FD table for the table button: knots ``x`` (m, strictly increasing from 0) and the
+    press/release forces there (N); ``x_contact`` is where x = 0 lies on the curve's travel."""
+
+    x: np.ndarray
+    press: np.ndarray
+    release: np.ndarray
+    x_contact: float
+
+    @property
+    def x_bottom(self) -> float:
+        return float(self.x[-1])
+
+
+def _check_curve(curve: ForceCurve) -> None:
+    arrays = (np.asarray(curve.travel, float), np.asarray(curve.press, float),
+              np.asarray(curve.release, float))
+    if not (arrays[0].ndim == 1 and arrays[0].size >= 3 and all(a.shape == arrays[0].shape for a in arrays)):
+        raise ForceCurveError(f"{curve.name}: travel, press and release need the same length (>= 3)")
+    if not all(np.all(np.isfinite(a)) for a in arrays):
+        raise ForceCurveError(f"{curve.name}: non-finite travel or force values")
+    if not np.all(np.diff(arrays[0]) > 0):
+        raise ForceCurveError(f"{curve.name}: travel must be strictly increasing")
+
+
+def fd_table(curve: ForceCurve, n: int = TABLE_POINTS, *, x_bottom: float = X_BOTTOM) -> FDTable:
+    """Represent ``curve`` by an ``n``-point piecewise-linear FD table (DESIGN.md 4.1).
+
+    - Travel origin at first contact (press force >= CONTACT_FORCE): the tester starts above
+      the cap, the model's cap rests at x = 0 under its preload.
+    - Travel clipped at the bottom-out: ``x_bottom``, the end of the measurement, or the
+      start of the measured bottom-out rise (press slope > BOTTOM_SLOPE to the end), whichever
+      comes first; the button's stop (``button.x_bottom``) engages there.
+    - Physical branches: forces >= 0 and release <= press everywhere (a press-release cycle
+      dissipates energy, never gains it).
+    - Knots where the curve bends: starting from the two ends, the point of largest
+      interpolation error (over both branches) is added until there are ``n`` knots, so the
+      tactile bump and the release dip get the knots and the straight parts few.
+    """
+    if not isinstance(n, (int, np.integer)) or n < 2:
+        raise ForceCurveError(f"a table needs at least 2 points (got {n})")
+    if not (x_bottom > 0 and np.isfinite(x_bottom)):
+        raise ForceCurveError(f"x_bottom must be a positive travel in m (got {x_bottom})")
+    _check_curve(curve)
+    tr = np.asarray(curve.travel, float)
+    fp = np.maximum(np.asarray(curve.press, float), 0.0)
+    fr = np.maximum(np.asarray(curve.release, float), 0.0)
+    above = np.nonzero(fp >= CONTACT_FORCE)[0]
+    if above.size == 0:
+        raise ForceCurveError(f"{curve.name}: the press force never reaches {CONTACT_FORCE} N "
+                              f"(forces must be in gram-force in the file)")
+    i = int(above[0])
+    x_contact = float(tr[0] if i == 0 else np.interp(CONTACT_FORCE, fp[i - 1:i + 1], tr[i - 1:i + 1]))
+    end = min(float(tr[-1]) - x_contact, float(x_bottom))
+    if end < 0.5e-3:
+        raise ForceCurveError(f"{curve.name}: only {end * 1e3:.2f} mm of travel after contact "
+                              f"(displacement must be in mm in the file)")
+    m = max(int(round(end / KNOT_GRID)) + 1, 4 * n)
+    xs = np.linspace(0.0, end, m)
+    p = np.interp(xs + x_contact, tr, fp)
+    # Bottom-out: the steep rise at the end of the press is the stem hitting the housing,
+    # which the button's own stop (button.x_bottom, 1e5 N/m) models; the table ends where it starts.
+    w = max(1, int(round(BOTTOM_WINDOW / (xs[1] - xs[0]))))
+    slope = (p[w:] - p[:-w]) / (xs[w:] - xs[:-w])  # slope over [x_i, x_i+w]
+    j = slope.size
+    while j > 0 and slope[j - 1] > BOTTOM_SLOPE and xs[j - 1] > 0.5 * end:
+        j -= 1
+    if j < slope.size:
+        m = j + 1
+        xs, p = xs[:m], p[:m]
+        end = float(xs[-1])
+    r = np.minimum(np.interp(xs + x_contact, tr, fr), p)
+    knots = [0, m - 1]
+    while len(knots) < min(n, m):
+        k = np.array(sorted(knots))
+        err = np.maximum(np.abs(p - np.interp(xs, xs[k], p[k])), np.abs(r - np.interp(xs, xs[k], r[k])))
+        err[k] = -1.0
+        j = int(np.argmax(err))
+        if err[j] <= 1e-12:  # already exact: split the widest gap
+            g = int(np.argmax(np.diff(k)))
+            j = int((k[g] + k[g + 1]) // 2)
+        knots.append(j)
+    k = np.array(sorted(knots))
+    return FDTable(x=xs[k].copy(), press=p[k].copy(), release=r[k].copy(), x_contact=x_contact)
+
+
+def button_parameters(curve: ForceCurve, n: int = TABLE_POINTS, *, x_make: float = X_MAKE,
+                      x_break: float = X_BREAK, x_bottom: float = X_BOTTOM) -> dict[str, float]:
+    """Parameters that make the shipped table button (LinearButton or TactileButton, fused or
+    separate FMU) follow the measured ``curve``: ``button.x_tab[i]``, ``button.f_press[i]``,
+    ``button.f_release[i]`` (i = 1..n, m and N), ``button.x_bottom`` and the datasheet
+    make/break ``x_make``, ``x_break`` (m; not in the measurements). ``n`` must be the
+    table size of the FMU (TABLE_POINTS for the shipped ones). Pass the result as
+    ``button_parameters=`` to ``protocol.simulate_press``/``train``, and credit the data
+    (``CREDIT``) in whatever you make from it.
+    """
+    tab = fd_table(curve, n, x_bottom=x_bottom)
+    if not (np.isfinite(x_make) and np.isfinite(x_break) and 0 < x_break < x_make):
+        raise ForceCurveError(f"make/break must satisfy 0 < break < make (got make {x_make * 1e3:g} mm, "
+                              f"break {x_break * 1e3:g} mm)")
+    if x_make > tab.x_bottom:
+        raise ForceCurveError(f"{curve.name}: make point {x_make * 1e3:g} mm lies beyond the switch's "
+                              f"travel ({tab.x_bottom * 1e3:.2f} mm); the button could never activate")
+    out: dict[str, float] = {}
+    for name, values in (("x_tab", tab.x), ("f_press", tab.press), ("f_release", tab.release)):
+        for i, v in enumerate(values, start=1):
+            out[f"button.{name}[{i}]"] = float(v)
+    out["button.x_bottom"] = tab.x_bottom
+    out["x_make"] = float(x_make)
+    out["x_break"] = float(x_break)
+    return out

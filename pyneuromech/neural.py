@@ -58,6 +58,12 @@ ANTAGONIST_BOUNDS: dict[str, tuple[float, float]] = {
 #: Expected p-center pc_e, s after the command: 0 .. 0.8 s (up to the latest onset plus the
 #: longest pulse plus feedback latency, inside WINDOW).
 PC_E_BOUNDS: tuple[float, float] = (0.0, 0.8)
+#: The learner searches pc_e as a lag after the commanded onset, pc_e = μ + lag (a linear
+#: change of coordinates of (θ, pc_e)): the observed p-center moves with μ, so in absolute
+#: coordinates the E_P valley runs diagonally across (μ, pc_e), which an axis-aligned (ARD)
+#: GP learns slowly; as a lag it is nearly parallel to the μ axis. 0..0.5 s keeps pc_e in
+#: PC_E_BOUNDS.
+PC_LAG_BOUNDS: tuple[float, float] = (0.0, 0.5)
 
 #: Treisman pacemaker period, s (paper: "pulses at 70 ms intervals").
 PACEMAKER_PERIOD: float = 0.070

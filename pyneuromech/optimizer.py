@@ -11,14 +11,13 @@ Choices (one line each):
   term at prediction, so EI sees the latent function's SD, as in bayesopt.
 - Hyper-parameter bounds on the [0, 1]-scaled inputs and standardised scores: amplitude
   1e-3..1e3, length scales 1e-2..1e2 (skopt's own), noise variance 1e-6..2.
-- Acquisition: EI with margin xi.  bayesopt's ExplorationRatio (used by its '-plus' EI
-  variants) is not a margin: it flags over-exploitation when the posterior SD at the chosen
-  point is below ratio × noise SD and then re-fits with a widened kernel.  skopt has no such
-  rule; its nearest knob is EI's xi, in score units.  We set xi = 0.2 × SD of the scores
-  observed so far (updated before every tell), i.e. a fixed margin of 0.2 on the same
-  standardised scale the GP works in (normalize_y) and on which bayesopt's ratio is
-  dimensionless: "require an improvement of 0.2 score-SDs" — moderate exploration that does
-  not depend on the units of the objective.
+- Acquisition: bayesopt's "expected-improvement-plus" (the paper's EI with exploration ratio
+  0.2), translated: plain EI (no margin, xi = 0), then bayesopt's over-exploitation rule —
+  if the latent posterior SD at the chosen point is below ratio × the fitted noise SD, the
+  learner is over-exploiting; the kernel amplitude is then multiplied by the number of trials
+  so far (then by 10, up to five times) and the point re-chosen by EI under that wider model.
+  (An EI margin xi = 0.2 × score SD, an earlier translation, over-explored: on the linear
+  button it left pc_e 130 ms off after 60 trials.)
 - Initial design: 10 Latin-hypercube points (better coverage than 10 random points in 4-D).
 - Cost: acq_optimizer="sampling" over 2000 random candidates, GP hyper-parameters fitted by
   one L-BFGS run from the kernel's initial values (n_restarts_optimizer=0: 2-3x faster than
@@ -40,13 +39,15 @@ from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
 import numpy as np
+from scipy.stats import norm
+from sklearn.base import clone
 from skopt import Optimizer
 from threadpoolctl import threadpool_limits
 from skopt.learning import GaussianProcessRegressor
 from skopt.learning.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
 from skopt.space import Dimension, Real
 
-from .neural import ANTAGONIST_BOUNDS, COMMAND_BOUNDS, PC_E_BOUNDS
+from .neural import ANTAGONIST_BOUNDS, COMMAND_BOUNDS, PC_E_BOUNDS, PC_LAG_BOUNDS
 
 DimSpec = Dimension | tuple[float, float]
 
@@ -54,12 +55,16 @@ DimSpec = Dimension | tuple[float, float]
 EXPLORATION_RATIO: float = 0.2
 
 
-def command_space(antagonist: bool = False) -> list[Real]:
-    """The search space (θ, pc_e): mu, tau, sigma[, mu_an, tau_an, sigma_an], pc_e."""
+def command_space(antagonist: bool = False, pc_e_as_lag: bool = True) -> list[Real]:
+    """The search space (θ, pc_e): mu, tau, sigma[, mu_an, tau_an, sigma_an], then pc_lag
+    (pc_e = mu + pc_lag, see neural.PC_LAG_BOUNDS) or, with pc_e_as_lag=False, pc_e."""
     bounds = dict(COMMAND_BOUNDS)
     if antagonist:
         bounds.update(ANTAGONIST_BOUNDS)
-    bounds["pc_e"] = PC_E_BOUNDS
+    if pc_e_as_lag:
+        bounds["pc_lag"] = PC_LAG_BOUNDS
+    else:
+        bounds["pc_e"] = PC_E_BOUNDS
     return [Real(lo, hi, name=name) for name, (lo, hi) in bounds.items()]
 
 
@@ -107,6 +112,9 @@ class MotorLearner:
         dims = [Real(*d) if isinstance(d, tuple) else d for d in self.dims]
         self.dims = dims
         self._xi_kwargs = {"xi": 0.0}
+        self._rng = np.random.default_rng(self.seed)
+        self._pending: list[float] | None = None
+        self.overexploit_fixes = 0
         self._opt = Optimizer(
             dims,
             base_estimator=make_gp(len(dims), self.seed, self.n_restarts_optimizer),
@@ -126,14 +134,52 @@ class MotorLearner:
 
     def ask(self) -> list[float]:
         """Next point to try (repeated calls without `tell` return the same point)."""
-        return [float(v) for v in self._opt.ask()]
+        if self._pending is None:
+            x = [float(v) for v in self._opt.ask()]
+            if self._opt.models and self.exploration_ratio > 0:
+                with threadpool_limits(limits=self.blas_threads):
+                    x = self._unless_overexploiting(x)
+            self._pending = x
+        return list(self._pending)
+
+    def _unless_overexploiting(self, x: list[float]) -> list[float]:
+        """bayesopt's EI-plus rule (see the module notes)."""
+        gp = self._opt.models[-1]
+        if gp.noise_ is None:
+            return x
+        noise_sd = float(np.sqrt(gp.noise_)) * float(getattr(gp, "y_train_std_", 1.0))
+        space = self._opt.space
+
+        def latent_sd(model, pts) -> np.ndarray:
+            return model.predict(space.transform(pts), return_std=True)[1]
+
+        if latent_sd(gp, [x])[0] >= self.exploration_ratio * noise_sd:
+            return x
+        self.overexploit_fixes += 1
+        cand = space.rvs(self.n_points, random_state=int(self._rng.integers(2**31 - 1)))
+        Xi, yi = np.asarray(space.transform(self._opt.Xi)), np.asarray(self._opt.yi)
+        y_opt = float(np.min(yi))
+        factor = float(max(2, len(yi)))
+        best = x
+        for _ in range(5):
+            signal = clone(gp.kernel_.k1)  # kernel_ = ConstantKernel × Matérn + White(0)
+            signal.k1.constant_value = signal.k1.constant_value * factor
+            wide = clone(gp).set_params(kernel=signal + WhiteKernel(gp.noise_, "fixed"), optimizer=None)
+            wide.fit(Xi, yi)
+            mu, sd = wide.predict(space.transform(cand), return_std=True)
+            z = (y_opt - mu) / np.maximum(sd, 1e-12)
+            ei = (y_opt - mu) * norm.cdf(z) + sd * norm.pdf(z)
+            best = [float(v) for v in cand[int(np.argmax(ei))]]
+            if latent_sd(wide, [best])[0] >= self.exploration_ratio * noise_sd:
+                break
+            factor *= 10.0
+        return best
 
     def tell(self, x: Sequence[float], score: float) -> None:
         """Record the trial score of `x` and fit the GP for the next proposal."""
         t0 = time.perf_counter()
-        ys = np.array([s.score for s in self.history] + [float(score)])
-        xi = self.exploration_ratio * float(np.std(ys)) if ys.size > 1 else 0.0
-        self._opt.acq_func_kwargs["xi"] = xi
+        self._pending = None
+        xi = 0.0
         with threadpool_limits(limits=self.blas_threads):
             self._opt.tell([float(v) for v in x], float(score))
         self.history.append(Step(tuple(float(v) for v in x), float(score), xi,

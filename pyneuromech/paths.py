@@ -27,8 +27,16 @@ def sources_digest() -> str:
 
 
 def ensure_fmus(progress=print) -> Path:
-    """Build the FMU set unless fmus/ already holds a build of the current sources."""
+    """Build the FMU set unless fmus/ already holds a build of the current sources.
+
+    With PYNEUROMECH_NO_BUILD=1 the FMUs found in the folder are used as they are."""
     out = fmu_dir()
+    if os.environ.get("PYNEUROMECH_NO_BUILD") == "1":
+        if not any(out.glob("*.fmu")):
+            from .fmi import FMUError
+
+            raise FMUError(f"PYNEUROMECH_NO_BUILD=1 but {out} holds no FMUs; run 'pyneuromech build-fmus'")
+        return out
     stamp = out / ".stamp"
     digest = sources_digest()
     if stamp.is_file() and stamp.read_text().strip() == digest:

@@ -120,7 +120,8 @@ class Presser:
     """Owns the FMU instance(s) of one button and simulates attempts with them."""
 
     def __init__(self, button: str, *, path: str = "fused", button_fmu: str | Path | None = None,
-                 settings: Settings | None = None, fmu_dir: Path | None = None):
+                 settings: Settings | None = None, fmu_dir: Path | None = None,
+                 button_parameters: dict[str, float] | None = None):
         from .paths import ensure_fmus
 
         self.kind = _kind(button)
@@ -140,6 +141,18 @@ class Presser:
         else:
             raise ProtocolError(f"unknown path '{path}'; use 'fused' or 'coupled'")
         self.path = path
+        # parameters set on the button before every press; the shipped FMUs name them
+        # "button.<name>" (Modelica paths), a third-party button FMU takes them as given
+        self.parameters = dict(button_parameters or {})
+        if button_fmu is None:
+            self.parameters = {(k if k in ("x_make", "x_break") or k.startswith("button.") else f"button.{k}"): v
+                               for k, v in self.parameters.items()}
+        mk = self.parameters.get("x_make", self.sim.x_make)
+        bk = self.parameters.get("x_break", self.sim.x_break)
+        if mk is None or bk is None or not bk < mk:
+            self.sim.close()
+            raise ProtocolError(f"the button's make/break thresholds ({mk}, {bk}) need x_break < x_make; "
+                                f"set both so that release lies below activation")
         self.pacemaker = Pacemaker(self.settings.pacemaker_period, self.settings.pacemaker_random_phase)
         n = int(round(self.settings.window / self.settings.dt_neural))
         self.t_neural = np.arange(n) * self.settings.dt_neural
@@ -149,7 +162,7 @@ class Presser:
         s0 = draw_start_height(self.kind, rng, sd_on_cap=st.start_sd_on_cap, sd_hover=st.start_sd_hover)
         exc = excitation(command, self.t_neural, rng, st.sigma_n, self.pacemaker, st.noise_model)
         out = self.sim.run(s0, exc.u_ag, exc.u_an, duration=st.window, dt_neural=st.dt_neural,
-                           h=self.h, **self.extra)
+                           h=self.h, parameters=self.parameters, **self.extra)
         traj = Trajectory.from_mapping(out)
         t_act = detect_activation(traj)
         percept = perceive(traj, t_act, rng, st.noise)
@@ -161,20 +174,24 @@ class Presser:
         self.sim.close()
 
 
-def _command(x) -> tuple[Command, float]:
-    """(θ, pc_e) from a learner point [μ, τ, σ, pc_e, (μ_an, τ_an, σ_an)]."""
-    if len(x) == 7:
-        return Command(x[0], x[1], x[2], x[4], x[5], x[6]), float(x[3])
-    return Command(x[0], x[1], x[2]), float(x[3])
+def _command(names, x) -> tuple[Command, float]:
+    """(θ, pc_e) from a learner point named by `optimizer.command_space`."""
+    v = dict(zip(names, map(float, x)))
+    an = (v.get("mu_an"), v.get("tau_an"), v.get("sigma_an"))
+    cmd = Command(v["mu"], v["tau"], v["sigma"], *an)
+    pc_e = v["mu"] + v["pc_lag"] if "pc_lag" in v else v["pc_e"]
+    return cmd, pc_e
 
 
 def simulate_press(button: str, command=DEFAULT_COMMAND, pc_e: float | None = None, seed: int = 0,
-                   *, path: str = "fused", button_fmu=None, settings: Settings | None = None) -> Attempt:
+                   *, path: str = "fused", button_fmu=None, settings: Settings | None = None,
+                   button_parameters: dict[str, float] | None = None) -> Attempt:
     """One press of ``button`` with command θ = (μ, τ, σ) (paper Eq. 1)."""
     cmd = command if isinstance(command, Command) else Command(*map(float, command))
     if not cmd.in_bounds():
         raise ProtocolError(f"command {tuple(command)} is outside the bounds {neural.COMMAND_BOUNDS}")
-    presser = Presser(button, path=path, button_fmu=button_fmu, settings=settings)
+    presser = Presser(button, path=path, button_fmu=button_fmu, settings=settings,
+                      button_parameters=button_parameters)
     try:
         return presser.press(cmd, cmd.mu + 0.1 if pc_e is None else pc_e, np.random.default_rng(seed))
     finally:
@@ -248,6 +265,7 @@ def _write_json(path: Path, data) -> None:
 def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed: int = 1,
           out: str | Path | None = None, *, antagonist: bool = False, path: str = "fused",
           button_fmu=None, settings: Settings | None = None, figures: bool = True,
+          button_parameters: dict[str, float] | None = None, credit: str | None = None,
           progress: Callable[[str], None] | None = print) -> dict:
     """Learn a command for ``button`` and test it (paper "Training and testing").
 
@@ -267,7 +285,8 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
     if outdir:
         outdir.mkdir(parents=True, exist_ok=True)
     say = progress or (lambda s: None)
-    presser = Presser(kind, path=path, button_fmu=button_fmu, settings=st)
+    presser = Presser(kind, path=path, button_fmu=button_fmu, settings=st,
+                      button_parameters=button_parameters)
     learner = MotorLearner(command_space(antagonist=antagonist), seed)
     t0 = time.perf_counter()
     history = []
@@ -276,7 +295,7 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
         with _interrupt_as_flag() as intr:
             for k in range(trials):
                 x = learner.ask()
-                cmd, pc_e = _command(x)
+                cmd, pc_e = _command(learner.names, x)
                 atts = [presser.press(cmd, pc_e, np.random.default_rng([seed, k, a])) for a in range(st.attempts)]
                 score = trial_score([a.cost for a in atts])
                 learner.tell(x, score)
@@ -292,17 +311,19 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
                     say(f"[{kind}] interrupted after {k + 1} trials; testing the best command so far")
                     break
         x_best, est = learner.best(st.best)
-        cmd, pc_e = _command(x_best)
+        cmd, pc_e = _command(learner.names, x_best)
         say(f"[{kind}] testing the best command on {st.test_presses} presses")
         tests = [presser.press(cmd, pc_e, np.random.default_rng([seed, TEST_STREAM, i]))
                  for i in range(st.test_presses)]
     finally:
         presser.close()
     result = metrics(tests)
-    names = ["mu", "tau", "sigma", "pc_e"] + (["mu_an", "tau_an", "sigma_an"] if antagonist else [])
+    command = dict(zip(learner.names, map(float, x_best)))
+    command["pc_e"] = pc_e
     result.update({
         "button": kind,
-        "command": dict(zip(names, map(float, x_best))),
+        "credit": credit,  # data credit (e.g. forcecurves.CREDIT when a measured curve is used)
+        "command": command,
         "estimated_score": est,
         "trials": len(history),
         "trials_requested": trials,

@@ -21,3 +21,12 @@ def toy_fmus(tmp_path_factory):
     }
     paths = build_fmus(list(irs.values()), tmp_path_factory.mktemp("toy_fmus"))
     return dict(zip(irs, paths))
+
+
+@pytest.fixture(scope="session")
+def fmu_dir():
+    """The project's FMUs, built from the Modelica sources once per source change
+    (into $PYNEUROMECH_FMU_DIR if set, else fmus/)."""
+    from pyneuromech.paths import ensure_fmus
+
+    return ensure_fmus(progress=lambda s: None)

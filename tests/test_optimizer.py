@@ -39,17 +39,39 @@ def test_same_seed_identical_asks_different_seed_differs():
 
 def test_exploration_margin_and_ask_tell_protocol():
     lr = MotorLearner(command_space(), seed=0, n_initial_points=3)
-    assert [d.name for d in lr.dims] == ["mu", "tau", "sigma", "pc_e"]
+    assert [d.name for d in lr.dims] == ["mu", "tau", "sigma", "pc_lag"]
+    assert [d.name for d in command_space(antagonist=True, pc_e_as_lag=False)] == [
+        "mu", "tau", "sigma", "mu_an", "tau_an", "sigma_an", "pc_e"]
     scores = [1.0, 2.0, 4.0, 3.0]
     for s in scores:
         x = lr.ask()
         assert lr.ask() == x                         # asking again does not advance
         assert all(d.low <= v <= d.high for d, v in zip(lr.dims, x))
         lr.tell(x, s)
-    xi = [st.xi for st in lr.history]
-    assert xi[0] == 0.0
-    assert xi[-1] == pytest.approx(0.2 * np.std(scores))
+    assert all(st.xi == 0.0 for st in lr.history)  # plain EI: the ratio acts by the EI-plus rule
     assert lr.best() == (list(lr.history[0].x), 1.0)
+
+
+def test_overexploitation_rule_moves_away_from_known_points():
+    """bayesopt's EI-plus rule: a proposal whose latent SD is below 0.2 x the noise SD is
+    over-exploiting; the learner re-chooses under a wider model, a point it knows less.
+    A proposal the model is unsure of is kept."""
+    rng = np.random.default_rng(0)
+    lr = MotorLearner(BOX, seed=2, n_initial_points=5)
+    for _ in range(5):
+        lr.tell(lr.ask(), float(rng.normal(1.0, 0.3)))
+    known = [0.3, -0.2]
+    for _ in range(100):  # many noisy trials at one point make it very well known
+        lr.tell(known, float(rng.normal(0.0, 0.3)))
+    gp, space = lr._opt.models[-1], lr._opt.space
+    noise_sd = np.sqrt(gp.noise_) * gp.y_train_std_
+    assert 0.15 < noise_sd < 0.45  # the GP found the observation noise
+    sd = lambda p: gp.predict(space.transform([p]), return_std=True)[1][0]  # noqa: E731
+    assert sd(known) < 0.2 * noise_sd
+    moved = lr._unless_overexploiting(list(known))
+    assert lr.overexploit_fixes == 1 and moved != known and sd(moved) > 0.2 * noise_sd
+    far = [-0.95, 0.95]
+    assert sd(far) > 0.2 * noise_sd and lr._unless_overexploiting(far) == far
 
 
 def test_callback_stop_and_keyboard_interrupt_keep_history():

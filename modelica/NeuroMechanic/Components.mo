@@ -11,7 +11,7 @@ package Components "Finger, Hill muscle and buttons (docs/DESIGN.md sections 2-4
     parameter SI.Density rho = 985 "Bone density";
     parameter SI.Mass m = rho*pi*radius^2*length "Bone mass (9.12 g with the defaults)";
     parameter SI.TranslationalSpringConstant k0 = 300 "Pulp stiffness at zero compression (Serina et al. 1997 law)";
-    parameter SI.ReciprocalLength k_m = 1200 "Pulp stiffening exponent (1 N at 1.38 mm)";
+    parameter SI.ReciprocalLength k_m = 1200 "Pulp stiffening exponent (1 N at 1.34 mm)";
     parameter SI.TranslationalDampingConstant c_f = 1.5 "Pulp damping";
     NeuroMechanic.Interfaces.Flange_a flange_a "Pulp side: connect to the surface the finger presses (cap top)";
     NeuroMechanic.Interfaces.Flange_b flange_b "Bone side: muscle insertions";
@@ -82,9 +82,10 @@ which the position-only flange does not carry.</p></html>"));
     // pymoca 0.12 drops the dimensions of arrays declared with a type class.
     parameter SI.Mass m_cap = 0.002 "Moving mass (cap + stem)";
     parameter SI.TranslationalDampingConstant c_cap = 0.1 "Button damping";
-    parameter Real x_tab[8](each unit="m") "Travel points of the force-displacement table (increasing, x = -s)";
-    parameter Real f_press[8](each unit="N") "Spring force on the press branch at x_tab";
-    parameter Real f_release[8](each unit="N") "Spring force on the release branch at x_tab";
+    constant Integer n_tab = 24 "Number of points of the force-displacement table";
+    parameter Real x_tab[n_tab](each unit="m") "Travel points of the force-displacement table (strictly increasing from 0, x = -s)";
+    parameter Real f_press[n_tab](each unit="N") "Spring force on the press branch at x_tab";
+    parameter Real f_release[n_tab](each unit="N") "Spring force on the release branch at x_tab (<= f_press)";
     parameter SI.Velocity v_eps = 1e-3 "Velocity scale of the press/release blend tanh(v_down/v_eps)";
     parameter SI.TranslationalSpringConstant k_top = 1e5 "Top stop stiffness";
     parameter SI.TranslationalDampingConstant c_top = 15 "Top stop damping";
@@ -103,14 +104,14 @@ which the position-only flange does not carry.</p></html>"));
     SI.Force f_spring "Spring force on the cap (positive up)";
     SI.Force f_top "Top stop force (<= 0)";
     SI.Force f_bottom "Bottom stop force (>= 0)";
-    Real seg_p[7](each unit="N") "Press-branch contribution of each table segment";
-    Real seg_r[7](each unit="N") "Release-branch contribution of each table segment";
+    Real seg_p[n_tab - 1](each unit="N") "Press-branch contribution of each table segment";
+    Real seg_r[n_tab - 1](each unit="N") "Release-branch contribution of each table segment";
   equation
     flange.s = s;
     der(s) = v;
     x = -s;
     // Piecewise-linear interpolation, constant outside the table
-    for i in 1:7 loop
+    for i in 1:n_tab - 1 loop
       seg_p[i] = (f_press[i + 1] - f_press[i])/(x_tab[i + 1] - x_tab[i])*noEvent(min(max(x - x_tab[i], 0), x_tab[i + 1] - x_tab[i]));
       seg_r[i] = (f_release[i + 1] - f_release[i])/(x_tab[i + 1] - x_tab[i])*noEvent(min(max(x - x_tab[i], 0), x_tab[i + 1] - x_tab[i]));
     end for;
@@ -126,9 +127,9 @@ which the position-only flange does not carry.</p></html>"));
   model LinearButton "Linear switch (Cherry MX Black-like, datasheet values, DESIGN.md 4)"
     extends NeuroMechanic.Components.PartialTableButton(
       m_cap = 0.002,
-      x_tab = {0, 0.0005, 0.001, 0.0015, 0.002, 0.0025, 0.003, 0.004},
-      f_press = {0.40, 0.445, 0.49, 0.535, 0.58, 0.625, 0.67, 0.76},
-      f_release = {0.35, 0.395, 0.44, 0.485, 0.53, 0.575, 0.62, 0.71});
+      x_tab = {0, 0.0002, 0.0004, 0.0005, 0.0006, 0.0008, 0.001, 0.00115, 0.0013, 0.00145, 0.00155, 0.00165, 0.00175, 0.0019, 0.00205, 0.0022, 0.0024, 0.0026, 0.0028, 0.003, 0.00325, 0.0035, 0.00375, 0.004},
+      f_press = {0.4, 0.418, 0.436, 0.445, 0.454, 0.472, 0.49, 0.5035, 0.517, 0.5305, 0.5395, 0.5485, 0.5575, 0.571, 0.5845, 0.598, 0.616, 0.634, 0.652, 0.67, 0.6925, 0.715, 0.7375, 0.76},
+      f_release = {0.35, 0.368, 0.386, 0.395, 0.404, 0.422, 0.44, 0.4535, 0.467, 0.4805, 0.4895, 0.4985, 0.5075, 0.521, 0.5345, 0.548, 0.566, 0.584, 0.602, 0.62, 0.6425, 0.665, 0.6875, 0.71});
     parameter SI.Position x_make = 0.002 "Activation when x_b >= x_make";
     parameter SI.Position x_break = 0.0019 "Release when x_b <= x_break";
     SI.Position x_b "Transducer signal: travel";
@@ -139,9 +140,9 @@ which the position-only flange does not carry.</p></html>"));
   model TactileButton "Tactile switch (Cherry MX Blue-like, datasheet values, DESIGN.md 4)"
     extends NeuroMechanic.Components.PartialTableButton(
       m_cap = 0.002,
-      x_tab = {0, 0.0005, 0.001, 0.00145, 0.00175, 0.0022, 0.003, 0.004},
-      f_press = {0.30, 0.40, 0.48, 0.57, 0.645, 0.47, 0.55, 0.64},
-      f_release = {0.25, 0.34, 0.38, 0.28, 0.36, 0.40, 0.50, 0.59});
+      x_tab = {0, 0.0002, 0.0004, 0.0005, 0.0006, 0.0008, 0.001, 0.00115, 0.0013, 0.00145, 0.00155, 0.00165, 0.00175, 0.0019, 0.00205, 0.0022, 0.0024, 0.0026, 0.0028, 0.003, 0.00325, 0.0035, 0.00375, 0.004},
+      f_press = {0.3, 0.34, 0.38, 0.4, 0.416, 0.448, 0.48, 0.51, 0.54, 0.57, 0.595, 0.62, 0.645, 0.5867, 0.5283, 0.47, 0.49, 0.51, 0.53, 0.55, 0.5725, 0.595, 0.6175, 0.64},
+      f_release = {0.25, 0.286, 0.322, 0.34, 0.348, 0.364, 0.38, 0.3467, 0.3133, 0.28, 0.3067, 0.3333, 0.36, 0.3733, 0.3867, 0.4, 0.425, 0.45, 0.475, 0.5, 0.5225, 0.545, 0.5675, 0.59});
     parameter SI.Position x_make = 0.0022 "Activation when x_b >= x_make";
     parameter SI.Position x_break = 0.0015 "Release when x_b <= x_break";
     SI.Position x_b "Transducer signal: travel";
@@ -153,9 +154,9 @@ which the position-only flange does not carry.</p></html>"));
     extends NeuroMechanic.Components.PartialTableButton(
       m_cap = 0.15,
       c_cap = 50,
-      x_tab = {0, 0.001, 0.002, 0.003, 0.004, 0.005, 0.006, 0.01},
-      f_press = {0, 100, 200, 300, 400, 500, 600, 1000},
-      f_release = {0, 100, 200, 300, 400, 500, 600, 1000},
+      x_tab = {0, 0.00025, 0.0005, 0.00075, 0.001, 0.00125, 0.0015, 0.002, 0.0025, 0.003, 0.0035, 0.004, 0.0045, 0.005, 0.0055, 0.006, 0.0065, 0.007, 0.0075, 0.008, 0.0085, 0.009, 0.0095, 0.01},
+      f_press = {0, 25, 50, 75, 100, 125, 150, 200, 250, 300, 350, 400, 450, 500, 550, 600, 650, 700, 750, 800, 850, 900, 950, 1000},
+      f_release = {0, 25, 50, 75, 100, 125, 150, 200, 250, 300, 350, 400, 450, 500, 550, 600, 650, 700, 750, 800, 850, 900, 950, 1000},
       x_bottom = 0.01);
     constant Real pi = 3.14159265358979 "Ratio of circumference to diameter of a circle (local: pymoca cannot read package constants)";
     parameter SI.Length R = 0.007 "Fingertip radius for the contact area";

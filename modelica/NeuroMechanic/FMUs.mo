@@ -62,20 +62,34 @@ package FMUs "Causal wrappers exported as the separate co-simulation FMUs (butto
     f_c = muscle.f_c;
   end HillMuscle;
 
+  package BaseClasses "Partial models shared by the FMU wrappers"
+    partial model PartialButton "Causal interface of a button FMU (the button contract, fmus/README.md); an extending model adds the button"
+      // Not a 'replaceable' button: pymoca 0.12 keeps the equations of the original
+      // component after a 'redeclare', so each wrapper declares its button and its four
+      // button connections itself (see pyneuromech/build/pymoca_adapter.py).
+      parameter SI.Position s_finger_start = 0.0 "Finger start height (mid-air transducer reference)";
+      NeuroMechanic.Interfaces.RealInput f_contact(unit="N") "Contact force (>= 0) pushing the cap down";
+      NeuroMechanic.Interfaces.RealInput s_finger(unit="m") "Finger pulp surface position";
+      NeuroMechanic.Interfaces.RealOutput s_cap(unit="m") "Cap top (surface) position";
+      NeuroMechanic.Interfaces.RealOutput v_cap(unit="m/s") "Cap top (surface) velocity";
+      NeuroMechanic.Interfaces.RealOutput x_b "Transducer signal the display thresholds (travel, contact area or fingertip travel)";
+      NeuroMechanic.Sources.Force push "Contact force on the cap";
+    equation
+      push.f = -f_contact;
+      annotation (Documentation(info="<html><p>An extending model declares a component
+<code>button</code> and the parameters x_make, x_break, and adds:
+connect(push.flange, button.flange); button.s_finger = s_finger; s_cap = button.flange.s;
+v_cap = button.v; x_b = button.x_b.</p></html>"));
+    end PartialButton;
+  end BaseClasses;
+
   model LinearButton "FMU: Linear switch (MX Black-like); button contract (DESIGN.md 4)"
+    extends NeuroMechanic.FMUs.BaseClasses.PartialButton(x_b(unit="m"));
     parameter SI.Position x_make = 0.002 "Activation when x_b >= x_make";
     parameter SI.Position x_break = 0.0019 "Release when x_b <= x_break";
-    parameter SI.Position s_finger_start = 0.0 "Finger start height (mid-air transducer reference)";
-    NeuroMechanic.Interfaces.RealInput f_contact(unit="N") "Contact force (>= 0) pushing the cap down";
-    NeuroMechanic.Interfaces.RealInput s_finger(unit="m") "Finger pulp surface position";
-    NeuroMechanic.Interfaces.RealOutput s_cap(unit="m") "Cap top (surface) position";
-    NeuroMechanic.Interfaces.RealOutput v_cap(unit="m/s") "Cap top (surface) velocity";
-    NeuroMechanic.Interfaces.RealOutput x_b(unit="m") "Transducer signal: travel x = -s_cap";
     NeuroMechanic.Components.LinearButton button(x_make=x_make, x_break=x_break) "Button";
-    NeuroMechanic.Sources.Force push "Contact force on the cap";
   equation
     connect(push.flange, button.flange);
-    push.f = -f_contact;
     button.s_finger = s_finger;
     s_cap = button.flange.s;
     v_cap = button.v;
@@ -83,19 +97,12 @@ package FMUs "Causal wrappers exported as the separate co-simulation FMUs (butto
   end LinearButton;
 
   model TactileButton "FMU: Tactile switch (MX Blue-like); button contract (DESIGN.md 4)"
+    extends NeuroMechanic.FMUs.BaseClasses.PartialButton(x_b(unit="m"));
     parameter SI.Position x_make = 0.0022 "Activation when x_b >= x_make";
     parameter SI.Position x_break = 0.0015 "Release when x_b <= x_break";
-    parameter SI.Position s_finger_start = 0.0 "Finger start height (mid-air transducer reference)";
-    NeuroMechanic.Interfaces.RealInput f_contact(unit="N") "Contact force (>= 0) pushing the cap down";
-    NeuroMechanic.Interfaces.RealInput s_finger(unit="m") "Finger pulp surface position";
-    NeuroMechanic.Interfaces.RealOutput s_cap(unit="m") "Cap top (surface) position";
-    NeuroMechanic.Interfaces.RealOutput v_cap(unit="m/s") "Cap top (surface) velocity";
-    NeuroMechanic.Interfaces.RealOutput x_b(unit="m") "Transducer signal: travel x = -s_cap";
     NeuroMechanic.Components.TactileButton button(x_make=x_make, x_break=x_break) "Button";
-    NeuroMechanic.Sources.Force push "Contact force on the cap";
   equation
     connect(push.flange, button.flange);
-    push.f = -f_contact;
     button.s_finger = s_finger;
     s_cap = button.flange.s;
     v_cap = button.v;
@@ -103,19 +110,12 @@ package FMUs "Causal wrappers exported as the separate co-simulation FMUs (butto
   end TactileButton;
 
   model TouchButton "FMU: Touch surface; button contract (DESIGN.md 4)"
+    extends NeuroMechanic.FMUs.BaseClasses.PartialButton(s_finger_start=0.03, x_b(unit="m2"));
     parameter SI.Area x_make = 1e-05 "Activation when x_b >= x_make";
     parameter SI.Area x_break = 5e-06 "Release when x_b <= x_break";
-    parameter SI.Position s_finger_start = 0.03 "Finger start height (mid-air transducer reference)";
-    NeuroMechanic.Interfaces.RealInput f_contact(unit="N") "Contact force (>= 0) pushing the cap down";
-    NeuroMechanic.Interfaces.RealInput s_finger(unit="m") "Finger pulp surface position";
-    NeuroMechanic.Interfaces.RealOutput s_cap(unit="m") "Cap top (surface) position";
-    NeuroMechanic.Interfaces.RealOutput v_cap(unit="m/s") "Cap top (surface) velocity";
-    NeuroMechanic.Interfaces.RealOutput x_b(unit="m2") "Transducer signal: contact area";
     NeuroMechanic.Components.TouchButton button(x_make=x_make, x_break=x_break) "Button";
-    NeuroMechanic.Sources.Force push "Contact force on the cap";
   equation
     connect(push.flange, button.flange);
-    push.f = -f_contact;
     button.s_finger = s_finger;
     s_cap = button.flange.s;
     v_cap = button.v;
@@ -123,19 +123,12 @@ package FMUs "Causal wrappers exported as the separate co-simulation FMUs (butto
   end TouchButton;
 
   model MidAirButton "FMU: Mid-air button (no surface); button contract (DESIGN.md 4)"
+    extends NeuroMechanic.FMUs.BaseClasses.PartialButton(s_finger_start=0.03, x_b(unit="m"));
     parameter SI.Position x_make = 0.03 "Activation when x_b >= x_make";
     parameter SI.Position x_break = 0.025 "Release when x_b <= x_break";
-    parameter SI.Position s_finger_start = 0.03 "Finger start height (mid-air transducer reference)";
-    NeuroMechanic.Interfaces.RealInput f_contact(unit="N") "Contact force (>= 0) pushing the cap down";
-    NeuroMechanic.Interfaces.RealInput s_finger(unit="m") "Finger pulp surface position";
-    NeuroMechanic.Interfaces.RealOutput s_cap(unit="m") "Cap top (surface) position";
-    NeuroMechanic.Interfaces.RealOutput v_cap(unit="m/s") "Cap top (surface) velocity";
-    NeuroMechanic.Interfaces.RealOutput x_b(unit="m") "Transducer signal: fingertip travel below s_finger_start";
     NeuroMechanic.Components.MidAirButton button(s_finger_start=s_finger_start, x_make=x_make, x_break=x_break) "Button";
-    NeuroMechanic.Sources.Force push "Contact force on the cap";
   equation
     connect(push.flange, button.flange);
-    push.f = -f_contact;
     button.s_finger = s_finger;
     s_cap = button.flange.s;
     v_cap = button.v;

@@ -533,25 +533,39 @@ def _unmatched_columns(sp: ca.Sparsity) -> list[int]:
     return unmatched
 
 
-_DECL = re.compile(r"(?P<name>[A-Za-z_]\w*)\s*(?:\[[^\]]*\])?\s*(?:\([^;\"]*?\))?\s*"
+_DECL = re.compile(r"(?P<name>[A-Za-z_]\w*)\s*(?:\[[^\]]*\])?\s*(?:\((?:[^;()\"]|\"[^\"]*\")*?\))?\s*"
                    r"(?:=\s*[^;\"]*?)?\s*\"(?P<descr>[^\"]*)\"\s*;")
+_EXTENDS = re.compile(r"\bextends\s+([A-Za-z_][\w.]*)")
 
 
 def _descriptions(lib: _Library, class_name: str) -> dict[str, str]:
-    """Description strings of the top-level declarations of ``class_name`` and its parents
-    (lexical, best effort); key "" is the class's own description."""
+    """Description strings of the top-level declarations of ``class_name`` and the classes
+    it extends (lexical, best effort; the nearest declaration wins); key "" is the class's
+    own description."""
     out: dict[str, str] = {}
-    span = lib.classes.get(class_name)
-    if span is None:
-        return out
-    try:
-        text = Path(span.file).read_text(encoding="utf-8")
-    except OSError:
-        return out
-    body = text[span.start:span.end]
-    m = re.match(r"[^\"]*?\b" + re.escape(class_name.rsplit(".", 1)[-1]) + r"\s*\"([^\"]*)\"", body)
-    if m:
-        out[""] = m.group(1)
-    for md in _DECL.finditer(body):
-        out.setdefault(md.group("name"), md.group("descr"))
+    seen: set[str] = set()
+
+    def visit(name: str, own: bool) -> None:
+        span = lib.classes.get(name)
+        if span is None or name in seen:
+            return
+        seen.add(name)
+        try:
+            text = Path(span.file).read_text(encoding="utf-8")
+        except OSError:
+            return
+        body = text[span.start:span.end]
+        if own:
+            m = re.match(r"[^\"]*?\b" + re.escape(name.rsplit(".", 1)[-1]) + r"\s*\"([^\"]*)\"", body)
+            if m:
+                out[""] = m.group(1)
+        for md in _DECL.finditer(body):
+            out.setdefault(md.group("name"), md.group("descr"))
+        masked = adapter.mask_comments_and_strings(body)
+        for me in _EXTENDS.finditer(masked):
+            base = adapter.resolve(me.group(1), name, lib.classes)
+            if base is not None:
+                visit(base, False)
+
+    visit(class_name, True)
     return out

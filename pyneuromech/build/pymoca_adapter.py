@@ -21,6 +21,8 @@ read them as written); none changes what a model means.
    binds ``finger.s_start`` to itself (MLS: the enclosing scope). :func:`fix_modifier_scope`
    rewrites each such reference to a hidden alias parameter ``_pnm_outer_<name> = <name>``
    declared in the enclosing class (the front end substitutes and hides these aliases).
+   A parameter the enclosing class inherits (``extends``) counts as declared there, so a
+   partial base class can hold the parameters its extending models pass on.
 4. Package constants (``P.pi``) are not visible to pymoca's generator; the Modelica declares
    the few constants it needs locally (``constant Real pi``), which is standard Modelica.
 5. Not used here, so not worked around: functions declared in a package (dotted names CasADi's
@@ -344,10 +346,14 @@ def fix_modifier_scope(tree) -> None:
 
     collect_types(tree)
 
-    def walk(cls):
-        for sub in cls.classes.values():
-            walk(sub)
+    def walk(cls, qual: str):
+        for name, sub in cls.classes.items():
+            walk(sub, f"{qual}.{name}" if qual else name)
         own = cls.symbols
+        visible = {}
+        for base in reversed(_bases(tree, cls, qual.rsplit(".", 1)[0] if "." in qual else "")):
+            visible.update(base.symbols)
+        visible.update(own)
         new = {}
         for sym in list(own.values()):
             cmod = getattr(sym, "class_modification", None)
@@ -356,12 +362,14 @@ def fix_modifier_scope(tree) -> None:
             refs = []
             mod_values(cmod, refs)
             for ref in refs:
-                target = own.get(ref.name)
+                target = visible.get(ref.name)
                 if target is None or ref.name.startswith(ALIAS_PREFIX):
                     continue
                 if not ({"parameter", "constant"} & set(target.prefixes)):
                     continue
                 alias = ALIAS_PREFIX + ref.name
+                if ref.name not in own:  # inherited: a base class may hold its own alias
+                    alias += "__" + (qual.rsplit(".", 1)[-1] or "root")
                 if alias not in own and alias not in new:
                     a = copy.copy(target)
                     a.name = alias
@@ -373,6 +381,8 @@ def fix_modifier_scope(tree) -> None:
                     binding = [ast.ComponentRef(name=ref.name)]
                     if a.class_modification is None:
                         a.class_modification = ast.ClassModification()
+                    for g in a.class_modification.arguments:
+                        g.scope = cls  # the alias lives (and is resolved) in this class
                     vals = [g for g in a.class_modification.arguments
                             if isinstance(g.value, ast.ElementModification)
                             and g.value.component.name == "value"]
@@ -391,7 +401,7 @@ def fix_modifier_scope(tree) -> None:
                 ref.name = alias
         own.update(new)
 
-    walk(tree)
+    walk(tree, "")
 
 
 def _find_class(tree, dotted: str):
@@ -401,6 +411,41 @@ def _find_class(tree, dotted: str):
         if cls is None:
             return None
     return cls
+
+
+def _direct_bases(tree, cls, scope: str) -> list[tuple[object, str]]:
+    """(class, its enclosing scope) of each class ``cls`` extends, looked up by name from
+    ``scope`` (the qualified name of the class enclosing ``cls``) outwards."""
+    out = []
+    for ext in getattr(cls, "extends", []):
+        comp = getattr(ext, "component", None)
+        if comp is None:
+            continue
+        ename = str(comp) if not hasattr(comp, "to_tuple") else ".".join(comp.to_tuple())
+        s = scope
+        while True:
+            qual = f"{s}.{ename}" if s else ename
+            base = _find_class(tree, qual)
+            if base is not None:
+                out.append((base, qual.rsplit(".", 1)[0] if "." in qual else ""))
+                break
+            if not s:
+                break
+            s = s.rsplit(".", 1)[0] if "." in s else ""
+    return out
+
+
+def _bases(tree, cls, scope: str) -> list:
+    """Every class ``cls`` inherits from, nearest first (depth first)."""
+    out, todo, seen = [], list(_direct_bases(tree, cls, scope)), set()
+    while todo:
+        base, s = todo.pop(0)
+        if id(base) in seen:
+            continue
+        seen.add(id(base))
+        out.append(base)
+        todo.extend(_direct_bases(tree, base, s))
+    return out
 
 
 def top_level_causality(tree, class_name: str) -> tuple[list[str], list[str]]:
@@ -414,20 +459,8 @@ def top_level_causality(tree, class_name: str) -> tuple[list[str], list[str]]:
         if id(cls) in seen:
             return
         seen.add(id(cls))
-        for ext in getattr(cls, "extends", []):
-            comp = getattr(ext, "component", None)
-            if comp is None:
-                continue
-            ename = str(comp) if not hasattr(comp, "to_tuple") else ".".join(comp.to_tuple())
-            s = scope
-            while True:
-                base = _find_class(tree, f"{s}.{ename}" if s else ename)
-                if base is not None:
-                    visit(base, (f"{s}.{ename}" if s else ename).rsplit(".", 1)[0])
-                    break
-                if not s:
-                    break
-                s = s.rsplit(".", 1)[0] if "." in s else ""
+        for base, s in _direct_bases(tree, cls, scope):
+            visit(base, s)
         for sym in sorted(cls.symbols.values(), key=lambda x: x.order):
             if "input" in sym.prefixes and sym.name not in inputs:
                 inputs.append(sym.name)

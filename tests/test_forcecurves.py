@@ -1,0 +1,280 @@
+"""Measured force curves (pyneuromech.forcecurves): loader, FD tables, and the end-to-end check
+that a measured curve set as button parameters really drives the button FMU's physics.
+
+The curves are ThereminGoat's (https://github.com/ThereminGoat/force-curves, credit required);
+they are read from ../shared/data/force-curves beside the repository and never copied into it.
+Malformed-file tests write small synthetic CSVs to tmp_path.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pyneuromech import forcecurves as fc
+from pyneuromech.forcecurves import ForceCurveError
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT.parent / "shared" / "data" / "force-curves"
+FILES = sorted(p for p in DATA.glob("*.csv") if p.name != "MANIFEST.csv") if DATA.is_dir() else []
+
+needs_data = pytest.mark.skipif(
+    not FILES, reason=f"measured force curves not found at {DATA} (ThereminGoat's data, shared "
+                      f"beside the repository, not part of it)")
+
+
+def curve(name: str, n: int = fc.LOAD_POINTS) -> fc.ForceCurve:
+    return fc.load(DATA / f"{name}.csv", n=n)
+
+
+# ---------------------------------------------------------------- loader vs datasheet (MODEL.md)
+
+@needs_data
+def test_all_31_files_present():
+    assert len(FILES) == 31, [p.name for p in FILES]
+
+
+@needs_data
+@pytest.mark.parametrize("n", [81, fc.LOAD_POINTS])
+def test_mx_black_loader_matches_datasheet(n):
+    c = curve("cherry-mx-black", n)
+    assert c.name == "Cherry MX Black"
+    m = (c.travel >= 0.5e-3) & (c.travel <= 3.0e-3)
+    slope, preload = np.polyfit(c.travel[m], c.press[m], 1)
+    assert preload == pytest.approx(0.40, abs=0.03)  # 0.40 N preload (extrapolated to x = 0)
+    assert 70 <= slope <= 100  # N/m over 0.5-3 mm (datasheet model: 90 N/m)
+    assert c.force(2.0e-3) == pytest.approx(0.58, abs=0.05)
+    mid = (c.travel > 0.5e-3) & (c.travel < 3.5e-3)
+    assert np.all(c.release[mid] < c.press[mid])  # release below press (friction)
+    assert c.force(2.0e-3) - c.force(2.0e-3, pressing=False) == pytest.approx(0.08, abs=0.04)
+    assert c.travel[0] == 0 and 4.0e-3 <= c.travel[-1] <= 4.3e-3  # bottom-out about 4 mm
+
+
+@needs_data
+def test_mx_blue_tactile_bump():
+    c = curve("cherry-mx-blue")
+    m = (c.travel >= 1.0e-3) & (c.travel <= 2.5e-3)
+    i = int(np.argmax(np.where(m, c.press, -1)))
+    assert 0.63 <= c.press[i] <= 0.66  # datasheet: 0.645 N
+    assert c.travel[i] == pytest.approx(1.75e-3, abs=0.15e-3)
+    assert c.force(2.2e-3) < 0.5  # datasheet: 0.47 N after the snap
+    assert c.force(3.5e-3) > c.force(2.2e-3)  # rising again to bottom-out
+    # release dip: the click jacket returns far below the press branch
+    assert c.force(1.2e-3, pressing=False) < c.force(1.2e-3) - 0.15
+
+
+# ---------------------------------------------------------------- FD tables / button parameters
+
+def _table(p: dict, n: int = fc.TABLE_POINTS):
+    x = np.array([p[f"button.x_tab[{i}]"] for i in range(1, n + 1)])
+    fp = np.array([p[f"button.f_press[{i}]"] for i in range(1, n + 1)])
+    fr = np.array([p[f"button.f_release[{i}]"] for i in range(1, n + 1)])
+    return x, fp, fr
+
+
+@needs_data
+@pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
+def test_button_parameters_valid_table(path):
+    p = fc.button_parameters(fc.load(path, n=fc.LOAD_POINTS))
+    assert len(p) == 3 * fc.TABLE_POINTS + 3
+    assert all(isinstance(v, float) and np.isfinite(v) for v in p.values())
+    x, fp, fr = _table(p)
+    assert x[0] == 0.0 and np.all(np.diff(x) > 0)  # strictly increasing from 0
+    assert np.diff(x).min() >= 0.5 * fc.KNOT_GRID
+    assert x[-1] == p["button.x_bottom"] <= fc.X_BOTTOM  # clipped at the bottom-out
+    assert x[-1] > 2.5e-3  # every one of these switches travels more than 2.5 mm
+    assert np.all(fp >= 0) and np.all(fr >= 0)
+    assert np.all(fr <= fp)  # a press-release cycle never gains energy
+    assert fp.max() < 2.0  # N: forces in newtons (files are in gram-force), spike cut off
+    assert 0 < p["x_break"] < p["x_make"] <= x[-1]
+
+
+@needs_data
+def test_table_keeps_the_tactile_detail():
+    c = curve("cherry-mx-blue")
+    tab = fc.fd_table(c)
+    bump = (tab.x > 1.4e-3) & (tab.x < 2.3e-3)
+    assert bump.sum() >= 5  # the knots go where the curve bends
+    xs = np.linspace(0.1e-3, tab.x_bottom, 400)
+    err = np.abs(np.interp(xs, tab.x, tab.press) - np.interp(xs + tab.x_contact, c.travel, c.press))
+    assert np.median(err) < 0.005 and err.max() < 0.03  # N
+
+
+def test_fd_table_physical_on_synthetic_curve():
+    x = np.linspace(0, 4e-3, 201)
+    press = 0.4 + 90 * x
+    release = press + 0.02 * np.sin(2000 * x)  # crosses above the press branch in places
+    t = fc.fd_table(fc.ForceCurve("synthetic", x, press, release), n=8)
+    assert t.x.size == 8 and t.x[0] == 0 and np.all(np.diff(t.x) > 0)
+    assert np.all(t.release <= t.press)
+    assert t.x_contact == 0.0  # already in contact at the first sample
+    assert np.interp(2e-3, t.x, t.press) == pytest.approx(0.58, abs=1e-9)  # straight: exact
+
+
+def test_button_parameters_arguments():
+    x = np.linspace(0, 4e-3, 201)
+    c = fc.ForceCurve("synthetic", x, 0.4 + 90 * x, 0.35 + 90 * x)
+    p = fc.button_parameters(c, x_make=2.2e-3, x_break=1.5e-3)
+    assert (p["x_make"], p["x_break"]) == (2.2e-3, 1.5e-3)
+    p = fc.button_parameters(c, x_bottom=3e-3)
+    assert p["button.x_bottom"] == pytest.approx(3e-3) and p["button.x_tab[24]"] == pytest.approx(3e-3)
+    with pytest.raises(ForceCurveError, match="break < make"):
+        fc.button_parameters(c, x_make=1.9e-3, x_break=2.0e-3)
+    with pytest.raises(ForceCurveError, match="beyond"):
+        fc.button_parameters(c, x_make=3.5e-3, x_break=3e-3, x_bottom=3e-3)
+    with pytest.raises(ForceCurveError, match="gram-force"):
+        fc.button_parameters(fc.ForceCurve("in N?", x, 1e-3 + 0 * x, 1e-3 + 0 * x))
+    with pytest.raises(ForceCurveError, match="at least 2"):
+        fc.button_parameters(c, n=1)
+
+
+# ---------------------------------------------------------------- malformed files
+
+GOOD_ROWS = ([f"{40 + 10 * d:.2f},{d:.3f},0,Toy" for d in np.arange(0, 4.001, 0.05)]
+             + [f"{30 + 10 * d:.2f},{d:.3f},0,Toy" for d in np.arange(3.95, -0.001, -0.05)])
+HEADER = "force,displacement,judge,name"
+
+BAD = {
+    "non_numeric": (HEADER + "\n" + "\n".join(GOOD_ROWS[:10] + ["abc,1.0,0,Toy"] + GOOD_ROWS[10:]),
+                    "line 12"),
+    "missing_cell": (HEADER + "\n" + "\n".join(GOOD_ROWS[:30] + ["12"] + GOOD_ROWS[30:]), "line 32"),
+    "missing_column": ("displacement,judge,name\n" + "\n".join(r.split(",", 1)[1] for r in GOOD_ROWS),
+                       "missing column force"),
+    "empty": ("", "empty"),
+    "header_only": (HEADER + "\n", "no data rows"),
+    "press_without_release": (HEADER + "\n" + "\n".join(GOOD_ROWS[:81]), "no press followed by a release"),
+    "nan": (HEADER + "\n" + "\n".join(GOOD_ROWS[:20] + ["nan,1.0,0,Toy"] + GOOD_ROWS[21:]), "NaN"),
+    "inf": (HEADER + "\n" + "\n".join(GOOD_ROWS[:20] + ["20,inf,0,Toy"] + GOOD_ROWS[21:]), "NaN/inf"),
+    "too_short": (HEADER + "\n" + "\n".join(GOOD_ROWS[:12]), "only 12 samples"),
+}
+
+
+def test_synthetic_good_file_loads(tmp_path):
+    f = tmp_path / "good.csv"
+    f.write_text(HEADER + "\n" + "\n".join(GOOD_ROWS) + "\n")
+    c = fc.load(f)
+    assert c.name == "Toy" and c.force(2e-3) == pytest.approx(60 * fc.GF, rel=0.01)  # 60 gf
+    assert len(fc.button_parameters(c)) == 3 * fc.TABLE_POINTS + 3
+
+
+@pytest.mark.parametrize("kind", sorted(BAD))
+def test_malformed_file_gives_one_line_error(tmp_path, kind):
+    text, needle = BAD[kind]
+    f = tmp_path / f"{kind}.csv"
+    f.write_text(text + ("\n" if text else ""))
+    with pytest.raises(ForceCurveError) as e:
+        fc.load(f)
+    msg = str(e.value)
+    assert "\n" not in msg and str(f) in msg and needle in msg, msg
+
+
+def test_binary_and_missing_files(tmp_path):
+    f = tmp_path / "binary.csv"
+    f.write_bytes(b"\xff\xfe\x00\x01garbage\x00\n")
+    with pytest.raises(ForceCurveError, match="not a readable CSV"):
+        fc.load(f)
+    with pytest.raises(ForceCurveError, match="cannot read"):
+        fc.load(tmp_path / "absent.csv")
+
+
+def test_cli_corrupt_curve_exits_2(tmp_path, capsys):
+    from pyneuromech.cli import main
+
+    f = tmp_path / "bad.csv"
+    f.write_text(BAD["nan"][0] + "\n")
+    assert main(["press", "--force-curve", str(f), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("pyneuromech: error:") and "NaN" in err and "\n" not in err
+    assert main(["press", "--button", "touch", "--force-curve", str(f)]) == 2
+    assert main(["press", "--make", "2"]) == 2  # --make without --force-curve
+
+
+# ---------------------------------------------------------------- the curve drives the physics
+
+@needs_data
+def test_press_with_mx_black_table_activates(fmu_dir, tmp_path, capsys):
+    from pyneuromech.cli import main
+    from pyneuromech.protocol import simulate_press
+
+    p = fc.button_parameters(curve("cherry-mx-black"))
+    for path in ("fused", "coupled"):
+        a = simulate_press("linear", seed=1, path=path, button_parameters=p)
+        assert a.activated, path
+        assert a.trajectory.x_b.max() > p["x_make"]
+    assert main(["press", "--force-curve", str(DATA / "cherry-mx-black.csv"), "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert fc.CREDIT in out and "activated at" in out
+
+
+@needs_data
+def test_train_result_carries_the_credit(fmu_dir, tmp_path):
+    from pyneuromech.protocol import Settings, train
+
+    p = fc.button_parameters(curve("cherry-mx-black"))
+    r = train("linear", trials=1, out=tmp_path, settings=Settings(attempts=1, test_presses=2),
+              figures=False, button_parameters=p, credit=fc.CREDIT, progress=None)
+    assert r["credit"] == fc.CREDIT
+    assert json.loads((tmp_path / "result.json").read_text())["credit"] == fc.CREDIT
+
+
+def quasi_static_press(fmu: Path, params: dict, x_max: float, T: float = 2.0, h: float = 2e-5,
+                       kv: float = 2e4, cv: float = 8.0):
+    """Drive the button FMU's cap through a slow triangle of travel (down to x_max and back
+    in T) with a stiff, damped virtual spring, as a force tester does; record travel and
+    the force on the cap. Position control (kv = 2e4 N/m above every negative slope of the
+    curves) traces the snap of a tactile switch instead of jumping over it."""
+    from pyneuromech.fmi import Slave
+
+    s = Slave(fmu, "button")
+    try:
+        s.start(params)
+        pin, pout = s.port(["f_contact", "s_finger"]), s.port(["s_cap", "v_cap"])
+        n = int(round(T / h))
+        X, F = np.empty(n), np.empty(n)
+        bo = s.get(pout).copy()
+        for k in range(n):
+            t = k * h
+            down = t < T / 2
+            xt = x_max * (t / (T / 2) if down else (T - t) / (T / 2)) - 0.2e-3
+            vt = 2 * x_max / T * (1 if down else -1)
+            f = max(0.0, kv * (xt + bo[0]) + cv * (vt + bo[1]))
+            s.set(pin, (f, 0.0))
+            s.do_step(t, h)
+            bo = s.get(pout).copy()
+            X[k], F[k] = -bo[0], f
+    finally:
+        s.close()
+    return X, F, np.arange(n) * h < T / 2
+
+
+@needs_data
+@pytest.mark.parametrize("name", ["cherry-mx-black", "cherry-mx-blue", "kailh-box-jade"])
+def test_quasi_static_press_reproduces_measured_curve(fmu_dir, name):
+    """Tolerance: over 0.2 mm .. (bottom-out - 0.15 mm) on the press branch and 0.2 mm ..
+    (turnaround - 0.3 mm) on the release branch (the cap sticks while the force crosses the
+    hysteresis gap at the turnaround), the simulated force differs from the measured curve by
+    at most 6 mN in the median and 20 mN at the 95th percentile (sensor noise ±1 mN, table
+    error a few mN). The linear button FMU is used on purpose: with a tactile curve it must
+    show the tactile bump, which its own default table does not have."""
+    c = curve(name)
+    tab = fc.fd_table(c)
+    p = fc.button_parameters(c)
+    x_turn = tab.x_bottom - 0.05e-3
+    X, F, down = quasi_static_press(fmu_dir / "LinearButton.fmu", p, x_turn)
+    assert X.max() == pytest.approx(x_turn - 0.2e-3, abs=0.05e-3)
+    press = np.interp(X + tab.x_contact, c.travel, c.press)
+    release = np.minimum(np.interp(X + tab.x_contact, c.travel, c.release), press)
+    for branch, sel, ref in (("press", down & (X > 0.2e-3) & (X < tab.x_bottom - 0.15e-3), press),
+                             ("release", ~down & (X > 0.2e-3) & (X < X.max() - 0.3e-3), release)):
+        err = np.abs(F[sel] - ref[sel])
+        assert sel.sum() > 10000
+        assert np.median(err) < 0.006 and np.percentile(err, 95) < 0.020, (
+            name, branch, np.median(err), np.percentile(err, 95))
+    if name == "cherry-mx-blue":  # the bump is in the physics: peak force and where it is
+        m = down & (X > 1.0e-3) & (X < 2.5e-3)
+        i = np.argmax(np.where(m, F, -1))
+        assert 0.62 <= F[i] <= 0.67 and X[i] == pytest.approx(1.75e-3 - tab.x_contact, abs=0.15e-3)
+        j = np.argmin(np.abs(np.where(down, X, np.inf) - (2.2e-3 - tab.x_contact)))
+        assert F[j] < 0.5
