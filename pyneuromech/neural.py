@@ -117,7 +117,9 @@ class Pacemaker:
 
     def gate(self, mu: float, phase: float) -> float:
         """Time of the first pulse at or after `mu` (pulses at phase + k·period, k integer)."""
-        k = math.ceil((mu - phase) / self.period - 1e-9)
+        # an onset within 1 us after a pulse counts as on it (float round-off and noise far
+        # below any physiological time scale must not move it a whole period)
+        k = math.ceil((mu - phase - 1e-6) / self.period)
         return phase + k * self.period
 
 

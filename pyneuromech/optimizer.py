@@ -19,7 +19,11 @@ Choices (one line each):
   (An EI margin xi = 0.2 × score SD, an earlier translation, over-explored: on the linear
   button it left pc_e 130 ms off after 60 trials.)
 - Initial design: 10 Latin-hypercube points (better coverage than 10 random points in 4-D).
-- Cost: acq_optimizer="sampling" over 2000 random candidates, GP hyper-parameters fitted by
+- EI is maximised by L-BFGS from the best of 2000 random candidates (acq_optimizer="lbfgs"):
+  random candidates alone resolve each of 4 dimensions only to ~15 % of its range (2000^(1/4)
+  points per axis), ~75 ms of pc_e, which left the learned pc_e that far off (tactile, 40
+  trials, no noise: 85 ms with sampling, 41 ms with L-BFGS).
+- GP hyper-parameters fitted by
   one L-BFGS run from the kernel's initial values (n_restarts_optimizer=0: 2-3x faster than
   1 restart, same accuracy on the test quadratic); a fresh model each step, only the latest
   kept (model_queue_size=1).  Measured (2-core VM, 1 BLAS thread):
@@ -102,7 +106,7 @@ class MotorLearner:
     exploration_ratio: float = EXPLORATION_RATIO
     n_points: int = 2000
     n_restarts_optimizer: int = 0
-    acq_optimizer: str = "sampling"
+    acq_optimizer: str = "lbfgs"
     initial_point_generator: str = "lhs"
     blas_threads: int | None = 1
     history: list[Step] = field(default_factory=list, init=False)

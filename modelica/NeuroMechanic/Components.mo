@@ -9,7 +9,7 @@ package Components "Finger, Hill muscle and buttons (docs/DESIGN.md sections 2-4
     parameter SI.Length radius = 0.007 "Bone radius (cylinder)";
     parameter SI.Length length = 0.06 "Bone length (cylinder)";
     parameter SI.Density rho = 985 "Bone density";
-    parameter SI.Mass m = rho*pi*radius^2*length "Bone mass (9.12 g with the defaults)";
+    parameter SI.Mass m = rho*pi*radius^2*length "Bone mass (9.10 g with the defaults)";
     parameter SI.TranslationalSpringConstant k0 = 300 "Pulp stiffness at zero compression (Serina et al. 1997 law)";
     parameter SI.ReciprocalLength k_m = 1200 "Pulp stiffening exponent (1 N at 1.34 mm)";
     parameter SI.TranslationalDampingConstant c_f = 1.5 "Pulp damping";

@@ -1,0 +1,118 @@
+"""The experiment protocol end to end on the real FMUs: path agreement, determinism, the
+noise-free limit, and the ergonomics weight ω (paper "Results: Muscle Forces", Fig. 9)."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from pyneuromech.protocol import Settings, simulate_press, train
+from pyneuromech.sensing import SensoryNoise
+
+
+
+@pytest.mark.parametrize("button", ["linear", "tactile", "touch", "midair"])
+def test_fused_and_separate_fmus_give_the_same_press(fmu_dir, button):
+    """Same seed, same command: the composite FMU and the four FMUs coupled by the master
+    agree. At h = 0.1 ms (the default of the separate path): activation within 2 ms, finger
+    position within 0.3 mm, pulp compression within 0.15 mm, proprioceptive/audio/visual
+    p-centers within 3 ms, peak active muscle force within 3 %. The explicit coupling is first
+    order: halving h to 0.05 ms must shrink the position and compression errors by >= 1.6x.
+    (The mechanoreceptive p-center is not compared: on the tactile button impact and snap
+    give two near-equal rate peaks, and which one is the larger may flip between paths.)"""
+    cmd = (0.08, 0.9 if button in ("touch", "midair") else 0.3, 0.15)
+    a = simulate_press(button, cmd, seed=3, path="fused")
+    b = simulate_press(button, cmd, seed=3, path="coupled")
+    c = simulate_press(button, cmd, seed=3, path="coupled", settings=Settings(h_coupled=5e-5))
+    assert a.start_height == b.start_height and a.onset == b.onset
+    assert a.activation_time is not None and b.activation_time is not None
+    assert abs(a.activation_time - b.activation_time) < 2e-3
+    ta, tb, tc = a.trajectory, b.trajectory, c.trajectory
+    assert ta.t.shape == tb.t.shape == tc.t.shape
+    for name, tol in (("s_finger", 3e-4), ("delta", 1.5e-4)):
+        e1 = np.max(np.abs(getattr(ta, name) - getattr(tb, name)))
+        e2 = np.max(np.abs(getattr(ta, name) - getattr(tc, name)))
+        assert e1 < tol, name
+        if e1 > 1e-9:  # mid-air has no compression at all
+            assert e2 < e1 / 1.6, name
+    fa, fb = ta.muscle_force.max(), tb.muscle_force.max()
+    assert abs(fa - fb) < 0.03 * fa
+    for k in ("proprio", "audio", "visual"):
+        pa, pb = a.percept.pcs[k], b.percept.pcs[k]
+        assert math.isnan(pa) == math.isnan(pb), k
+        if not math.isnan(pa):
+            assert abs(pa - pb) < 3e-3, k
+
+
+def test_training_is_bit_for_bit_repeatable(fmu_dir, tmp_path):
+    r1 = train("linear", trials=12, seed=5, out=tmp_path / "a", progress=None, figures=False,
+               settings=Settings(test_presses=10))
+    r2 = train("linear", trials=12, seed=5, out=tmp_path / "b", progress=None, figures=False,
+               settings=Settings(test_presses=10))
+    j1 = json.loads((tmp_path / "a" / "result.json").read_text())
+    j2 = json.loads((tmp_path / "b" / "result.json").read_text())
+    for j in (j1, j2):
+        j.pop("seconds")
+    assert j1 == j2
+    r3 = train("linear", trials=12, seed=6, progress=None, figures=False, settings=Settings(test_presses=10))
+    assert r3["command"] != r1["command"]
+    assert r1["history"] == r2["history"]
+
+
+def _scaled(scale: float) -> Settings:
+    """Every noise source of the model (neural, four senses, start height) times `scale`."""
+    n = SensoryNoise()
+    return Settings(sigma_n=0.05 * scale, start_sd_on_cap=1e-3 * scale, start_sd_hover=7e-3 * scale,
+                    noise=SensoryNoise(sigma_m=n.sigma_m * scale, sigma_p=n.sigma_p * scale,
+                                       sigma_a=n.sigma_a * scale, sigma_v=n.sigma_v * scale))
+
+
+@pytest.mark.parametrize("button", ["tactile", "midair"])
+def test_perceptual_error_falls_toward_zero_with_the_noise(fmu_dir, button):
+    """Paper "Future Work": "without noise, a button can be activated with arbitrary
+    precision ... lowering sensory noise parameters to 1e-9 reduces perceptual error to the
+    order of 1.5e-6 s". One command, 24 presses per noise level, pc_e set where a converged
+    learner puts it (the median integrated p-center): the mean perceptual error falls with
+    every tenfold cut of all noise sources and is below 10 us at 1e-9 of the nominal noise."""
+    from pyneuromech.protocol import Presser
+    from pyneuromech.neural import Command
+
+    cmd = Command(0.1, 0.6 if button == "midair" else 0.3, 0.15)
+    errors = []
+    for scale in (1.0, 0.1, 0.01, 1e-9):
+        p = Presser(button, settings=_scaled(scale))
+        try:
+            pco = np.array([p.press(cmd, 0.0, np.random.default_rng([7, i])).percept.pc_o for i in range(24)])
+        finally:
+            p.close()
+        assert np.all(np.isfinite(pco))
+        errors.append(float(np.mean(np.abs(pco - np.median(pco)))))
+    assert all(a > b for a, b in zip(errors, errors[1:])), errors
+    assert errors[0] > 5e-3  # nominal noise: milliseconds to tens of milliseconds
+    assert errors[-1] < 1e-5, errors
+
+
+def test_learning_without_noise_gives_deterministic_presses(fmu_dir):
+    """With every noise source at 1e-9 the learned command's 40 test presses are the same
+    press: no spread of perceptual error or activation time; with nominal noise and the same
+    budget and seed the spread is tens of milliseconds."""
+    noisy = train("tactile", trials=20, seed=2, progress=None, figures=False, settings=Settings(test_presses=40))
+    quiet = train("tactile", trials=20, seed=2, progress=None, figures=False,
+                  settings=_scaled(1e-9).with_(test_presses=40))
+    assert quiet["perceptual_error_sd_ms"] < 1e-2
+    assert quiet["activation_time_sd_ms"] < 1e-2 or math.isnan(quiet["activation_time_sd_ms"])
+    assert quiet["activation_success"] in (0.0, 1.0)
+    assert noisy["perceptual_error_sd_ms"] > 5.0 and noisy["activation_time_sd_ms"] > 10.0
+
+
+def test_lower_omega_raises_force_and_velocity(fmu_dir):
+    """Paper: ω = 0 raises the tactile button's peak force (2.45 N vs 1.41 N at ω = 0.33),
+    and a lower ω raises peak velocity (Fig. 9). Measured here (40 trials, seeds 1-3):
+    1.3-1.7 N at ω = 0.33 against 4.3-9.2 N at ω = 0, and 0.12-0.15 against 0.28-0.43 m/s."""
+    st = Settings(test_presses=30)
+    hi = train("tactile", trials=40, omega=0.33, seed=1, progress=None, figures=False, settings=st)
+    lo = train("tactile", trials=40, omega=0.0, seed=1, progress=None, figures=False, settings=st)
+    assert lo["peak_muscle_force_n"] > 1.5 * hi["peak_muscle_force_n"]
+    assert lo["peak_velocity_m_s"] > hi["peak_velocity_m_s"]
