@@ -1,0 +1,95 @@
+"""`pyneuromech table2` at the default budget against the shape of the paper's Table 2.
+
+Each criterion the issue names is its own test. The criteria this model does not yet
+reproduce are marked `xfail(strict=True)` with the measured reason: they fail visibly in
+the report, and the day the model reproduces them the strict xfail turns into a failure
+that asks for the marker to go.
+"""
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from pyneuromech.protocol import BUTTONS, DEFAULT_TRIALS, table2
+
+
+@pytest.fixture(scope="module")
+def t2(fmu_dir, tmp_path_factory):
+    out = tmp_path_factory.mktemp("table2")
+    table2(trials=DEFAULT_TRIALS, seed=1, out=out, progress=None)
+    data = json.loads((out / "table2.json").read_text())
+    return out, data["buttons"]
+
+
+def test_outputs_and_shape_of_the_json(t2):
+    out, b = t2
+    assert set(b) == set(BUTTONS)
+    for name, r in b.items():
+        for k in ("perceptual_error_ms", "perceptual_error_sd_ms", "activation_time_sd_ms",
+                  "activation_success", "peak_muscle_force_n", "command", "trials", "seed"):
+            assert k in r, (name, k)
+        assert 0.0 <= r["activation_success"] <= 1.0
+        assert r["trials"] == DEFAULT_TRIALS and r["seed"] == 1
+        assert {"mu", "tau", "sigma", "pc_e"} <= set(r["command"])
+    for f in ("table2.csv", "table2.md", "dv_curves.png", "fd_curves.png"):
+        assert (out / f).stat().st_size > 0
+    for name in BUTTONS:
+        for f in ("result.json", "p_centers.png", "convergence.png", "test_trajectories.npz"):
+            assert (out / name / f).stat().st_size > 0
+
+
+def test_tactile_error_below_linear(t2):
+    _, b = t2
+    assert b["tactile"]["perceptual_error_ms"] < b["linear"]["perceptual_error_ms"]
+
+
+def test_touch_and_midair_need_more_force_than_the_physical_buttons(t2):
+    _, b = t2
+    physical = max(b["linear"]["peak_muscle_force_n"], b["tactile"]["peak_muscle_force_n"])
+    assert b["touch"]["peak_muscle_force_n"] > physical
+    assert b["midair"]["peak_muscle_force_n"] > physical
+
+
+def test_physical_buttons_forces_in_the_papers_range(t2):
+    _, b = t2
+    for name in ("linear", "tactile"):
+        assert 1.0 <= b[name]["peak_muscle_force_n"] <= 3.0, name
+
+
+def test_physical_buttons_activate_reliably_with_tens_of_ms_of_spread(t2):
+    """Table 2: 82-92 % success, 43-52 ms SD of activation time for linear and tactile."""
+    _, b = t2
+    for name in ("linear", "tactile"):
+        assert 0.75 <= b[name]["activation_success"] <= 1.0, name
+        assert 20.0 <= b[name]["activation_time_sd_ms"] <= 100.0, name
+        assert 20.0 <= b[name]["perceptual_error_ms"] <= 100.0, name
+
+
+def test_touch_has_the_largest_sd_of_perceptual_error(t2):
+    """Holds at the default budget and seed (58 ms against 34-43 ms); at 100 trials it does
+    not (36 ms against 41 ms): the 7 mm start-height spread adds only ~15 ms of travel time."""
+    _, b = t2
+    assert b["touch"]["perceptual_error_sd_ms"] == max(r["perceptual_error_sd_ms"] for r in b.values())
+
+
+@pytest.mark.xfail(strict=True, reason="mid-air: 43 ms (paper 178 ms). The learner activates mid-air "
+                   "reliably and its audio cue (0.5 ms SD) carries the p-center as on the other buttons")
+def test_midair_has_by_far_the_largest_perceptual_error(t2):
+    _, b = t2
+    others = max(r["perceptual_error_ms"] for k, r in b.items() if k != "midair")
+    assert b["midair"]["perceptual_error_ms"] > 1.5 * others
+
+
+@pytest.mark.xfail(strict=True, reason="mid-air success 98 % (paper 54 %): at omega = 0.33 the learner "
+                   "pays ~3.2 N to activate reliably rather than trading success for force")
+def test_midair_has_the_lowest_success(t2):
+    _, b = t2
+    assert b["midair"]["activation_success"] == min(r["activation_success"] for r in b.values())
+
+
+@pytest.mark.xfail(strict=True, reason="touch 4.1-4.3 N and mid-air 3.2 N exceed the paper's 1-3 N")
+def test_all_forces_in_the_papers_range(t2):
+    _, b = t2
+    for name, r in b.items():
+        assert 1.0 <= r["peak_muscle_force_n"] <= 3.0, name
