@@ -3,22 +3,53 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import sys
+import time
 from pathlib import Path
 
 EXIT_USER = 2
 EXIT_INTERRUPT = 130
 #: Buttons driven by the FD table, with their datasheet make/break (m) for --force-curve.
 TABLE_BUTTONS = {"linear": (2.0e-3, 1.9e-3), "tactile": (2.2e-3, 1.5e-3)}
+#: Units of the command parameters, for messages.
+_UNITS = {"mu": " s", "tau": "", "sigma": " s"}
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line usage error: ``pyneuromech: error: ... (see '... --help')``."""
+
+    def error(self, message):
+        self.exit(EXIT_USER, f"pyneuromech: error: {' '.join(message.split())} (see '{self.prog} --help')\n")
+
+
+class _Stop(Exception):
+    """A user-facing failure already worded for the command line (message, exit code)."""
+
+    def __init__(self, message: str, code: int = EXIT_USER):
+        super().__init__(message)
+        self.code = code
 
 
 def _command(text: str):
+    from .neural import COMMAND_BOUNDS
+
     try:
         parts = [float(p) for p in text.split(",")]
     except ValueError:
         raise argparse.ArgumentTypeError(f"'{text}' is not MU,TAU,SIGMA (three numbers, e.g. 0.1,0.35,0.12)")
     if len(parts) != 3:
-        raise argparse.ArgumentTypeError(f"'{text}' has {len(parts)} numbers; give MU,TAU,SIGMA")
+        raise argparse.ArgumentTypeError(f"'{text}' has {len(parts)} numbers; give MU,TAU,SIGMA (e.g. 0.1,0.35,0.12)")
+    for name, v in zip(("mu", "tau", "sigma"), parts):
+        lo, hi = COMMAND_BOUNDS[name]
+        if not lo <= v <= hi:
+            u = _UNITS[name]
+            raise argparse.ArgumentTypeError(
+                f"{name.upper()} = {v:g}{u} is outside its bounds {lo:g}..{hi:g}{u}; "
+                f"give MU in {COMMAND_BOUNDS['mu'][0]:g}..{COMMAND_BOUNDS['mu'][1]:g} s, "
+                f"TAU in {COMMAND_BOUNDS['tau'][0]:g}..{COMMAND_BOUNDS['tau'][1]:g}, "
+                f"SIGMA in {COMMAND_BOUNDS['sigma'][0]:g}..{COMMAND_BOUNDS['sigma'][1]:g} s")
     return tuple(parts)
 
 
@@ -32,13 +63,33 @@ def _positive_int(text: str) -> int:
     return v
 
 
+def _seed(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a whole number")
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0 (got {v})")
+    return v
+
+
 def _nonneg_float(text: str) -> float:
     try:
         v = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"'{text}' is not a number")
-    if not v >= 0 or v != v or v == float("inf"):
+    if not (v >= 0 and math.isfinite(v)):
         raise argparse.ArgumentTypeError(f"must be a finite number >= 0 (got {text})")
+    return v
+
+
+def _finite_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number")
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be a finite number (got {text})")
     return v
 
 
@@ -85,13 +136,14 @@ def cmd_press(args) -> int:
     from .protocol import simulate_press
 
     params, credit = _curve_parameters(args)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)  # before simulating: a bad --out fails at once
     a = simulate_press(args.button, args.command, args.pc_e, args.seed, path=args.path, button_fmu=args.button_fmu,
                        button_parameters=params)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     stem = f"press_{args.button}"
     a.trajectory.to_csv(out / f"{stem}.csv")
-    title = f"{args.button}: θ={args.command}" + (f"\n{credit}" if credit else "")
+    theta = tuple(round(v, 3) for v in (a.command.mu, a.command.tau, a.command.sigma))
+    title = f"{args.button}: θ={theta}" + (f"\n{credit}" if credit else "")
     plots.press_timeseries(a.trajectory, out / f"{stem}.png", title=title)
     act = "not activated" if a.activation_time is None else f"activated at {a.activation_time * 1e3:.1f} ms"
     print(f"{args.button}: onset {a.onset * 1e3:.0f} ms, {act}, peak agonist active force "
@@ -100,23 +152,53 @@ def cmd_press(args) -> int:
     return 0
 
 
+def _trials_kept(out: Path, since: float) -> str:
+    """'the N trials done are kept in OUT/history.json' if this run wrote it, else ''."""
+    h = out / "history.json"
+    try:
+        if h.stat().st_mtime < since:
+            return ""
+        n = len(json.loads(h.read_text())["trials"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return ""
+    return f"the {n} trial{'s' if n != 1 else ''} done {'are' if n != 1 else 'is'} kept in {h}"
+
+
 def cmd_train(args) -> int:
-    from .protocol import train
+    from .build.errors import BuildError
+    from .fmi import FMUError
+    from .protocol import ProtocolError, train
 
     params, credit = _curve_parameters(args)
-    r = train(args.button, trials=args.trials, omega=args.omega, seed=args.seed, out=args.out,
-              antagonist=args.antagonist, path=args.path, button_fmu=args.button_fmu,
-              button_parameters=params, credit=credit)
+    out = Path(args.out)
+    t0 = time.time() - 1.0  # file times may be coarser than time.time()
+    try:
+        r = train(args.button, trials=args.trials, omega=args.omega, seed=args.seed, out=out,
+                  antagonist=args.antagonist, path=args.path, button_fmu=args.button_fmu,
+                  button_parameters=params, credit=credit)
+    except KeyboardInterrupt:
+        kept = _trials_kept(out, t0)
+        raise _Stop("interrupted before the test presses were done, so no result.json was written "
+                    "(run train again for one)"
+                    + (f"; {kept}" if kept else ""), EXIT_INTERRUPT) from None
+    except (BuildError, FMUError, ProtocolError) as exc:
+        kept = _trials_kept(out, t0)
+        raise _Stop(f"{exc}" + (f" ({kept})" if kept else "")) from None
     r.pop("_tests", None)
     keys = ("perceptual_error_ms", "perceptual_error_sd_ms", "activation_time_sd_ms",
             "activation_success", "peak_muscle_force_n", "command")
     print(json.dumps({k: r[k] for k in keys}, indent=2))
-    print(f"result, trajectories and figures: {Path(args.out).resolve()}")
+    print(f"result: {(out / 'result.json').resolve()}")
+    print(f"result, trajectories and figures: {out.resolve()}")
     if credit:
-        (Path(args.out) / "CREDIT.txt").write_text(
+        (out / "CREDIT.txt").write_text(
             f"The results and figures in this folder use a measured force curve.\n{credit}\n")
         print(credit)
-    return EXIT_INTERRUPT if r["interrupted"] else 0
+    if r["interrupted"]:
+        print(f"pyneuromech: interrupted after {r['trials']} of {r['trials_requested']} trials; the best "
+              f"command so far was tested and written to {out / 'result.json'}", file=sys.stderr)
+        return EXIT_INTERRUPT
+    return 0
 
 
 def cmd_table2(args) -> int:
@@ -125,17 +207,34 @@ def cmd_table2(args) -> int:
     t = table2(trials=args.trials, seed=args.seed, out=args.out, omega=args.omega)
     print((Path(args.out) / "table2.md").read_text())
     print(f"table and figures: {Path(args.out).resolve()}")
-    return EXIT_INTERRUPT if any(b.get("interrupted") for b in t["buttons"].values()) else 0
+    return _table_interrupted(t, Path(args.out))
+
+
+def _table_interrupted(t: dict, out: Path) -> int:
+    done = [b for b, r in t["buttons"].items() if not r.get("interrupted")]
+    if any(r.get("interrupted") for r in t["buttons"].values()):
+        print(f"pyneuromech: interrupted; {out / 'table2.json'} holds the buttons finished "
+              f"({', '.join(done) or 'none'}) and the interrupted one", file=sys.stderr)
+        return EXIT_INTERRUPT
+    return 0
 
 
 def cmd_check(args) -> int:
     from .contract import check_button_file
+    from .fmi import describe, FMUError
 
+    try:
+        describe(args.fmu, need_cosimulation=False)
+    except FMUError as exc:
+        if not exc.problems:  # not readable as an FMU at all: a bad path or file, not a contract matter
+            raise
     problems = check_button_file(args.fmu)
     if problems:
         for p in problems:
-            print(f"{args.fmu}: {p}")
-        return 1
+            print(p if p.startswith(f"{args.fmu}:") else f"{args.fmu}: {p}")
+        raise _Stop(f"{args.fmu} does not meet the button contract: {len(problems)} problem"
+                    f"{'s' if len(problems) != 1 else ''} (listed above); fix them and re-export "
+                    f"(see fmus/README.md)", 1)
     print(f"{args.fmu}: meets the button contract (fmus/README.md)")
     return 0
 
@@ -159,14 +258,14 @@ def cmd_run(args) -> int:
     t = table2(trials=args.trials, seed=args.seed, out=out / "table2")
     print((out / "table2" / "table2.md").read_text())
     print(f"table and figures: {(out / 'table2').resolve()}")
-    return EXIT_INTERRUPT if any(b.get("interrupted") for b in t["buttons"].values()) else 0
+    return _table_interrupted(t, out / "table2")
 
 
 def parser() -> argparse.ArgumentParser:
-    from .protocol import BUTTONS, DEFAULT_COMMAND, DEFAULT_TRIALS
+    from .protocol import BUTTONS, DEFAULT_TRIALS
 
-    p = argparse.ArgumentParser(prog="pyneuromech", description=__doc__)
-    sub = p.add_subparsers(dest="cmd", required=True)
+    p = _Parser(prog="pyneuromech", description=__doc__)
+    sub = p.add_subparsers(dest="cmd", required=True, metavar="COMMAND")
 
     b = sub.add_parser("build-fmus", help="build the FMUs from the Modelica sources")
     b.add_argument("--out", help="output folder (default: fmus/)")
@@ -183,15 +282,16 @@ def parser() -> argparse.ArgumentParser:
                         help="break (release) travel, mm, with --force-curve (default: the button's datasheet value)")
 
     def common(sp, trials=True):
-        sp.add_argument("--seed", type=int, default=1)
+        sp.add_argument("--seed", type=_seed, default=1)
         if trials:
             sp.add_argument("--trials", type=_positive_int, default=DEFAULT_TRIALS)
             sp.add_argument("--omega", type=_nonneg_float, default=0.33, help="ergonomics weight ω (Eq. 2)")
 
     pr = sub.add_parser("press", help="simulate one press")
     pr.add_argument("--button", choices=BUTTONS, default="linear")
-    pr.add_argument("--command", type=_command, default=DEFAULT_COMMAND, help="MU,TAU,SIGMA (s, 0..1, s)")
-    pr.add_argument("--pc-e", type=float, default=None, help="expected p-center, s")
+    pr.add_argument("--command", type=_command, default=None,
+                    help="MU,TAU,SIGMA (s, 0..1, s); default: a moderate press for the button")
+    pr.add_argument("--pc-e", type=_finite_float, default=None, help="expected p-center, s")
     pr.add_argument("--path", choices=("fused", "coupled"), default="fused")
     pr.add_argument("--button-fmu", help="a third-party button FMU (implies --path coupled)")
     pr.add_argument("--out", default="runs/press")
@@ -221,12 +321,34 @@ def parser() -> argparse.ArgumentParser:
     rn = sub.add_parser("run", help="the main job: build, one press per button, a reduced Table 2")
     rn.add_argument("--out", default="runs")
     rn.add_argument("--trials", type=_positive_int, default=20)
-    rn.add_argument("--seed", type=int, default=1)
+    rn.add_argument("--seed", type=_seed, default=1)
     rn.set_defaults(fn=cmd_run)
     return p
 
 
+def _oserror(exc: OSError) -> str:
+    where = exc.filename or ""
+    if exc.filename2:
+        where = f"{where} -> {exc.filename2}"
+    what = exc.strerror or str(exc)
+    return (f"{where}: {what}; check the path and its permissions (--out picks the output folder)"
+            if where else f"{what}; check the paths and their permissions")
+
+
 def main(argv=None) -> int:
+    for stream in (sys.stdout, sys.stderr):  # progress shows at once through a pipe or into a log file
+        try:
+            stream.reconfigure(line_buffering=True)
+        except (AttributeError, ValueError, OSError):  # replaced streams (pytest capture, ...)
+            pass
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:  # outside a command (e.g. while importing): nothing computed yet
+        print("pyneuromech: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPT
+
+
+def _main(argv=None) -> int:
     from .build.errors import BuildError
     from .fmi import FMUError
     from .forcecurves import ForceCurveError
@@ -237,14 +359,25 @@ def main(argv=None) -> int:
         args.out = f"runs/train-{args.button}"
     try:
         return args.fn(args)
+    except _Stop as exc:
+        label = "" if exc.code == EXIT_INTERRUPT else "error: "  # an interrupt is no error
+        print(f"pyneuromech: {label}{' '.join(str(exc).split())}", file=sys.stderr)
+        return exc.code
     except (BuildError, FMUError, ProtocolError, ForceCurveError) as exc:
-        print(f"pyneuromech: error: {exc}", file=sys.stderr)
+        print(f"pyneuromech: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return EXIT_USER
     except KeyboardInterrupt:
         print("pyneuromech: interrupted; results written so far are kept", file=sys.stderr)
         return EXIT_INTERRUPT
+    except BrokenPipeError:  # e.g. `pyneuromech train | head`: stop quietly
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except OSError:
+            pass
+        return EXIT_USER
     except OSError as exc:
-        print(f"pyneuromech: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "), file=sys.stderr)
+        print(f"pyneuromech: error: {_oserror(exc)}", file=sys.stderr)
         return EXIT_USER
 
 

@@ -218,7 +218,7 @@ class Slave:
                                 _one_line(text.replace("%%", "%"))))
                 if len(records) > 400:
                     del records[:200]
-            except Exception:  # never raise into C
+            except BaseException:  # never raise into C (not even a second Ctrl-C)
                 pass
 
         # every ctypes object the FMU may call back into is kept on the instance

@@ -40,8 +40,11 @@ FUSED_FMU = {"linear": "LinearPress", "tactile": "TactilePress", "touch": "Touch
 BUTTON_FMU = {"linear": "LinearButton", "tactile": "TactileButton", "touch": "TouchButton", "midair": "MidAirButton"}
 TEST_STREAM = 1_000_003
 DEFAULT_TRIALS = 60
-#: A moderate command for a single demonstration press (μ s, τ, σ s) and its pc_e.
+#: A moderate command for a single demonstration press (μ s, τ, σ s); touch and mid-air
+#: start 3 cm above the surface and need a stronger, longer pulse to get there.
 DEFAULT_COMMAND = (0.10, 0.35, 0.12)
+DEFAULT_COMMANDS = {"linear": DEFAULT_COMMAND, "tactile": DEFAULT_COMMAND,
+                    "touch": (0.10, 0.7, 0.2), "midair": (0.10, 0.7, 0.2)}
 
 #: Table 2 of the paper (reproduction target).
 PAPER_TABLE2 = {
@@ -174,6 +177,11 @@ class Presser:
         self.sim.close()
 
 
+def _check_seed(seed) -> None:
+    if not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ProtocolError(f"the seed must be a whole number >= 0 (got {seed!r})")
+
+
 def _command(names, x) -> tuple[Command, float]:
     """(θ, pc_e) from a learner point named by `optimizer.command_space`."""
     v = dict(zip(names, map(float, x)))
@@ -183,11 +191,18 @@ def _command(names, x) -> tuple[Command, float]:
     return cmd, pc_e
 
 
-def simulate_press(button: str, command=DEFAULT_COMMAND, pc_e: float | None = None, seed: int = 0,
+def simulate_press(button: str, command=None, pc_e: float | None = None, seed: int = 0,
                    *, path: str = "fused", button_fmu=None, settings: Settings | None = None,
                    button_parameters: dict[str, float] | None = None) -> Attempt:
-    """One press of ``button`` with command θ = (μ, τ, σ) (paper Eq. 1)."""
-    cmd = command if isinstance(command, Command) else Command(*map(float, command))
+    """One press of ``button`` with command θ = (μ, τ, σ) (paper Eq. 1); default: a
+    moderate command of DEFAULT_COMMANDS."""
+    _check_seed(seed)
+    if command is None:
+        command = DEFAULT_COMMANDS.get(button, DEFAULT_COMMAND)
+    try:
+        cmd = command if isinstance(command, Command) else Command(*map(float, command))
+    except (TypeError, ValueError) as exc:
+        raise ProtocolError(f"bad command {command!r}: {exc}; give (mu s, tau 0..1, sigma s)") from None
     if not cmd.in_bounds():
         raise ProtocolError(f"command {tuple(command)} is outside the bounds {neural.COMMAND_BOUNDS}")
     presser = Presser(button, path=path, button_fmu=button_fmu, settings=settings,
@@ -276,6 +291,7 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
     from .optimizer import MotorLearner, command_space
 
     kind = _kind(button) if button_fmu is None else button
+    _check_seed(seed)
     if trials < 1:
         raise ProtocolError(f"--trials must be at least 1 (got {trials})")
     if not (omega >= 0 and math.isfinite(omega)):
@@ -291,6 +307,8 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
     t0 = time.perf_counter()
     history = []
     interrupted = False
+    tests: list[Attempt] = []
+    tests_interrupted = False
     try:
         with _interrupt_as_flag() as intr:
             for k in range(trials):
@@ -308,15 +326,25 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
                     _write_json(outdir / "history.json", {"button": kind, "seed": seed, "trials": history})
                 if intr["hit"]:
                     interrupted = True
-                    say(f"[{kind}] interrupted after {k + 1} trials; testing the best command so far")
+                    intr["hit"] = False
+                    say(f"[{kind}] interrupted after {k + 1} trials; testing the best command so far "
+                        f"(Ctrl-C again to stop testing)")
                     break
-        x_best, est = learner.best(st.best)
-        cmd, pc_e = _command(learner.names, x_best)
-        say(f"[{kind}] testing the best command on {st.test_presses} presses")
-        tests = [presser.press(cmd, pc_e, np.random.default_rng([seed, TEST_STREAM, i]))
-                 for i in range(st.test_presses)]
+            x_best, est = learner.best(st.best)
+            cmd, pc_e = _command(learner.names, x_best)
+            say(f"[{kind}] testing the best command on {st.test_presses} presses")
+            for i in range(st.test_presses):
+                tests.append(presser.press(cmd, pc_e, np.random.default_rng([seed, TEST_STREAM, i])))
+                if (i + 1) % 25 == 0 and i + 1 < st.test_presses:
+                    say(f"[{kind}] test press {i + 1}/{st.test_presses}")
+                if intr["hit"]:
+                    interrupted = tests_interrupted = True
+                    say(f"[{kind}] testing interrupted after {i + 1} presses; writing what was measured")
+                    break
     finally:
         presser.close()
+    if not tests:
+        raise ProtocolError("no test press was made (--test-presses 0?); nothing to measure")
     result = metrics(tests)
     command = dict(zip(learner.names, map(float, x_best)))
     command["pc_e"] = pc_e
@@ -328,6 +356,7 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
         "trials": len(history),
         "trials_requested": trials,
         "interrupted": interrupted,
+        "tests_interrupted": tests_interrupted,
         "seed": seed,
         "omega": float(omega),
         "path": presser.path,

@@ -1,0 +1,304 @@
+"""The command line as a user meets it: the real CLI in a subprocess.
+
+Every bad input (argument, FMU file, data file, a simulation that fails, an interrupt) must
+give a non-zero exit and exactly one line on stderr, ``pyneuromech: error: ...`` naming the
+problem, never a traceback; and an interrupted training run keeps everything computed.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def env(fmu_dir):
+    e = dict(os.environ)
+    e["PYTHONPATH"] = str(ROOT)
+    e["PYNEUROMECH_FMU_DIR"] = str(fmu_dir)
+    e["PYNEUROMECH_NO_BUILD"] = "1"  # the fixture has built them: never rebuild inside a test
+    e.pop("MPLBACKEND", None)
+    return e
+
+
+def cli(env, *args, cwd, timeout=180) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "pyneuromech.cli", *map(str, args)], env=env, cwd=cwd,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def one_line_error(r: subprocess.CompletedProcess, *words: str, code: int = 2) -> str:
+    """Assert the exit code and a single ``pyneuromech: error:`` line on stderr holding ``words``."""
+    assert "Traceback" not in r.stderr, r.stderr
+    assert r.returncode == code, (r.returncode, r.stderr)
+    lines = r.stderr.splitlines()
+    assert len(lines) == 1, r.stderr
+    line = lines[0]
+    assert line.startswith("pyneuromech: error:"), line
+    for w in words:
+        assert w.lower() in line.lower(), (w, line)
+    return line
+
+
+def _sigint_default():  # a child started from a shell's background job may inherit SIGINT ignored
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+# -- bad arguments ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("args, words", [
+    (["press", "--command", "0.1,abc"], ["--command", "0.1,abc", "MU,TAU,SIGMA"]),
+    (["press", "--command", "0.1,0.2"], ["--command", "2 numbers", "MU,TAU,SIGMA"]),
+    (["press", "--command", "0.9,0.5,0.1"], ["--command", "MU = 0.9", "outside", "0..0.3"]),
+    (["press", "--command", "0.1,0.3,-0.1"], ["--command", "SIGMA = -0.1", "outside"]),
+    (["press", "--command", "nan,0.3,0.1"], ["--command", "MU = nan", "outside"]),
+    (["train", "--trials", "0"], ["--trials", "at least 1", "got 0"]),
+    (["train", "--trials", "many"], ["--trials", "'many' is not a whole number"]),
+    (["train", "--omega", "-1"], ["--omega", ">= 0", "got -1"]),
+    (["train", "--omega", "nan"], ["--omega", "finite", "got nan"]),
+    (["press", "--seed", "-1"], ["--seed", ">= 0"]),
+    (["press", "--pc-e", "inf"], ["--pc-e", "finite"]),
+    (["press", "--button", "foo"], ["--button", "invalid choice: 'foo'", "linear", "tactile"]),
+    ([], ["required", "COMMAND", "--help"]),
+])
+def test_bad_arguments_give_one_usage_line(env, tmp_path, args, words):
+    r = cli(env, *args, cwd=tmp_path)
+    one_line_error(r, *words, code=2)
+    assert r.stdout == ""
+    assert not list(tmp_path.iterdir())  # rejected before anything ran
+
+
+# -- bad files --------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def bad_files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("bad_files")
+    (d / "text.fmu").write_text("this is not an FMU\n")
+    with zipfile.ZipFile(d / "nomd.fmu", "w") as zf:
+        zf.writestr("readme.txt", "no model description here")
+    (d / "corrupt.csv").write_text("force,displacement\n" + "".join(f"{i},{i * 0.01}\n" for i in range(30))
+                                   + "12.5,abc\n")
+    return d
+
+
+def test_button_fmu_that_does_not_exist(env, tmp_path):
+    one_line_error(cli(env, "press", "--button-fmu", "missing.fmu", "--out", "o", cwd=tmp_path),
+                   "missing.fmu", "no such FMU file")
+
+
+def test_button_fmu_that_is_a_text_file(env, tmp_path, bad_files):
+    one_line_error(cli(env, "press", "--button-fmu", bad_files / "text.fmu", "--out", "o", cwd=tmp_path),
+                   "text.fmu", "not a zip archive", "FMI 2.0")
+
+
+def test_button_fmu_zip_without_model_description(env, tmp_path, bad_files):
+    one_line_error(cli(env, "train", "--button-fmu", bad_files / "nomd.fmu", "--trials", 2, "--out", "o",
+                       cwd=tmp_path), "nomd.fmu", "no modelDescription.xml", "re-export")
+
+
+def test_button_fmu_that_is_not_a_button(env, tmp_path, fmu_dir):
+    line = one_line_error(cli(env, "press", "--button-fmu", fmu_dir / "Finger.fmu", "--out", "o", cwd=tmp_path),
+                          "Finger.fmu", "does not meet the button contract")
+    for lacking in ("lacks the output 'x_b'", "lacks the parameter 'x_make'", "lacks the parameter 'x_break'",
+                    "'s_cap' has causality 'input'"):
+        assert lacking in line
+
+
+def test_force_curve_with_a_non_numeric_cell(env, tmp_path, bad_files):
+    one_line_error(cli(env, "press", "--force-curve", bad_files / "corrupt.csv", "--out", "o", cwd=tmp_path),
+                   "corrupt.csv", "line 32", "'abc'", "corrupt")
+
+
+def test_force_curve_that_does_not_exist(env, tmp_path):
+    one_line_error(cli(env, "train", "--force-curve", "nothere.csv", "--trials", 2, "--out", "o", cwd=tmp_path),
+                   "nothere.csv", "cannot read", "check the path")
+    assert not (tmp_path / "o").exists()
+
+
+def test_unwritable_output_folder(env, tmp_path):
+    (tmp_path / "file").write_text("x")
+    one_line_error(cli(env, "press", "--out", tmp_path / "file" / "sub", cwd=tmp_path),
+                   "file/sub", "not a directory", "--out")
+
+
+# -- check-button -------------------------------------------------------------------------------
+
+def test_check_button_accepts_a_shipped_button(env, tmp_path, fmu_dir):
+    r = cli(env, "check-button", fmu_dir / "LinearButton.fmu", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert r.stderr == ""
+    assert "meets the button contract" in r.stdout
+
+
+def test_check_button_lists_each_problem_of_a_non_button(env, tmp_path, fmu_dir):
+    fmu = fmu_dir / "Finger.fmu"
+    r = cli(env, "check-button", fmu, cwd=tmp_path)
+    line = one_line_error(r, "Finger.fmu", "does not meet the button contract", "7 problems", code=1)
+    assert line
+    problems = r.stdout.splitlines()
+    assert len(problems) == 7, r.stdout
+    assert all(p.startswith(f"{fmu}: ") and p.count(f"{fmu}:") == 1 for p in problems)
+    text = "\n".join(problems)
+    for name in ("x_b", "x_make", "x_break", "f_contact", "s_finger", "s_cap", "v_cap"):
+        assert f"'{name}'" in text
+
+
+def test_check_button_on_an_unreadable_file(env, tmp_path, bad_files):
+    one_line_error(cli(env, "check-button", bad_files / "text.fmu", cwd=tmp_path), "text.fmu", "not a zip")
+    one_line_error(cli(env, "check-button", "nothere.fmu", cwd=tmp_path), "nothere.fmu", "no such FMU file")
+
+
+# -- press ----------------------------------------------------------------------------------------
+
+def test_press_writes_the_trajectory_and_the_plot(env, tmp_path):
+    out = tmp_path / "press"
+    r = cli(env, "press", "--button", "tactile", "--out", out, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "Traceback" not in r.stderr
+    csv_path, png = out / "press_tactile.csv", out / "press_tactile.png"
+    assert str(csv_path) in r.stdout and str(png) in r.stdout
+    assert png.stat().st_size > 1000
+    with csv_path.open() as fh:
+        assert fh.readline().startswith("# x_make=")
+        rows = list(csv.reader(fh))
+    header, data = rows[0], rows[1:]
+    for col in ("t", "s_finger", "v_finger", "delta", "f_contact", "x_b", "f_ag", "f_an", "a_ag", "a_an",
+                "s_cap", "v_cap"):
+        assert col in header
+    assert len(data) > 500
+    assert all(len(row) == len(header) for row in data)
+
+
+# -- a simulation that fails --------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def nan_button(tmp_path_factory):
+    """A toy button (tests/toy_fmus.py) whose cap acceleration gets a term sqrt(s_cap + 0.5 mm):
+    it meets the contract, and its state becomes NaN once the cap is pressed down 0.5 mm."""
+    import casadi as ca
+
+    from pyneuromech.build.fmu import build_fmu
+    from toy_fmus import button_ir
+
+    ir = button_ir("NanButton")
+    f = ir.f_ode
+    x, u, p = ca.SX.sym("x", 2), ca.SX.sym("u", 2), ca.SX.sym("p", f.size1_in(2))
+    dx = f(x, u, p)
+    ir = replace(ir, f_ode=ca.Function("f_ode", [x, u, p], [ca.vertcat(dx[0], dx[1] + ca.sqrt(x[0] + 5e-4))]))
+    return build_fmu(ir, tmp_path_factory.mktemp("nan_button"))
+
+
+def test_a_simulation_that_produces_nan_names_the_fmu_and_the_state(env, tmp_path, nan_button):
+    r = cli(env, "check-button", nan_button, cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr  # a conforming button: the failure is at run time
+    r = cli(env, "press", "--button-fmu", nan_button, "--command", "0.1,0.5,0.15", "--out", "o", cwd=tmp_path)
+    one_line_error(r, "NanButton.fmu", "fmi2DoStep", '"cap.', "nan")
+    assert not (tmp_path / "o" / "press_linear.csv").exists()
+
+
+# -- train ----------------------------------------------------------------------------------------
+
+def test_train_shows_progress_and_writes_results_and_figures(env, tmp_path):
+    out = tmp_path / "train"
+    r = cli(env, "train", "--button", "linear", "--trials", 12, "--out", out, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "Traceback" not in r.stderr
+    for k in range(1, 13):
+        assert f"trial {k}/12" in r.stdout
+    assert "testing the best command" in r.stdout
+    assert str((out / "result.json").resolve()) in r.stdout
+    assert str(out.resolve()) in r.stdout
+    for name in ("result.json", "history.json", "test_trajectories.npz", "dv.png", "fd.png", "p_centers.png",
+                 "convergence.png"):
+        assert (out / name).stat().st_size > 0, name
+    res = json.loads((out / "result.json").read_text())
+    for key in ("perceptual_error_ms", "perceptual_error_sd_ms", "activation_time_sd_ms", "activation_success",
+                "peak_muscle_force_n", "command", "trials", "seed"):
+        assert key in res, key
+    assert 0.0 <= res["activation_success"] <= 1.0
+    assert res["peak_muscle_force_n"] > 0
+    assert {"mu", "tau", "sigma", "pc_e"} <= set(res["command"])
+    assert res["trials"] == 12 and res["seed"] == 1 and res["interrupted"] is False
+    hist = json.loads((out / "history.json").read_text())["trials"]
+    assert [h["trial"] for h in hist] == list(range(1, 13))
+
+
+def _start_training(env, tmp_path, out):
+    log = open(tmp_path / "stdout.txt", "w")  # a file, not a pipe: the child can never block on it
+    proc = subprocess.Popen([sys.executable, "-m", "pyneuromech.cli", "train", "--button", "linear",
+                             "--trials", "200", "--out", str(out)], env=env, cwd=tmp_path, stdout=log,
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_sigint_default)
+    deadline = time.monotonic() + 120
+    while True:
+        assert proc.poll() is None, proc.stderr.read()
+        try:
+            if len(json.loads((out / "history.json").read_text())["trials"]) >= 3:
+                break
+        except (OSError, ValueError, KeyError):
+            pass
+        assert time.monotonic() < deadline, "training never reached 3 trials"
+        time.sleep(0.05)
+    # progress reaches a file as it happens (line-buffered), not when the run ends
+    assert "trial 3/200" in (tmp_path / "stdout.txt").read_text()
+    return proc, log
+
+
+def _finish(proc, log, timeout=60):
+    try:
+        _, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        pytest.fail(f"the interrupted run did not exit within {timeout} s")
+    finally:
+        log.close()
+    return proc.returncode, err
+
+
+def test_interrupt_tests_the_best_command_so_far_and_loses_nothing(env, tmp_path):
+    out = tmp_path / "train"
+    proc, log = _start_training(env, tmp_path, out)
+    proc.send_signal(signal.SIGINT)
+    code, err = _finish(proc, log)
+    assert code == 130, err
+    assert "Traceback" not in err
+    lines = err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("pyneuromech: interrupted after"), err
+    assert "result.json" in lines[0]
+    res = json.loads((out / "result.json").read_text())
+    assert res["interrupted"] is True
+    assert res["trials"] >= 3
+    hist = json.loads((out / "history.json").read_text())["trials"]
+    assert [h["trial"] for h in hist] == list(range(1, res["trials"] + 1))  # every trial recorded
+    assert [h["score"] for h in hist] == [h["score"] for h in res["history"]]
+    for name in ("test_trajectories.npz", "convergence.png"):
+        assert (out / name).is_file()
+    stdout = (tmp_path / "stdout.txt").read_text()
+    assert f"trial {res['trials']}/200" in stdout and "interrupted after" in stdout
+
+
+def test_two_quick_interrupts_stop_at_once_and_keep_the_history(env, tmp_path):
+    out = tmp_path / "train"
+    proc, log = _start_training(env, tmp_path, out)
+    proc.send_signal(signal.SIGINT)
+    time.sleep(0.1)
+    proc.send_signal(signal.SIGINT)
+    code, err = _finish(proc, log, timeout=30)
+    assert code == 130, err
+    assert "Traceback" not in err
+    lines = err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("pyneuromech: interrupted"), err
+    hist = json.loads((out / "history.json").read_text())["trials"]  # still valid JSON
+    assert len(hist) >= 3
+    assert [h["trial"] for h in hist] == list(range(1, len(hist) + 1))
+    assert str(out / "history.json") in lines[0]
