@@ -53,24 +53,21 @@ def _command(text: str):
     return tuple(parts)
 
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not a whole number")
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1 (got {v})")
-    return v
+def _int_at_least(lo: int, what: str):
+    """An argparse type: a whole number >= lo."""
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"'{text}' is not a whole number")
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"must be {what} (got {v})")
+        return v
+    return parse
 
 
-def _seed(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not a whole number")
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be a whole number >= 0 (got {v})")
-    return v
+_positive_int = _int_at_least(1, "at least 1")
+_seed = _int_at_least(0, "a whole number >= 0")
 
 
 def _nonneg_float(text: str) -> float:

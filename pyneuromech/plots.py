@@ -60,32 +60,34 @@ def press_timeseries(tr, path: Path, title: str = "") -> Path:
     return _save(fig, path)
 
 
-def dv_curves(per_button: Mapping[str, Sequence], path: Path) -> Path:
-    """Displacement–velocity curves of the test presses, one panel per button (Fig. 8)."""
+def _per_button_panels(per_button: Mapping[str, Sequence], path: Path, xy, xlabel: str,
+                       ylabel: str, zero_line: bool = False) -> Path:
     names = list(per_button)
     fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3.2), squeeze=False)
     for ax, name in zip(axes[0], names):
         for tr in per_button[name]:
-            s = _g(tr, "s_finger")
-            ax.plot((s[0] - s) * 1e3, -_g(tr, "v_finger"), lw=0.6, alpha=0.5)
+            ax.plot(*xy(tr), lw=0.6, alpha=0.5)
         ax.set_title(name)
-        ax.set_xlabel("displacement (mm)")
-        ax.axhline(0, color="k", lw=0.5)
-    axes[0][0].set_ylabel("velocity, down + (m/s)")
+        ax.set_xlabel(xlabel)
+        if zero_line:
+            ax.axhline(0, color="k", lw=0.5)
+    axes[0][0].set_ylabel(ylabel)
     return _save(fig, path)
+
+
+def dv_curves(per_button: Mapping[str, Sequence], path: Path) -> Path:
+    """Displacement–velocity curves of the test presses, one panel per button (Fig. 8)."""
+    def xy(tr):
+        s = _g(tr, "s_finger")
+        return (s[0] - s) * 1e3, -_g(tr, "v_finger")
+    return _per_button_panels(per_button, path, xy, "displacement (mm)", "velocity, down + (m/s)",
+                              zero_line=True)
 
 
 def fd_curves(per_button: Mapping[str, Sequence], path: Path) -> Path:
     """Force–displacement curves traced by the test presses: contact force vs cap travel."""
-    names = list(per_button)
-    fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3.2), squeeze=False)
-    for ax, name in zip(axes[0], names):
-        for tr in per_button[name]:
-            ax.plot(-_g(tr, "s_cap") * 1e3, _g(tr, "f_contact"), lw=0.6, alpha=0.5)
-        ax.set_title(name)
-        ax.set_xlabel("button travel (mm)")
-    axes[0][0].set_ylabel("contact force (N)")
-    return _save(fig, path)
+    return _per_button_panels(per_button, path, lambda tr: (-_g(tr, "s_cap") * 1e3, _g(tr, "f_contact")),
+                              "button travel (mm)", "contact force (N)")
 
 
 def pcenter_distributions(pcs: Iterable[Mapping[str, float]], pc_o: Sequence[float], path: Path,
