@@ -61,10 +61,16 @@ def press_timeseries(tr, path: Path, title: str = "") -> Path:
 
 
 def _per_button_panels(per_button: Mapping[str, Sequence], path: Path, xy, xlabel: str,
-                       ylabel: str, zero_line: bool = False) -> Path:
+                       ylabel: str, zero_line: bool = False, empty=None) -> Path:
     names = list(per_button)
     fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3.2), squeeze=False)
     for ax, name in zip(axes[0], names):
+        if empty is not None and empty(per_button[name]):
+            ax.text(0.5, 0.5, "no contact:\nno force curve", ha="center", va="center", transform=ax.transAxes)
+            ax.set_title(name)
+            ax.set_xticks([])
+            ax.set_yticks([])
+            continue
         for tr in per_button[name]:
             ax.plot(*xy(tr), lw=0.6, alpha=0.5)
         ax.set_title(name)
@@ -87,7 +93,8 @@ def dv_curves(per_button: Mapping[str, Sequence], path: Path) -> Path:
 def fd_curves(per_button: Mapping[str, Sequence], path: Path) -> Path:
     """Force–displacement curves traced by the test presses: contact force vs cap travel."""
     return _per_button_panels(per_button, path, lambda tr: (-_g(tr, "s_cap") * 1e3, _g(tr, "f_contact")),
-                              "button travel (mm)", "contact force (N)")
+                              "button travel (mm)", "contact force (N)",
+                              empty=lambda trs: all(np.max(_g(tr, "f_contact")) <= 0 for tr in trs))
 
 
 def pcenter_distributions(pcs: Iterable[Mapping[str, float]], pc_o: Sequence[float], path: Path,
