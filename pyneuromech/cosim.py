@@ -118,7 +118,7 @@ class CoupledPress:
         p = dict(parameters or {})
         bparams = {k: p.pop(k) for k in list(p) if self.button.has(k)}
         if self._has_start:
-            bparams["s_finger_start"] = s_start
+            bparams.setdefault("s_finger_start", s_start)
         self.finger.start({"s_start": s_start, **p})
         self.agonist.start()
         self.antagonist.start()

@@ -81,6 +81,10 @@ class Settings:
     noise_model: str = "command"  # neural noise on the sent command θ, or "signal" (neural.py)
     pacemaker_period: float = neural.PACEMAKER_PERIOD
     pacemaker_random_phase: bool = False
+    # mid-air activation plane: "fixed" in space 3 cm below the mean start height (a tracked
+    # virtual plane does not move with the finger), or "start": 3 cm below each press's start
+    midair_plane: str = "fixed"
+    mean_start_hover: float = 30e-3
     start_sd_on_cap: float = 1e-3
     start_sd_hover: float = 7e-3
     best: str = "mean"  # how the best command is chosen: lowest GP mean over visited points
@@ -152,6 +156,9 @@ class Presser:
                                for k, v in self.parameters.items()}
         mk = self.parameters.get("x_make", self.sim.x_make)
         bk = self.parameters.get("x_break", self.sim.x_break)
+        if self.settings.midair_plane not in ("fixed", "start"):
+            self.sim.close()
+            raise ProtocolError(f"midair_plane must be 'fixed' or 'start' (got {self.settings.midair_plane!r})")
         if mk is None or bk is None or not bk < mk:
             self.sim.close()
             raise ProtocolError(f"the button's make/break thresholds ({mk}, {bk}) need x_break < x_make; "
@@ -162,10 +169,15 @@ class Presser:
 
     def press(self, command: Command, pc_e: float, rng: np.random.Generator) -> Attempt:
         st = self.settings
-        s0 = draw_start_height(self.kind, rng, sd_on_cap=st.start_sd_on_cap, sd_hover=st.start_sd_hover)
+        s0 = draw_start_height(self.kind, rng, mean_hover=st.mean_start_hover, sd_on_cap=st.start_sd_on_cap,
+                               sd_hover=st.start_sd_hover)
         exc = excitation(command, self.t_neural, rng, st.sigma_n, self.pacemaker, st.noise_model)
+        params = self.parameters
+        if self.kind == "midair":  # where the transducer's reference (and so the plane) lies
+            ref = st.mean_start_hover if st.midair_plane == "fixed" else s0
+            params = {**params, ("s_ref" if self.path == "fused" else "s_finger_start"): ref}
         out = self.sim.run(s0, exc.u_ag, exc.u_an, duration=st.window, dt_neural=st.dt_neural,
-                           h=self.h, parameters=self.parameters, **self.extra)
+                           h=self.h, parameters=params, **self.extra)
         traj = Trajectory.from_mapping(out)
         t_act = detect_activation(traj)
         percept = perceive(traj, t_act, rng, st.noise)

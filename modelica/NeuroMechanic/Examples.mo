@@ -102,7 +102,8 @@ s_cap = button.flange.s; v_cap = button.v; x_b = button.x_b.</p></html>"));
     extends NeuroMechanic.Examples.BaseClasses.PartialPress(s_start=0.03, x_b(unit="m"));
     parameter SI.Position x_make = 0.03 "Activation when x_b >= x_make";
     parameter SI.Position x_break = 0.025 "Release when x_b <= x_break";
-    NeuroMechanic.Components.MidAirButton button(s_finger_start=s_start, x_make=x_make, x_break=x_break) "Button";
+    parameter SI.Position s_ref = 0.03 "Transducer reference height: x_b = s_ref - s_finger (default: the mean start height, so the activation plane is fixed in space at s = 0)";
+    NeuroMechanic.Components.MidAirButton button(s_finger_start=s_ref, x_make=x_make, x_break=x_break) "Button";
   equation
     connect(finger.flange_a, button.flange);
     finger.v_cap = button.v;
