@@ -116,3 +116,20 @@ def test_lower_omega_raises_force_and_velocity(fmu_dir):
     lo = train("tactile", trials=40, omega=0.0, seed=1, progress=None, figures=False, settings=st)
     assert lo["peak_muscle_force_n"] > 1.5 * hi["peak_muscle_force_n"]
     assert lo["peak_velocity_m_s"] > hi["peak_velocity_m_s"]
+
+
+def test_an_active_antagonist_pulls_the_finger_back_up(fmu_dir):
+    """Paper "Objective Function": "more determinate pull-up motion can be achieved by adding
+    similar parameters for the antagonist muscle (A-)". Same agonist command and seed, plus an
+    antagonist pulse after it: the antagonist's active force rises from 0, and the finger
+    lifts off the cap sooner and comes up faster than with a passive antagonist."""
+    from pyneuromech.neural import Command
+
+    quiet = _scaled(1e-9)
+    passive = simulate_press("linear", Command(0.07, 0.3, 0.1), seed=1, settings=quiet)
+    active = simulate_press("linear", Command(0.07, 0.3, 0.1, 0.14, 0.5, 0.1), seed=1, settings=quiet)
+    tp, ta = passive.trajectory, active.trajectory
+    assert np.max(tp.fc_an) == 0.0 and np.max(ta.fc_an) > 1.0
+    assert np.max(ta.v_finger) > 1.5 * np.max(tp.v_finger)  # upward speed on the way back
+    t_off = lambda tr: tr.t[np.nonzero(tr.delta > 0)[0][-1]]  # noqa: E731  last sample in contact
+    assert t_off(ta) < t_off(tp)
