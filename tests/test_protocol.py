@@ -131,5 +131,8 @@ def test_an_active_antagonist_pulls_the_finger_back_up(fmu_dir):
     tp, ta = passive.trajectory, active.trajectory
     assert np.max(tp.fc_an) == 0.0 and np.max(ta.fc_an) > 1.0
     assert np.max(ta.v_finger) > 1.5 * np.max(tp.v_finger)  # upward speed on the way back
-    t_off = lambda tr: tr.t[np.nonzero(tr.delta > 0)[0][-1]]  # noqa: E731  last sample in contact
-    assert t_off(ta) < t_off(tp)
+    def lift_off(tr):  # first sample after the deepest compression where the pulp is free
+        k = int(np.argmax(tr.delta))
+        free = np.nonzero(tr.delta[k:] <= 1e-9)[0]
+        return tr.t[k + free[0]] if free.size else np.inf
+    assert lift_off(ta) < lift_off(tp) - 0.02
