@@ -73,22 +73,24 @@ def test_touch_has_the_largest_sd_of_perceptual_error(t2):
     assert b["touch"]["perceptual_error_sd_ms"] == max(r["perceptual_error_sd_ms"] for r in b.values())
 
 
-@pytest.mark.xfail(strict=True, reason="mid-air: 43 ms (paper 178 ms). The learner activates mid-air "
-                   "reliably and its audio cue (0.5 ms SD) carries the p-center as on the other buttons")
+@pytest.mark.xfail(strict=True, reason="mid-air: 52 ms against linear 58 and touch 85 ms (paper 178 ms). "
+                   "When mid-air activates, its audio cue (0.5 ms SD) carries the p-center as on the "
+                   "other buttons; the learner still places pc_e within tens of ms")
 def test_midair_has_by_far_the_largest_perceptual_error(t2):
     _, b = t2
     others = max(r["perceptual_error_ms"] for k, r in b.items() if k != "midair")
     assert b["midair"]["perceptual_error_ms"] > 1.5 * others
 
 
-@pytest.mark.xfail(strict=True, reason="mid-air success 98 % (paper 54 %): at omega = 0.33 the learner "
-                   "pays ~3.2 N to activate reliably rather than trading success for force")
 def test_midair_has_the_lowest_success(t2):
+    """Mid-air's activation plane is fixed in space (DESIGN.md §4): with the 7 mm spread of
+    start heights an open-loop press that costs little force often falls short (61 %, paper
+    54 %); with a plane 3 cm below each start it activates 98 % of the time."""
     _, b = t2
     assert b["midair"]["activation_success"] == min(r["activation_success"] for r in b.values())
 
 
-@pytest.mark.xfail(strict=True, reason="touch 4.1-4.3 N and mid-air 3.2 N exceed the paper's 1-3 N")
+@pytest.mark.xfail(strict=True, reason="touch 4.1-4.3 N exceeds the paper's 1-3 N (mid-air 2.9 N, in range)")
 def test_all_forces_in_the_papers_range(t2):
     _, b = t2
     for name, r in b.items():
