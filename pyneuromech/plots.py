@@ -61,7 +61,7 @@ def press_timeseries(tr, path: Path, title: str = "") -> Path:
 
 
 def _per_button_panels(per_button: Mapping[str, Sequence], path: Path, xy, xlabel: str,
-                       ylabel: str, zero_line: bool = False, empty=None) -> Path:
+                       ylabel: str, zero_line: bool = False, empty=None, note: str | None = None) -> Path:
     names = list(per_button)
     fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3.2), squeeze=False)
     for ax, name in zip(axes[0], names):
@@ -78,23 +78,27 @@ def _per_button_panels(per_button: Mapping[str, Sequence], path: Path, xy, xlabe
         if zero_line:
             ax.axhline(0, color="k", lw=0.5)
     axes[0][0].set_ylabel(ylabel)
+    if note:
+        import textwrap
+
+        fig.suptitle("\n".join(textwrap.wrap(note, 45 * len(names))), fontsize=7)
     return _save(fig, path)
 
 
-def dv_curves(per_button: Mapping[str, Sequence], path: Path) -> Path:
+def dv_curves(per_button: Mapping[str, Sequence], path: Path, note: str | None = None) -> Path:
     """Displacement–velocity curves of the test presses, one panel per button (Fig. 8)."""
     def xy(tr):
         s = _g(tr, "s_finger")
         return (s[0] - s) * 1e3, -_g(tr, "v_finger")
     return _per_button_panels(per_button, path, xy, "displacement (mm)", "velocity, down + (m/s)",
-                              zero_line=True)
+                              zero_line=True, note=note)
 
 
-def fd_curves(per_button: Mapping[str, Sequence], path: Path) -> Path:
+def fd_curves(per_button: Mapping[str, Sequence], path: Path, note: str | None = None) -> Path:
     """Force–displacement curves traced by the test presses: contact force vs cap travel."""
     return _per_button_panels(per_button, path, lambda tr: (-_g(tr, "s_cap") * 1e3, _g(tr, "f_contact")),
                               "button travel (mm)", "contact force (N)",
-                              empty=lambda trs: all(np.max(_g(tr, "f_contact")) <= 0 for tr in trs))
+                              empty=lambda trs: all(np.max(_g(tr, "f_contact")) <= 0 for tr in trs), note=note)
 
 
 def pcenter_distributions(pcs: Iterable[Mapping[str, float]], pc_o: Sequence[float], path: Path,

@@ -402,11 +402,13 @@ def _figures(outdir: Path, kind: str, result: dict, tests: list[Attempt]) -> Non
     from . import plots
 
     trajs = [a.trajectory for a in tests]
-    plots.dv_curves({kind: trajs}, outdir / "dv.png")
-    plots.fd_curves({kind: trajs}, outdir / "fd.png")
-    plots.pcenter_distributions(result["p_centers"], result["pc_o"], outdir / "p_centers.png", title=kind)
-    plots.convergence([h["score"] for h in result["history"]], outdir / "convergence.png", title=kind)
-    plots.press_timeseries(trajs[0], outdir / "test_press_001.png", title=f"{kind}: test press 1")
+    credit = result.get("credit")  # measured force curves: the credit goes on every figure
+    sub = f"\n{credit}" if credit else ""
+    plots.dv_curves({kind: trajs}, outdir / "dv.png", note=credit)
+    plots.fd_curves({kind: trajs}, outdir / "fd.png", note=credit)
+    plots.pcenter_distributions(result["p_centers"], result["pc_o"], outdir / "p_centers.png", title=kind + sub)
+    plots.convergence([h["score"] for h in result["history"]], outdir / "convergence.png", title=kind + sub)
+    plots.press_timeseries(trajs[0], outdir / "test_press_001.png", title=f"{kind}: test press 1{sub}")
 
 
 def _public(result: dict) -> dict:
