@@ -201,7 +201,7 @@ def cmd_train(args) -> int:
 def cmd_table2(args) -> int:
     from .protocol import table2
 
-    t = table2(trials=args.trials, seed=args.seed, out=args.out, omega=args.omega)
+    t = table2(trials=args.trials, seed=args.seed, out=args.out, omega=args.omega, jobs=args.jobs)
     print((Path(args.out) / "table2.md").read_text())
     print(f"table and figures: {Path(args.out).resolve()}")
     return _table_interrupted(t, Path(args.out))
@@ -252,7 +252,7 @@ def cmd_run(args) -> int:
         plots.press_timeseries(a.trajectory, csv.with_suffix(".png"), title=f"{b}: one press")
         act = "not activated" if a.activation_time is None else f"activated at {a.activation_time * 1e3:.0f} ms"
         print(f"one press, {b}: {act}; trajectory written to {csv}")
-    t = table2(trials=args.trials, seed=args.seed, out=out / "table2")
+    t = table2(trials=args.trials, seed=args.seed, out=out / "table2", jobs=min(2, os.cpu_count() or 1))
     print((out / "table2" / "table2.md").read_text())
     print(f"table and figures: {(out / 'table2').resolve()}")
     return _table_interrupted(t, out / "table2")
@@ -308,6 +308,8 @@ def parser() -> argparse.ArgumentParser:
 
     t2 = sub.add_parser("table2", help="all four buttons: the paper's Table 2")
     t2.add_argument("--out", default="runs/table2")
+    t2.add_argument("--jobs", type=_positive_int, default=1,
+                    help="buttons trained at once in worker processes (same results; 2 on 2 cores)")
     common(t2)
     t2.set_defaults(fn=cmd_table2)
 

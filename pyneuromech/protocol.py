@@ -415,26 +415,49 @@ def _public(result: dict) -> dict:
     return {k: v for k, v in result.items() if not k.startswith("_")}
 
 
+def _train_job(kw: dict) -> dict:
+    """One button of a table, in a worker process (top level so it pickles)."""
+    return train(**kw)
+
+
 def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/table2", *,
-           omega: float = OMEGA, buttons=BUTTONS, settings: Settings | None = None,
+           omega: float = OMEGA, buttons=BUTTONS, settings: Settings | None = None, jobs: int = 1,
            progress: Callable[[str], None] | None = print) -> dict:
-    """Train and test every button; write table2.json/.csv/.md and the figures to ``out``."""
+    """Train and test every button; write table2.json/.csv/.md and the figures to ``out``.
+
+    ``jobs`` > 1 trains that many buttons at once in worker processes (results are the same
+    bit for bit: every press draws from its own seeded stream)."""
     from . import plots
 
+    if jobs < 1:
+        raise ProtocolError(f"--jobs must be at least 1 (got {jobs})")
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
     results, tests = {}, {}
-    for b in buttons:
-        r = train(b, trials=trials, omega=omega, seed=seed, out=outdir / b, settings=settings,
-                  progress=progress)
+    jobs_kw = [dict(button=b, trials=trials, omega=omega, seed=seed, out=outdir / b, settings=settings,
+                    progress=progress) for b in buttons]
+
+    def collect(b, r):
         tests[b] = r.pop("_tests")
         results[b] = r
-        _write_table(outdir, results, trials, seed)  # after each button: nothing is lost
-        if r["interrupted"]:
-            break
+        _write_table(outdir, {k: results[k] for k in buttons if k in results}, trials, seed)
+
+    if jobs == 1:
+        for kw in jobs_kw:
+            collect(kw["button"], train(**kw))  # the table is rewritten after each button
+            if results[kw["button"]]["interrupted"]:
+                break
+    else:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with _interrupt_as_flag(), ProcessPoolExecutor(max_workers=min(jobs, len(jobs_kw))) as pool:
+            # Ctrl-C reaches the workers too: each finishes its trial, tests, and returns
+            futures = {kw["button"]: pool.submit(_train_job, kw) for kw in jobs_kw}
+            for b in buttons:
+                collect(b, futures[b].result())
     plots.dv_curves({b: [a.trajectory for a in t] for b, t in tests.items()}, outdir / "dv_curves.png")
     plots.fd_curves({b: [a.trajectory for a in t] for b, t in tests.items()}, outdir / "fd_curves.png")
-    return _write_table(outdir, results, trials, seed)
+    return _write_table(outdir, {k: results[k] for k in buttons if k in results}, trials, seed)
 
 
 def _write_table(outdir: Path, results: dict, trials: int, seed: int) -> dict:

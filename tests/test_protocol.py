@@ -136,3 +136,19 @@ def test_an_active_antagonist_pulls_the_finger_back_up(fmu_dir):
         free = np.nonzero(tr.delta[k:] <= 1e-9)[0]
         return tr.t[k + free[0]] if free.size else np.inf
     assert lift_off(ta) < lift_off(tp) - 0.02
+
+
+def test_table2_in_worker_processes_gives_the_same_table(fmu_dir, tmp_path):
+    """--jobs trains buttons in parallel processes; every press has its own seeded stream,
+    so the table is the same bit for bit as the sequential one."""
+    from pyneuromech.protocol import table2
+
+    st = Settings(test_presses=8)
+    one = table2(trials=6, seed=3, out=tmp_path / "one", buttons=("linear", "midair"), settings=st, progress=None)
+    two = table2(trials=6, seed=3, out=tmp_path / "two", buttons=("linear", "midair"), settings=st, progress=None,
+                 jobs=2)
+    for t in (one, two):
+        for r in t["buttons"].values():
+            r.pop("seconds")
+    assert one == two
+    assert (tmp_path / "two" / "midair" / "result.json").is_file()

@@ -17,7 +17,7 @@ from pyneuromech.protocol import BUTTONS, DEFAULT_TRIALS, table2
 @pytest.fixture(scope="module")
 def t2(fmu_dir, tmp_path_factory):
     out = tmp_path_factory.mktemp("table2")
-    table2(trials=DEFAULT_TRIALS, seed=1, out=out, progress=None)
+    table2(trials=DEFAULT_TRIALS, seed=1, out=out, progress=None, jobs=2)  # same table as jobs=1
     data = json.loads((out / "table2.json").read_text())
     return out, data["buttons"]
 
