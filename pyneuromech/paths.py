@@ -41,10 +41,17 @@ def ensure_fmus(progress=print) -> Path:
     digest = sources_digest()
     if stamp.is_file() and stamp.read_text().strip() == digest:
         return out
+    import fcntl
+
     from .build.all import build_all
 
-    build_all(out, progress=progress)
-    stamp.write_text(digest + "\n")
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / ".lock", "w") as lock:  # one build at a time (parallel workers, two shells)
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if stamp.is_file() and stamp.read_text().strip() == digest:
+            return out  # another process built it while this one waited
+        build_all(out, progress=progress)
+        stamp.write_text(digest + "\n")
     return out
 
 

@@ -431,6 +431,9 @@ def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/
 
     if jobs < 1:
         raise ProtocolError(f"--jobs must be at least 1 (got {jobs})")
+    from .paths import ensure_fmus
+
+    ensure_fmus()  # build once here, not in every worker
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
     results, tests = {}, {}
