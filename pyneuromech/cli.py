@@ -67,6 +67,14 @@ def _int_at_least(lo: int, what: str):
 
 
 _positive_int = _int_at_least(1, "at least 1")
+
+
+def _seed_list(text: str) -> list[int]:
+    parts = [p for p in text.split(",") if p.strip()]
+    seeds = [_seed(p.strip()) for p in parts]
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise argparse.ArgumentTypeError(f"'{text}' is not a list of distinct seeds like 1,2,3")
+    return seeds
 _seed = _int_at_least(0, "a whole number >= 0")
 
 
@@ -201,6 +209,13 @@ def cmd_train(args) -> int:
 def cmd_table2(args) -> int:
     from .protocol import table2
 
+    if args.seeds:
+        from .protocol import table2_seeds
+
+        t = table2_seeds(args.seeds, trials=args.trials, out=args.out, omega=args.omega, jobs=args.jobs)
+        print((Path(args.out) / "table2_seeds.md").read_text())
+        print(f"per-seed tables and figures: {Path(args.out).resolve()}/seed-*")
+        return 0
     t = table2(trials=args.trials, seed=args.seed, out=args.out, omega=args.omega, jobs=args.jobs)
     print((Path(args.out) / "table2.md").read_text())
     print(f"table and figures: {Path(args.out).resolve()}")
@@ -310,6 +325,8 @@ def parser() -> argparse.ArgumentParser:
     t2.add_argument("--out", default="runs/table2")
     t2.add_argument("--jobs", type=_positive_int, default=1,
                     help="buttons trained at once in worker processes (same results; 2 on 2 cores)")
+    t2.add_argument("--seeds", type=_seed_list, default=None,
+                    help="several seeds, e.g. 1,2,3: one table each and their mean ± SD")
     common(t2)
     t2.set_defaults(fn=cmd_table2)
 

@@ -463,6 +463,52 @@ def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/
     return _write_table(outdir, {k: results[k] for k in buttons if k in results}, trials, seed)
 
 
+def table2_seeds(seeds, trials: int = DEFAULT_TRIALS, out: str | Path = "runs/table2", *,
+                 omega: float = OMEGA, settings: Settings | None = None, jobs: int = 1,
+                 progress: Callable[[str], None] | None = print) -> dict:
+    """Table 2 for several seeds (out/seed-S/...) and their mean ± SD: how much of a cell is
+    the learner's luck. Writes out/table2_seeds.json and out/table2_seeds.md."""
+    seeds = [int(x) for x in seeds]
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ProtocolError(f"--seeds needs distinct seeds (got {seeds})")
+    for sd in seeds:
+        _check_seed(sd)
+    outdir = Path(out)
+    per_seed = {}
+    for sd in seeds:
+        say = progress or (lambda m: None)
+        say(f"== seed {sd} ({seeds.index(sd) + 1} of {len(seeds)})")
+        per_seed[sd] = table2(trials, sd, outdir / f"seed-{sd}", omega=omega, settings=settings, jobs=jobs,
+                              progress=progress)["buttons"]
+        if any(r.get("interrupted") for r in per_seed[sd].values()):
+            break
+    summary = {}
+    for b in BUTTONS:
+        rows = [per_seed[sd][b] for sd in per_seed if b in per_seed[sd]]
+        summary[b] = {}
+        for m in METRICS:  # over the seeds where the measure exists (an SD needs 2 presses)
+            v = np.array([r[m] for r in rows], dtype=float)
+            ok = v[np.isfinite(v)]
+            summary[b][m] = {"mean": float(ok.mean()) if ok.size else math.nan,
+                             "sd": float(ok.std(ddof=1)) if ok.size > 1 else math.nan,
+                             "values": v.tolist()}
+    data = {"seeds": list(per_seed), "trials": trials, "buttons": summary, "paper": PAPER_TABLE2}
+    _write_json(outdir / "table2_seeds.json", data)
+    scale = {"activation_success": 100.0}
+    unit = {"activation_success": " %", "peak_muscle_force_n": " N"}
+    md = [f"Table 2 over seeds {list(per_seed)}: {trials} trials per button; mean ± SD (paper).", "",
+          "| | " + " | ".join(BUTTONS) + " |", "|---|" + "---|" * len(BUTTONS)]
+    for m in METRICS:
+        k = scale.get(m, 1.0)
+        u = unit.get(m, " ms")
+        digits = 2 if m == "peak_muscle_force_n" else 0
+        cells = [f"{summary[b][m]['mean'] * k:.{digits}f} ± {summary[b][m]['sd'] * k:.{digits}f}{u} "
+                 f"({PAPER_TABLE2[b][m] * k:.{digits}f})" for b in BUTTONS]
+        md.append(f"| {m} | " + " | ".join(cells) + " |")
+    (outdir / "table2_seeds.md").write_text("\n".join(md) + "\n")
+    return data
+
+
 def _write_table(outdir: Path, results: dict, trials: int, seed: int) -> dict:
     table = {"buttons": {b: {k: v for k, v in _public(r).items() if k not in ("history", "p_centers", "pc_o")}
                          for b, r in results.items()},
@@ -493,5 +539,5 @@ def _write_table(outdir: Path, results: dict, trials: int, seed: int) -> dict:
     return table
 
 
-__all__ = ["simulate_press", "train", "table2", "Settings", "Presser", "Attempt", "metrics",
+__all__ = ["simulate_press", "train", "table2", "table2_seeds", "Settings", "Presser", "Attempt", "metrics",
            "ProtocolError", "BUTTONS", "PAPER_TABLE2"]

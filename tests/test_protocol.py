@@ -152,3 +152,19 @@ def test_table2_in_worker_processes_gives_the_same_table(fmu_dir, tmp_path):
             r.pop("seconds")
     assert one == two
     assert (tmp_path / "two" / "midair" / "result.json").is_file()
+
+
+def test_table2_over_seeds_summarises_the_per_seed_tables(fmu_dir, tmp_path):
+    from pyneuromech.protocol import METRICS, table2_seeds
+
+    data = table2_seeds([1, 2], trials=3, out=tmp_path, settings=Settings(test_presses=5), progress=None, jobs=2)
+    per = {s: json.loads((tmp_path / f"seed-{s}" / "table2.json").read_text())["buttons"] for s in (1, 2)}
+    for b, row in data["buttons"].items():
+        for m in METRICS:
+            vals = np.array([per[1][b][m], per[2][b][m]], dtype=float)
+            np.testing.assert_equal(row[m]["values"], vals)
+            ok = vals[np.isfinite(vals)]
+            want_mean = ok.mean() if ok.size else math.nan
+            want_sd = ok.std(ddof=1) if ok.size > 1 else math.nan
+            np.testing.assert_allclose([row[m]["mean"], row[m]["sd"]], [want_mean, want_sd], rtol=1e-12)
+    assert (tmp_path / "table2_seeds.md").read_text().count(" ± ") == 1 + 5 * 4  # header + 5 x 4 cells
