@@ -113,7 +113,8 @@ def pcenter_distributions(pcs: Iterable[Mapping[str, float]], pc_o: Sequence[flo
     bins = np.linspace(lo * 1e3 - 5, hi * 1e3 + 5, 60)
     for k, vals in zip(keys, all_vals):
         vals = vals[np.isfinite(vals)] * 1e3
-        ax.hist(vals, bins=bins, alpha=0.45, label=f"{CUE_LABELS[k]} (n={vals.size})")
+        color = f"C{list(CUE_LABELS).index(k)}"  # one colour per modality in every figure
+        ax.hist(vals, bins=bins, alpha=0.45, color=color, label=f"{CUE_LABELS[k]} (n={vals.size})")
     v = np.asarray(pc_o, float)
     v = v[np.isfinite(v)] * 1e3
     ax.hist(v, bins=bins, histtype="step", color="k", lw=1.6, label=f"integrated pc_o (n={v.size})")
