@@ -18,6 +18,9 @@ Where σ_i² comes from (the paper does not say; it must be something the model 
   the observed peak (a re-draw exceeds 6 σ with probability ~1e-9), as one K×m array.
 - Missing cues (NaN / None p-center, or NaN variance) get weight 0 and are skipped; with no
   cue at all pc_o is NaN (the objective then charges its documented penalty).
+- `variances="table1"` instead uses Table 1's noise values themselves as σ_i (mixing units:
+  m/s, m and s), one literal reading of Eq. 6: mechanoreception then dominates wherever there
+  is contact, and proprioception (not audition) wherever there is none (mid-air).
 """
 
 from __future__ import annotations
@@ -137,10 +140,17 @@ def perceive(
     rng: np.random.Generator,
     noise: SensoryNoise = SensoryNoise(),
     k: int = K_REDRAWS,
+    variances: str = "sensor",
 ) -> Percept:
     """Sense one press, estimate each cue's variance, and integrate (Eq. 6)."""
     obs = observe(traj, activation_time, rng, noise)
     pcs = obs.p_centers()
-    var = cue_variances(obs, rng, noise, k)
+    if variances == "sensor":
+        var = cue_variances(obs, rng, noise, k)
+    elif variances == "table1":
+        var = {"mech_indent": noise.sigma_m**2, "mech_retract": noise.sigma_m**2,
+               "proprio": noise.sigma_p**2, "audio": noise.sigma_a**2, "visual": noise.sigma_v**2}
+    else:
+        raise ValueError(f"unknown cue-variance model {variances!r}; use 'sensor' or 'table1'")
     pc_o, w = integrate(pcs, var)
     return Percept(pcs, var, w, pc_o, integrated_variance(pcs, var))

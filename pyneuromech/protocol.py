@@ -84,6 +84,7 @@ class Settings:
     # mid-air activation plane: "fixed" in space 3 cm below the mean start height (a tracked
     # virtual plane does not move with the finger), or "start": 3 cm below each press's start
     midair_plane: str = "fixed"
+    cue_variances: str = "sensor"  # MLE σ_i: the senses' own timing variance, or "table1" (cues.py)
     mean_start_hover: float = 30e-3
     start_sd_on_cap: float = 1e-3
     start_sd_hover: float = 7e-3
@@ -180,7 +181,7 @@ class Presser:
                            h=self.h, parameters=params, **self.extra)
         traj = Trajectory.from_mapping(out)
         t_act = detect_activation(traj)
-        percept = perceive(traj, t_act, rng, st.noise)
+        percept = perceive(traj, t_act, rng, st.noise, variances=st.cue_variances)
         cost = attempt_cost_from_trajectory(traj, pc_e, percept.pc_o, t_act, button_kind=self.kind,
                                             include_antagonist=command.has_antagonist, omega=st.omega)
         return Attempt(command, pc_e, s0, exc.onset, traj, t_act, percept, cost)

@@ -92,3 +92,22 @@ def test_perceive_end_to_end_and_fast():
     for i in range(20):
         perceive(tr, 0.29, np.random.default_rng(i))
     assert (time.perf_counter() - t0) / 20 < 0.02   # well under the physics' cost per press
+
+
+def test_table1_variances_weight_the_cues_by_table_1():
+    """variances="table1": σ_i are Table 1's values, so with contact mechanoreception takes
+    (almost) all the weight, and without contact proprioception does, not audition."""
+    n = SensoryNoise()
+    p = perceive(bump_trajectory(), 0.29, np.random.default_rng(4), variances="table1")
+    inv = {"m": 1 / n.sigma_m**2, "p": 1 / n.sigma_p**2, "a": 1 / n.sigma_a**2, "v": 1 / n.sigma_v**2}
+    total = 2 * inv["m"] + inv["p"] + inv["a"] + inv["v"]
+    assert p.weights["mech_indent"] == pytest.approx(inv["m"] / total, rel=1e-9)
+    assert p.weights["mech_retract"] == pytest.approx(inv["m"] / total, rel=1e-9)
+    assert p.weights["mech_indent"] + p.weights["mech_retract"] > 0.9999
+    q = perceive(bump_trajectory(contact=False), 0.29, np.random.default_rng(4), variances="table1")
+    assert q.weights["mech_indent"] == 0.0
+    w = {"proprio": 1 / n.sigma_p**2, "audio": 1 / n.sigma_a**2, "visual": 1 / n.sigma_v**2}
+    assert q.weights["proprio"] == pytest.approx(w["proprio"] / sum(w.values()), rel=1e-9)
+    assert q.weights["proprio"] > 0.999
+    with pytest.raises(ValueError):
+        perceive(bump_trajectory(), 0.29, np.random.default_rng(4), variances="guess")
