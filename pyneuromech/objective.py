@@ -35,7 +35,6 @@ from .trajectory import Trajectory
 
 OMEGA: float = 0.33
 F_REF: float = 1.0
-F_MAX = F_REF  # old name, kept for callers
 MISSING_PC_PENALTY: float = WINDOW
 
 
