@@ -142,6 +142,8 @@ class CoupledPress:
         if record_every < 1:
             raise FMUError(f"record_every must be >= 1 (got {record_every})")
         p = dict(parameters or {})
+        # the muscles' rest pose relative to the start pose, as the composite FMUs' parameter
+        s_rest = s_start + float(p.pop("s_rest_offset", 0.0))
         bparams = {k: p.pop(k) for k in list(p) if self.button.has(k)}
         if self._has_start:
             bparams.setdefault("s_finger_start", s_start)
@@ -159,7 +161,7 @@ class CoupledPress:
         self.button.set(self._b_in, (fo[2], fo[0]))
         bo = self.button.get(self._b_out).copy()
         for i, m in enumerate((self.agonist, self.antagonist)):
-            m.set(self._m_in[i], (_held((u_ag, u_an)[i], dt_neural, 0.0), L0, 0.0))
+            m.set(self._m_in[i], (_held((u_ag, u_an)[i], dt_neural, 0.0), L0 + (-1) ** i * (s_start - s_rest), 0.0))
             m.get(self._m_out[i])
         # The Gauss-Seidel loop, on the bare ctypes calls (Slave.raw_calls) and the ports'
         # ctypes buffers: the same FMI calls with the same values as through Slave.set /
@@ -183,8 +185,8 @@ class CoupledPress:
         s, v = float(fo[0]), float(fo[1])
         b0, b1 = float(bo[0]), float(bo[1])
         for k, t in enumerate(_times(n, h)):
-            disp = s - s_start
-            # agonist anchored L0 below the start pose, antagonist L0 above (DESIGN.md §3)
+            disp = s - s_rest
+            # agonist anchored L0 below the rest pose, antagonist L0 above (DESIGN.md §3)
             aiv[0] = ua[k]
             aiv[1] = L0 + disp
             aiv[2] = v

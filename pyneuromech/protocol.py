@@ -89,6 +89,10 @@ class Settings:
     # mid-air activation plane: "fixed" in space 3 cm below the mean start height (a tracked
     # virtual plane does not move with the finger), or "start": 3 cm below each press's start
     midair_plane: str = "fixed"
+    # where both muscles are at rest (Eq. 4's strain 0): "start", the pose each press starts
+    # from; or "nominal", fixed in space at the mean start height (on the cap, or 3 cm above
+    # the surface), so a press that starts elsewhere begins off its rest pose (DESIGN.md §3)
+    rest_pose: str = "start"
     cue_variances: str = "sensor"  # MLE σ_i: the senses' own timing variance, or "table1" (cues.py)
     mean_start_hover: float = 30e-3
     start_sd_on_cap: float = 1e-3
@@ -102,6 +106,7 @@ class Settings:
         from .optimizer import BEST_CRITERIA
 
         choices = {"noise_model": NOISE_MODELS, "midair_plane": ("fixed", "start"),
+                   "rest_pose": ("start", "nominal"),
                    "cue_variances": ("sensor", "table1"), "best": BEST_CRITERIA}
         for name, allowed in choices.items():
             if getattr(self, name) not in allowed:
@@ -255,6 +260,9 @@ class Presser:
         if self.kind == "midair":  # where the transducer's reference (and so the plane) lies
             ref = st.mean_start_hover if st.midair_plane == "fixed" else s0
             params = {**params, ("s_ref" if self.path == "fused" else "s_finger_start"): ref}
+        if st.rest_pose == "nominal":
+            nominal = 0.0 if self.kind in sensing.PHYSICAL_KINDS else st.mean_start_hover
+            params = {**params, "s_rest_offset": nominal - s0}
         out = self.sim.run(s0, exc.u_ag, exc.u_an, duration=st.window, dt_neural=st.dt_neural,
                            h=self.h, parameters=params, **self.extra)
         traj = Trajectory.from_mapping(out)
@@ -617,8 +625,12 @@ def table2_seeds(seeds, trials: int = DEFAULT_TRIALS, out: str | Path = "runs/ta
         k = scale.get(m, 1.0)
         u = unit.get(m, " ms")
         digits = 2 if m == "peak_muscle_force_n" else 0
-        cells = [f"{summary[b][m]['mean'] * k:.{digits}f} ± {summary[b][m]['sd'] * k:.{digits}f}{u} "
-                 f"({PAPER_TABLE2[b][m] * k:.{digits}f})" for b in BUTTONS]
+        cells = []
+        for b in BUTTONS:  # an SD needs two seeds with the measure: without, the mean alone
+            mean, sd = summary[b][m]["mean"] * k, summary[b][m]["sd"] * k
+            spread = f" ± {sd:.{digits}f}" if math.isfinite(sd) else ""
+            ours = f"{mean:.{digits}f}{spread}{u}" if math.isfinite(mean) else "n/a"
+            cells.append(f"{ours} ({PAPER_TABLE2[b][m] * k:.{digits}f})")
         md.append(f"| {m} | " + " | ".join(cells) + " |")
     (outdir / "table2_seeds.md").write_text("\n".join(md) + "\n")
     return data

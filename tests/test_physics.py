@@ -657,14 +657,15 @@ def test_touch_impact_sample(fmu_dir):
 
 # ------------------------------------------------------------------------------------ reach
 
-def _min_contact_force(sim: FusedPress, s0: float, sigma: float) -> tuple[float, float]:
-    """Bisect the amplitude of a rectangular agonist pulse of duration sigma (onset 0) for the
-    weakest that brings the pulp onto the touch surface from s0; (its peak active force, tau)."""
+def _min_contact_force(sim: FusedPress, s0: float, sigma: float, onset: float = 0.0,
+                       parameters: dict | None = None) -> tuple[float, float]:
+    """Bisect the amplitude of a rectangular agonist pulse of duration sigma for the weakest
+    that brings the pulp onto the touch surface from s0; (its peak active force, tau)."""
     t = np.arange(1000) * 1e-3
 
     def press(tau):
-        u = np.where(t < sigma, tau, 0.0)
-        out = sim.run(s0, u, np.zeros_like(t), duration=1.0, dt_neural=1e-3, h=1e-3)
+        u = np.where((t >= onset) & (t < onset + sigma), tau, 0.0)
+        out = sim.run(s0, u, np.zeros_like(t), duration=1.0, dt_neural=1e-3, h=1e-3, parameters=parameters)
         return bool(np.max(out["delta"]) > 0.0), float(np.max(out["fc_ag"]))
 
     lo, hi = 0.0, 1.0
@@ -699,3 +700,39 @@ def test_touch_reach_costs_the_passive_force_of_eq4_at_the_start_height(fmu_dir,
         sim.close()
     assert f_slow == pytest.approx(floor, rel=0.05)
     assert f_fast >= 0.95 * floor, (f_fast, tau_fast, floor)
+
+
+@pytest.mark.parametrize("s0", [0.023, 0.037])
+def test_rest_pose_fixed_in_space_pulls_the_finger_home_and_fixes_the_reach_cost(fmu_dir, s0):
+    """Settings(rest_pose="nominal"): both muscles at rest 30 mm above the surface, whatever
+    the start height s0 (parameter s_rest_offset = 0.03 - s0). Without a command Eq. 4's
+    passive forces pull the finger to the rest pose (within 0.1 mm by 150 ms); reaching the
+    surface then costs the passive force at 30 mm, k_s (exp(k_c 0.03 / L0) - 1), from any s0
+    (slow pulse from 200 ms: within 5 %); and the separate FMUs, whose muscle lengths the
+    master computes from the same offset, give the same press as the fused FMU."""
+    fmu = fmu_dir / "TouchPress.fmu"
+    p = params(fmu)
+    k_s = p["agonist.sigma_p"] * p["agonist.PCSA"]
+    floor = k_s * (math.exp(p["agonist.k_c"] * 0.03 / p["L0"]) - 1.0)
+    off = {"s_rest_offset": 0.03 - s0}
+    t = np.arange(1000) * 1e-3
+    u = np.where((t >= 0.02) & (t < 0.12), 0.5, 0.0)
+    sim = FusedPress(fmu)
+    try:
+        idle = sim.run(s0, 0 * t, 0 * t, duration=0.3, dt_neural=1e-3, h=1e-3, parameters=off)
+        f_reach, _ = _min_contact_force(sim, s0, 0.3, onset=0.2, parameters=off)
+        fused = sim.run(s0, u, 0 * u, duration=0.3, dt_neural=1e-3, h=1e-4, parameters=off)
+    finally:
+        sim.close()
+    home = idle["t"] >= 0.15
+    assert np.max(np.abs(idle["s_finger"][home] - 0.03)) < 1e-4
+    assert abs(idle["s_finger"][0] - s0) < 1e-12
+    assert f_reach == pytest.approx(floor, rel=0.05)
+    cp = CoupledPress(fmu_dir / "Finger.fmu", fmu_dir / "HillMuscle.fmu", fmu_dir / "TouchButton.fmu")
+    try:
+        coupled = cp.run(s0, u, 0 * u, duration=0.3, dt_neural=1e-3, h=1e-4, parameters=off, record_every=1)
+    finally:
+        cp.close()
+    n = min(len(fused["t"]), len(coupled["t"]))
+    assert np.max(np.abs(fused["s_finger"][:n] - coupled["s_finger"][:n])) < 1.5e-4
+    assert np.max(np.abs(fused["f_ag"][:n] - coupled["f_ag"][:n])) < 0.05

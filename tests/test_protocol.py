@@ -173,7 +173,22 @@ def test_table2_over_seeds_summarises_the_per_seed_tables(fmu_dir, tmp_path):
             want_mean = ok.mean() if ok.size else math.nan
             want_sd = ok.std(ddof=1) if ok.size > 1 else math.nan
             np.testing.assert_allclose([row[m]["mean"], row[m]["sd"]], [want_mean, want_sd], rtol=1e-12)
-    assert (tmp_path / "table2_seeds.md").read_text().count(" ± ") == 1 + 5 * 4  # header + 5 x 4 cells
+    md = (tmp_path / "table2_seeds.md").read_text()
+    finite_sds = sum(math.isfinite(row[m]["sd"]) for row in data["buttons"].values() for m in METRICS)
+    assert md.count(" ± ") == 1 + finite_sds and "nan" not in md  # header + the cells with an SD
+
+
+def test_table2_over_one_seed_shows_means_without_a_spread(fmu_dir, tmp_path):
+    from pyneuromech.protocol import METRICS, table2_seeds
+
+    data = table2_seeds([3], trials=2, out=tmp_path, settings=Settings(test_presses=3), progress=None, jobs=2)
+    assert all(math.isnan(row[m]["sd"]) for row in data["buttons"].values() for m in METRICS)
+    md = (tmp_path / "table2_seeds.md").read_text()
+    assert md.count(" ± ") == 1 and "nan" not in md
+    f = data["buttons"]["linear"]["peak_muscle_force_n"]["mean"]
+    assert f"| {f:.2f} N (1.65)" in md
+    absent = sum(math.isnan(row[m]["mean"]) for row in data["buttons"].values() for m in METRICS)
+    assert md.count("n/a") == absent  # e.g. no SD of activation time without two activations
 
 
 def test_midair_basins_not_pressing_twitching_and_pressing_half_the_time(fmu_dir):
@@ -222,6 +237,7 @@ def test_midair_basins_not_pressing_twitching_and_pressing_half_the_time(fmu_dir
     (dict(midair_plane="floating"), ["Settings.midair_plane", "fixed, start"]),
     (dict(noise_model="pink"), ["Settings.noise_model", "command"]),
     (dict(cue_variances="guess"), ["Settings.cue_variances", "sensor, table1"]),
+    (dict(rest_pose="relaxed"), ["Settings.rest_pose", "start, nominal"]),
     (dict(h=0.0), ["Settings.h", "positive"]),
     (dict(h_coupled=2.0), ["Settings.h_coupled", "press window", "smaller step"]),
     (dict(test_presses=0), ["Settings.test_presses", ">= 1"]),
@@ -250,6 +266,27 @@ def test_device_latency_delays_the_reported_activation_and_the_feedback_only(fmu
     for k in ("mech_indent", "mech_retract", "proprio"):
         assert late.percept.pcs[k] == base.percept.pcs[k]
     assert np.array_equal(late.trajectory.s_finger, base.trajectory.s_finger)
+
+
+@pytest.mark.parametrize("path", ["fused", "coupled"])
+def test_rest_pose_nominal_starts_off_rest_and_settles_at_the_mean_start_height(fmu_dir, path):
+    """Settings(rest_pose="nominal"), both paths: the same start height is drawn, the touch
+    press starts there, and by the (gated, noisy) onset of the command, >= 140 ms, Eq. 4's
+    passive forces have pulled the finger to 30 mm; with the default "start" it stays where
+    it began."""
+    cmd = (0.2, 0.6, 0.2)
+    for seed in range(5, 40):  # the first seed whose noisy onset is late and start height off 30 mm
+        a = simulate_press("touch", cmd, seed=seed, path=path)
+        if a.onset >= 0.14 and abs(a.start_height - 0.03) > 2e-3:
+            break
+    b = simulate_press("touch", cmd, seed=seed, path=path, settings=Settings(rest_pose="nominal"))
+    assert a.start_height == b.start_height and a.onset == b.onset
+    ta, tb = a.trajectory, b.trajectory
+    k = int(np.searchsorted(ta.t, a.onset))
+    assert ta.a_ag[k] < 0.01 and tb.a_ag[k] < 0.01
+    assert tb.s_finger[0] == pytest.approx(a.start_height, abs=1e-9)
+    assert abs(ta.s_finger[k] - a.start_height) < 1e-5
+    assert abs(tb.s_finger[k] - 0.03) < 2e-4
 
 
 def test_force_reference_scales_the_effort_term_only(fmu_dir):

@@ -9,7 +9,8 @@ package Examples "Composite press systems exported as fused FMUs (finger + agoni
       // five button connections itself (see pyneuromech/build/pymoca_adapter.py).
       parameter SI.Position s_start = 0.0 "Finger start height (initial s_finger)";
       parameter SI.Acceleration g = 0 "Gravitational acceleration";
-      parameter SI.Length L0 = 0.3 "Muscle rest length (both muscles at rest at the start pose)";
+      parameter SI.Length L0 = 0.3 "Muscle rest length";
+      parameter SI.Position s_rest_offset = 0 "Height of the muscles' rest pose above the start pose (0: both muscles at rest at the start pose)";
       NeuroMechanic.Interfaces.RealInput u_ag(unit="1") "Agonist excitation";
       NeuroMechanic.Interfaces.RealInput u_an(unit="1") "Antagonist excitation";
       NeuroMechanic.Interfaces.RealOutput s_finger(unit="m") "Finger pulp surface position";
@@ -28,8 +29,8 @@ package Examples "Composite press systems exported as fused FMUs (finger + agoni
       NeuroMechanic.Components.Finger finger(s_start=s_start, g=g) "Finger";
       NeuroMechanic.Components.HillMuscle agonist(L0=L0) "Agonist (pulls down)";
       NeuroMechanic.Components.HillMuscle antagonist(L0=L0) "Antagonist (pulls up)";
-      NeuroMechanic.Interfaces.Fixed anchor_ag(s0=s_start - L0) "Agonist origin, L0 below the start pose";
-      NeuroMechanic.Interfaces.Fixed anchor_an(s0=s_start + L0) "Antagonist origin, L0 above the start pose";
+      NeuroMechanic.Interfaces.Fixed anchor_ag(s0=s_start + s_rest_offset - L0) "Agonist origin, L0 below the rest pose";
+      NeuroMechanic.Interfaces.Fixed anchor_an(s0=s_start + s_rest_offset + L0) "Antagonist origin, L0 above the rest pose";
     equation
       connect(anchor_ag.flange, agonist.flange_a);
       connect(agonist.flange_b, finger.flange_b);
