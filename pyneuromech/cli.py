@@ -314,7 +314,7 @@ def _table_interrupted(t: dict, out: Path) -> int:
 
 
 def cmd_check(args) -> int:
-    from .contract import check_button_file
+    from .contract import EXERCISE_WINDOW, check_button_file, exercise_button
     from .fmi import describe, FMUError
 
     try:
@@ -323,12 +323,20 @@ def cmd_check(args) -> int:
         if not exc.problems:  # not readable as an FMU at all: a bad path or file, not a contract matter
             raise
     problems = check_button_file(args.fmu)
+    pressed = None
+    if not problems and not args.no_press:  # a conforming table: press it (contract.exercise_button)
+        print(f"{args.fmu}: meets the contract's table; pressing it with the shipped finger and muscles "
+              f"(one {EXERCISE_WINDOW:g} s press window)", flush=True)
+        pressed = exercise_button(args.fmu)
+        problems = pressed.problems
     if problems:
         for p in problems:
             print(p if p.startswith(f"{args.fmu}:") else f"{args.fmu}: {p}")
         raise _Stop(f"{args.fmu} does not meet the button contract: {len(problems)} problem"
                     f"{'s' if len(problems) != 1 else ''} (listed above); fix them and re-export "
                     f"(see fmus/README.md)", 1)
+    if pressed is not None:
+        print(f"{args.fmu}: {pressed.summary()}")
     print(f"{args.fmu}: meets the button contract (fmus/README.md)")
     return 0
 
@@ -439,6 +447,8 @@ def parser() -> argparse.ArgumentParser:
 
     ck = sub.add_parser("check-button", help="check a button FMU against the contract")
     ck.add_argument("fmu")
+    ck.add_argument("--no-press", action="store_true",
+                    help="check the model description and binary only, without the exercise press")
     ck.set_defaults(fn=cmd_check)
 
     rn = sub.add_parser("run", help="the main job: build, one press per button, a reduced Table 2")

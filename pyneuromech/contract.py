@@ -14,14 +14,17 @@ Any FMI 2.0 co-simulation FMU with these variables can replace a shipped button:
 | s_finger_start | parameter (optional) | m | finger start height, set by the master per press |
 
 `button_problems(md)` checks a model description, `check_button_file(path)` a candidate
-file (archive, FMI version and interface, fmpy's validation, binary, contract), and
-`check_button` raises one `FMUError` for all contract problems. Every problem is one line
-that says what to change.
+file (archive, FMI version and interface, fmpy's validation, binary, contract),
+`exercise_button(path)` presses a conforming one with the shipped finger and muscles for
+what the table cannot show (rest at 0, sign, metres, make and release), and `check_button`
+raises one `FMUError` for all contract problems. Every problem is one line that says what
+to change.
 """
 from __future__ import annotations
 
 import math
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 
 from .fmi import FMUError, describe
@@ -169,4 +172,105 @@ def check_button(md_or_path, label: str | None = None) -> None:
         raise FMUError(f"{where} does not meet the button contract: " + "; ".join(problems))
 
 
-__all__ = ["REQUIRED", "OPTIONAL", "button_problems", "check_button", "check_button_file"]
+# ------------------------------------------------------------------------------ the press test
+
+#: The exercise press: agonist excitation (onset s, level, duration s) from rest, within one
+#: press window. Its peak active force, ~5.5 N against a key switch and ~3.6 N through air,
+#: bottoms out a key switch and carries the finger past a mid-air plane 3 cm below the start.
+EXERCISE_PULSE = (0.1, 0.5, 0.3)
+EXERCISE_WINDOW = 1.0  # s, the protocol's press window (neural.WINDOW)
+_REST_TOL = 5e-4  # m, how far from 0 the cap top may rest (or rise while pressed)
+_NO_SURFACE = -0.05  # m, a cap resting below this is a button without a surface
+
+
+@dataclass(frozen=True)
+class PressCheck:
+    """What one exercise press of a button FMU showed (`exercise_button`)."""
+
+    problems: list[str]
+    activated_at: float | None  # s, x_b first reaches x_make
+    released_at: float | None  # s, x_b then falls to x_break
+    x_b_rest: float
+    x_b_peak: float
+    cap_rest: float  # m, s_cap at t = 0
+    cap_travel: float  # m, how far the cap went down from rest while pressed
+    peak_contact_force: float  # N
+    peak_muscle_force: float  # N, the agonist's peak active force
+
+    def summary(self) -> str:
+        """One line: the press as a user would describe it."""
+        if self.activated_at is None:
+            return "not activated by the exercise press"
+        rel = (f"releases at {self.released_at:.3f} s" if self.released_at is not None
+               else "does not release")
+        surface = (f"cap travel {self.cap_travel * 1e3:.2f} mm, peak contact force {self.peak_contact_force:.2f} N"
+                   if self.cap_rest > _NO_SURFACE else "no surface (no contact)")
+        return (f"pressed by the shipped finger (agonist up to {self.peak_muscle_force:.1f} N): activates at "
+                f"{self.activated_at:.3f} s, {rel}; {surface}")
+
+
+def exercise_button(path, *, fmu_dir=None) -> PressCheck:
+    """Press a button FMU that meets the contract's table with the shipped finger and muscles
+    (the separate-FMU path, 0.1 ms steps, one whole 1 s press window, finger starting on the
+    cap top) and list what the table cannot show: the cap at rest at 0 and moving down when
+    pushed; x_b below x_make at rest, reaching it when pressed, back below x_break after the
+    finger lets go; every step finite. A failing step is one problem line."""
+    import numpy as np
+
+    from .cosim import CoupledPress
+    from .paths import ensure_fmus
+    from .sensing import ActivationDetector
+
+    d = Path(fmu_dir) if fmu_dir else ensure_fmus(progress=lambda s: None)
+    n = int(round(EXERCISE_WINDOW / 1e-3))
+    t_u = np.arange(n) * 1e-3
+    onset, level, duration = EXERCISE_PULSE
+    u_ag = np.where((t_u >= onset) & (t_u < onset + duration), level, 0.0)
+    sim = None
+    try:
+        sim = CoupledPress(d / "Finger.fmu", d / "HillMuscle.fmu", path)
+        out = sim.run(0.0, u_ag, np.zeros(n), duration=EXERCISE_WINDOW, dt_neural=1e-3, h=1e-4,
+                      record_every=10, parameters={"s_finger_start": 0.0} if sim._has_start else None)
+    except FMUError as exc:
+        text = str(exc)
+        return PressCheck([f"pressing it failed: {text} (fix the model: it must run a whole press)"],
+                          None, None, math.nan, math.nan, math.nan, math.nan, math.nan, math.nan)
+    finally:
+        if sim is not None:
+            sim.close()
+    t, x_b, s_cap, f_c = out["t"], out["x_b"], out["s_cap"], out["f_contact"]
+    x_make, x_break = out["x_make"], out["x_break"]
+    cap0 = float(s_cap[0])
+    surface = cap0 > _NO_SURFACE
+    contact = f_c > 0
+    travel = float(cap0 - s_cap[contact].min()) if surface and contact.any() else 0.0
+    rise = float(s_cap[contact].max() - cap0) if surface and contact.any() else 0.0
+    events = ActivationDetector(x_make, x_break).events(t, x_b)
+    act, rel = (events[0] if events else (None, None))
+    check = dict(activated_at=act, released_at=rel, x_b_rest=float(x_b[0]), x_b_peak=float(x_b.max()),
+                 cap_rest=cap0, cap_travel=travel, peak_contact_force=float(f_c.max()),
+                 peak_muscle_force=float(out["fc_ag"].max()))
+    problems = []
+    if surface and abs(cap0) > _REST_TOL:
+        problems.append(f"at rest s_cap = {cap0 * 1e3:.2f} mm: the contract puts the cap top at 0 at rest "
+                        f"(or below {-_NO_SURFACE * 100:.0f} cm for a button without a surface); shift s_cap")
+    if x_b[0] >= x_make:
+        problems.append(f"at rest x_b = {x_b[0]:.4g} already reaches x_make = {x_make:.4g}: it would be active "
+                        f"before any press; check the sign and offset of x_b")
+        return PressCheck(problems, **check)
+    if rise > _REST_TOL:
+        problems.append(f"s_cap rises {rise * 1e3:.2f} mm while the finger pushes it: the axis is up, so a "
+                        f"pressed cap must move to negative s_cap")
+    if act is None:
+        problems.append(f"pushed by the shipped finger (agonist up to {check['peak_muscle_force']:.1f} N, contact "
+                        f"force up to {check['peak_contact_force']:.1f} N), x_b reaches only {x_b.max():.4g}, "
+                        f"below x_make = {x_make:.4g}: check x_make and the sign and unit of x_b")
+    elif rel is None:
+        problems.append(f"x_b is still {x_b[-1]:.4g} at {t[-1]:.1f} s, above x_break = {x_break:.4g}, although "
+                        f"the finger stopped pushing at {onset + duration:.1f} s: the button never releases; "
+                        f"check x_break and the release branch")
+    return PressCheck(problems, **check)
+
+
+__all__ = ["REQUIRED", "OPTIONAL", "PressCheck", "button_problems", "check_button", "check_button_file",
+           "exercise_button"]

@@ -18,6 +18,12 @@ def toy_fmus(tmp_path_factory):
         "mm": button_ir("CapInMm", units={"s_cap": "mm"}),
         "hysteresis": button_ir("BadHysteresis", x_make=1.0e-3, x_break=1.5e-3),
         "nan": nan_ir("NanTank"),
+        # conforming declarations, wrong behaviour (contract.exercise_button)
+        "rises": button_ir("CapRises", s_cap_of=lambda s: -s),
+        "offset": button_ir("CapOffset", s_cap_of=lambda s: s + 0.002),
+        "active_at_rest": button_ir("ActiveAtRest", x_b_of=lambda s: 0.003 - s),
+        "never_active": button_ir("NeverActive", x_b_of=lambda s: s),
+        "sticky": button_ir("Sticky", k=0.5, d=20.0),
     }
     paths = build_fmus(list(irs.values()), tmp_path_factory.mktemp("toy_fmus"))
     return dict(zip(irs, paths))

@@ -211,6 +211,11 @@ def test_check_button_accepts_a_shipped_button(env, tmp_path, fmu_dir):
     assert r.returncode == 0, r.stderr
     assert r.stderr == ""
     assert "meets the button contract" in r.stdout
+    pressed = [ln for ln in r.stdout.splitlines() if "pressed by the shipped finger" in ln]
+    assert len(pressed) == 1 and "activates at" in pressed[0] and "releases at" in pressed[0]
+    assert "cap travel 4.0" in pressed[0]  # bottomed out at the switch's 4 mm
+    r = cli(env, "check-button", "--no-press", fmu_dir / "LinearButton.fmu", cwd=tmp_path)
+    assert r.returncode == 0 and "pressed by" not in r.stdout and "meets the button contract" in r.stdout
 
 
 def test_check_button_lists_each_problem_of_a_non_button(env, tmp_path, fmu_dir):
@@ -272,8 +277,12 @@ def nan_button(tmp_path_factory):
 
 
 def test_a_simulation_that_produces_nan_names_the_fmu_and_the_state(env, tmp_path, nan_button):
-    r = cli(env, "check-button", nan_button, cwd=tmp_path)
-    assert r.returncode == 0, r.stdout + r.stderr  # a conforming button: the failure is at run time
+    r = cli(env, "check-button", "--no-press", nan_button, cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr  # its declarations conform: the failure is at run time
+    r = cli(env, "check-button", nan_button, cwd=tmp_path)  # which the exercise press reaches
+    one_line_error(r, "NanButton.fmu", "does not meet the button contract", "1 problem", code=1)
+    (problem,) = [ln for ln in r.stdout.splitlines() if "pressing it failed" in ln]
+    assert "fmi2DoStep" in problem and "nan" in problem.lower()
     r = cli(env, "press", "--button-fmu", nan_button, "--command", "0.1,0.5,0.15", "--out", "o", cwd=tmp_path)
     one_line_error(r, "NanButton.fmu", "fmi2DoStep", '"cap.', "nan")
     assert not (tmp_path / "o" / "press_linear.csv").exists()
@@ -285,6 +294,17 @@ def test_a_segfault_inside_the_button_fmu_is_one_line_and_exit_3(env, tmp_path, 
     crash = crashing_copy(fmu_dir / "LinearButton.fmu", tmp_path / "Crashing.fmu", after_steps=1000)
     r = cli(env, "press", "--button-fmu", crash, "--out", "o", cwd=tmp_path)
     one_line_error(r, "crashed (SIGSEGV)", "native code", "kept in o", "check-button", code=3)
+
+
+def test_check_button_catches_a_late_segfault_in_its_exercise_press(env, tmp_path, fmu_dir):
+    """The model description and binary check never steps the FMU; the exercise press steps
+    it 10 000 times, so a crash after 5 000 steps ends the check with exit 3 in one line."""
+    from toy_fmus import crashing_copy
+
+    crash = crashing_copy(fmu_dir / "LinearButton.fmu", tmp_path / "Crashing.fmu", after_steps=5000)
+    assert cli(env, "check-button", "--no-press", crash, cwd=tmp_path).returncode == 0
+    r = cli(env, "check-button", crash, cwd=tmp_path)
+    one_line_error(r, "crashed (SIGSEGV)", "while being checked", code=3)
 
 
 def test_a_segfault_in_trial_2_keeps_trial_1(env, tmp_path, fmu_dir):

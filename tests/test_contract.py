@@ -9,9 +9,9 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from pyneuromech.contract import button_problems, check_button, check_button_file
+from pyneuromech.contract import EXERCISE_PULSE, button_problems, check_button, check_button_file, exercise_button
 from pyneuromech.fmi import FMUError, Slave, describe
-from toy_fmus import edited_copy, without_member
+from toy_fmus import K, edited_copy, without_member
 
 ADVICE = ("re-export", "export it", "fmpy compile", "pass a", "check the path")
 
@@ -134,3 +134,73 @@ def test_check_button_raises_one_line(toy_fmus):
     msg = str(e.value)
     assert msg.startswith("CapInMm.fmu does not meet the button contract: ") and "'s_cap' is in 'mm'" in msg
     assert "\n" not in msg
+
+
+# -- the exercise press ---------------------------------------------------------------------------
+
+def test_exercise_press_of_the_conforming_toy_follows_its_spring(toy_fmus, fmu_dir):
+    """The toy cap (10 g on 400 N/m, 200 rad/s) is quasi-static under the 4 Hz muscle: its
+    travel at the peak push is the peak contact force / k (within 3 %); it activates while
+    pushed and releases after the push ends."""
+    r = exercise_button(toy_fmus["button"], fmu_dir=fmu_dir)
+    assert r.problems == []
+    end = EXERCISE_PULSE[0] + EXERCISE_PULSE[2]
+    assert EXERCISE_PULSE[0] < r.activated_at < end < r.released_at < 1.0
+    assert r.cap_travel == pytest.approx(r.peak_contact_force / K, rel=0.03)
+    assert "activates at" in r.summary() and "releases at" in r.summary()
+
+
+@pytest.mark.parametrize("kind", ["Linear", "Tactile", "Touch", "MidAir"])
+def test_exercise_press_of_the_shipped_buttons(fmu_dir, kind):
+    """Each shipped button passes; the key switches bottom out at their 4 mm of travel, the
+    touch surface gives under 0.1 mm, mid-air has no contact at all."""
+    r = exercise_button(fmu_dir / f"{kind}Button.fmu", fmu_dir=fmu_dir)
+    assert r.problems == [], r.problems
+    end = EXERCISE_PULSE[0] + EXERCISE_PULSE[2]
+    assert r.activated_at < end < r.released_at
+    if kind in ("Linear", "Tactile"):
+        assert r.cap_travel == pytest.approx(4.0e-3, abs=0.1e-3)
+    elif kind == "Touch":
+        assert 0 < r.cap_travel < 1e-4 and r.peak_contact_force > 1.0
+    else:
+        assert r.peak_contact_force == 0.0 and r.cap_rest < -0.05
+
+
+@pytest.mark.parametrize("key, words", [
+    ("rises", ["s_cap rises", "negative s_cap"]),
+    ("offset", ["at rest s_cap = 2.00 mm", "shift s_cap"]),
+    ("active_at_rest", ["at rest x_b = 0.003", "x_make = 0.002", "sign and offset"]),
+    ("never_active", ["x_b reaches only", "below x_make = 0.002", "sign and unit"]),
+    ("sticky", ["never releases", "x_break = 0.0012"]),
+])
+def test_exercise_press_names_what_a_conforming_table_hides(toy_fmus, fmu_dir, key, words):
+    """Declarations that meet the contract, behaviour that does not: one problem line each."""
+    assert check_button_file(toy_fmus[key]) == []
+    problems = exercise_button(toy_fmus[key], fmu_dir=fmu_dir).problems
+    assert len(problems) == 1, problems
+    assert "\n" not in problems[0]
+    for w in words:
+        assert w in problems[0], (w, problems[0])
+
+
+def test_exercise_press_of_a_button_that_turns_nan(fmu_dir, tmp_path):
+    """A conforming toy whose cap acceleration gets sqrt(s_cap + 0.5 mm): NaN once pressed
+    0.5 mm. The exercise press reports the failing step in one line instead of passing it."""
+    from dataclasses import replace
+
+    import casadi as ca
+
+    from pyneuromech.build.fmu import build_fmu
+    from toy_fmus import button_ir
+
+    ir = button_ir("NanCap")
+    f = ir.f_ode
+    x, u, p = ca.SX.sym("x", 2), ca.SX.sym("u", 2), ca.SX.sym("p", f.size1_in(2))
+    dx = f(x, u, p)
+    ir = replace(ir, f_ode=ca.Function("f_ode", [x, u, p], [ca.vertcat(dx[0], dx[1] + ca.sqrt(x[0] + 5e-4))]))
+    fmu = build_fmu(ir, tmp_path)
+    assert check_button_file(fmu) == []
+    r = exercise_button(fmu, fmu_dir=fmu_dir)
+    assert len(r.problems) == 1
+    assert r.problems[0].startswith("pressing it failed:") and "nan" in r.problems[0].lower()
+    assert r.activated_at is None

@@ -2,7 +2,7 @@
 
 - `button_ir`: a toy button that meets the contract in fmus/README.md: a cap of mass m on a
   spring k and damper d, pushed down by f_contact; s_cap, v_cap; x_b = travel = -s_cap (m).
-  Keyword arguments make non-conforming variants.
+  Keyword arguments make non-conforming variants (declarations or behaviour).
 - `nan_ir`: der(x) = -sqrt(x), x(0) = x0: x crosses 0 at t = 2 sqrt(x0) and becomes NaN.
 """
 from __future__ import annotations
@@ -23,10 +23,13 @@ X_MAKE, X_BREAK = 2.0e-3, 1.2e-3
 
 def button_ir(identifier: str = "ToyButton", *, drop: tuple[str, ...] = (), x_b_as_parameter: bool = False,
               units: dict[str, str] | None = None, x_make: float = X_MAKE, x_break: float = X_BREAK,
-              with_start: bool = True) -> ModelIR:
+              with_start: bool = True, k: float = K, d: float = D, s_cap_of=lambda s: s,
+              x_b_of=lambda s: -s) -> ModelIR:
+    """s_cap_of / x_b_of: the outputs s_cap and x_b as expressions of the cap position s (the
+    contract: s and -s); k, d: the spring rate and damping."""
     units = {"f_contact": "N", "s_finger": "m", "s_cap": "m", "v_cap": "m/s", "x_b": "m", **(units or {})}
-    params = [Variable("m", "cap mass", "kg", M), Variable("k", "spring rate", "N/m", K),
-              Variable("d", "damping", "N.s/m", D)]
+    params = [Variable("m", "cap mass", "kg", M), Variable("k", "spring rate", "N/m", k),
+              Variable("d", "damping", "N.s/m", d)]
     params += [Variable("x_make", "make travel", "m", x_make), Variable("x_break", "break travel", "m", x_break)]
     if with_start:
         params.append(Variable("s_finger_start", "finger start height", "m", 0.01))
@@ -38,10 +41,10 @@ def button_ir(identifier: str = "ToyButton", *, drop: tuple[str, ...] = (), x_b_
     m, k, d = p[pi["m"]], p[pi["k"]], p[pi["d"]]
     force = -u[0] - k * x[0] - d * x[1]
     outs = [Variable("s_cap", "cap top position", units["s_cap"]), Variable("v_cap", "cap velocity", units["v_cap"])]
-    y = [x[0], x[1]]
+    y = [s_cap_of(x[0]), x[1]]
     if not x_b_as_parameter:
         outs.append(Variable("x_b", "travel", units["x_b"]))
-        y.append(-x[0])
+        y.append(x_b_of(x[0]))
     return ModelIR(
         name="Toy.Button", identifier=identifier, description="mass-spring-damper button",
         states=[Variable("cap.s", "cap position", "m"), Variable("cap.v", "cap velocity", "m/s")],
