@@ -1,4 +1,4 @@
-"""The `pyneuromech` command line: build-fmus, press, train, table2, compare, check-button, run."""
+"""The `pyneuromech` command line: build-fmus, press, train, table2, compare, sweep, check-button, run."""
 from __future__ import annotations
 
 import argparse
@@ -16,7 +16,8 @@ EXIT_INTERRUPT = 130
 #: Set in the supervised child process (see `entry`).
 _CHILD_ENV = "PYNEUROMECH_SUPERVISED"
 #: Output folder of each command when --out is not given (for the crash message).
-_DEFAULT_OUT = {"press": "runs/press", "table2": "runs/table2", "compare": "runs/compare", "run": "runs"}
+_DEFAULT_OUT = {"press": "runs/press", "table2": "runs/table2", "compare": "runs/compare", "sweep": "runs/sweep",
+                "run": "runs"}
 #: Buttons driven by the FD table, with their datasheet make/break (m) for --force-curve.
 TABLE_BUTTONS = {"linear": (2.0e-3, 1.9e-3), "tactile": (2.2e-3, 1.5e-3)}
 #: Units of the command parameters, for messages.
@@ -304,6 +305,31 @@ def cmd_compare(args) -> int:
     return 0
 
 
+def _sweep_spec(text: str) -> tuple[str, list[str]]:
+    name, sep, values = text.partition("=")
+    vals = [v.strip() for v in values.split(",")]
+    if not sep or not name.strip() or not all(vals):
+        raise argparse.ArgumentTypeError(f"{text!r}: give NAME=V1,V2,... (e.g. omega=0,0.1,0.2,0.33 or "
+                                         f"noise.sigma_v=0.01,0.02)")
+    return name.strip(), vals
+
+
+def cmd_sweep(args) -> int:
+    from .protocol import sweep
+
+    name, values = args.spec
+    t = sweep(args.button, name, values, trials=args.trials, seed=args.seed, out=args.out, omega=args.omega,
+              settings=_settings(args), jobs=args.jobs)
+    out = Path(args.out)
+    print((out / "sweep.md").read_text())
+    print(f"table and figures: {out.resolve()} (sweep.png, dv_curves.png, fd_curves.png; one folder per value)")
+    stopped = [n for n, r in t["rows"].items() if r.get("interrupted")]
+    if stopped or len(t["rows"]) < len(values):
+        print(f"pyneuromech: interrupted; {out / 'sweep.json'} holds the values finished", file=sys.stderr)
+        return EXIT_INTERRUPT
+    return 0
+
+
 def _table_interrupted(t: dict, out: Path) -> int:
     done = [b for b, r in t["buttons"].items() if not r.get("interrupted")]
     if any(r.get("interrupted") for r in t["buttons"].values()):
@@ -444,6 +470,15 @@ def parser() -> argparse.ArgumentParser:
                          "3 cm above (touch, midair)")
     common(cp)
     cp.set_defaults(fn=cmd_compare)
+
+    sw = sub.add_parser("sweep", help="one button for each value of one setting (e.g. ω): same budget and seed")
+    sw.add_argument("spec", type=_sweep_spec, metavar="NAME=V1,V2,...",
+                    help="omega, or any NAME that --set takes, with its values, e.g. omega=0,0.1,0.2,0.33")
+    sw.add_argument("--button", choices=BUTTONS, default="tactile")
+    sw.add_argument("--out", default="runs/sweep")
+    sw.add_argument("--jobs", type=_positive_int, default=1, help="values trained at once in worker processes")
+    common(sw)
+    sw.set_defaults(fn=cmd_sweep)
 
     ck = sub.add_parser("check-button", help="check a button FMU against the contract")
     ck.add_argument("fmu")

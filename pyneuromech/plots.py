@@ -164,3 +164,35 @@ def design_comparison(results: Mapping[str, Mapping], path: Path, note: str | No
 
         fig.suptitle("\n".join(textwrap.wrap(note, 120)), fontsize=7)
     return _save(fig, path)
+
+
+def sweep_figure(results: Mapping[str, Mapping], values: Sequence[str], name: str, path: Path,
+                 title: str = "") -> Path:
+    """One button against the values of one setting (e.g. ω, the paper's "Adapting use of
+    force to the task"): perceptual error (± SD), activation success, peak muscle force and
+    peak velocity. Numeric values are placed on a numeric axis, others side by side."""
+    rows = [results[k] for k in results]
+    try:
+        x = np.array([float(v) for v in values])
+        ticks = None
+    except ValueError:
+        x = np.arange(len(values), dtype=float)
+        ticks = list(values)
+    order = np.argsort(x, kind="stable")
+    panels = [("perceptual error (ms)", "perceptual_error_ms", "perceptual_error_sd_ms", 1.0),
+              ("activation success (%)", "activation_success", None, 100.0),
+              ("peak muscle force (N)", "peak_muscle_force_n", None, 1.0),
+              ("peak velocity (m/s)", "peak_velocity_m_s", None, 1.0)]
+    fig, axes = plt.subplots(1, len(panels), figsize=(12.0, 3.4))
+    for ax, (label, key, err, k) in zip(axes, panels):
+        y = np.array([r[key] * k for r in rows], dtype=float)[order]
+        yerr = np.array([r[err] * k for r in rows], dtype=float)[order] if err else None
+        ax.errorbar(x[order], y, yerr=yerr, marker="o", capsize=3)
+        if ticks is not None:
+            ax.set_xticks(x, ticks, rotation=25, ha="right", fontsize=7)
+        ax.set_xlabel(name)
+        ax.set_title(label, fontsize=9)
+        ax.grid(alpha=0.3)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    return _save(fig, path)

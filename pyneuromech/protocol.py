@@ -776,5 +776,97 @@ def _write_comparison(outdir: Path, results: dict, trials: int, seed: int, credi
     return data
 
 
-__all__ = ["simulate_press", "train", "table2", "table2_seeds", "compare", "Design", "Settings", "Presser", "Attempt", "metrics",
-           "ProtocolError", "BUTTONS", "PAPER_TABLE2"]
+def _sweep_values(name: str, values, settings: Settings | None, omega: float) -> list[tuple[str, Settings, float]]:
+    """(label, settings, ω) per value of the swept setting, each validated before anything runs."""
+    base = settings or Settings()
+    vals = [v if isinstance(v, str) else repr(v) for v in values]
+    if not vals or len({v.strip() for v in vals}) != len(vals):
+        raise ProtocolError(f"a sweep needs one or more distinct values of {name} (got {list(values)})")
+    runs = []
+    for text in vals:
+        text = text.strip()
+        if name == "omega":
+            try:
+                w = float(text)
+            except ValueError:
+                w = math.nan
+            if not (math.isfinite(w) and w >= 0):
+                raise ProtocolError(f"sweep omega={text!r}: ω must be a finite number >= 0")
+            runs.append((f"omega={text}", base, w))
+        else:
+            runs.append((f"{name}={text}", Settings.from_assignments([f"{name}={text}"], base=base), omega))
+    return runs
+
+
+def sweep(button: str, name: str, values, trials: int = DEFAULT_TRIALS, seed: int = 1,
+          out: str | Path = "runs/sweep", *, omega: float = OMEGA, settings: Settings | None = None,
+          jobs: int = 1, progress: Callable[[str], None] | None = print) -> dict:
+    """Train and test ``button`` once per value of one setting, same budget and seed: ω (the
+    paper's "Adapting use of force to the task" and Fig. 9) or any field ``--set`` takes
+    (e.g. ``noise.sigma_v``, ``device.latency``, ``rest_pose``). Writes out/<name>=<value>/ as
+    `train` writes it, sweep.json/.csv/.md, sweep.png (perceptual error ± SD, success, peak
+    force and peak velocity against the value), dv_curves.png and fd_curves.png. A row equals
+    `train` with that value and seed, bit for bit."""
+    from . import plots
+
+    _kind(button)
+    _check_seed(seed)
+    if jobs < 1:
+        raise ProtocolError(f"--jobs must be at least 1 (got {jobs})")
+    runs = _sweep_values(name, values, settings, omega)
+    from .paths import ensure_fmus
+
+    ensure_fmus()
+    outdir = Path(out)
+    outdir.mkdir(parents=True, exist_ok=True)
+    labels = [label for label, _, _ in runs]
+    texts = [label.partition("=")[2] for label in labels]
+    results, tests = {}, {}
+    jobs_kw = {label: dict(button=button, trials=trials, omega=w, seed=seed, out=outdir / label, settings=st,
+                           progress=_named(progress, label))
+               for label, st, w in runs}
+
+    def collect(label, r):
+        tests[label] = r.pop("_tests")
+        results[label] = r
+        _write_sweep(outdir, button, name, {k: results[k] for k in labels if k in results}, trials, seed)
+
+    _train_all(jobs_kw, jobs, collect)
+    done = {k: results[k] for k in labels if k in results}
+    xs = [texts[labels.index(k)] for k in done]
+    title = f"{button}: {trials} trials per value, seed {seed}"
+    plots.sweep_figure(done, xs, name, outdir / "sweep.png", title=title)
+    plots.dv_curves({n: [a.trajectory for a in t] for n, t in tests.items()}, outdir / "dv_curves.png")
+    plots.fd_curves({n: [a.trajectory for a in t] for n, t in tests.items()}, outdir / "fd_curves.png")
+    return _write_sweep(outdir, button, name, done, trials, seed)
+
+
+def _write_sweep(outdir: Path, button: str, name: str, results: dict, trials: int, seed: int) -> dict:
+    rows = {n: {k: v for k, v in _public(r).items() if k not in ("history", "p_centers", "pc_o")}
+            for n, r in results.items()}
+    data = {"button": button, "setting": name, "values": [n.partition("=")[2] for n in rows], "rows": rows,
+            "trials": trials, "seed": seed}
+    _write_json(outdir / "sweep.json", data)
+    lines = [f"{name}," + ",".join(COMPARE_METRICS)]
+    for n, r in results.items():
+        lines.append(n.partition("=")[2] + "," + ",".join(f"{r[m]:.6g}" for m in COMPARE_METRICS))
+    (outdir / "sweep.csv").write_text("\n".join(lines) + "\n")
+    attempts, presses = _protocol_sizes(results)
+    md = [f"{button} for each value of {name}: {trials} trials x {attempts} attempts, {presses} test presses, "
+          f"seed {seed}.", "",
+          f"| {name} | perceptual error | SD | SD of activation time | success | peak force | peak velocity "
+          "| test score |", "|---|---|---|---|---|---|---|---|"]
+    for n, r in results.items():
+        md.append(f"| {n.partition('=')[2]} | {_ms(r['perceptual_error_ms'])} | {_ms(r['perceptual_error_sd_ms'])} | "
+                  f"{_ms(r['activation_time_sd_ms'])} | {r['activation_success']:.0%} | "
+                  f"{r['peak_muscle_force_n']:.2f} N | {r['peak_velocity_m_s']:.2f} m/s | {r['test_score']:.3f} |")
+    (outdir / "sweep.md").write_text("\n".join(md) + "\n")
+    return data
+
+
+def _ms(v: float) -> str:
+    return f"{v:.0f} ms" if math.isfinite(v) else "n/a"
+
+
+__all__ = ["simulate_press", "train", "table2", "table2_seeds", "compare", "sweep", "Design", "Settings", "Presser",
+           "Attempt", "metrics", "ProtocolError", "BUTTONS", "PAPER_TABLE2"]

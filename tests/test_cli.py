@@ -169,6 +169,29 @@ def test_compare_with_a_corrupt_force_curve(env, tmp_path, bad_files):
 
 @pytest.mark.skipif(not (ROOT.parent / "shared" / "data" / "force-curves").is_dir(),
                     reason="the measured force curves (../shared/data/force-curves) are absent")
+def test_sweep_writes_its_table_and_figures(env, tmp_path):
+    r = cli(env, "sweep", "omega=0,0.33", "--button", "linear", "--trials", 2, "--set", "test_presses=3",
+            "--out", "o", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "| omega | perceptual error |" in r.stdout and str((tmp_path / "o").resolve()) in r.stdout
+    data = json.loads((tmp_path / "o" / "sweep.json").read_text())
+    assert data["setting"] == "omega" and data["values"] == ["0", "0.33"] and data["button"] == "linear"
+    assert [row["settings"]["omega"] for row in data["rows"].values()] == [0.0, 0.33]
+    assert all(row["presses"] == 3 for row in data["rows"].values())
+    assert (tmp_path / "o" / "sweep.png").stat().st_size > 1000
+
+
+@pytest.mark.parametrize("spec, words", [
+    ("omega", ["'omega'", "NAME=V1,V2"]),
+    ("omega=0,,1", ["NAME=V1,V2"]),
+    ("omega=1,-1", ["omega='-1'", ">= 0"]),
+    ("noise.sigma_x=1,2", ["noise.sigma_x=1", "known:"]),
+])
+def test_a_bad_sweep_is_one_line(env, tmp_path, spec, words):
+    one_line_error(cli(env, "sweep", spec, "--trials", 2, "--out", "o", cwd=tmp_path), *words)
+    assert not (tmp_path / "o").exists()
+
+
 def test_compare_in_worker_processes_gives_the_same_table(env, tmp_path):
     curve = ROOT.parent / "shared" / "data" / "force-curves" / "cherry-mx-red.csv"
     tables = []
@@ -446,6 +469,33 @@ def test_interrupt_of_a_parallel_table_stops_every_button_and_keeps_the_table(en
     assert all(r["interrupted"] for r in table.values())
     assert table["touch"]["trials"] <= 2 and table["midair"]["trials"] <= 2
     assert all(r["trials"] < 200 for r in table.values())
+
+
+def test_interrupt_of_a_sweep_keeps_the_values_done(env, tmp_path):
+    """Ctrl-C during the first value of a serial sweep: that value is tested with its best
+    command so far and written to sweep.json with its figures; the next value never starts."""
+    out = tmp_path / "sw"
+    log = open(tmp_path / "stdout.txt", "w")
+    proc = subprocess.Popen([sys.executable, "-m", "pyneuromech.cli", "sweep", "omega=0,0.33", "--button", "linear",
+                             "--trials", "200", "--out", str(out)], env=env, cwd=tmp_path, stdout=log,
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_sigint_default)
+    deadline = time.monotonic() + 120
+    while True:
+        assert proc.poll() is None, proc.stderr.read()
+        try:
+            if len(json.loads((out / "omega=0" / "history.json").read_text())["trials"]) >= 2:
+                break
+        except (OSError, ValueError, KeyError):
+            pass
+        assert time.monotonic() < deadline, "the sweep never reached 2 trials"
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    code, err = _finish(proc, log, timeout=120)
+    assert code == 130, err
+    assert "Traceback" not in err and len(err.splitlines()) == 1 and "sweep.json" in err, err
+    rows = json.loads((out / "sweep.json").read_text())["rows"]
+    assert list(rows) == ["omega=0"] and rows["omega=0"]["interrupted"] and 2 <= rows["omega=0"]["trials"] < 200
+    assert (out / "sweep.png").stat().st_size > 0 and not (out / "omega=0.33").exists()
 
 
 def test_sigterm_stops_the_supervised_run_in_one_line_and_keeps_the_history(env, tmp_path):

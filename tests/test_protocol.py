@@ -329,3 +329,51 @@ def test_compare_gives_each_design_the_result_train_gives_it(fmu_dir, tmp_path):
     assert "4 trials x 10 attempts each, 12 test presses, seed 3" in md
     for f in ("compare.json", "compare.csv", "compare.png", "dv_curves.png", "fd_curves.png"):
         assert (tmp_path / "cmp" / f).stat().st_size > 0
+
+
+def test_sweep_gives_each_value_the_result_train_gives_it(fmu_dir, tmp_path):
+    """`sweep` is `train` per value with the same seed streams: over ω its rows equal separate
+    train() runs bit for bit, and ω = 0 (effort free) presses harder than ω = 0.33 (the
+    paper's "Adapting use of force"); over a --set field the value reaches the settings."""
+    from pyneuromech.protocol import METRICS, sweep
+
+    st = Settings(test_presses=12)
+    table = sweep("tactile", "omega", [0, "0.33"], trials=4, seed=3, out=tmp_path / "sw", settings=st, progress=None)
+    assert table["values"] == ["0", "0.33"] and list(table["rows"]) == ["omega=0", "omega=0.33"]
+    for w, label in ((0.0, "omega=0"), (0.33, "omega=0.33")):
+        r = train("tactile", trials=4, omega=w, seed=3, settings=st, figures=False, progress=None)
+        row = table["rows"][label]
+        assert row["command"] == r["command"] and row["settings"]["omega"] == w
+        for m in (*METRICS, "test_score", "peak_velocity_m_s"):
+            assert row[m] == r[m] or (math.isnan(row[m]) and math.isnan(r[m])), (label, m)
+    rows = table["rows"]
+    assert rows["omega=0"]["peak_muscle_force_n"] > rows["omega=0.33"]["peak_muscle_force_n"]
+    md = (tmp_path / "sw" / "sweep.md").read_text()
+    assert "tactile for each value of omega: 4 trials x 10 attempts, 12 test presses, seed 3" in md
+    assert md.count("\n| 0") == 2
+    csv_rows = (tmp_path / "sw" / "sweep.csv").read_text().splitlines()
+    assert csv_rows[0].startswith("omega,perceptual_error_ms") and len(csv_rows) == 3
+    for f in ("sweep.json", "sweep.png", "dv_curves.png", "fd_curves.png", "omega=0/result.json",
+              "omega=0.33/p_centers.png"):
+        assert (tmp_path / "sw" / f).stat().st_size > 0
+    cat = sweep("touch", "rest_pose", ["start", "nominal"], trials=2, seed=3, out=tmp_path / "rp",
+                settings=Settings(test_presses=3), progress=None)
+    assert [r["settings"]["rest_pose"] for r in cat["rows"].values()] == ["start", "nominal"]
+    assert (tmp_path / "rp" / "sweep.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("name, values, words", [
+    ("omega", ["-1"], ["omega='-1'", ">= 0"]),
+    ("omega", ["0.1", "0.1"], ["distinct values"]),
+    ("colour", ["1"], ["--set 'colour=1'", "known:"]),
+    ("noise.sigma_v", ["lots"], ["noise.sigma_v", "lots"]),
+    ("rest_pose", ["start", "floating"], ["Settings.rest_pose", "start, nominal"]),
+])
+def test_a_bad_sweep_is_refused_before_anything_trains(tmp_path, name, values, words):
+    from pyneuromech.protocol import ProtocolError, sweep
+
+    with pytest.raises(ProtocolError) as e:
+        sweep("linear", name, values, trials=2, out=tmp_path / "sw", progress=None)
+    for w in words:
+        assert w in str(e.value), (w, str(e.value))
+    assert not (tmp_path / "sw").exists()
