@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from .fmi import FMUError, describe
@@ -196,6 +196,10 @@ class PressCheck:
     cap_travel: float  # m, how far the cap went down from rest while pressed
     peak_contact_force: float  # N
     peak_muscle_force: float  # N, the agonist's peak active force
+    #: the problems that make any trained result meaningless (the press failed, the cap rests
+    #: away from 0 or rises when pushed, the button is active at rest); the others (no make,
+    #: no release within the window) may be a button heavier or slower than the exercise
+    blocking: list[str] = field(default_factory=list)
 
     def summary(self) -> str:
         """One line: the press as a user would describe it."""
@@ -233,8 +237,9 @@ def exercise_button(path, *, fmu_dir=None) -> PressCheck:
                       record_every=10, parameters={"s_finger_start": 0.0} if sim._has_start else None)
     except FMUError as exc:
         text = str(exc)
-        return PressCheck([f"pressing it failed: {text} (fix the model: it must run a whole press)"],
-                          None, None, math.nan, math.nan, math.nan, math.nan, math.nan, math.nan)
+        failed = [f"pressing it failed: {text} (fix the model: it must run a whole press)"]
+        return PressCheck(failed, None, None, math.nan, math.nan, math.nan, math.nan, math.nan, math.nan,
+                          blocking=failed)
     finally:
         if sim is not None:
             sim.close()
@@ -257,10 +262,11 @@ def exercise_button(path, *, fmu_dir=None) -> PressCheck:
     if x_b[0] >= x_make:
         problems.append(f"at rest x_b = {x_b[0]:.4g} already reaches x_make = {x_make:.4g}: it would be active "
                         f"before any press; check the sign and offset of x_b")
-        return PressCheck(problems, **check)
+        return PressCheck(problems, **check, blocking=list(problems))
     if rise > _REST_TOL:
         problems.append(f"s_cap rises {rise * 1e3:.2f} mm while the finger pushes it: the axis is up, so a "
                         f"pressed cap must move to negative s_cap")
+    blocking = list(problems)
     if act is None:
         problems.append(f"pushed by the shipped finger (agonist up to {check['peak_muscle_force']:.1f} N, contact "
                         f"force up to {check['peak_contact_force']:.1f} N), x_b reaches only {x_b.max():.4g}, "
@@ -269,7 +275,7 @@ def exercise_button(path, *, fmu_dir=None) -> PressCheck:
         problems.append(f"x_b is still {x_b[-1]:.4g} at {t[-1]:.1f} s, above x_break = {x_break:.4g}, although "
                         f"the finger stopped pushing at {onset + duration:.1f} s: the button never releases; "
                         f"check x_break and the release branch")
-    return PressCheck(problems, **check)
+    return PressCheck(problems, **check, blocking=blocking)
 
 
 __all__ = ["REQUIRED", "OPTIONAL", "PressCheck", "button_problems", "check_button", "check_button_file",

@@ -380,6 +380,23 @@ def _write_json(path: Path, data) -> None:
     tmp.replace(path)
 
 
+def _preflight(button_fmu, say: Callable[[str], None], kind: str) -> None:
+    """One exercise press of a third-party button FMU before it is trained
+    (`contract.exercise_button`): a problem that makes every result meaningless stops here in
+    one line; no make or no release (a button heavier or slower than the exercise) is a
+    warning line and training goes on."""
+    from .contract import exercise_button
+
+    name = Path(button_fmu).name
+    check = exercise_button(button_fmu)
+    if check.blocking:
+        more = f" (and {len(check.problems) - 1} more)" if len(check.problems) > 1 else ""
+        raise ProtocolError(f"{name}: {check.blocking[0]}{more}; 'pyneuromech check-button {button_fmu}' "
+                            f"lists every problem")
+    for p in check.problems:
+        say(f"[{kind}] warning: {name}: {p}")
+
+
 def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed: int = 1,
           out: str | Path | None = None, *, antagonist: bool = False, path: str = "fused",
           button_fmu=None, settings: Settings | None = None, figures: bool = True,
@@ -406,6 +423,12 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
     say = progress or (lambda s: None)
     presser = Presser(kind, path=path, button_fmu=button_fmu, settings=st,
                       button_parameters=button_parameters)
+    if button_fmu is not None:
+        try:
+            _preflight(button_fmu, say, kind)
+        except Exception:
+            presser.close()
+            raise
     learner = MotorLearner(command_space(antagonist=antagonist), seed)
     t0 = time.perf_counter()
     history = []

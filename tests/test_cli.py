@@ -319,6 +319,12 @@ def test_a_segfault_inside_the_button_fmu_is_one_line_and_exit_3(env, tmp_path, 
     one_line_error(r, "crashed (SIGSEGV)", "native code", "kept in o", "check-button", code=3)
 
 
+def test_train_refuses_a_button_fmu_whose_cap_rises(env, tmp_path, toy_fmus):
+    r = cli(env, "train", "--button-fmu", toy_fmus["rises"], "--trials", 2, "--out", "o", cwd=tmp_path)
+    one_line_error(r, "CapRises.fmu", "s_cap rises", "check-button")
+    assert not (tmp_path / "o" / "history.json").exists()
+
+
 def test_check_button_catches_a_late_segfault_in_its_exercise_press(env, tmp_path, fmu_dir):
     """The model description and binary check never steps the FMU; the exercise press steps
     it 10 000 times, so a crash after 5 000 steps ends the check with exit 3 in one line."""

@@ -377,3 +377,22 @@ def test_a_bad_sweep_is_refused_before_anything_trains(tmp_path, name, values, w
     for w in words:
         assert w in str(e.value), (w, str(e.value))
     assert not (tmp_path / "sw").exists()
+
+
+def test_training_a_button_fmu_presses_it_first(toy_fmus, tmp_path):
+    """A third-party button whose exercise press shows it meaningless (its cap rises when
+    pushed) is refused in one line before any trial; one that only never releases within the
+    window is trained, with the exercise's finding as a warning line."""
+    from pyneuromech.protocol import ProtocolError
+
+    with pytest.raises(ProtocolError) as e:
+        train("linear", trials=2, button_fmu=toy_fmus["rises"], out=tmp_path / "r", figures=False, progress=None)
+    msg = str(e.value)
+    assert "CapRises.fmu: s_cap rises" in msg and "check-button" in msg and "\n" not in msg
+    assert not (tmp_path / "r" / "history.json").exists()
+    lines: list[str] = []
+    r = train("linear", trials=1, button_fmu=toy_fmus["sticky"], settings=Settings(test_presses=2), figures=False,
+              progress=lines.append)
+    warnings = [ln for ln in lines if "warning:" in ln]
+    assert len(warnings) == 1 and "Sticky.fmu: x_b is still" in warnings[0] and "never releases" in warnings[0]
+    assert r["trials"] == 1 and r["presses"] == 2
