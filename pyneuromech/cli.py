@@ -305,6 +305,16 @@ def cmd_compare(args) -> int:
     return 0
 
 
+def _excitation(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not (0 < v <= 1):
+        raise argparse.ArgumentTypeError(f"{text!r}: give an excitation above 0 and at most 1")
+    return v
+
+
 def _sweep_spec(text: str) -> tuple[str, list[str]]:
     name, sep, values = text.partition("=")
     vals = [v.strip() for v in values.split(",")]
@@ -353,7 +363,7 @@ def cmd_check(args) -> int:
     if not problems and not args.no_press:  # a conforming table: press it (contract.exercise_button)
         print(f"{args.fmu}: meets the contract's table; pressing it with the shipped finger and muscles "
               f"(one {EXERCISE_WINDOW:g} s press window)", flush=True)
-        pressed = exercise_button(args.fmu)
+        pressed = exercise_button(args.fmu, push=args.push)
         problems = pressed.problems
     if problems:
         for p in problems:
@@ -484,6 +494,9 @@ def parser() -> argparse.ArgumentParser:
     ck.add_argument("fmu")
     ck.add_argument("--no-press", action="store_true",
                     help="check the model description and binary only, without the exercise press")
+    ck.add_argument("--push", type=_excitation, default=None, metavar="LEVEL",
+                    help="agonist excitation of the exercise press, above 0 and at most 1 (default 0.5, about "
+                         "5 N against a key switch): more for a heavier button")
     ck.set_defaults(fn=cmd_check)
 
     rn = sub.add_parser("run", help="the main job: build, one press per button, a reduced Table 2")

@@ -213,7 +213,7 @@ class PressCheck:
                 f"{self.activated_at:.3f} s, {rel}; {surface}")
 
 
-def exercise_button(path, *, fmu_dir=None) -> PressCheck:
+def exercise_button(path, *, fmu_dir=None, push: float | None = None) -> PressCheck:
     """Press a button FMU that meets the contract's table with the shipped finger and muscles
     (the separate-FMU path, 0.1 ms steps, one whole 1 s press window, finger starting on the
     cap top) and list what the table cannot show: the cap at rest at 0 and moving down when
@@ -229,6 +229,10 @@ def exercise_button(path, *, fmu_dir=None) -> PressCheck:
     n = int(round(EXERCISE_WINDOW / 1e-3))
     t_u = np.arange(n) * 1e-3
     onset, level, duration = EXERCISE_PULSE
+    if push is not None:  # a heavier button: a stronger exercise (agonist excitation 0..1)
+        if not (isinstance(push, (int, float)) and 0 < push <= 1):
+            raise ValueError(f"push = {push!r}: give the agonist excitation, above 0 and at most 1")
+        level = float(push)
     u_ag = np.where((t_u >= onset) & (t_u < onset + duration), level, 0.0)
     sim = None
     try:
@@ -270,7 +274,8 @@ def exercise_button(path, *, fmu_dir=None) -> PressCheck:
     if act is None:
         problems.append(f"pushed by the shipped finger (agonist up to {check['peak_muscle_force']:.1f} N, contact "
                         f"force up to {check['peak_contact_force']:.1f} N), x_b reaches only {x_b.max():.4g}, "
-                        f"below x_make = {x_make:.4g}: check x_make and the sign and unit of x_b")
+                        f"below x_make = {x_make:.4g}: check x_make and the sign and unit of x_b (or, for a "
+                        f"heavier button, press harder with --push up to 1)")
     elif rel is None:
         problems.append(f"x_b is still {x_b[-1]:.4g} at {t[-1]:.1f} s, above x_break = {x_break:.4g}, although "
                         f"the finger stopped pushing at {onset + duration:.1f} s: the button never releases; "

@@ -24,6 +24,7 @@ def toy_fmus(tmp_path_factory):
         "active_at_rest": button_ir("ActiveAtRest", x_b_of=lambda s: 0.003 - s),
         "never_active": button_ir("NeverActive", x_b_of=lambda s: s),
         "sticky": button_ir("Sticky", k=0.5, d=20.0),
+        "heavy": button_ir("Heavy", k=4000.0, d=20.0),  # 8 N to reach its 2 mm make
     }
     paths = build_fmus(list(irs.values()), tmp_path_factory.mktemp("toy_fmus"))
     return dict(zip(irs, paths))

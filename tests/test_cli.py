@@ -319,6 +319,19 @@ def test_a_segfault_inside_the_button_fmu_is_one_line_and_exit_3(env, tmp_path, 
     one_line_error(r, "crashed (SIGSEGV)", "native code", "kept in o", "check-button", code=3)
 
 
+def test_check_button_presses_a_heavy_button_harder_on_request(env, tmp_path, toy_fmus):
+    """A toy button on 4000 N/m needs 8 N to make at 2 mm: the default exercise (~5 N) does
+    not make it and says so, pointing at --push; --push 1 (~10 N) does."""
+    r = cli(env, "check-button", toy_fmus["heavy"], cwd=tmp_path)
+    one_line_error(r, "Heavy.fmu", "1 problem", code=1)
+    (problem,) = [ln for ln in r.stdout.splitlines() if "x_b reaches only" in ln]
+    assert "--push" in problem
+    r = cli(env, "check-button", "--push", "1", toy_fmus["heavy"], cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "activates at" in r.stdout and "meets the button contract" in r.stdout
+    one_line_error(cli(env, "check-button", "--push", "1.5", toy_fmus["heavy"], cwd=tmp_path), "'1.5'", "at most 1")
+
+
 def test_train_refuses_a_button_fmu_whose_cap_rises(env, tmp_path, toy_fmus):
     r = cli(env, "train", "--button-fmu", toy_fmus["rises"], "--trials", 2, "--out", "o", cwd=tmp_path)
     one_line_error(r, "CapRises.fmu", "s_cap rises", "check-button")
