@@ -295,12 +295,16 @@ def cmd_compare(args) -> int:
     designs = _designs(args)
     t = compare(designs, trials=args.trials, seed=args.seed, out=args.out, omega=args.omega, jobs=args.jobs,
                 settings=_settings(args))
-    out = Path(args.out)
-    print((out / "compare.md").read_text())
-    print(f"table and figures: {out.resolve()} (compare.png, dv_curves.png, fd_curves.png; one folder per design)")
-    stopped = [n for n, r in t["designs"].items() if r.get("interrupted")]
-    if stopped or len(t["designs"]) < len(designs):
-        print(f"pyneuromech: interrupted; {out / 'compare.json'} holds the designs finished", file=sys.stderr)
+    return _report_cases(Path(args.out), "compare", t["designs"], len(designs), "design")
+
+
+def _report_cases(out: Path, stem: str, rows: dict, expected: int, case: str) -> int:
+    """Print <stem>.md and where the figures went; EXIT_INTERRUPT if a case was interrupted
+    or never started."""
+    print((out / f"{stem}.md").read_text())
+    print(f"table and figures: {out.resolve()} ({stem}.png, dv_curves.png, fd_curves.png; one folder per {case})")
+    if any(r.get("interrupted") for r in rows.values()) or len(rows) < expected:
+        print(f"pyneuromech: interrupted; {out / f'{stem}.json'} holds the {case}s finished", file=sys.stderr)
         return EXIT_INTERRUPT
     return 0
 
@@ -330,14 +334,7 @@ def cmd_sweep(args) -> int:
     name, values = args.spec
     t = sweep(args.button, name, values, trials=args.trials, seed=args.seed, out=args.out, omega=args.omega,
               settings=_settings(args), jobs=args.jobs)
-    out = Path(args.out)
-    print((out / "sweep.md").read_text())
-    print(f"table and figures: {out.resolve()} (sweep.png, dv_curves.png, fd_curves.png; one folder per value)")
-    stopped = [n for n, r in t["rows"].items() if r.get("interrupted")]
-    if stopped or len(t["rows"]) < len(values):
-        print(f"pyneuromech: interrupted; {out / 'sweep.json'} holds the values finished", file=sys.stderr)
-        return EXIT_INTERRUPT
-    return 0
+    return _report_cases(Path(args.out), "sweep", t["rows"], len(values), "value")
 
 
 def _table_interrupted(t: dict, out: Path) -> int:

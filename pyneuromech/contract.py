@@ -237,8 +237,8 @@ def exercise_button(path, *, fmu_dir=None, push: float | None = None) -> PressCh
     sim = None
     try:
         sim = CoupledPress(d / "Finger.fmu", d / "HillMuscle.fmu", path)
-        out = sim.run(0.0, u_ag, np.zeros(n), duration=EXERCISE_WINDOW, dt_neural=1e-3, h=1e-4,
-                      record_every=10, parameters={"s_finger_start": 0.0} if sim._has_start else None)
+        # the master sets a button's s_finger_start to the start height, here 0 (on the cap)
+        out = sim.run(0.0, u_ag, np.zeros(n), duration=EXERCISE_WINDOW, dt_neural=1e-3, h=1e-4, record_every=10)
     except FMUError as exc:
         text = str(exc)
         failed = [f"pressing it failed: {text} (fix the model: it must run a whole press)"]

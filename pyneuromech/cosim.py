@@ -160,8 +160,9 @@ class CoupledPress:
         fo = self.finger.get(self._f_out).copy()
         self.button.set(self._b_in, (fo[2], fo[0]))
         bo = self.button.get(self._b_out).copy()
+        d0 = s_start - s_rest  # the loop's disp at t = 0: agonist L0 + disp, antagonist L0 - disp
         for i, m in enumerate((self.agonist, self.antagonist)):
-            m.set(self._m_in[i], (_held((u_ag, u_an)[i], dt_neural, 0.0), L0 + (-1) ** i * (s_start - s_rest), 0.0))
+            m.set(self._m_in[i], (_held((u_ag, u_an)[i], dt_neural, 0.0), (L0 + d0, L0 - d0)[i], 0.0))
             m.get(self._m_out[i])
         # The Gauss-Seidel loop, on the bare ctypes calls (Slave.raw_calls) and the ports'
         # ctypes buffers: the same FMI calls with the same values as through Slave.set /

@@ -171,7 +171,7 @@ def sweep_figure(results: Mapping[str, Mapping], values: Sequence[str], name: st
     """One button against the values of one setting (e.g. ω, the paper's "Adapting use of
     force to the task"): perceptual error (± SD), activation success, peak muscle force and
     peak velocity. Numeric values are placed on a numeric axis, others side by side."""
-    rows = [results[k] for k in results]
+    rows = list(results.values())
     try:
         x = np.array([float(v) for v in values])
         ticks = None

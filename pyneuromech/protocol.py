@@ -660,8 +660,7 @@ def table2_seeds(seeds, trials: int = DEFAULT_TRIALS, out: str | Path = "runs/ta
 
 
 def _write_table(outdir: Path, results: dict, trials: int, seed: int) -> dict:
-    table = {"buttons": {b: {k: v for k, v in _public(r).items() if k not in ("history", "p_centers", "pc_o")}
-                         for b, r in results.items()},
+    table = {"buttons": {b: _row(r) for b, r in results.items()},
              "trials": trials, "seed": seed, "paper": PAPER_TABLE2}
     _write_json(outdir / "table2.json", table)
     cols = list(results)
@@ -731,25 +730,42 @@ def compare(designs: list[Design], trials: int = DEFAULT_TRIALS, seed: int = 1, 
     ensure_fmus()
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
-    results, tests = {}, {}
     jobs_kw = {d.name: dict(button=d.button, trials=trials, omega=omega, seed=seed, out=outdir / d.name,
                             settings=settings, progress=_named(progress, d.name) if d.name != d.button else progress,
                             button_fmu=d.button_fmu, button_parameters=d.button_parameters, credit=d.credit)
                for d in designs}
     credits = sorted({d.credit for d in designs if d.credit})
+    done, tests = _train_cases(jobs_kw, jobs, lambda d: _write_comparison(outdir, d, trials, seed, credits))
+    note = "; ".join(credits) or None
+    plots.design_comparison(done, outdir / "compare.png", note=note)
+    _curve_figures(outdir, tests, note)
+    return _write_comparison(outdir, done, trials, seed, credits)
+
+
+def _train_cases(jobs_kw: dict[str, dict], jobs: int, write: Callable[[dict], object]) -> tuple[dict, dict]:
+    """`train` per named case (`_train_all`), `write(results so far)` after each one ends;
+    (results, test presses) of the cases done, in the order of ``jobs_kw``."""
+    results, tests = {}, {}
+
+    def done() -> dict:
+        return {k: results[k] for k in jobs_kw if k in results}
 
     def collect(name, r):
         tests[name] = r.pop("_tests")
         results[name] = r
-        _write_comparison(outdir, {k: results[k] for k in names if k in results}, trials, seed, credits)
+        write(done())
 
     _train_all(jobs_kw, jobs, collect)
-    note = "; ".join(credits) or None
-    done = {k: results[k] for k in names if k in results}
-    plots.design_comparison(done, outdir / "compare.png", note=note)
-    plots.dv_curves({n: [a.trajectory for a in t] for n, t in tests.items()}, outdir / "dv_curves.png", note=note)
-    plots.fd_curves({n: [a.trajectory for a in t] for n, t in tests.items()}, outdir / "fd_curves.png", note=note)
-    return _write_comparison(outdir, done, trials, seed, credits)
+    return done(), tests
+
+
+def _curve_figures(outdir: Path, tests: dict, note: str | None = None) -> None:
+    """dv_curves.png and fd_curves.png of the test presses, one panel per case."""
+    from . import plots
+
+    per_case = {n: [a.trajectory for a in t] for n, t in tests.items()}
+    plots.dv_curves(per_case, outdir / "dv_curves.png", note=note)
+    plots.fd_curves(per_case, outdir / "fd_curves.png", note=note)
 
 
 @dataclass(frozen=True)
@@ -776,26 +792,42 @@ def _protocol_sizes(results: dict) -> tuple[str, str]:
     return "/".join(attempts), "/".join(presses)
 
 
-def _write_comparison(outdir: Path, results: dict, trials: int, seed: int, credits: list[str]) -> dict:
-    data = {"designs": {n: {k: v for k, v in _public(r).items() if k not in ("history", "p_centers", "pc_o")}
-                        for n, r in results.items()},
-            "trials": trials, "seed": seed, "credit": credits}
-    _write_json(outdir / "compare.json", data)
-    lines = ["design," + ",".join(COMPARE_METRICS)]
-    for n, r in results.items():
+def _row(r: dict) -> dict:
+    """A result as a row of a table's JSON: without its per-trial and per-press arrays."""
+    return {k: v for k, v in _public(r).items() if k not in ("history", "p_centers", "pc_o")}
+
+
+def _write_cases(outdir: Path, stem: str, column: str, rows: dict[str, dict], caption: str,
+                 tail: list[str] | None = None) -> None:
+    """<stem>.csv and <stem>.md: one line per case (its label in ``column``), COMPARE_METRICS;
+    ``tail``: lines after the table (e.g. the data credits)."""
+    lines = [f"{column}," + ",".join(COMPARE_METRICS)]
+    for n, r in rows.items():
         lines.append(n + "," + ",".join(f"{r[m]:.6g}" for m in COMPARE_METRICS))
-    (outdir / "compare.csv").write_text("\n".join(lines) + "\n")
-    attempts, presses = _protocol_sizes(results)
-    md = [f"Button designs compared: {trials} trials x {attempts} attempts each, {presses} test presses, "
-          f"seed {seed}.", "",
-          "| design | perceptual error | SD | SD of activation time | success | peak force | peak velocity "
+    (outdir / f"{stem}.csv").write_text("\n".join(lines) + "\n")
+    md = [caption, "",
+          f"| {column} | perceptual error | SD | SD of activation time | success | peak force | peak velocity "
           "| test score |", "|---|---|---|---|---|---|---|---|"]
-    for n, r in results.items():
-        md.append(f"| {n} | {r['perceptual_error_ms']:.0f} ms | {r['perceptual_error_sd_ms']:.0f} ms | "
-                  f"{r['activation_time_sd_ms']:.0f} ms | {r['activation_success']:.0%} | "
+    for n, r in rows.items():
+        md.append(f"| {n} | {_ms(r['perceptual_error_ms'])} | {_ms(r['perceptual_error_sd_ms'])} | "
+                  f"{_ms(r['activation_time_sd_ms'])} | {r['activation_success']:.0%} | "
                   f"{r['peak_muscle_force_n']:.2f} N | {r['peak_velocity_m_s']:.2f} m/s | {r['test_score']:.3f} |")
-    md += [""] + credits
-    (outdir / "compare.md").write_text("\n".join(md) + "\n")
+    if tail is not None:
+        md += [""] + list(tail)
+    (outdir / f"{stem}.md").write_text("\n".join(md) + "\n")
+
+
+def _ms(v: float) -> str:
+    return f"{v:.0f} ms" if math.isfinite(v) else "n/a"
+
+
+def _write_comparison(outdir: Path, results: dict, trials: int, seed: int, credits: list[str]) -> dict:
+    data = {"designs": {n: _row(r) for n, r in results.items()}, "trials": trials, "seed": seed, "credit": credits}
+    _write_json(outdir / "compare.json", data)
+    attempts, presses = _protocol_sizes(results)
+    _write_cases(outdir, "compare", "design", results,
+                 f"Button designs compared: {trials} trials x {attempts} attempts each, {presses} test presses, "
+                 f"seed {seed}.", tail=credits)
     return data
 
 
@@ -842,53 +874,26 @@ def sweep(button: str, name: str, values, trials: int = DEFAULT_TRIALS, seed: in
     ensure_fmus()
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
-    labels = [label for label, _, _ in runs]
-    texts = [label.partition("=")[2] for label in labels]
-    results, tests = {}, {}
     jobs_kw = {label: dict(button=button, trials=trials, omega=w, seed=seed, out=outdir / label, settings=st,
                            progress=_named(progress, label))
                for label, st, w in runs}
-
-    def collect(label, r):
-        tests[label] = r.pop("_tests")
-        results[label] = r
-        _write_sweep(outdir, button, name, {k: results[k] for k in labels if k in results}, trials, seed)
-
-    _train_all(jobs_kw, jobs, collect)
-    done = {k: results[k] for k in labels if k in results}
-    xs = [texts[labels.index(k)] for k in done]
-    title = f"{button}: {trials} trials per value, seed {seed}"
-    plots.sweep_figure(done, xs, name, outdir / "sweep.png", title=title)
-    plots.dv_curves({n: [a.trajectory for a in t] for n, t in tests.items()}, outdir / "dv_curves.png")
-    plots.fd_curves({n: [a.trajectory for a in t] for n, t in tests.items()}, outdir / "fd_curves.png")
+    done, tests = _train_cases(jobs_kw, jobs, lambda d: _write_sweep(outdir, button, name, d, trials, seed))
+    plots.sweep_figure(done, [k.partition("=")[2] for k in done], name, outdir / "sweep.png",
+                       title=f"{button}: {trials} trials per value, seed {seed}")
+    _curve_figures(outdir, tests)
     return _write_sweep(outdir, button, name, done, trials, seed)
 
 
 def _write_sweep(outdir: Path, button: str, name: str, results: dict, trials: int, seed: int) -> dict:
-    rows = {n: {k: v for k, v in _public(r).items() if k not in ("history", "p_centers", "pc_o")}
-            for n, r in results.items()}
+    rows = {n: _row(r) for n, r in results.items()}
     data = {"button": button, "setting": name, "values": [n.partition("=")[2] for n in rows], "rows": rows,
             "trials": trials, "seed": seed}
     _write_json(outdir / "sweep.json", data)
-    lines = [f"{name}," + ",".join(COMPARE_METRICS)]
-    for n, r in results.items():
-        lines.append(n.partition("=")[2] + "," + ",".join(f"{r[m]:.6g}" for m in COMPARE_METRICS))
-    (outdir / "sweep.csv").write_text("\n".join(lines) + "\n")
     attempts, presses = _protocol_sizes(results)
-    md = [f"{button} for each value of {name}: {trials} trials x {attempts} attempts, {presses} test presses, "
-          f"seed {seed}.", "",
-          f"| {name} | perceptual error | SD | SD of activation time | success | peak force | peak velocity "
-          "| test score |", "|---|---|---|---|---|---|---|---|"]
-    for n, r in results.items():
-        md.append(f"| {n.partition('=')[2]} | {_ms(r['perceptual_error_ms'])} | {_ms(r['perceptual_error_sd_ms'])} | "
-                  f"{_ms(r['activation_time_sd_ms'])} | {r['activation_success']:.0%} | "
-                  f"{r['peak_muscle_force_n']:.2f} N | {r['peak_velocity_m_s']:.2f} m/s | {r['test_score']:.3f} |")
-    (outdir / "sweep.md").write_text("\n".join(md) + "\n")
+    _write_cases(outdir, "sweep", name, {n.partition("=")[2]: r for n, r in results.items()},
+                 f"{button} for each value of {name}: {trials} trials x {attempts} attempts, {presses} test presses, "
+                 f"seed {seed}.")
     return data
-
-
-def _ms(v: float) -> str:
-    return f"{v:.0f} ms" if math.isfinite(v) else "n/a"
 
 
 __all__ = ["simulate_press", "train", "table2", "table2_seeds", "compare", "sweep", "Design", "Settings", "Presser",

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from toy_fmus import button_ir, nan_ir
+from toy_fmus import button_ir, nan_button_ir, nan_ir
 
 
 @pytest.fixture(scope="session")
@@ -18,6 +18,7 @@ def toy_fmus(tmp_path_factory):
         "mm": button_ir("CapInMm", units={"s_cap": "mm"}),
         "hysteresis": button_ir("BadHysteresis", x_make=1.0e-3, x_break=1.5e-3),
         "nan": nan_ir("NanTank"),
+        "nan_button": nan_button_ir("NanButton"),
         # conforming declarations, wrong behaviour (contract.exercise_button)
         "rises": button_ir("CapRises", s_cap_of=lambda s: -s),
         "offset": button_ir("CapOffset", s_cap_of=lambda s: s + 0.002),

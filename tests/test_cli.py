@@ -15,7 +15,6 @@ import subprocess
 import sys
 import time
 import zipfile
-from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -283,20 +282,10 @@ def test_press_writes_the_trajectory_and_the_plot(env, tmp_path):
 # -- a simulation that fails --------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
-def nan_button(tmp_path_factory):
-    """A toy button (tests/toy_fmus.py) whose cap acceleration gets a term sqrt(s_cap + 0.5 mm):
-    it meets the contract, and its state becomes NaN once the cap is pressed down 0.5 mm."""
-    import casadi as ca
-
-    from pyneuromech.build.fmu import build_fmu
-    from toy_fmus import button_ir
-
-    ir = button_ir("NanButton")
-    f = ir.f_ode
-    x, u, p = ca.SX.sym("x", 2), ca.SX.sym("u", 2), ca.SX.sym("p", f.size1_in(2))
-    dx = f(x, u, p)
-    ir = replace(ir, f_ode=ca.Function("f_ode", [x, u, p], [ca.vertcat(dx[0], dx[1] + ca.sqrt(x[0] + 5e-4))]))
-    return build_fmu(ir, tmp_path_factory.mktemp("nan_button"))
+def nan_button(toy_fmus):
+    """tests/toy_fmus.py's nan_button_ir: it meets the contract, and its state becomes NaN once
+    the cap is pressed down 0.5 mm."""
+    return toy_fmus["nan_button"]
 
 
 def test_a_simulation_that_produces_nan_names_the_fmu_and_the_state(env, tmp_path, nan_button):
@@ -388,21 +377,28 @@ def test_train_shows_progress_and_writes_results_and_figures(env, tmp_path):
     assert [h["trial"] for h in hist] == list(range(1, 13))
 
 
-def _start_training(env, tmp_path, out):
+def _start_until(env, tmp_path, args, histories, trials):
+    """Start `pyneuromech ARGS` (stdout to tmp_path/stdout.txt) and wait until every
+    history.json in ``histories`` holds ``trials`` trials; (process, log file)."""
     log = open(tmp_path / "stdout.txt", "w")  # a file, not a pipe: the child can never block on it
-    proc = subprocess.Popen([sys.executable, "-m", "pyneuromech.cli", "train", "--button", "linear",
-                             "--trials", "200", "--out", str(out)], env=env, cwd=tmp_path, stdout=log,
-                            stderr=subprocess.PIPE, text=True, preexec_fn=_sigint_default)
+    proc = subprocess.Popen([sys.executable, "-m", "pyneuromech.cli", *map(str, args)], env=env, cwd=tmp_path,
+                            stdout=log, stderr=subprocess.PIPE, text=True, preexec_fn=_sigint_default)
     deadline = time.monotonic() + 120
     while True:
         assert proc.poll() is None, proc.stderr.read()
         try:
-            if len(json.loads((out / "history.json").read_text())["trials"]) >= 3:
+            if min(len(json.loads(Path(h).read_text())["trials"]) for h in histories) >= trials:
                 break
         except (OSError, ValueError, KeyError):
             pass
-        assert time.monotonic() < deadline, "training never reached 3 trials"
+        assert time.monotonic() < deadline, f"{args[0]} never reached {trials} trials in {histories}"
         time.sleep(0.05)
+    return proc, log
+
+
+def _start_training(env, tmp_path, out):
+    proc, log = _start_until(env, tmp_path, ["train", "--button", "linear", "--trials", 200, "--out", out],
+                             [out / "history.json"], 3)
     # progress reaches a file as it happens (line-buffered), not when the run ends
     assert "trial 3/200" in (tmp_path / "stdout.txt").read_text()
     return proc, log
@@ -464,21 +460,8 @@ def test_interrupt_of_a_parallel_table_stops_every_button_and_keeps_the_table(en
     process group, so the two running buttons finish their trial and test; the two still
     queued learn of it from the stop event and stop after their first trial."""
     out = tmp_path / "t2"
-    log = open(tmp_path / "stdout.txt", "w")
-    proc = subprocess.Popen([sys.executable, "-m", "pyneuromech.cli", "table2", "--jobs", "2", "--trials", "200",
-                             "--out", str(out)], env=env, cwd=tmp_path, stdout=log, stderr=subprocess.PIPE,
-                            text=True, preexec_fn=_sigint_default)
-    deadline = time.monotonic() + 120
-    while True:
-        assert proc.poll() is None, proc.stderr.read()
-        try:
-            done = [len(json.loads((out / b / "history.json").read_text())["trials"]) for b in ("linear", "tactile")]
-            if min(done) >= 2:
-                break
-        except (OSError, ValueError, KeyError):
-            pass
-        assert time.monotonic() < deadline, "the two first buttons never reached 2 trials"
-        time.sleep(0.05)
+    proc, log = _start_until(env, tmp_path, ["table2", "--jobs", 2, "--trials", 200, "--out", out],
+                             [out / b / "history.json" for b in ("linear", "tactile")], 2)
     proc.send_signal(signal.SIGINT)
     code, err = _finish(proc, log, timeout=120)
     assert code == 130, err
@@ -494,20 +477,8 @@ def test_interrupt_of_a_sweep_keeps_the_values_done(env, tmp_path):
     """Ctrl-C during the first value of a serial sweep: that value is tested with its best
     command so far and written to sweep.json with its figures; the next value never starts."""
     out = tmp_path / "sw"
-    log = open(tmp_path / "stdout.txt", "w")
-    proc = subprocess.Popen([sys.executable, "-m", "pyneuromech.cli", "sweep", "omega=0,0.33", "--button", "linear",
-                             "--trials", "200", "--out", str(out)], env=env, cwd=tmp_path, stdout=log,
-                            stderr=subprocess.PIPE, text=True, preexec_fn=_sigint_default)
-    deadline = time.monotonic() + 120
-    while True:
-        assert proc.poll() is None, proc.stderr.read()
-        try:
-            if len(json.loads((out / "omega=0" / "history.json").read_text())["trials"]) >= 2:
-                break
-        except (OSError, ValueError, KeyError):
-            pass
-        assert time.monotonic() < deadline, "the sweep never reached 2 trials"
-        time.sleep(0.05)
+    proc, log = _start_until(env, tmp_path, ["sweep", "omega=0,0.33", "--button", "linear", "--trials", 200,
+                                             "--out", out], [out / "omega=0" / "history.json"], 2)
     proc.send_signal(signal.SIGINT)
     code, err = _finish(proc, log, timeout=120)
     assert code == 130, err

@@ -183,22 +183,10 @@ def test_exercise_press_names_what_a_conforming_table_hides(toy_fmus, fmu_dir, k
         assert w in problems[0], (w, problems[0])
 
 
-def test_exercise_press_of_a_button_that_turns_nan(fmu_dir, tmp_path):
+def test_exercise_press_of_a_button_that_turns_nan(toy_fmus, fmu_dir):
     """A conforming toy whose cap acceleration gets sqrt(s_cap + 0.5 mm): NaN once pressed
     0.5 mm. The exercise press reports the failing step in one line instead of passing it."""
-    from dataclasses import replace
-
-    import casadi as ca
-
-    from pyneuromech.build.fmu import build_fmu
-    from toy_fmus import button_ir
-
-    ir = button_ir("NanCap")
-    f = ir.f_ode
-    x, u, p = ca.SX.sym("x", 2), ca.SX.sym("u", 2), ca.SX.sym("p", f.size1_in(2))
-    dx = f(x, u, p)
-    ir = replace(ir, f_ode=ca.Function("f_ode", [x, u, p], [ca.vertcat(dx[0], dx[1] + ca.sqrt(x[0] + 5e-4))]))
-    fmu = build_fmu(ir, tmp_path)
+    fmu = toy_fmus["nan_button"]
     assert check_button_file(fmu) == []
     r = exercise_button(fmu, fmu_dir=fmu_dir)
     assert len(r.problems) == 1

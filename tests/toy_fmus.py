@@ -3,6 +3,7 @@
 - `button_ir`: a toy button that meets the contract in fmus/README.md: a cap of mass m on a
   spring k and damper d, pushed down by f_contact; s_cap, v_cap; x_b = travel = -s_cap (m).
   Keyword arguments make non-conforming variants (declarations or behaviour).
+- `nan_button_ir`: the toy button turning NaN once its cap is pressed 0.5 mm.
 - `nan_ir`: der(x) = -sqrt(x), x(0) = x0: x crosses 0 at t = 2 sqrt(x0) and becomes NaN.
 """
 from __future__ import annotations
@@ -55,6 +56,18 @@ def button_ir(identifier: str = "ToyButton", *, drop: tuple[str, ...] = (), x_b_
         f_out=ca.Function("f_out", [x, u, p], [ca.vertcat(*y)]),
         f_init=ca.Function("f_init", [p], [ca.DM([0.0, 0.0])]),
     )
+
+
+def nan_button_ir(identifier: str = "NanButton") -> ModelIR:
+    """The toy button with a term sqrt(s_cap + 0.5 mm) in its cap acceleration: it meets the
+    contract, and its state becomes NaN once the cap is pressed down 0.5 mm."""
+    from dataclasses import replace
+
+    ir = button_ir(identifier)
+    f = ir.f_ode
+    x, u, p = ca.SX.sym("x", 2), ca.SX.sym("u", 2), ca.SX.sym("p", f.size1_in(2))
+    dx = f(x, u, p)
+    return replace(ir, f_ode=ca.Function("f_ode", [x, u, p], [ca.vertcat(dx[0], dx[1] + ca.sqrt(x[0] + 5e-4))]))
 
 
 def nan_ir(identifier: str = "NanTank") -> ModelIR:
