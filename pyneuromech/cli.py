@@ -597,8 +597,12 @@ def entry(argv: list[str] | None = None) -> int:
     semantics count the interrupts). SIGTERM, SIGHUP and SIGQUIT are forwarded the same way;
     Ctrl-Z stops the group and this process, and a continue resumes both.
     """
+    import shutil
     import signal
     import subprocess
+    import tempfile
+
+    from .paths import TMP_ENV
 
     argv = sys.argv[1:] if argv is None else list(argv)
     if os.environ.get(_CHILD_ENV) == "1":
@@ -628,8 +632,10 @@ def entry(argv: list[str] | None = None) -> int:
     forwarded = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT)
     handlers = {**{sig: forward for sig in forwarded}, signal.SIGTSTP: suspend, signal.SIGCONT: resume}
     old = {sig: signal.signal(sig, h) for sig, h in handlers.items()}
+    # the child's FMU extractions go here and are removed below, even if it dies in native code
+    scratch = tempfile.mkdtemp(prefix="pyneuromech-")
     try:
-        env = {**os.environ, _CHILD_ENV: "1"}
+        env = {**os.environ, _CHILD_ENV: "1", TMP_ENV: scratch}
         try:
             state["child"] = subprocess.Popen([sys.executable, "-m", "pyneuromech.cli", *argv], env=env,
                                               process_group=0)
@@ -641,6 +647,7 @@ def entry(argv: list[str] | None = None) -> int:
             to_group(signum)
         rc = state["child"].wait()
     finally:
+        shutil.rmtree(scratch, ignore_errors=True)
         for sig, handler in old.items():
             # a late Ctrl-C (the child already gone) must not end this process with a traceback
             signal.signal(sig, signal.SIG_IGN if sig == signal.SIGINT else handler)

@@ -36,6 +36,8 @@ from fmpy.fmi2 import (
 )
 from fmpy import calloc, free
 
+from .paths import TMP_ENV
+
 __all__ = ["FMUError", "Slave", "Port", "describe"]
 
 
@@ -56,24 +58,40 @@ def _one_line(text: str) -> str:
 
 
 _EXTRACTED: dict[tuple[str, float], str] = {}
-_TMP_ROOT: list[str] = []
+#: Where FMUs are extracted, one folder per process (a forked worker makes its own).
+_TMP_ROOTS: dict[int, str] = {}
 
 
-def _cleanup() -> None:
-    for d in _TMP_ROOT:
-        shutil.rmtree(d, ignore_errors=True)
+def _cleanup(pid: int) -> None:
+    """Remove the extraction folder of process `pid`, only from that process (a forked child
+    inherits the registrations, and the parent's folder outlives it)."""
+    if os.getpid() == pid and pid in _TMP_ROOTS:
+        shutil.rmtree(_TMP_ROOTS.pop(pid), ignore_errors=True)
 
 
-atexit.register(_cleanup)
+def _tmp_root() -> str:
+    pid = os.getpid()
+    if pid not in _TMP_ROOTS:
+        given = os.environ.get(TMP_ENV)
+        if given and os.path.isdir(given):
+            _TMP_ROOTS[pid] = tempfile.mkdtemp(prefix=f"{pid}-", dir=given)
+        else:
+            _TMP_ROOTS[pid] = tempfile.mkdtemp(prefix="pyneuromech-fmus-")
+        # atexit runs at a normal interpreter exit; a multiprocessing worker ends in os._exit,
+        # after running multiprocessing's own finalizers
+        import multiprocessing.util
+
+        atexit.register(_cleanup, pid)
+        multiprocessing.util.Finalize(None, _cleanup, args=(pid,), exitpriority=0)
+    return _TMP_ROOTS[pid]
 
 
 def _unzipped(path: Path) -> str:
-    """Extract an FMU once per process (keyed by path and mtime)."""
+    """Extract an FMU once per process (keyed by path and mtime; a forked worker reuses what
+    its parent extracted, which stays until the parent ends)."""
     key = (str(path.resolve()), path.stat().st_mtime)
-    if key not in _EXTRACTED:
-        if not _TMP_ROOT:
-            _TMP_ROOT.append(tempfile.mkdtemp(prefix="pyneuromech-fmus-"))
-        target = tempfile.mkdtemp(dir=_TMP_ROOT[0])
+    if key not in _EXTRACTED or not os.path.isdir(_EXTRACTED[key]):
+        target = tempfile.mkdtemp(dir=_tmp_root())
         try:
             _EXTRACTED[key] = extract(str(path), unzipdir=target)
         except Exception as exc:

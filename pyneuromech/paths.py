@@ -8,6 +8,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 MODELICA_DIR = ROOT / "modelica"
 BUILD_SOURCES = Path(__file__).resolve().parent / "build"
+#: A scratch folder the supervising `pyneuromech` process makes for its child and removes when
+#: the child ends, so FMU extractions go even when the child (or a --jobs worker) dies in
+#: native code; `fmi` extracts into it when it is set.
+TMP_ENV = "PYNEUROMECH_TMP"
 
 
 def fmu_dir() -> Path:

@@ -10,6 +10,7 @@ import csv
 import json
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -348,6 +349,32 @@ def test_a_segfault_in_trial_2_keeps_trial_1(env, tmp_path, fmu_dir):
     assert "trial 1/5" in r.stdout and "trial 2/5" not in r.stdout
     hist = json.loads((tmp_path / "t" / "history.json").read_text())["trials"]
     assert [h["trial"] for h in hist] == [1] and math.isfinite(hist[0]["score"])
+
+
+def test_no_fmu_extraction_is_left_in_the_temp_folder(env, tmp_path, fmu_dir):
+    """Every process that opens an FMU unzips it into a temporary folder. None may stay once a
+    command ends: not after --jobs workers (they exit without atexit), not after a segfault
+    (no cleanup runs in the process that died: the supervisor removes its child's folder)."""
+    from toy_fmus import crashing_copy
+
+    crash = crashing_copy(fmu_dir / "LinearButton.fmu", tmp_path / "Crashing.fmu", after_steps=1000)
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    e = {**env, "TMPDIR": str(scratch)}
+    # the detector works: unsupervised, the process that crashed leaves its extraction behind
+    r = cli({**e, "PYNEUROMECH_SUPERVISED": "1"}, "press", "--button-fmu", crash, "--out", "o", cwd=tmp_path)
+    assert r.returncode < 0 and list(scratch.glob("*/*/modelDescription.xml")), (r.returncode, r.stderr)
+    for d in scratch.iterdir():
+        shutil.rmtree(d)
+    r = cli(e, "press", "--button-fmu", crash, "--out", "o", cwd=tmp_path)
+    assert r.returncode == 3, r.stderr
+    assert not list(scratch.iterdir())
+    for supervised in ({}, {"PYNEUROMECH_SUPERVISED": "1"}):  # the CLI, and the bare main() as from Python
+        r = cli({**e, **supervised}, "table2", "--trials", 1, "--jobs", 2, "--set", "test_presses=2",
+                "--out", "t", cwd=tmp_path)
+        assert r.returncode == 0, r.stderr
+        assert (tmp_path / "t" / "table2.json").is_file()
+        assert not list(scratch.iterdir())
 
 
 # -- train ----------------------------------------------------------------------------------------
