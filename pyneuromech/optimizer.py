@@ -32,6 +32,13 @@ Choices (one line each):
   n_trials², where threads only add overhead, and oversubscribe cores in parallel runs.
 - Determinism: skopt's random_state and the GP's random_state come from `seed`, so the same
   seed gives the same ask sequence bit for bit (same machine and BLAS).
+- Hindsight (`tell(..., hindsight=...)`, protocol `Settings.hindsight`, off by default): a
+  trial also answers "what would this θ have scored at another pc_e?", since E_A, E_C and F_M
+  do not depend on pc_e and the p-centers are known; those points are told too, after the
+  initial design, and the best point is then chosen among them (DESIGN.md §7).
+- skopt's warning that EI picked a point already tried (it then takes a random one) and
+  scikit-learn's about negative predicted variances (round-off, set to 0) are the model's
+  business: counted (`repeat_proposals`) or dropped, never printed to the user.
 - `best()` = the lowest observed score (paper: "the best-known model is chosen"); "mean"
   instead picks the visited point with the lowest GP posterior mean (less luck-biased);
   "uci" (bayesopt's `bestPoint` default, 'min-visited-upper-confidence-interval') the visited
@@ -42,6 +49,8 @@ Choices (one line each):
 from __future__ import annotations
 
 import time
+import warnings
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
@@ -118,6 +127,8 @@ class MotorLearner:
     initial_point_generator: str = "lhs"
     blas_threads: int | None = 1
     history: list[Step] = field(default_factory=list, init=False)
+    #: (x, score) points told in hindsight (see `tell`), after the initial design
+    hindsight: list[tuple[tuple[float, ...], float]] = field(default_factory=list, init=False)
     interrupted: bool = field(default=False, init=False)
 
     def __post_init__(self) -> None:
@@ -126,7 +137,9 @@ class MotorLearner:
         self._xi_kwargs = {"xi": 0.0}
         self._rng = np.random.default_rng(self.seed)
         self._pending: list[float] | None = None
+        self._held: list[tuple[tuple[float, ...], float]] = []
         self.overexploit_fixes = 0
+        self.repeat_proposals = 0  # EI proposals of a point already tried (skopt then takes a random one)
         self._opt = Optimizer(
             dims,
             base_estimator=make_gp(len(dims), self.seed, self.n_restarts_optimizer),
@@ -147,12 +160,28 @@ class MotorLearner:
     def ask(self) -> list[float]:
         """Next point to try (repeated calls without `tell` return the same point)."""
         if self._pending is None:
-            x = [float(v) for v in self._opt.ask()]
-            if self._opt.models and self.exploration_ratio > 0:
-                with threadpool_limits(limits=self.blas_threads):
-                    x = self._unless_overexploiting(x)
+            with self._quiet():
+                x = [float(v) for v in self._opt.ask()]
+                if self._opt.models and self.exploration_ratio > 0:
+                    with threadpool_limits(limits=self.blas_threads):
+                        x = self._unless_overexploiting(x)
             self._pending = x
         return list(self._pending)
+
+    @contextmanager
+    def _quiet(self):
+        """Two warnings of the model's own business, not the user's: skopt's when EI picks a point
+        already tried (it takes a random one instead; counted in `repeat_proposals`), and
+        scikit-learn's when round-off makes a predicted variance negative (it sets it to 0)."""
+        with warnings.catch_warnings(record=True) as seen:
+            warnings.simplefilter("always")
+            yield
+        for w in seen:
+            text = str(w.message)
+            if "has been evaluated at point" in text:
+                self.repeat_proposals += 1
+            elif "Predicted variances smaller than 0" not in text:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
 
     def _unless_overexploiting(self, x: list[float]) -> list[float]:
         """bayesopt's EI-plus rule (see the module notes)."""
@@ -187,32 +216,50 @@ class MotorLearner:
             factor *= 10.0
         return best
 
-    def tell(self, x: Sequence[float], score: float) -> None:
-        """Record the trial score of `x` and fit the GP for the next proposal."""
+    def tell(self, x: Sequence[float], score: float,
+             hindsight: Sequence[tuple[Sequence[float], float]] = ()) -> None:
+        """Record the trial score of `x` and fit the GP for the next proposal.
+
+        `hindsight`: (x', score') pairs the trial also answers without another press (the same
+        θ scored at another pc_e from the p-centers observed). They are held back until the
+        initial design is done (skopt counts every told point as one of its initial points)."""
         t0 = time.perf_counter()
         self._pending = None
         xi = 0.0
-        with threadpool_limits(limits=self.blas_threads):
-            self._opt.tell([float(v) for v in x], float(score))
+        self._held.extend((tuple(float(v) for v in hx), float(hy)) for hx, hy in hindsight)
+        xs, ys = [[float(v) for v in x]], [float(score)]
+        if len(self.history) + 1 >= self.n_initial_points:
+            xs += [list(hx) for hx, _ in self._held]
+            ys += [hy for _, hy in self._held]
+            self.hindsight.extend(self._held)
+            self._held = []
+        with self._quiet(), threadpool_limits(limits=self.blas_threads):
+            self._opt.tell(xs, ys)
         self.history.append(Step(tuple(float(v) for v in x), float(score), xi,
                                  time.perf_counter() - t0))
 
     def best(self, criterion: str = "observed", alpha: float = BEST_ALPHA) -> tuple[list[float], float]:
         """(x, score) of the best visited point: lowest observed score; ("mean") lowest GP
         posterior mean, returned with that mean; ("uci") lowest upper confidence bound
-        mean + z(1 − alpha)·sd of the latent function, returned with the mean there."""
+        mean + z(1 − alpha)·sd of the latent function, returned with the mean there.
+        With hindsight points (`tell`), only they are candidates."""
         if not self.history:
             raise ValueError("nothing told yet")
         if criterion not in BEST_CRITERIA:
             raise ValueError(f"unknown criterion {criterion!r}; use one of {', '.join(BEST_CRITERIA)}")
+        # with hindsight points, the candidates are the θ tried, each at the pc_e its own
+        # p-centers favour: a visited pc_e is only where the search happened to ask
+        told = self.hindsight + self._held  # (held: an interrupt before the design was done)
+        pts = [(list(hx), hy) for hx, hy in told] if told else [(list(s.x), s.score) for s in self.history]
         if criterion in ("mean", "uci") and self._opt.models:
-            xs = [list(s.x) for s in self.history]
-            mu, sd = self._opt.models[-1].predict(self._opt.space.transform(xs), return_std=True)
+            xs = [x for x, _ in pts]
+            with self._quiet():
+                mu, sd = self._opt.models[-1].predict(self._opt.space.transform(xs), return_std=True)
             key = mu if criterion == "mean" else mu + float(norm.ppf(1.0 - alpha)) * sd
             i = int(np.argmin(key))
             return xs[i], float(mu[i])
-        i = int(np.argmin([s.score for s in self.history]))
-        return list(self.history[i].x), self.history[i].score
+        i = int(np.argmin([y for _, y in pts]))
+        return pts[i]
 
 
 def minimize(

@@ -100,6 +100,9 @@ class Settings:
     # how the best command is chosen (optimizer.BEST_CRITERIA): "mean", the lowest GP mean
     # over the visited points; "uci", bayesopt's default; "observed", the lowest trial score
     best: str = "mean"
+    # after each trial, also tell the learner the same θ at the pc_e that its observed p-centers
+    # favour (their median), scored from the same presses (optimizer.MotorLearner.tell)
+    hindsight: bool = False
 
     def __post_init__(self) -> None:
         from .neural import NOISE_MODELS
@@ -291,6 +294,26 @@ def _command(names, x) -> tuple[Command, float]:
     return cmd, pc_e
 
 
+def _hindsight(names, x, cmd: Command, atts: list[Attempt]) -> list[tuple[list[float], float]]:
+    """The trial's θ at the pc_e its observed p-centers favour, and the score it would have had.
+
+    The learner knows each attempt's pc_o, so Eq. 3 can be evaluated at any other pc_e without
+    a press; E_A, E_C and F_M do not depend on pc_e. The median of the pc_o minimises the mean
+    |pc_e − pc_o| over the trial. Nothing when no attempt had a p-center."""
+    pcs = np.array([a.percept.pc_o for a in atts], dtype=float)
+    if not np.isfinite(pcs).any():
+        return []
+    lagged = "pc_lag" in names
+    i = names.index("pc_lag" if lagged else "pc_e")
+    lo, hi = neural.PC_LAG_BOUNDS if lagged else neural.PC_E_BOUNDS
+    best = float(np.median(pcs[np.isfinite(pcs)]))
+    v = float(np.clip(best - cmd.mu if lagged else best, lo, hi))
+    pc_e = cmd.mu + v if lagged else v
+    score = float(np.mean([a.cost.total - a.cost.e_p + (abs(pc_e - a.percept.pc_o) if math.isfinite(a.percept.pc_o)
+                                                        else a.cost.e_p) for a in atts]))
+    return [([*x[:i], v, *x[i + 1:]], score)]
+
+
 def simulate_press(button: str, command=None, pc_e: float | None = None, seed: int = 0,
                    *, path: str = "fused", button_fmu=None, settings: Settings | None = None,
                    button_parameters: dict[str, float] | None = None) -> Attempt:
@@ -442,7 +465,7 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
                 cmd, pc_e = _command(learner.names, x)
                 atts = [presser.press(cmd, pc_e, np.random.default_rng([seed, k, a])) for a in range(st.attempts)]
                 score = trial_score([a.cost for a in atts])
-                learner.tell(x, score)
+                learner.tell(x, score, _hindsight(learner.names, x, cmd, atts) if st.hindsight else ())
                 history.append({"trial": k + 1, "x": x, "score": score,
                                 "success": float(np.mean([a.activated for a in atts]))})
                 best = min(h["score"] for h in history)
@@ -491,6 +514,10 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
         "settings": asdict(st),  # every protocol constant this result was made with
         "seconds": time.perf_counter() - t0,
         "history": history,
+        # how the learner's search went: EI picks of a point already tried (typical of a search
+        # stuck at the box's corners, DESIGN.md §7), over-exploitation fixes, hindsight points
+        "learner": {"repeat_proposals": learner.repeat_proposals, "overexploit_fixes": learner.overexploit_fixes,
+                    "hindsight_points": len(learner.hindsight)},
         "p_centers": [a.percept.pcs for a in tests],
         "pc_o": [a.percept.pc_o for a in tests],
         "cue_weights_mean": {k: float(np.mean([a.percept.weights.get(k, 0.0) for a in tests]))

@@ -112,3 +112,45 @@ def test_upper_confidence_criterion_prefers_a_well_known_point_to_a_lucky_one():
     assert mu[0] > 0.5 > mu[1]  # the lone 0.0 is read as noise on a poor region
     with pytest.raises(ValueError, match="uci"):
         lr.best("median")
+
+
+def test_hindsight_points_wait_for_the_initial_design_and_then_inform_the_model():
+    """Points told in hindsight do not use up skopt's initial design (its Latin-hypercube
+    points are asked in the same order as without them); once the design is done they are
+    in the model: the GP's mean at a hindsight point follows its score."""
+    def run(with_hindsight):
+        lr = MotorLearner(BOX, seed=7, n_initial_points=5)
+        asks = []
+        for k in range(7):
+            x = lr.ask()
+            asks.append(x)
+            extra = [([x[0], 0.9], 5.0)] if with_hindsight else []
+            lr.tell(x, float(np.sum((np.asarray(x) - OPT) ** 2)), extra)
+        return lr, asks
+
+    plain, a_plain = run(False)
+    told, a_told = run(True)
+    assert a_plain[:5] == a_told[:5]
+    assert len(told.hindsight) == 7 and not plain.hindsight
+    assert len(told._opt.yi) == 14 and len(plain._opt.yi) == 7
+    gp = told._opt.models[-1]
+    mu = gp.predict(told._opt.space.transform([list(p) for p, _ in told.hindsight]))
+    assert np.all(mu > 3.0)  # scored 5, against at most 2.9 anywhere on the real quadratic
+    # the best-point rules choose among the hindsight points only: each θ tried, at the pc_e
+    # its own p-centers favour
+    hind = [list(p) for p, _ in told.hindsight]
+    assert told.best("mean")[0] in hind and told.best("uci")[0] in hind
+    assert told.best("observed") == (hind[0], 5.0)
+
+
+def test_a_repeated_proposal_is_counted_not_printed():
+    """On a plateau EI proposes a point already tried; skopt then warns and takes a random one.
+    The learner counts it (`repeat_proposals`) and lets no warning of its own through."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        lr = minimize(lambda x: float(min(sum(x), -3.0)), BOX * 2, 30, seed=0)
+    assert lr.repeat_proposals >= 1
+    assert len({s.x for s in lr.history}) == 30  # every trial still tried a new point
+    assert not [w for w in seen if "evaluated at point" in str(w.message) or "variances" in str(w.message)]

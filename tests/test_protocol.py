@@ -60,6 +60,12 @@ def test_training_is_bit_for_bit_repeatable(fmu_dir, tmp_path):
     r3 = train("linear", trials=12, seed=6, progress=None, figures=False, settings=Settings(test_presses=10))
     assert r3["command"] != r1["command"]
     assert r1["history"] == r2["history"]
+    # with hindsight points too; the trials of the initial design are the same either way
+    h = [train("linear", trials=12, seed=5, progress=None, figures=False,
+               settings=Settings(test_presses=10, hindsight=True)) for _ in range(2)]
+    assert h[0]["command"] == h[1]["command"] and h[0]["history"] == h[1]["history"]
+    assert h[0]["history"][:10] == r1["history"][:10] and h[0]["history"] != r1["history"]
+    assert 10 <= h[0]["learner"]["hindsight_points"] <= 12 and r1["learner"]["hindsight_points"] == 0
 
 
 def _scaled(scale: float) -> Settings:
@@ -396,3 +402,34 @@ def test_training_a_button_fmu_presses_it_first(toy_fmus, tmp_path):
     warnings = [ln for ln in lines if "warning:" in ln]
     assert len(warnings) == 1 and "Sticky.fmu: x_b is still" in warnings[0] and "never releases" in warnings[0]
     assert r["trials"] == 1 and r["presses"] == 2
+
+
+def test_hindsight_scores_the_trial_at_the_median_p_center(fmu_dir):
+    """protocol._hindsight re-scores a trial's presses at pc_e = the median pc_o (Eq. 3 at
+    another pc_e; E_A, E_C and F_M unchanged): the lag moves there, the score equals Eq. 2
+    evaluated term by term at the new pc_e and is never above the trial's own score."""
+    from pyneuromech.objective import trial_score
+    from pyneuromech.optimizer import command_space
+    from pyneuromech.protocol import Presser, _command, _hindsight
+
+    names = [d.name for d in command_space()]
+    p = Presser("midair", fmu_dir=fmu_dir)
+    try:
+        for k, x in enumerate([[0.05, 0.40, 0.18, 0.45], [0.10, 0.25, 0.10, 0.0], [0.02, 0.0, 0.05, 0.2]]):
+            cmd, pc_e = _command(names, x)
+            atts = [p.press(cmd, pc_e, np.random.default_rng([11, k, a])) for a in range(10)]
+            score = trial_score([a.cost for a in atts])
+            pcs = np.array([a.percept.pc_o for a in atts])
+            got = _hindsight(names, x, cmd, atts)
+            if not np.isfinite(pcs).any():  # a command that moves nothing: no cue to re-score
+                assert got == []
+                continue
+            ((xh, sh),) = got
+            lag = float(np.clip(np.median(pcs[np.isfinite(pcs)]) - cmd.mu, 0.0, 0.5))
+            assert xh[:3] == x[:3] and xh[3] == pytest.approx(lag, abs=1e-12)
+            e_p = [abs(cmd.mu + lag - a.percept.pc_o) if np.isfinite(a.percept.pc_o) else a.cost.e_p for a in atts]
+            want = np.mean([ep + a.cost.e_a + a.cost.e_c + a.cost.omega * a.cost.f_m for ep, a in zip(e_p, atts)])
+            assert sh == pytest.approx(want, rel=1e-12)
+            assert sh <= score + 1e-12
+    finally:
+        p.close()
