@@ -32,7 +32,7 @@ Choices (one line each):
   n_trials², where threads only add overhead, and oversubscribe cores in parallel runs.
 - Determinism: skopt's random_state and the GP's random_state come from `seed`, so the same
   seed gives the same ask sequence bit for bit (same machine and BLAS).
-- Hindsight (`tell(..., hindsight=...)`, protocol `Settings.hindsight`, off by default): a
+- Hindsight (`tell(..., hindsight=...)`, protocol `Settings.hindsight`, on by default): a
   trial also answers "what would this θ have scored at another pc_e?", since E_A, E_C and F_M
   do not depend on pc_e and the p-centers are known; those points are told too, after the
   initial design, and the best point is then chosen among them (DESIGN.md §7).
@@ -71,12 +71,16 @@ DimSpec = Dimension | tuple[float, float]
 EXPLORATION_RATIO: float = 0.2
 
 
-def command_space(antagonist: bool = False, pc_e_as_lag: bool = True) -> list[Real]:
+def command_space(antagonist: bool = False, pc_e_as_lag: bool = True, mu_min: float = 0.0) -> list[Real]:
     """The search space (θ, pc_e): mu, tau, sigma[, mu_an, tau_an, sigma_an], then pc_lag
-    (pc_e = mu + pc_lag, see neural.PC_LAG_BOUNDS) or, with pc_e_as_lag=False, pc_e."""
+    (pc_e = mu + pc_lag, see neural.PC_LAG_BOUNDS) or, with pc_e_as_lag=False, pc_e;
+    `mu_min` raises the lower bound of the onsets (protocol `Settings.mu_min`)."""
     bounds = dict(COMMAND_BOUNDS)
+    if mu_min > 0.0:
+        bounds["mu"] = (max(bounds["mu"][0], mu_min), bounds["mu"][1])
     if antagonist:
         bounds.update(ANTAGONIST_BOUNDS)
+        bounds["mu_an"] = (max(bounds["mu_an"][0], mu_min), bounds["mu_an"][1])
     if pc_e_as_lag:
         bounds["pc_lag"] = PC_LAG_BOUNDS
     else:

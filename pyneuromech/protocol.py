@@ -101,8 +101,13 @@ class Settings:
     # over the visited points; "uci", bayesopt's default; "observed", the lowest trial score
     best: str = "mean"
     # after each trial, also tell the learner the same θ at the pc_e that its observed p-centers
-    # favour (their median), scored from the same presses (optimizer.MotorLearner.tell)
-    hindsight: bool = False
+    # favour (their median), scored from the same presses (optimizer.MotorLearner.tell); the
+    # tested command is the best of those points (DESIGN.md §7; False: the paper's learner alone)
+    hindsight: bool = True
+    # s, the lowest onset μ the learner may command. The noisy onset μ + N(0, σ_n) is clipped
+    # at the window's start, which narrows its spread near μ = 0, and the learner exploits it;
+    # 0.15 s (3 σ_n) leaves the noise whole in 99.9 % of presses (DESIGN.md §7; 0: the full range)
+    mu_min: float = 0.15
 
     def __post_init__(self) -> None:
         from .neural import NOISE_MODELS
@@ -129,6 +134,10 @@ class Settings:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ProtocolError(f"Settings.{name} = {v!r} must be a positive number")
+        mu_hi = neural.COMMAND_BOUNDS["mu"][1]
+        if not (isinstance(self.mu_min, (int, float)) and 0.0 <= self.mu_min < mu_hi):
+            raise ProtocolError(f"Settings.mu_min = {self.mu_min!r} must lie in [0, {mu_hi:g}) s, below "
+                                f"the latest onset the learner may command")
         for name in ("attempts", "test_presses"):
             v = getattr(self, name)
             if not (isinstance(v, (int, np.integer)) and v >= 1):
@@ -452,7 +461,7 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
         except Exception:
             presser.close()
             raise
-    learner = MotorLearner(command_space(antagonist=antagonist), seed)
+    learner = MotorLearner(command_space(antagonist=antagonist, mu_min=st.mu_min), seed)
     t0 = time.perf_counter()
     history = []
     interrupted = False

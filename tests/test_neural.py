@@ -134,3 +134,20 @@ def test_command_validation_and_bounds():
     # the latest onset, its pacemaker lag and the longest pulse fit inside the window
     latest_end = COMMAND_BOUNDS["mu"][1] + PACEMAKER_PERIOD + COMMAND_BOUNDS["sigma"][1]
     assert latest_end < WINDOW and PC_E_BOUNDS[1] < WINDOW
+
+
+def test_the_window_start_narrows_the_onset_spread_near_mu_0():
+    """The noisy onset max(0, μ + N(0, σ_n)) is clipped where the press window starts: at μ = 0
+    half the onsets land on the first pacemaker pulse, so the gated onsets spread ~16 % less
+    than at any μ ≥ 3 σ_n (where the spread no longer depends on μ). That is what
+    Settings.mu_min = 0.15 s keeps the learner from exploiting."""
+    def onset_sd(mu):
+        rng = np.random.default_rng(4)
+        on = np.array([excitation(Command(mu, 0.5, 0.1), T, rng).onset for _ in range(4000)])
+        return on.std(ddof=1)
+
+    sd0, sd15, sd25 = onset_sd(0.0), onset_sd(0.15), onset_sd(0.25)
+    rel_se = 1 / math.sqrt(2 * 4000)  # relative standard error of an SD
+    assert sd0 < 0.9 * sd15                             # measured 45 against 54 ms: 0.84
+    assert abs(sd25 / sd15 - 1) < 6 * rel_se            # shift invariance once unclipped
+    assert 0.050 < sd15 < 0.060                         # N(0, 50 ms) gated to a 70 ms grid: ~55 ms

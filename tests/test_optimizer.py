@@ -154,3 +154,11 @@ def test_a_repeated_proposal_is_counted_not_printed():
     assert lr.repeat_proposals >= 1
     assert len({s.x for s in lr.history}) == 30  # every trial still tried a new point
     assert not [w for w in seen if "evaluated at point" in str(w.message) or "variances" in str(w.message)]
+
+
+def test_mu_min_raises_the_lower_bound_of_the_onsets_only():
+    base = {d.name: (d.low, d.high) for d in command_space(antagonist=True)}
+    raised = {d.name: (d.low, d.high) for d in command_space(antagonist=True, mu_min=0.15)}
+    assert raised["mu"] == (0.15, base["mu"][1]) and raised["mu_an"] == (0.15, base["mu_an"][1])
+    assert {k: v for k, v in raised.items() if k not in ("mu", "mu_an")} == \
+        {k: v for k, v in base.items() if k not in ("mu", "mu_an")}

@@ -60,12 +60,13 @@ def test_training_is_bit_for_bit_repeatable(fmu_dir, tmp_path):
     r3 = train("linear", trials=12, seed=6, progress=None, figures=False, settings=Settings(test_presses=10))
     assert r3["command"] != r1["command"]
     assert r1["history"] == r2["history"]
-    # with hindsight points too; the trials of the initial design are the same either way
+    # without hindsight points too (the default has them); the trials of the initial design
+    # are the same either way
     h = [train("linear", trials=12, seed=5, progress=None, figures=False,
-               settings=Settings(test_presses=10, hindsight=True)) for _ in range(2)]
+               settings=Settings(test_presses=10, hindsight=False)) for _ in range(2)]
     assert h[0]["command"] == h[1]["command"] and h[0]["history"] == h[1]["history"]
     assert h[0]["history"][:10] == r1["history"][:10] and h[0]["history"] != r1["history"]
-    assert 10 <= h[0]["learner"]["hindsight_points"] <= 12 and r1["learner"]["hindsight_points"] == 0
+    assert 10 <= r1["learner"]["hindsight_points"] <= 12 and h[0]["learner"]["hindsight_points"] == 0
 
 
 def _scaled(scale: float) -> Settings:
@@ -247,6 +248,8 @@ def test_midair_basins_not_pressing_twitching_and_pressing_half_the_time(fmu_dir
     (dict(h=0.0), ["Settings.h", "positive"]),
     (dict(h_coupled=2.0), ["Settings.h_coupled", "press window", "smaller step"]),
     (dict(test_presses=0), ["Settings.test_presses", ">= 1"]),
+    (dict(mu_min=0.3), ["Settings.mu_min", "[0, 0.3)", "latest onset"]),
+    (dict(mu_min=-0.1), ["Settings.mu_min", "[0, 0.3)"]),
 ])
 def test_a_bad_setting_is_refused_before_anything_runs(kw, words):
     from pyneuromech.protocol import ProtocolError

@@ -66,14 +66,16 @@ def test_physical_buttons_activate_reliably_with_tens_of_ms_of_spread(t2):
         assert 20.0 <= b[name]["perceptual_error_ms"] <= 100.0, name
 
 
+@pytest.mark.xfail(strict=True, reason="touch 37 ms against linear 47 ms (paper 76 against 26-47 ms): the 7 mm "
+                   "start-height spread adds only ~15 ms of travel time to the 54 ms onset spread every button "
+                   "shares; the learner before its fixes met it on 2 of 5 seeds, by where it left pc_e, this one "
+                   "on 1 of 5 (seed 4; docs/DESIGN.md section 7)")
 def test_touch_has_the_largest_sd_of_perceptual_error(t2):
-    """Holds at the default budget and seed (58 ms against 34-43 ms); at 100 trials it does
-    not (36 ms against 41 ms): the 7 mm start-height spread adds only ~15 ms of travel time."""
     _, b = t2
     assert b["touch"]["perceptual_error_sd_ms"] == max(r["perceptual_error_sd_ms"] for r in b.values())
 
 
-@pytest.mark.xfail(strict=True, reason="mid-air 52 ms against linear 58 and touch 85 ms (paper 178 ms): every "
+@pytest.mark.xfail(strict=True, reason="mid-air 46 ms against linear 70 and touch 55 ms (paper 178 ms): every "
                    "button's p-centers share the 55 ms onset spread, and our learner places mid-air's pc_e "
                    "as well as the others'; the paper's 178 ms is an offset of its pc_e (178/47 = 3.8 = a "
                    "folded normal with b = 178, s = 47 ms), see docs/DESIGN.md section 7")
@@ -85,13 +87,13 @@ def test_midair_has_by_far_the_largest_perceptual_error(t2):
 
 def test_midair_has_the_lowest_success(t2):
     """Mid-air's activation plane is fixed in space (DESIGN.md §4): with the 7 mm spread of
-    start heights an open-loop press that costs little force often falls short (61 %, paper
+    start heights an open-loop press that costs little force often falls short (73 %, paper
     54 %); with a plane 3 cm below each start it activates 98 % of the time."""
     _, b = t2
     assert b["midair"]["activation_success"] == min(r["activation_success"] for r in b.values())
 
 
-@pytest.mark.xfail(strict=True, reason="touch 4.3 N: reaching the surface from start height d costs Eq. 4's "
+@pytest.mark.xfail(strict=True, reason="touch 4.36 N: reaching the surface from start height d costs Eq. 4's "
                    "passive force 3.2 N (exp(20 d) - 1) (test_physics), 4.0 N for the 94 % the paper reports "
                    "with N(30, 7) mm starts; 2.6 N reaches 48 % of them (docs/DESIGN.md section 7)")
 def test_all_forces_in_the_papers_range(t2):
