@@ -129,12 +129,22 @@ def pcenter_distributions(pcs: Iterable[Mapping[str, float]], pc_o: Sequence[flo
     return _save(fig, path)
 
 
-def convergence(scores: Sequence[float], path: Path, title: str = "") -> Path:
-    """Objective score per trial and the best so far."""
+def convergence(scores: Sequence[float], path: Path, title: str = "",
+                hindsight: Sequence[float | None] | None = None) -> Path:
+    """Objective score per trial and the best so far; with `hindsight`, also each trial's θ
+    scored at the pc_e its own p-centers favour (the points the tested command is chosen from)."""
     s = np.asarray(scores, float)
+    trials = np.arange(1, s.size + 1)
     fig, ax = plt.subplots(figsize=(6, 3.4))
-    ax.plot(np.arange(1, s.size + 1), s, ".", label="trial score")
-    ax.plot(np.arange(1, s.size + 1), np.minimum.accumulate(s), "-", label="best so far")
+    ax.plot(trials, s, ".", label="trial score")
+    ax.plot(trials, np.minimum.accumulate(s), "-", label="best so far")
+    if hindsight is not None:
+        hs = np.array([np.nan if v is None else float(v) for v in hindsight])
+        if hs.size == s.size and np.isfinite(hs).any():
+            ax.plot(trials, hs, "x", ms=4, color="C2", label="same θ at its p-centers' pc_e")
+            best = np.minimum.accumulate(np.where(np.isfinite(hs), hs, np.inf))
+            ax.plot(trials, np.where(np.isfinite(best), best, np.nan), "--", color="C2",
+                    label="best of those so far")
     ax.set_xlabel("trial")
     ax.set_ylabel("objective (Eq. 2)")
     ax.legend(fontsize=8)

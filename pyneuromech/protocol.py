@@ -474,9 +474,12 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
                 cmd, pc_e = _command(learner.names, x)
                 atts = [presser.press(cmd, pc_e, np.random.default_rng([seed, k, a])) for a in range(st.attempts)]
                 score = trial_score([a.cost for a in atts])
-                learner.tell(x, score, _hindsight(learner.names, x, cmd, atts) if st.hindsight else ())
+                hind = _hindsight(learner.names, x, cmd, atts) if st.hindsight else []
+                learner.tell(x, score, hind)
                 history.append({"trial": k + 1, "x": x, "score": score,
-                                "success": float(np.mean([a.activated for a in atts]))})
+                                "success": float(np.mean([a.activated for a in atts])),
+                                # the same θ at the pc_e its p-centers favour (None: no hindsight point)
+                                "hindsight_score": hind[0][1] if hind else None})
                 best = min(h["score"] for h in history)
                 say(f"[{kind}] trial {k + 1}/{trials}: score {score:.4f}, best so far {best:.4f} "
                     f"({time.perf_counter() - t0:.0f} s)")
@@ -561,7 +564,8 @@ def _figures(outdir: Path, kind: str, result: dict, tests: list[Attempt]) -> Non
     plots.fd_curves({kind: trajs}, outdir / "fd.png", note=credit)
     plots.pcenter_distributions(result["p_centers"], result["pc_o"], outdir / "p_centers.png", title=kind + sub,
                                 pc_e=result["command"]["pc_e"])
-    plots.convergence([h["score"] for h in result["history"]], outdir / "convergence.png", title=kind + sub)
+    plots.convergence([h["score"] for h in result["history"]], outdir / "convergence.png", title=kind + sub,
+                      hindsight=[h.get("hindsight_score") for h in result["history"]])
     plots.press_timeseries(trajs[0], outdir / "test_press_001.png", title=f"{kind}: test press 1{sub}")
 
 

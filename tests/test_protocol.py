@@ -65,8 +65,15 @@ def test_training_is_bit_for_bit_repeatable(fmu_dir, tmp_path):
     h = [train("linear", trials=12, seed=5, progress=None, figures=False,
                settings=Settings(test_presses=10, hindsight=False)) for _ in range(2)]
     assert h[0]["command"] == h[1]["command"] and h[0]["history"] == h[1]["history"]
-    assert h[0]["history"][:10] == r1["history"][:10] and h[0]["history"] != r1["history"]
+    def told(hist):
+        return [{k: v for k, v in e.items() if k != "hindsight_score"} for e in hist]
+
+    assert told(h[0]["history"])[:10] == told(r1["history"])[:10] and told(h[0]["history"]) != told(r1["history"])
     assert 10 <= r1["learner"]["hindsight_points"] <= 12 and h[0]["learner"]["hindsight_points"] == 0
+    assert all(e["hindsight_score"] is None for e in h[0]["history"])
+    # the median p-center minimises Eq. 3 over a trial's attempts: never above the trial's score
+    hs = [(e["score"], e["hindsight_score"]) for e in r1["history"] if e["hindsight_score"] is not None]
+    assert len(hs) == r1["learner"]["hindsight_points"] and all(b <= a + 1e-12 for a, b in hs)
 
 
 def _scaled(scale: float) -> Settings:
