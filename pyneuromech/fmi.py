@@ -8,7 +8,6 @@ the FMU and what to do; the FMU's own log lines are kept in `Slave.log`.
 """
 from __future__ import annotations
 
-import atexit
 import ctypes
 import math
 import os
@@ -77,11 +76,10 @@ def _tmp_root() -> str:
             _TMP_ROOTS[pid] = tempfile.mkdtemp(prefix=f"{pid}-", dir=given)
         else:
             _TMP_ROOTS[pid] = tempfile.mkdtemp(prefix="pyneuromech-fmus-")
-        # atexit runs at a normal interpreter exit; a multiprocessing worker ends in os._exit,
-        # after running multiprocessing's own finalizers
+        # multiprocessing's finalizers run at a normal interpreter exit (it registers them with
+        # atexit) and in a worker, which ends in os._exit where atexit never runs
         import multiprocessing.util
 
-        atexit.register(_cleanup, pid)
         multiprocessing.util.Finalize(None, _cleanup, args=(pid,), exitpriority=0)
     return _TMP_ROOTS[pid]
 

@@ -76,11 +76,10 @@ def command_space(antagonist: bool = False, pc_e_as_lag: bool = True, mu_min: fl
     (pc_e = mu + pc_lag, see neural.PC_LAG_BOUNDS) or, with pc_e_as_lag=False, pc_e;
     `mu_min` raises the lower bound of the onsets (protocol `Settings.mu_min`)."""
     bounds = dict(COMMAND_BOUNDS)
-    if mu_min > 0.0:
-        bounds["mu"] = (max(bounds["mu"][0], mu_min), bounds["mu"][1])
     if antagonist:
         bounds.update(ANTAGONIST_BOUNDS)
-        bounds["mu_an"] = (max(bounds["mu_an"][0], mu_min), bounds["mu_an"][1])
+    for name in ("mu", "mu_an")[:1 + antagonist]:
+        bounds[name] = (max(bounds[name][0], mu_min), bounds[name][1])
     if pc_e_as_lag:
         bounds["pc_lag"] = PC_LAG_BOUNDS
     else:
