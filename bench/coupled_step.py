@@ -15,8 +15,9 @@ oscillation measures, and a verdict:
 
 It then prints, per button, the largest step for which that step and every smaller one were
 stable, and the largest accurate one. The contact-force error is the pointwise maximum over the
-run, so it includes the sample at impact and does not shrink with h (see
-tests/test_physics.py::test_touch_impact_sample).
+run, so on the key switches it includes the sample at impact and does not shrink with h
+(their impact comes a fraction of a step early; on touch it is on time, see
+tests/test_physics.py::test_touch_impact_is_on_time).
 
     PYNEUROMECH_FMU_DIR=/tmp/fmus PYTHONPATH=. python bench/coupled_step.py [--amplitude 0.5] [--fmu-dir DIR]
 """

@@ -44,11 +44,14 @@ def plain_fused_run(fp: FusedPress, s_start, u_ag, u_an, *, duration, dt_neural=
 
 def plain_coupled_run(cp: CoupledPress, s_start, u_ag, u_an, *, duration, dt_neural=1e-3, h=1e-4,
                       record_every=10, parameters=None) -> dict:
-    """`CoupledPress.run` through the Slave methods (Gauss-Seidel: muscles -> finger -> button)."""
+    """`CoupledPress.run` through the Slave methods (Gauss-Seidel: muscles -> finger -> button,
+    the muscles given the finger state predicted at the end of the step, the finger and the
+    button trapezoid means of the forces; DESIGN.md §6)."""
     n = _check_run(duration, h, dt_neural, u_ag, u_an)
     if record_every < 1:
         raise FMUError(f"record_every must be >= 1 (got {record_every})")
     p = dict(parameters or {})
+    s_rest = s_start + float(p.pop("s_rest_offset", 0.0))
     bparams = {k: p.pop(k) for k in list(p) if cp.button.has(k)}
     if cp._has_start:
         bparams.setdefault("s_finger_start", s_start)
@@ -63,23 +66,30 @@ def plain_coupled_run(cp: CoupledPress, s_start, u_ag, u_an, *, duration, dt_neu
     fo = cp.finger.get(cp._f_out).copy()
     cp.button.set(cp._b_in, (fo[2], fo[0]))
     bo = cp.button.get(cp._b_out).copy()
+    d0 = s_start - s_rest
     for i, m in enumerate((cp.agonist, cp.antagonist)):
-        m.set(cp._m_in[i], (_held((u_ag, u_an)[i], dt_neural, 0.0), L0, 0.0))
+        m.set(cp._m_in[i], (_held((u_ag, u_an)[i], dt_neural, 0.0), (L0 + d0, L0 - d0)[i], 0.0))
     mo = [m.get(cp._m_out[i]).copy() for i, m in enumerate((cp.agonist, cp.antagonist))]
     rows = [(fo[0], fo[1], fo[2], fo[3], bo[0], bo[1], bo[2],
              mo[0][0], mo[1][0], mo[0][1], mo[1][1], mo[0][2], mo[1][2])]
+    f_drive, v_last = -float(mo[0][0]) + float(mo[1][0]), float(fo[1])
     for k in range(n):
         t = k * h
-        disp = fo[0] - s_start
-        lengths = ((L0 + disp, fo[1]), (L0 - disp, -fo[1]))
+        s, v, fc = float(fo[0]), float(fo[1]), float(fo[2])
+        dv = v - v_last
+        disp = s + (v + 0.5 * dv) * h - s_rest  # the finger predicted at t + h
+        ends = ((L0 + disp, v + dv), (L0 - disp, -(v + dv)))
         for i, (m, u) in enumerate(((cp.agonist, u_ag), (cp.antagonist, u_an))):
-            m.set(cp._m_in[i], (_held(u, dt_neural, t), lengths[i][0], lengths[i][1]))
+            m.set(cp._m_in[i], (_held(u, dt_neural, t), ends[i][0], ends[i][1]))
             m.do_step(t, h)
             mo[i] = m.get(cp._m_out[i]).copy()
-        cp.finger.set(cp._f_in, (-mo[0][0] + mo[1][0], bo[0], bo[1]))
+        f_end = -float(mo[0][0]) + float(mo[1][0])
+        cp.finger.set(cp._f_in, (0.5 * (f_drive + f_end), bo[0], bo[1]))
+        f_drive = f_end
         cp.finger.do_step(t, h)
         fo = cp.finger.get(cp._f_out).copy()
-        cp.button.set(cp._b_in, (fo[2], fo[0]))
+        v_last = v
+        cp.button.set(cp._b_in, (0.5 * (fc + float(fo[2])), fo[0]))
         cp.button.do_step(t, h)
         bo = cp.button.get(cp._b_out).copy()
         if (k + 1) % record_every == 0:

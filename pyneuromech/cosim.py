@@ -6,7 +6,10 @@ Two paths give the same press (DESIGN.md §6):
   the fast path used for learning.
 - `CoupledPress`: the separate FMUs (finger, two instances of the Hill muscle, a button —
   ours or any FMU meeting the contract in `fmus/README.md`) coupled by this master at a
-  fixed communication step, Gauss–Seidel order muscles -> finger -> button.
+  fixed communication step, Gauss–Seidel order muscles -> finger -> button; the muscles
+  are given the finger state predicted at the end of the step, the finger and the button
+  the step's trapezoid mean of the muscle and contact forces (second order where no light
+  cap rides on the pulp).
 
 Both take the excitation of each muscle as samples on a neural grid (`dt_neural`, held
 constant between samples) and return a dict of equally spaced arrays on the recording grid.
@@ -161,9 +164,10 @@ class CoupledPress:
         self.button.set(self._b_in, (fo[2], fo[0]))
         bo = self.button.get(self._b_out).copy()
         d0 = s_start - s_rest  # the loop's disp at t = 0: agonist L0 + disp, antagonist L0 - disp
+        f_m = []
         for i, m in enumerate((self.agonist, self.antagonist)):
             m.set(self._m_in[i], (_held((u_ag, u_an)[i], dt_neural, 0.0), (L0 + d0, L0 - d0)[i], 0.0))
-            m.get(self._m_out[i])
+            f_m.append(float(m.get(self._m_out[i])[0]))
         # The Gauss-Seidel loop, on the bare ctypes calls (Slave.raw_calls) and the ports'
         # ctypes buffers: the same FMI calls with the same values as through Slave.set /
         # do_step / get (bit-identical results), 1.8-2.6x faster (bench/lean_loops.py).
@@ -185,12 +189,20 @@ class CoupledPress:
         rows.append(row())
         s, v = float(fo[0]), float(fo[1])
         b0, b1 = float(bo[0]), float(bo[1])
+        # the coupling's second-order terms (DESIGN.md §6): each muscle is given the finger state
+        # predicted at the end of the step (from its last two velocities), so that the force it
+        # reports there is consistent with where the finger will be; the finger is given the
+        # step's mean muscle force (trapezoid of the forces at t and t + h), the button the
+        # step's mean contact force (trapezoid of the finger's f_contact at t and t + h)
+        f_drive, fc, v_last = -f_m[0] + f_m[1], float(fo[2]), v
         for k, t in enumerate(_times(n, h)):
-            disp = s - s_rest
+            dv = v - v_last
+            v_end = v + dv
+            disp = s + (v + 0.5 * dv) * h - s_rest
             # agonist anchored L0 below the rest pose, antagonist L0 above (DESIGN.md §3)
             aiv[0] = ua[k]
             aiv[1] = L0 + disp
-            aiv[2] = v
+            aiv[2] = v_end
             if (st := sa(ca, pai._vr, pai._n, aiv)) > 1:
                 raise ag.failed("set", st, n0[0], port=pai)
             if (st := da(ca, t, h, 1)) > 1:
@@ -199,14 +211,16 @@ class CoupledPress:
                 raise ag.failed("get", st, n0[0], port=pao)
             niv[0] = un[k]
             niv[1] = L0 - disp
-            niv[2] = -v
+            niv[2] = -v_end
             if (st := sn(cn, pni._vr, pni._n, niv)) > 1:
                 raise an.failed("set", st, n0[1], port=pni)
             if (st := dn(cn, t, h, 1)) > 1:
                 raise an.failed("step", st, n0[1], t=t, h=h)
             if (st := gn(cn, pno._vr, pno._n, nov)) > 1:
                 raise an.failed("get", st, n0[1], port=pno)
-            fiv[0] = -aov[0] + nov[0]
+            f_end = -aov[0] + nov[0]
+            fiv[0] = 0.5 * (f_drive + f_end)
+            f_drive = f_end
             fiv[1] = b0
             fiv[2] = b1
             if (st := sf(cf, pfi._vr, pfi._n, fiv)) > 1:
@@ -216,8 +230,10 @@ class CoupledPress:
             if (st := gf(cf, pfo._vr, pfo._n, fov)) > 1:
                 raise fi.failed("get", st, n0[2], port=pfo)
             s = fov[0]
+            v_last = v
             v = fov[1]
-            biv[0] = fov[2]
+            biv[0] = 0.5 * (fc + fov[2])
+            fc = fov[2]
             biv[1] = s
             if (st := sb(cb, pbi._vr, pbi._n, biv)) > 1:
                 raise bu.failed("set", st, n0[3], port=pbi)

@@ -24,6 +24,7 @@ from pyneuromech.fmi import Slave
 
 START = {"Linear": 0.0, "Tactile": 0.0, "Touch": 0.03, "MidAir": 0.03}  # finger start heights, m
 PHYSICAL = ("Linear", "Tactile", "Touch")
+KEY_SWITCHES = ("Linear", "Tactile")  # a light cap rides on the pulp
 
 
 # ------------------------------------------------------------------------------------ helpers
@@ -565,16 +566,18 @@ def test_fused_and_coupled_share_parameters(fmu_dir, kind):
 def test_fused_equals_coupled(fmu_dir, kind):
     """The fused press FMU (h = 1e-4) and the separate FMUs coupled by CoupledPress agree.
 
-    Same excitation (agonist 0.5 from 20 ms for 100 ms) and start height. The coupled path is a
-    first-order (zero-order-hold, Gauss-Seidel) co-simulation, so its error is O(h): measured at
-    h = 1e-4, max |ds_finger| = 9.2e-5 / 8.2e-5 / 5.1e-5 / 5.0e-5 m (linear / tactile / touch /
-    mid-air; 0.5-1 step of lead), max |df_ag| <= 0.032 N, contact force <= 0.083 N away from the
-    force jumps. Tolerances at h = 1e-4: 1.5e-4 m, 0.05 N (f_ag), 0.15 N (f_contact, outside +-1 ms of the jumps: impact, bottom-out, lift-off; see
-    test_touch_impact_sample for the sample at a jump), contact impulse within 0.5 %, s_cap, x_b,
-    a_ag within 5 % of their range. Halving h from 2e-4 to 1e-4 must halve the finger error and
-    the muscle-force error outside +-10 ms of the contact jumps (ratio 1.6 .. 2.5; measured
-    2.0-2.1; within 10 ms after the touch impact the error converges more slowly: 3.6e-3 ->
-    2.3e-3 N).
+    Same excitation (agonist 0.5 from 20 ms for 100 ms) and start height. The master predicts
+    the muscles' inputs at the end of each step and holds trapezoid means of the forces
+    (DESIGN.md §6). Where no light cap rides on the pulp (touch, mid-air) that makes the
+    coupling second order: max |ds_finger| at h = 1e-4 is 1.7e-7 / 2.1e-7 m and grows 3.4-3.8x
+    from 1e-4 to 2e-4 (measured). The key switches keep a first-order error from the
+    pulp-cap coupling, 5.8e-5 / 5.0e-5 m (linear / tactile), doubling with h.
+    Tolerances at h = 1e-4: 1.5e-4 m (physical), 2e-6 m (touch, mid-air); 0.05 N (f_ag);
+    0.15 N (f_contact, outside +-1 ms of the jumps: impact, bottom-out, lift-off), contact
+    impulse within 0.5 %; s_cap, x_b, a_ag within 5 % of their range. From 2e-4 to 1e-4 the
+    finger error and the muscle-force error outside +-10 ms of the contact jumps must shrink
+    1.6-2.5x (key switches; measured 1.9-2.0) or at least 3x (touch, mid-air: second order),
+    and touch and mid-air must stay within 0.1 mm of the fused path at h = 1e-3.
     """
     ref = _fused(fmu_dir, kind)
     runs = _coupled(fmu_dir, kind, (2e-4, 1e-4))
@@ -595,10 +598,14 @@ def test_fused_equals_coupled(fmu_dir, kind):
         err[h] = (np.max(np.abs(a - b)), np.max(np.abs(fa - fb)[away_from(t, events, 1e-2)]),
                   np.max(np.abs(fa - fb)))
     r = runs[1e-4]
-    assert err[1e-4][0] < 1.5e-4
+    assert err[1e-4][0] < (1.5e-4 if kind in KEY_SWITCHES else 2e-6)
     assert err[1e-4][2] < 0.05
     for i in range(2):
-        assert 1.6 < err[2e-4][i] / err[1e-4][i] < 2.5, (i, err)
+        ratio = err[2e-4][i] / err[1e-4][i]
+        assert (1.6 < ratio < 2.5) if kind in KEY_SWITCHES else ratio > 3.0, (i, err)
+    if kind not in KEY_SWITCHES:  # second order: a 10x longer step is still within 0.1 mm
+        a, b, _ = _on_grid(ref, _coupled(fmu_dir, kind, (1e-3,))[1e-3], 1e-3, "s_finger")
+        assert np.max(np.abs(a - b)) < 1e-4  # measured 1.6e-5 / 1.8e-5 m (zero-order hold: 5e-4)
     fa, fb, t = _on_grid(ref, r, 1e-4, "f_contact")
     assert np.max(np.abs(fa - fb)[away_from(t, events, 1e-3)], initial=0.0) < 0.15
     impulse_f = np.trapezoid(ref["f_contact"], ref["t"])
@@ -615,17 +622,17 @@ def test_fused_equals_coupled(fmu_dir, kind):
         assert np.max(np.abs(a - b)) < 0.05 * scale + 1e-12, name
 
 
-def test_touch_impact_sample(fmu_dir):
-    """Why fused and coupled touch presses differ by ~0.4 N in f_contact whatever h is.
+def test_touch_impact_is_on_time(fmu_dir):
+    """The coupled finger reaches the touch surface when the fused one does.
 
     The pulp is a Kelvin-Voigt contact (DESIGN.md §2): at the first instant of contact its damping
-    term makes f_contact jump from 0 to c_f |v_impact| (0.39 N at the 0.26 m/s of this press;
-    0.37 N is 0.25 m/s). The coupled path reaches the surface about one communication step
-    earlier (the O(h) coupling error; the impact time difference, interpolated from the gap
-    s_finger - s_cap, is -1.0 h at every h), so one sample on the common grid sees the jump in
-    one path and not yet in the other: the pointwise error is the jump height, independent of h.
-    It is neither a master bug nor a difference between TouchButton.fmu and TouchPress.fmu: away
-    from the impact the contact forces agree within 0.006 N, and the impact time converges as O(h).
+    term makes f_contact jump from 0 to c_f |v_impact| (0.39 N in this press). With the
+    first-order coupling of earlier versions the coupled finger arrived one communication step
+    early, so one sample on the common grid saw the jump in one path and not yet in the other
+    (a pointwise error of the full jump, at any h). With the end-of-step prediction of the
+    muscles' inputs the impact time (interpolated from the gap s_finger - s_cap) agrees within
+    1 % of a step (measured 0.1 % at 1e-4, 0.4 % at 2e-4), and the contact forces agree within
+    0.01 N at every sample, the impact included (measured 1e-4 N).
     """
     ref = _fused(fmu_dir, "Touch")
     runs = _coupled(fmu_dir, "Touch", (2e-4, 1e-4))
@@ -638,19 +645,13 @@ def test_touch_impact_sample(fmu_dir):
         return t, r["v_finger"][i - 1]
 
     t_f, v_f = impact(ref)
-    jump = cf * abs(v_f)
-    assert 0.3 < jump < 0.5
+    assert 0.3 < cf * abs(v_f) < 0.5  # the jump that a step's lead would show
     for h, r in runs.items():
         fa, fb, t = _on_grid(ref, r, h, "f_contact")
-        d = np.abs(fa - fb)
-        k = int(np.argmax(d))
-        assert abs(t[k] - t_f) < 2 * h  # the largest difference is at the impact
-        assert d[k] == pytest.approx(jump, rel=0.05)  # and it is the jump c_f |v_impact|
         t_c, _ = impact(r)
-        assert -1.5 * h < t_c - t_f < -0.5 * h  # the coupled finger arrives ~one step early
-        away = np.abs(t - t_f) > 1e-3
-        assert np.max(d[away]) < 0.02
-        # the first coupled contact sample is the damping jump at its own impact velocity
+        assert abs(t_c - t_f) < 0.01 * h, (h, t_c - t_f)
+        assert np.max(np.abs(fa - fb)) < 0.01
+        # the first coupled contact sample is still the damping jump at its own impact velocity
         i = int(np.nonzero(r["f_contact"] > 0)[0][0])
         assert r["f_contact"][i] == pytest.approx(cf * abs(r["v_finger"][i - 1]), rel=0.05)
 

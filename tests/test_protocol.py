@@ -19,8 +19,10 @@ def test_fused_and_separate_fmus_give_the_same_press(fmu_dir, button):
     """Same seed, same command: the composite FMU and the four FMUs coupled by the master
     agree. At h = 0.1 ms (the default of the separate path): activation within 2 ms, finger
     position within 0.3 mm, pulp compression within 0.15 mm, proprioceptive/audio/visual
-    p-centers within 3 ms, peak active muscle force within 3 %. The explicit coupling is first
-    order: halving h to 0.05 ms must shrink the position and compression errors by >= 1.6x.
+    p-centers within 3 ms, peak active muscle force within 3 %. The coupling converges: on the
+    key switches (first order) halving h to 0.05 ms must shrink the position and compression
+    errors by >= 1.6x; on touch and mid-air (second order, DESIGN.md §6) both steps are within
+    2 um of the fused path.
     (The mechanoreceptive p-center is not compared: on the tactile button impact and snap
     give two near-equal rate peaks, and which one is the larger may flip between paths.)"""
     cmd = (0.08, 0.9 if button in ("touch", "midair") else 0.3, 0.15)
@@ -36,8 +38,11 @@ def test_fused_and_separate_fmus_give_the_same_press(fmu_dir, button):
         e1 = np.max(np.abs(getattr(ta, name) - getattr(tb, name)))
         e2 = np.max(np.abs(getattr(ta, name) - getattr(tc, name)))
         assert e1 < tol, name
-        if e1 > 1e-9:  # mid-air has no compression at all
+        if button in ("linear", "tactile"):
             assert e2 < e1 / 1.6, name
+        else:  # second order: both steps agree within 2 um (measured <= 0.4 um), near the
+            # fused path's own accuracy, so the error no longer halves with the step
+            assert e1 < 2e-6 and e2 < 2e-6, name
     fa, fb = ta.muscle_force.max(), tb.muscle_force.max()
     assert abs(fa - fb) < 0.03 * fa
     for k in ("proprio", "audio", "visual"):
