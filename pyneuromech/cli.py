@@ -15,6 +15,10 @@ EXIT_CRASH = 3
 EXIT_INTERRUPT = 130
 #: Set in the supervised child process (see `entry`).
 _CHILD_ENV = "PYNEUROMECH_SUPERVISED"
+#: The child's end of the pipe it says "ready for SIGINT" through (see `entry`).
+_READY_ENV = "PYNEUROMECH_READY_FD"
+#: s: a child still running this long after a second Ctrl-C gets a line (a third one kills it).
+HINT_AFTER = 3.0
 #: Output folder of each command when --out is not given (for the crash message).
 _DEFAULT_OUT = {"press": "runs/press", "table2": "runs/table2", "compare": "runs/compare", "sweep": "runs/sweep",
                 "run": "runs"}
@@ -60,20 +64,22 @@ def _command(text: str):
     return tuple(parts)
 
 
-def _int_at_least(lo: int, what: str):
-    """An argparse type: a whole number >= lo."""
+def _int_at_least(lo: int, what: str, hi: int | None = None):
+    """An argparse type: a whole number >= lo (and <= hi)."""
     def parse(text: str) -> int:
         try:
             v = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"'{text}' is not a whole number")
-        if v < lo:
+        if v < lo or (hi is not None and v > hi):
             raise argparse.ArgumentTypeError(f"must be {what} (got {v})")
         return v
     return parse
 
 
 _positive_int = _int_at_least(1, "at least 1")
+# 2**32 - 1 and 10 000: protocol.MAX_SEED and MAX_TRIALS (not imported here: the CLI starts fast)
+_trials = _int_at_least(1, "in 1..10000: the learner's cost grows with the cube of its trials", 10_000)
 
 
 def _seed_list(text: str) -> list[int]:
@@ -82,7 +88,7 @@ def _seed_list(text: str) -> list[int]:
     if not seeds or len(set(seeds)) != len(seeds):
         raise argparse.ArgumentTypeError(f"'{text}' is not a list of distinct seeds like 1,2,3")
     return seeds
-_seed = _int_at_least(0, "a whole number >= 0")
+_seed = _int_at_least(0, "a whole number in 0..4294967295 (2**32 - 1)", 2**32 - 1)
 
 
 def _nonneg_float(text: str) -> float:
@@ -207,8 +213,10 @@ def cmd_train(args) -> int:
             f"The results and figures in this folder use a measured force curve.\n{credit}\n")
         print(credit)
     if r["interrupted"]:
-        print(f"pyneuromech: interrupted after {r['trials']} of {r['trials_requested']} trials; the best "
-              f"command so far was tested and written to {out / 'result.json'}", file=sys.stderr)
+        tested = (f"testing of the best command so far stopped after {len(r['pc_o'])} presses, written"
+                  if r.get("tests_interrupted") else "the best command so far was tested and written")
+        print(f"pyneuromech: interrupted after {r['trials']} of {r['trials_requested']} trials; {tested} "
+              f"to {out / 'result.json'}", file=sys.stderr)
         return EXIT_INTERRUPT
     return 0
 
@@ -423,7 +431,7 @@ def parser() -> argparse.ArgumentParser:
     def common(sp, trials=True):
         sp.add_argument("--seed", type=_seed, default=1)
         if trials:
-            sp.add_argument("--trials", type=_positive_int, default=DEFAULT_TRIALS)
+            sp.add_argument("--trials", type=_trials, default=DEFAULT_TRIALS)
             sp.add_argument("--omega", type=_nonneg_float, default=0.33, help="ergonomics weight ω (Eq. 2)")
             sp.add_argument("--set", dest="settings", action="append", default=[], metavar="NAME=VALUE",
                             help="a protocol setting (protocol.Settings), e.g. midair_plane=start, best=uci, "
@@ -498,10 +506,29 @@ def parser() -> argparse.ArgumentParser:
 
     rn = sub.add_parser("run", help="the main job: build, one press per button, a reduced Table 2")
     rn.add_argument("--out", default="runs")
-    rn.add_argument("--trials", type=_positive_int, default=20)
+    rn.add_argument("--trials", type=_trials, default=20)
     rn.add_argument("--seed", type=_seed, default=1)
     rn.set_defaults(fn=cmd_run)
     return p
+
+
+#: Options whose value may start with '-' (a negative number first): argparse would take
+#: "--command -0.1,0.3,0.1" for two options; they are joined as "--command=-0.1,0.3,0.1".
+_SIGNED_VALUES = ("--command", "--pc-e")
+
+
+def _joined_values(argv: list[str]) -> list[str]:
+    out, i = [], 0
+    while i < len(argv):
+        a = argv[i]
+        nxt = argv[i + 1] if i + 1 < len(argv) else ""
+        if a in _SIGNED_VALUES and len(nxt) > 1 and nxt[0] == "-" and nxt[1] in "0123456789.":
+            out.append(f"{a}={nxt}")
+            i += 2
+            continue
+        out.append(a)
+        i += 1
+    return out
 
 
 def _oserror(exc: OSError) -> str:
@@ -534,7 +561,7 @@ def _main(argv=None) -> int:
     from .forcecurves import ForceCurveError
     from .protocol import ProtocolError
 
-    args = parser().parse_args(argv)
+    args = parser().parse_args(_joined_values(sys.argv[1:] if argv is None else list(argv)))
     if getattr(args, "cmd", None) == "train" and args.out is None:
         args.out = f"runs/train-{args.button}"
     try:
@@ -549,6 +576,10 @@ def _main(argv=None) -> int:
     except KeyboardInterrupt:
         print("pyneuromech: interrupted; results written so far are kept", file=sys.stderr)
         return EXIT_INTERRUPT
+    except MemoryError:
+        print("pyneuromech: error: out of memory; files written so far are kept; lower --set test_presses, "
+              "attempts or the press window's samples (window / h), or free memory", file=sys.stderr)
+        return EXIT_USER
     except BrokenProcessPool:  # a --jobs worker died: its native code crashed
         print("pyneuromech: error: a parallel worker process died (a crash inside an FMU's native code?); "
               "files written so far are kept; run the buttons or designs one at a time (table2 or compare "
@@ -564,6 +595,19 @@ def _main(argv=None) -> int:
     except OSError as exc:
         print(f"pyneuromech: error: {_oserror(exc)}", file=sys.stderr)
         return EXIT_USER
+
+
+def _child(argv: list[str], signal) -> int:
+    """The supervised child: take SIGINT (it started ignored), tell the parent, run `main`."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    fd = os.environ.pop(_READY_ENV, None)
+    if fd is not None:
+        try:
+            os.write(int(fd), b"1")
+            os.close(int(fd))
+        except (OSError, ValueError):
+            pass
+    return main(argv)
 
 
 def _out_folder(argv: list[str]) -> str | None:
@@ -593,33 +637,68 @@ def entry(argv: list[str] | None = None) -> int:
     here and exit code EXIT_CRASH, and everything the child wrote before (history.json after
     every trial, results of finished buttons) stays. The child leads its own process group
     (with its --jobs workers): a Ctrl-C at the terminal reaches this process only, which
-    forwards it once to that whole group, as the terminal would have (the CLI's interrupt
-    semantics count the interrupts). SIGTERM, SIGHUP and SIGQUIT are forwarded the same way;
-    Ctrl-Z stops the group and this process, and a continue resumes both.
+    forwards it to that whole group, as the terminal would have (the CLI's interrupt
+    semantics count the interrupts). The child starts with SIGINT ignored and takes it up
+    once its handlers are in place (it says so through a pipe): an interrupt that comes while
+    it is still starting is held until then, so it never ends in a traceback from an import.
+    A second Ctrl-C stops the child at once; if it is still running HINT_AFTER seconds later
+    (a simulation hung in an FMU's native code, where Python cannot take a signal), a line
+    says so, and a third Ctrl-C kills the group.
+    SIGTERM, SIGHUP and SIGQUIT are forwarded the same way; Ctrl-Z stops the group and this
+    process, and a continue resumes both.
     """
-    import shutil
-    import signal
-    import subprocess
-    import tempfile
+    try:
+        import shutil
+        import signal
+        import subprocess
+        import tempfile
+        import threading
 
-    from .paths import TMP_ENV
+        from .paths import TMP_ENV
+    except KeyboardInterrupt:  # a Ctrl-C while this process starts: nothing has run yet
+        print("pyneuromech: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPT
 
     argv = sys.argv[1:] if argv is None else list(argv)
     if os.environ.get(_CHILD_ENV) == "1":
-        return main(argv)
-    state: dict = {"child": None, "pending": []}
+        return _child(argv, signal)
+    state: dict = {"child": None, "pending": [], "ready": False, "interrupts": 0, "killed": False}
+    lock = threading.Lock()
 
     def to_group(signum):
-        child = state["child"]
-        if child is None:  # before the child exists: deliver it once it does
-            state["pending"].append(signum)
-            return
+        with lock:
+            child = state["child"]
+            if child is None or not state["ready"]:  # deliver it once the child can take it
+                state["pending"].append(signum)
+                return
         try:
             os.killpg(child.pid, signum)
         except (ProcessLookupError, PermissionError):
             pass
 
+    def alive():
+        child = state["child"]
+        return child is not None and child.poll() is None
+
+    def hint_if_alive():
+        if alive() and state["interrupts"] == 2:
+            print(f"pyneuromech: still running {HINT_AFTER:g} s after the second Ctrl-C (hung in an FMU's native "
+                  f"code?); press Ctrl-C once more to kill it", file=sys.stderr)
+
     def forward(signum, frame):  # noqa: ARG001
+        if signum == signal.SIGINT:
+            state["interrupts"] += 1
+            if state["interrupts"] == 2:
+                timer = threading.Timer(HINT_AFTER, hint_if_alive)
+                timer.daemon = True
+                timer.start()
+            elif state["interrupts"] >= 3 and alive():
+                state["killed"] = True
+                try:
+                    os.killpg(state["child"].pid, signal.SIGKILL)
+                except (ProcessLookupError, PermissionError):
+                    pass
+                return
         to_group(signum)
 
     def suspend(signum, frame):  # noqa: ARG001  Ctrl-Z: stop the group, then this process
@@ -629,28 +708,50 @@ def entry(argv: list[str] | None = None) -> int:
     def resume(signum, frame):  # noqa: ARG001
         to_group(signal.SIGCONT)
 
+    def await_ready(fd):  # the child writes one byte once it takes SIGINT (or exits: EOF)
+        try:
+            os.read(fd, 1)
+        except OSError:
+            pass
+        finally:
+            os.close(fd)
+        with lock:
+            state["ready"] = True
+            pending, state["pending"] = state["pending"], []
+        for signum in pending:
+            to_group(signum)
+
     forwarded = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT)
     handlers = {**{sig: forward for sig in forwarded}, signal.SIGTSTP: suspend, signal.SIGCONT: resume}
     old = {sig: signal.signal(sig, h) for sig, h in handlers.items()}
     # the child's FMU extractions go here and are removed below, even if it dies in native code
     scratch = tempfile.mkdtemp(prefix="pyneuromech-")
     try:
-        env = {**os.environ, _CHILD_ENV: "1", TMP_ENV: scratch}
+        ready_r, ready_w = os.pipe()
+        env = {**os.environ, _CHILD_ENV: "1", TMP_ENV: scratch, _READY_ENV: str(ready_w)}
         try:
-            state["child"] = subprocess.Popen([sys.executable, "-m", "pyneuromech.cli", *argv], env=env,
-                                              process_group=0)
+            child = subprocess.Popen([sys.executable, "-m", "pyneuromech.cli", *argv], env=env,
+                                     process_group=0, pass_fds=(ready_w,),
+                                     preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
         except OSError:  # no child process possible here: run unguarded rather than not at all
+            os.close(ready_r)
+            os.close(ready_w)
             for sig, handler in old.items():
                 signal.signal(sig, handler)
             return main(argv)
-        for signum in state["pending"]:
-            to_group(signum)
-        rc = state["child"].wait()
+        os.close(ready_w)
+        with lock:
+            state["child"] = child
+        threading.Thread(target=await_ready, args=(ready_r,), daemon=True).start()
+        rc = child.wait()
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
         for sig, handler in old.items():
             # a late Ctrl-C (the child already gone) must not end this process with a traceback
             signal.signal(sig, signal.SIG_IGN if sig == signal.SIGINT else handler)
+    if state["killed"]:
+        print("pyneuromech: killed at the third Ctrl-C; results written so far are kept", file=sys.stderr)
+        return EXIT_INTERRUPT
     if rc >= 0:
         return rc
     try:

@@ -17,6 +17,7 @@ Instances are created once and re-initialised with `fmi2Reset` between presses.
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -204,18 +205,18 @@ class CoupledPress:
             aiv[1] = L0 + disp
             aiv[2] = v_end
             if (st := sa(ca, pai._vr, pai._n, aiv)) > 1:
-                raise ag.failed("set", st, n0[0], port=pai)
+                raise self._upstream(t, ((s, fi, "s_finger"), (v, fi, "v_finger"))) or ag.failed("set", st, n0[0], port=pai)
             if (st := da(ca, t, h, 1)) > 1:
-                raise ag.failed("step", st, n0[0], t=t, h=h)
+                raise self._upstream(t, ((s, fi, "s_finger"), (v, fi, "v_finger"))) or ag.failed("step", st, n0[0], t=t, h=h)
             if (st := ga(ca, pao._vr, pao._n, aov)) > 1:
                 raise ag.failed("get", st, n0[0], port=pao)
             niv[0] = un[k]
             niv[1] = L0 - disp
             niv[2] = -v_end
             if (st := sn(cn, pni._vr, pni._n, niv)) > 1:
-                raise an.failed("set", st, n0[1], port=pni)
+                raise self._upstream(t, ((s, fi, "s_finger"), (v, fi, "v_finger"))) or an.failed("set", st, n0[1], port=pni)
             if (st := dn(cn, t, h, 1)) > 1:
-                raise an.failed("step", st, n0[1], t=t, h=h)
+                raise self._upstream(t, ((s, fi, "s_finger"), (v, fi, "v_finger"))) or an.failed("step", st, n0[1], t=t, h=h)
             if (st := gn(cn, pno._vr, pno._n, nov)) > 1:
                 raise an.failed("get", st, n0[1], port=pno)
             f_end = -aov[0] + nov[0]
@@ -224,9 +225,9 @@ class CoupledPress:
             fiv[1] = b0
             fiv[2] = b1
             if (st := sf(cf, pfi._vr, pfi._n, fiv)) > 1:
-                raise fi.failed("set", st, n0[2], port=pfi)
+                raise self._upstream(t, self._finger_sources(aov, nov, b0, b1)) or fi.failed("set", st, n0[2], port=pfi)
             if (st := df(cf, t, h, 1)) > 1:
-                raise fi.failed("step", st, n0[2], t=t, h=h)
+                raise self._upstream(t, self._finger_sources(aov, nov, b0, b1)) or fi.failed("step", st, n0[2], t=t, h=h)
             if (st := gf(cf, pfo._vr, pfo._n, fov)) > 1:
                 raise fi.failed("get", st, n0[2], port=pfo)
             s = fov[0]
@@ -236,9 +237,9 @@ class CoupledPress:
             fc = fov[2]
             biv[1] = s
             if (st := sb(cb, pbi._vr, pbi._n, biv)) > 1:
-                raise bu.failed("set", st, n0[3], port=pbi)
+                raise self._upstream(t, ((fov[2], fi, "f_contact"), (s, fi, "s_finger"))) or bu.failed("set", st, n0[3], port=pbi)
             if (st := db(cb, t, h, 1)) > 1:
-                raise bu.failed("step", st, n0[3], t=t, h=h)
+                raise self._upstream(t, ((fov[2], fi, "f_contact"), (s, fi, "s_finger"))) or bu.failed("step", st, n0[3], t=t, h=h)
             if (st := gb(cb, pbo._vr, pbo._n, bov)) > 1:
                 raise bu.failed("get", st, n0[3], port=pbo)
             b0 = bov[0]
@@ -247,12 +248,37 @@ class CoupledPress:
                 rows.append(row())
         rec = np.asarray(rows)
         if not np.all(np.isfinite(rec)):
-            raise FMUError("the coupled simulation produced non-finite values; lower the communication step")
+            i, j = np.argwhere(~np.isfinite(rec))[0]
+            src = self._source_of(SIGNALS[j])
+            raise self._upstream(float(i * h * record_every), ((float(rec[i, j]), src, SIGNALS[j]),))
         out = {name: rec[:, i] for i, name in enumerate(SIGNALS)}
         out["t"] = np.arange(len(rows)) * h * record_every
         out["x_make"] = float(bparams.get("x_make", self.x_make))
         out["x_break"] = float(bparams.get("x_break", self.x_break))
         return out
+
+    def _finger_sources(self, aov, nov, b0, b1):
+        return ((aov[0], self.agonist, "f"), (nov[0], self.antagonist, "f"), (b0, self.button, "s_cap"),
+                (b1, self.button, "v_cap"))
+
+    def _source_of(self, signal: str) -> Slave:
+        if signal in BUTTON_OUTPUTS:
+            return self.button
+        if signal.endswith("_ag"):
+            return self.agonist
+        return self.antagonist if signal.endswith("_an") else self.finger
+
+    def _upstream(self, t: float, given) -> FMUError | None:
+        """When an FMU failed on a non-finite input, the error of the FMU that produced it
+        (name, output, time), not of the one that choked on it; None if all were finite."""
+        for value, src, name in given:
+            if not math.isfinite(value):
+                hint = (f"the button FMU breaks down while pressed; 'pyneuromech check-button {src.path}' presses "
+                        f"it once, and its model's equations or parameters need a look" if src is self.button
+                        else "lower the command amplitude or the communication step")
+                return FMUError(f"{src.name} ({src.path.name}): its output {name} became {value} at "
+                                f"t = {t:.6g} s (a coupled press); {hint}")
+        return None
 
     def close(self) -> None:
         for s in (self.finger, self.agonist, self.antagonist, self.button):

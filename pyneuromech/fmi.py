@@ -316,8 +316,7 @@ class Slave:
             return self._failure(f"fmi2GetReal of {', '.join(port.names)}", n_before, exc,
                                  "call start() before reading values", status)
         return self._failure(f"fmi2DoStep from t = {t:.6g} s (h = {h:.3g} s)", n_before, exc,
-                             "lower the inputs or the step, or check the parameters; "
-                             "start() resets the instance", status)
+                             "lower the inputs or the step, or check the parameters", status)
 
     # -- variables -------------------------------------------------------------------------
     def has(self, name: str) -> bool:

@@ -49,8 +49,15 @@ def ensure_fmus(progress=print) -> Path:
 
     from .build.all import build_all
 
-    out.mkdir(parents=True, exist_ok=True)
-    with open(out / ".lock", "w") as lock:  # one build at a time (parallel workers, two shells)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        lock = open(out / ".lock", "w")
+    except OSError as exc:
+        from .build.errors import BuildError
+
+        raise BuildError(f"the FMUs must be (re)built into {out}, which cannot be written "
+                         f"({exc.strerror or exc}); set PYNEUROMECH_FMU_DIR to a writable folder") from None
+    with lock:  # one build at a time (parallel workers, two shells)
         fcntl.flock(lock, fcntl.LOCK_EX)
         if stamp.is_file() and stamp.read_text().strip() == digest:
             return out  # another process built it while this one waited

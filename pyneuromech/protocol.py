@@ -29,6 +29,7 @@ import numpy as np
 
 from . import neural, sensing
 from .cosim import CoupledPress, FusedPress
+from .fmi import FMUError
 from .cues import Percept, perceive
 from .neural import Command, Pacemaker, excitation
 from .objective import F_REF, OMEGA, AttemptCost, attempt_cost_from_trajectory, trial_score
@@ -59,6 +60,15 @@ PAPER_TABLE2 = {
 }
 METRICS = ("perceptual_error_ms", "perceptual_error_sd_ms", "activation_time_sd_ms",
            "activation_success", "peak_muscle_force_n")
+
+
+#: Bounds that keep a run within memory and time (a press is held sample by sample).
+MAX_STEPS = 10_000_000  # samples per press window, for each of h, h_coupled, dt_neural, scan rate
+MAX_PRESSES = 1_000_000  # attempts per trial, test presses
+MAX_TRIALS = 10_000  # learning trials: the GP's cost grows with the cube of the points told
+MAX_OMEGA = 1e3
+MIN_F_REF = 1e-3  # N
+MAX_SEED = 2**32 - 1  # numpy's RandomState (skopt's) takes seeds below 2**32
 
 
 class ProtocolError(ValueError):
@@ -140,8 +150,32 @@ class Settings:
                                 f"the latest onset the learner may command")
         for name in ("attempts", "test_presses"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, np.integer)) and v >= 1):
-                raise ProtocolError(f"Settings.{name} = {v!r} must be a whole number >= 1")
+            if not (isinstance(v, (int, np.integer)) and 1 <= v <= MAX_PRESSES):
+                raise ProtocolError(f"Settings.{name} = {v!r} must be a whole number in 1..{MAX_PRESSES:,}")
+        # a press is held in memory sample by sample: bound its samples before any is made
+        rate = self.device.scan_rate
+        for name, v, n in (("h", self.h, self.window / self.h),
+                           ("h_coupled", self.h_coupled, self.window / self.h_coupled),
+                           ("dt_neural", self.dt_neural, self.window / self.dt_neural),
+                           ("device.scan_rate", rate, self.window * rate)):
+            if n > MAX_STEPS:
+                raise ProtocolError(f"Settings.window = {self.window:g} s with {name} = {v:g} "
+                                    f"makes {n:.3g} samples per press, more than {MAX_STEPS:.0e}; use a shorter "
+                                    f"window or a coarser step or rate")
+        for name in ("noise.mean_a", "noise.mean_v", "noise.sigma_a", "noise.sigma_v", "device.latency"):
+            group, _, field_ = name.partition(".")
+            v = getattr(getattr(self, group), field_)
+            if v > self.window:
+                raise ProtocolError(f"Settings.{name} = {v:g} s is longer than the {self.window:g} s press window; "
+                                    f"feedback latencies are tens of ms")
+        for name, hi in (("omega", MAX_OMEGA), ("f_ref", None)):
+            v = getattr(self, name)
+            if name == "f_ref" and not v >= MIN_F_REF:
+                raise ProtocolError(f"Settings.f_ref = {v!r} N is below {MIN_F_REF:g} N; F_M / f_ref would swamp "
+                                    f"every other term of Eq. 2 (1 N is the default, 10 N full activation)")
+            if hi is not None and not (isinstance(v, (int, float)) and 0 <= v <= hi):
+                raise ProtocolError(f"Settings.{name} = {v!r} must lie in 0..{hi:g} (ω·F_M against E_A = 1: "
+                                    f"0.33 is the paper's)")
 
     @classmethod
     def from_assignments(cls, items: list[str], base: "Settings | None" = None) -> "Settings":
@@ -235,17 +269,27 @@ class Presser:
         d = Path(fmu_dir) if fmu_dir else ensure_fmus()
         if button_fmu is not None:
             path = "coupled"
-        if path == "fused":
-            self.sim = FusedPress(d / f"{FUSED_FMU[self.kind]}.fmu")
-            self.h = self.settings.h
-            self.extra = {}
-        elif path == "coupled":
-            bfmu = Path(button_fmu) if button_fmu else d / f"{BUTTON_FMU[self.kind]}.fmu"
-            self.sim = CoupledPress(d / "Finger.fmu", d / "HillMuscle.fmu", bfmu)
-            self.h = self.settings.h_coupled
-            self.extra = {"record_every": max(1, int(round(self.settings.h / self.settings.h_coupled)))}
-        else:
+        if path not in ("fused", "coupled"):
             raise ProtocolError(f"unknown path '{path}'; use 'fused' or 'coupled'")
+        shipped = ([f"{FUSED_FMU[self.kind]}.fmu"] if path == "fused" else
+                   ["Finger.fmu", "HillMuscle.fmu"] + ([] if button_fmu else [f"{BUTTON_FMU[self.kind]}.fmu"]))
+        try:
+            if path == "fused":
+                self.sim = FusedPress(d / shipped[0])
+                self.h = self.settings.h
+                self.extra = {}
+            else:
+                bfmu = Path(button_fmu) if button_fmu else d / shipped[2]
+                self.sim = CoupledPress(d / "Finger.fmu", d / "HillMuscle.fmu", bfmu)
+                self.h = self.settings.h_coupled
+                self.extra = {"record_every": max(1, int(round(self.settings.h / self.settings.h_coupled)))}
+        except FMUError as exc:
+            bad = next((n for n in shipped if str(exc).startswith(n) or f"({n})" in str(exc)
+                        or str(d / n) in str(exc)), None)
+            if bad is None:
+                raise
+            raise FMUError(f"{exc}; {bad} is one of the project's own FMUs in {d}: rebuild them with "
+                           f"'pyneuromech build-fmus'") from None
         self.path = path
         # parameters set on the button before every press; the shipped FMUs name them
         # "button.<name>" (Modelica paths), a third-party button FMU takes them as given
@@ -290,8 +334,8 @@ class Presser:
 
 
 def _check_seed(seed) -> None:
-    if not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ProtocolError(f"the seed must be a whole number >= 0 (got {seed!r})")
+    if not isinstance(seed, (int, np.integer)) or not 0 <= seed <= MAX_SEED:
+        raise ProtocolError(f"the seed must be a whole number in 0..{MAX_SEED} (got {seed!r})")
 
 
 def _command(names, x) -> tuple[Command, float]:
@@ -444,10 +488,11 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
 
     kind = _kind(button) if button_fmu is None else button
     _check_seed(seed)
-    if trials < 1:
-        raise ProtocolError(f"--trials must be at least 1 (got {trials})")
-    if not (omega >= 0 and math.isfinite(omega)):
-        raise ProtocolError(f"--omega must be a non-negative number (got {omega})")
+    if not 1 <= trials <= MAX_TRIALS:
+        raise ProtocolError(f"--trials must lie in 1..{MAX_TRIALS:,} (got {trials}): the learner's cost grows with "
+                            f"the cube of its trials")
+    if not (0 <= omega <= MAX_OMEGA):
+        raise ProtocolError(f"--omega must be a number in 0..{MAX_OMEGA:g} (got {omega}); 0.33 is the paper's")
     st = (settings or Settings()).with_(omega=float(omega))
     outdir = Path(out) if out is not None else None
     if outdir:
@@ -768,6 +813,11 @@ def compare(designs: list[Design], trials: int = DEFAULT_TRIALS, seed: int = 1, 
     from .paths import ensure_fmus
 
     ensure_fmus()
+    # every button FMU is checked and pressed once before any design is trained: a bad one
+    # stops the comparison now, not after the designs before it (train presses it again)
+    for d in designs:
+        if d.button_fmu is not None:
+            _preflight(d.button_fmu, lambda msg: None, d.name)
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
     jobs_kw = {d.name: dict(button=d.button, trials=trials, omega=omega, seed=seed, out=outdir / d.name,

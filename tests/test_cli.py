@@ -20,6 +20,8 @@ from pathlib import Path
 
 import pytest
 
+from pyneuromech import cli as cli_module
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -63,11 +65,22 @@ def _sigint_default():  # a child started from a shell's background job may inhe
     (["press", "--command", "0.9,0.5,0.1"], ["--command", "MU = 0.9", "outside", "0..0.3"]),
     (["press", "--command", "0.1,0.3,-0.1"], ["--command", "SIGMA = -0.1", "outside"]),
     (["press", "--command", "nan,0.3,0.1"], ["--command", "MU = nan", "outside"]),
-    (["train", "--trials", "0"], ["--trials", "at least 1", "got 0"]),
+    (["press", "--command", "-0.1,0.3,0.1"], ["--command", "MU = -0.1 s", "outside"]),  # not "expected one argument"
+    (["train", "--trials", "0"], ["--trials", "in 1..10000", "got 0"]),
+    (["train", "--trials", "10001"], ["--trials", "in 1..10000", "cube", "got 10001"]),
     (["train", "--trials", "many"], ["--trials", "'many' is not a whole number"]),
     (["train", "--omega", "-1"], ["--omega", ">= 0", "got -1"]),
     (["train", "--omega", "nan"], ["--omega", "finite", "got nan"]),
-    (["press", "--seed", "-1"], ["--seed", ">= 0"]),
+    (["press", "--seed", "-1"], ["--seed", "0..4294967295"]),
+    (["train", "--seed", "4294967296"], ["--seed", "0..4294967295", "got 4294967296"]),
+    (["table2", "--seeds", "1,4294967296"], ["--seeds", "0..4294967295"]),
+    (["train", "--omega", "1e308"], ["--omega", "0..1000", "0.33"]),
+    (["train", "--set", "window=1e9"], ["Settings.window = 1e+09 s", "samples per press", "shorter"]),
+    (["train", "--set", "dt_neural=1e-12"], ["dt_neural = 1e-12", "samples per press"]),
+    (["train", "--set", "device.scan_rate=1e12"], ["device.scan_rate = 1e+12", "samples per press"]),
+    (["train", "--set", "attempts=99999999999"], ["Settings.attempts", "1..1,000,000"]),
+    (["train", "--set", "f_ref=1e-300"], ["Settings.f_ref", "below 0.001 N"]),
+    (["train", "--set", "noise.mean_a=1e308"], ["Settings.noise.mean_a", "longer than the 1 s press window"]),
     (["press", "--pc-e", "inf"], ["--pc-e", "finite"]),
     (["press", "--button", "foo"], ["--button", "invalid choice: 'foo'", "linear", "tactile"]),
     ([], ["required", "COMMAND", "--help"]),
@@ -77,6 +90,19 @@ def test_bad_arguments_give_one_usage_line(env, tmp_path, args, words):
     one_line_error(r, *words, code=2)
     assert r.stdout == ""
     assert not list(tmp_path.iterdir())  # rejected before anything ran
+
+
+def test_the_command_lines_bounds_are_the_protocols():
+    """The CLI parses --seed and --trials without importing the protocol (it starts fast), so
+    it spells the bounds out: they must be protocol.MAX_SEED and MAX_TRIALS."""
+    import argparse
+
+    from pyneuromech import protocol
+
+    for parse, hi in ((cli_module._seed, protocol.MAX_SEED), (cli_module._trials, protocol.MAX_TRIALS)):
+        assert parse(str(hi)) == hi
+        with pytest.raises(argparse.ArgumentTypeError):
+            parse(str(hi + 1))
 
 
 # -- bad files --------------------------------------------------------------------------------
@@ -139,6 +165,23 @@ def test_unwritable_output_folder(env, tmp_path):
 def test_compare_with_a_design_it_cannot_read(env, tmp_path, design, words):
     one_line_error(cli(env, "compare", "linear", design, "--trials", 2, "--out", "o", cwd=tmp_path), *words)
     assert not (tmp_path / "o" / "compare.json").exists()  # nothing trained before the designs are read
+
+
+@pytest.mark.parametrize("bad", ["truncated", "finger"])
+def test_compare_checks_every_button_fmu_before_training_any(env, tmp_path, fmu_dir, bad):
+    """A broken or non-conforming .fmu among the designs stops `compare` before the designs
+    named before it are trained (it used to train them first, minutes at the default budget)."""
+    if bad == "truncated":
+        fmu = tmp_path / "Broken.fmu"
+        fmu.write_bytes((fmu_dir / "LinearButton.fmu").read_bytes()[:5000])
+        words = ["Broken.fmu"]
+    else:
+        fmu = tmp_path / "Finger.fmu"
+        fmu.write_bytes((fmu_dir / "Finger.fmu").read_bytes())
+        words = ["Finger.fmu", "check-button"]
+    r = cli(env, "compare", "linear", fmu, "--trials", 2, "--out", "o", cwd=tmp_path)
+    one_line_error(r, *words)
+    assert not (tmp_path / "o" / "linear").exists()
 
 
 @pytest.mark.skipif(not (ROOT.parent / "shared" / "data" / "force-curves").is_dir(),
@@ -480,6 +523,32 @@ def test_two_quick_interrupts_stop_at_once_and_keep_the_history(env, tmp_path):
     assert len(hist) >= 3
     assert [h["trial"] for h in hist] == list(range(1, len(hist) + 1))
     assert str(out / "history.json") in lines[0]
+
+
+def test_a_third_interrupt_kills_a_simulation_hung_in_native_code(env, tmp_path, fmu_dir):
+    """A button FMU that hangs in fmi2DoStep (from its 115 000th call: the exercise press and
+    trial 1 are done) cannot take a signal: two Ctrl-C do not stop it; the supervisor says so
+    after a few seconds, and a third Ctrl-C kills it; trial 1's history stays."""
+    from toy_fmus import hanging_copy
+
+    fmu = hanging_copy(fmu_dir / "LinearButton.fmu", tmp_path / "Hangs.fmu", after_steps=115_000)
+    out = tmp_path / "train"
+    proc, log = _start_until(env, tmp_path, ["train", "--button-fmu", fmu, "--trials", 5, "--out", out],
+                             [out / "history.json"], 1)
+    time.sleep(1.0)  # well into trial 2, the hang
+    proc.send_signal(signal.SIGINT)
+    time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    time.sleep(cli_module.HINT_AFTER + 2.0)
+    assert proc.poll() is None  # the hung child has not obeyed
+    proc.send_signal(signal.SIGINT)
+    code, err = _finish(proc, log, timeout=30)
+    assert code == 130 and "Traceback" not in err, err
+    lines = err.splitlines()
+    assert len(lines) == 2, err
+    assert lines[0].startswith("pyneuromech: still running") and "once more to kill it" in lines[0]
+    assert lines[1] == "pyneuromech: killed at the third Ctrl-C; results written so far are kept"
+    assert len(json.loads((out / "history.json").read_text())["trials"]) == 1
 
 
 def test_interrupt_of_a_parallel_table_stops_every_button_and_keeps_the_table(env, tmp_path):

@@ -7,11 +7,12 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 
+import numpy as np
 import pytest
 
 from pyneuromech.contract import EXERCISE_PULSE, button_problems, check_button, check_button_file, exercise_button
 from pyneuromech.fmi import FMUError, Slave, describe
-from toy_fmus import K, edited_copy, without_member
+from toy_fmus import K, edited_copy, nan_output_copy, without_member
 
 ADVICE = ("re-export", "export it", "fmpy compile", "pass a", "check the path")
 
@@ -192,3 +193,23 @@ def test_exercise_press_of_a_button_that_turns_nan(toy_fmus, fmu_dir):
     assert len(r.problems) == 1
     assert r.problems[0].startswith("pressing it failed:") and "nan" in r.problems[0].lower()
     assert r.activated_at is None
+
+
+def test_a_button_whose_output_turns_nan_is_named_not_the_finger(tmp_path, fmu_dir):
+    """A button FMU that steps without error but reports NaN outputs (fmi2GetReal patched, from
+    its 2000th call, ~0.2 s into a press): the finger is the FMU that fails on that input, but
+    the error names the button, its output and the time (CoupledPress._upstream)."""
+    from pyneuromech.cosim import CoupledPress
+
+    fmu = nan_output_copy(fmu_dir / "LinearButton.fmu", tmp_path / "NanOutput.fmu", after_calls=2000)
+    assert check_button_file(fmu) == []
+    cp = CoupledPress(fmu_dir / "Finger.fmu", fmu_dir / "HillMuscle.fmu", fmu)
+    t = np.arange(300) * 1e-3
+    try:
+        with pytest.raises(FMUError) as e:
+            cp.run(0.0, np.where(t >= 0.02, 0.5, 0.0), 0 * t, duration=0.3, h=1e-4)
+    finally:
+        cp.close()
+    msg = str(e.value)
+    assert msg.startswith("button (NanOutput.fmu): its output s_cap became nan at t = 0.19"), msg
+    assert "check-button" in msg and "finger" not in msg.lower()

@@ -111,7 +111,7 @@ def test_nan_error_names_the_state_on_one_line(toy_fmus):
         assert "\n" not in msg
         assert msg.startswith("tank (NanTank.fmu): fmi2DoStep from t = 1.99 s")
         assert 'The state "tank.x" became nan' in msg and "status 3 (error)" in msg
-        assert "start() resets the instance" in msg
+        assert msg.endswith("lower the inputs or the step, or check the parameters")
         # the instance is in its error state until start() resets it; then it runs again
         with pytest.raises(FMUError, match="fmi2DoStep"):
             sl.do_step(2.0, 0.01)

@@ -259,7 +259,7 @@ def test_midair_basins_not_pressing_twitching_and_pressing_half_the_time(fmu_dir
     (dict(rest_pose="relaxed"), ["Settings.rest_pose", "start, nominal"]),
     (dict(h=0.0), ["Settings.h", "positive"]),
     (dict(h_coupled=2.0), ["Settings.h_coupled", "press window", "smaller step"]),
-    (dict(test_presses=0), ["Settings.test_presses", ">= 1"]),
+    (dict(test_presses=0), ["Settings.test_presses", "in 1..1,000,000"]),
     (dict(mu_min=0.3), ["Settings.mu_min", "[0, 0.3)", "latest onset"]),
     (dict(mu_min=-0.1), ["Settings.mu_min", "[0, 0.3)"]),
 ])

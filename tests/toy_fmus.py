@@ -116,22 +116,52 @@ def crashing_copy(src: Path, dst: Path, after_steps: int) -> Path:
     """A copy of the FMU ``src`` rebuilt from its sources/ so that its fmi2DoStep dereferences
     NULL on call number ``after_steps`` of a process: the native crash a faulty third-party
     FMU can have, which no status code reports."""
+    anchor = "    return pnm_do_step(inst, s->time, communicationStepSize);\n"
+    crash = ("    { static long pnm_test_calls = 0; volatile double *pnm_test_null = NULL;\n"
+             f"      if (++pnm_test_calls >= {int(after_steps)}L) *pnm_test_null = 1.0; }}\n")
+    return _patched_copy(src, dst, anchor, crash)
+
+
+def hanging_copy(src: Path, dst: Path, after_steps: int) -> Path:
+    """A copy of the FMU ``src`` whose fmi2DoStep spins forever from its call number
+    ``after_steps`` on: a simulation hung in native code, where no Python signal handler runs."""
+    anchor = "    return pnm_do_step(inst, s->time, communicationStepSize);\n"
+    hang = ("    { static long pnm_test_calls = 0; volatile int pnm_test_spin = 1;\n"
+            f"      if (++pnm_test_calls >= {int(after_steps)}L) while (pnm_test_spin) {{ }} }}\n")
+    return _patched_copy(src, dst, anchor, hang)
+
+
+def nan_output_copy(src: Path, dst: Path, after_calls: int) -> Path:
+    """A copy of the FMU ``src`` whose fmi2GetReal returns NaN for every value, with status
+    OK, from its call number ``after_calls`` on: a third-party FMU that does not check its
+    outputs (ours fail the step that makes one non-finite)."""
+    anchor = "        value[i] = *real_slot(&inst->s, vr[i]);\n    }\n    return fmi2OK;\n"
+    nan = ("    { static long pnm_test_calls = 0;\n"
+           f"      if (++pnm_test_calls >= {int(after_calls)}L) {{ for (i = 0; i < nvr; i++) value[i] = __builtin_nan(\"\"); \n"
+           "        return fmi2OK; } }\n")
+    return _patched_copy(src, dst, anchor, nan, after=True)
+
+
+def _patched_copy(src: Path, dst: Path, anchor: str, code: str, after: bool = False) -> Path:
+    """``src`` rebuilt from its sources/ with ``code`` inserted before (after) ``anchor`` of the
+    runtime's pnm_fmi2.c, which must occur once."""
     import subprocess
     import tempfile
 
     from pyneuromech.build.fmu import CFLAGS, PLATFORM, fmi_headers_dir
 
-    anchor = "    return pnm_do_step(inst, s->time, communicationStepSize);\n"
-    crash = ("    { static long pnm_test_calls = 0; volatile double *pnm_test_null = NULL;\n"
-             f"      if (++pnm_test_calls >= {int(after_steps)}L) *pnm_test_null = 1.0; }}\n")
     with tempfile.TemporaryDirectory() as tmp:
         stage = Path(tmp)
         with zipfile.ZipFile(src) as z:
             z.extractall(stage)
         fmi2 = stage / "sources" / "pnm_fmi2.c"
         text = fmi2.read_text()
-        assert text.count(anchor) == 1, "the runtime's fmi2DoStep changed: update crashing_copy"
-        fmi2.write_text(text.replace(anchor, crash + anchor))
+        assert text.count(anchor) == 1, "the FMI runtime changed where a test patches it: update toy_fmus.py"
+        if after:  # just before the anchor's last line (its return)
+            head, _, last = anchor.rstrip("\n").rpartition("\n")
+            fmi2.write_text(text.replace(anchor, head + "\n" + code + last + "\n"))
+        else:
+            fmi2.write_text(text.replace(anchor, code + anchor))
         (lib,) = (stage / "binaries" / PLATFORM).glob("*.so")
         srcs = sorted(str(p) for p in (stage / "sources").glob("*.c"))
         subprocess.run(["gcc", *CFLAGS, "-I", str(stage / "sources"), "-I", str(fmi_headers_dir()),
