@@ -378,6 +378,8 @@ def cmd_check(args) -> int:
                     f"(see fmus/README.md)", 1)
     if pressed is not None:
         print(f"{args.fmu}: {pressed.summary()}")
+        if pressed.step_advice():
+            print(f"{args.fmu}: {pressed.step_advice()}")
     print(f"{args.fmu}: meets the button contract (fmus/README.md)")
     return 0
 

@@ -181,6 +181,8 @@ EXERCISE_PULSE = (0.1, 0.5, 0.3)
 EXERCISE_WINDOW = 1.0  # s, the protocol's press window (neural.WINDOW)
 _REST_TOL = 5e-4  # m, how far from 0 the cap top may rest (or rise while pressed)
 _NO_SURFACE = -0.05  # m, a cap resting below this is a button without a surface
+COARSE_STEP = 1e-3  # s, the longer communication step the exercise press is also made at
+COARSE_TOL = 5e-5  # m, how close to the 0.1 ms press it must stay to be advised
 
 
 @dataclass(frozen=True)
@@ -200,6 +202,28 @@ class PressCheck:
     #: away from 0 or rises when pushed, the button is active at rest); the others (no make,
     #: no release within the window) may be a button heavier or slower than the exercise
     blocking: list[str] = field(default_factory=list)
+    #: m, how far the finger of the same press at COARSE_STEP strays from the press at the
+    #: default 0.1 ms (inf: it failed or became unstable; nan: not measured)
+    coarse_step_error: float = math.nan
+
+    @property
+    def coarse_step_ok(self) -> bool:
+        """The button may be trained at COARSE_STEP (`--set h_coupled=0.001`): its press stays
+        within COARSE_TOL of the 0.1 ms press (DESIGN.md §6: buttons without a light cap)."""
+        return self.coarse_step_error <= COARSE_TOL
+
+    def step_advice(self) -> str:
+        """One line on the communication step this button needs."""
+        if math.isnan(self.coarse_step_error):
+            return ""
+        if self.coarse_step_ok:
+            return (f"communication step: at {COARSE_STEP * 1e3:g} ms the exercise press stays within "
+                    f"{self.coarse_step_error * 1e3:.3f} mm of the 0.1 ms one, so '--set h_coupled={COARSE_STEP:g}' "
+                    f"makes each press several times faster (7-12x for the shipped touch and mid-air buttons)")
+        off = ("fails" if math.isinf(self.coarse_step_error) else
+               f"strays {self.coarse_step_error * 1e3:.2f} mm from the 0.1 ms one")
+        return (f"communication step: keep the default 0.1 ms (at {COARSE_STEP * 1e3:g} ms the exercise press "
+                f"{off}; a light cap on the pulp needs short steps)")
 
     def summary(self) -> str:
         """One line: the press as a user would describe it."""
@@ -218,7 +242,8 @@ def exercise_button(path, *, fmu_dir=None, push: float | None = None) -> PressCh
     (the separate-FMU path, 0.1 ms steps, one whole 1 s press window, finger starting on the
     cap top) and list what the table cannot show: the cap at rest at 0 and moving down when
     pushed; x_b below x_make at rest, reaching it when pressed, back below x_break after the
-    finger lets go; every step finite. A failing step is one problem line."""
+    finger lets go; every step finite. A failing step is one problem line. The same press is
+    then made at COARSE_STEP too, for `coarse_step_error`."""
     import numpy as np
 
     from .cosim import CoupledPress
@@ -239,6 +264,13 @@ def exercise_button(path, *, fmu_dir=None, push: float | None = None) -> PressCh
         sim = CoupledPress(d / "Finger.fmu", d / "HillMuscle.fmu", path)
         # the master sets a button's s_finger_start to the start height, here 0 (on the cap)
         out = sim.run(0.0, u_ag, np.zeros(n), duration=EXERCISE_WINDOW, dt_neural=1e-3, h=1e-4, record_every=10)
+        try:
+            coarse = sim.run(0.0, u_ag, np.zeros(n), duration=EXERCISE_WINDOW, dt_neural=1e-3, h=COARSE_STEP,
+                             record_every=max(1, round(1e-3 / COARSE_STEP)))
+            m = min(len(coarse["t"]), len(out["t"]))
+            coarse_error = float(np.max(np.abs(coarse["s_finger"][:m] - out["s_finger"][:m])))
+        except FMUError:  # unstable at the longer step: not a contract problem
+            coarse_error = math.inf
     except FMUError as exc:
         text = str(exc)
         failed = [f"pressing it failed: {text} (fix the model: it must run a whole press)"]
@@ -258,7 +290,7 @@ def exercise_button(path, *, fmu_dir=None, push: float | None = None) -> PressCh
     act, rel = (events[0] if events else (None, None))
     check = dict(activated_at=act, released_at=rel, x_b_rest=float(x_b[0]), x_b_peak=float(x_b.max()),
                  cap_rest=cap0, cap_travel=travel, peak_contact_force=float(f_c.max()),
-                 peak_muscle_force=float(out["fc_ag"].max()))
+                 peak_muscle_force=float(out["fc_ag"].max()), coarse_step_error=coarse_error)
     problems = []
     if surface and abs(cap0) > _REST_TOL:
         problems.append(f"at rest s_cap = {cap0 * 1e3:.2f} mm: the contract puts the cap top at 0 at rest "

@@ -456,12 +456,12 @@ def _write_json(path: Path, data) -> None:
     tmp.replace(path)
 
 
-def _preflight(button_fmu, say: Callable[[str], None], kind: str) -> None:
+def _preflight(button_fmu, say: Callable[[str], None], kind: str, h_coupled: float | None = None) -> None:
     """One exercise press of a third-party button FMU before it is trained
     (`contract.exercise_button`): a problem that makes every result meaningless stops here in
     one line; no make or no release (a button heavier or slower than the exercise) is a
     warning line and training goes on."""
-    from .contract import exercise_button
+    from .contract import COARSE_STEP, exercise_button
 
     name = Path(button_fmu).name
     check = exercise_button(button_fmu)
@@ -471,6 +471,8 @@ def _preflight(button_fmu, say: Callable[[str], None], kind: str) -> None:
                             f"lists every problem")
     for p in check.problems:
         say(f"[{kind}] warning: {name}: {p}")
+    if h_coupled is not None and h_coupled < COARSE_STEP and check.coarse_step_ok:
+        say(f"[{kind}] note: {name}: {check.step_advice()}")
 
 
 def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed: int = 1,
@@ -495,17 +497,17 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
         raise ProtocolError(f"--omega must be a number in 0..{MAX_OMEGA:g} (got {omega}); 0.33 is the paper's")
     st = (settings or Settings()).with_(omega=float(omega))
     outdir = Path(out) if out is not None else None
-    if outdir:
-        outdir.mkdir(parents=True, exist_ok=True)
     say = progress or (lambda s: None)
     presser = Presser(kind, path=path, button_fmu=button_fmu, settings=st,
                       button_parameters=button_parameters)
-    if button_fmu is not None:
-        try:
-            _preflight(button_fmu, say, kind)
-        except Exception:
-            presser.close()
-            raise
+    try:
+        if button_fmu is not None:
+            _preflight(button_fmu, say, kind, st.h_coupled)
+        if outdir:  # only once the button is known to work: a bad one leaves no empty folder
+            outdir.mkdir(parents=True, exist_ok=True)
+    except BaseException:
+        presser.close()
+        raise
     learner = MotorLearner(command_space(antagonist=antagonist, mu_min=st.mu_min), seed)
     t0 = time.perf_counter()
     history = []

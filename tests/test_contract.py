@@ -213,3 +213,17 @@ def test_a_button_whose_output_turns_nan_is_named_not_the_finger(tmp_path, fmu_d
     msg = str(e.value)
     assert msg.startswith("button (NanOutput.fmu): its output s_cap became nan at t = 0.19"), msg
     assert "check-button" in msg and "finger" not in msg.lower()
+
+
+@pytest.mark.parametrize("stem, ok", [("Linear", False), ("Tactile", False), ("Touch", True), ("MidAir", True)])
+def test_exercise_press_says_which_buttons_take_a_1_ms_step(fmu_dir, stem, ok):
+    """The exercise press is also made at 1 ms: where no light cap rides on the pulp (touch,
+    mid-air) the coupling is second order and that press stays within 0.05 mm of the 0.1 ms one
+    (measured 0.005 / 0.016 mm); a key switch's cap keeps it first order (0.59 / 0.50 mm)."""
+    r = exercise_button(fmu_dir / f"{stem}Button.fmu", fmu_dir=fmu_dir)
+    assert r.problems == []
+    assert r.coarse_step_ok is ok
+    if ok:
+        assert r.coarse_step_error < 5e-5 and "--set h_coupled=0.001" in r.step_advice()
+    else:
+        assert r.coarse_step_error > 2e-4 and "keep the default 0.1 ms" in r.step_advice()
