@@ -91,6 +91,12 @@ def _seed_list(text: str) -> list[int]:
 _seed = _int_at_least(0, "a whole number in 0..4294967295 (2**32 - 1)", 2**32 - 1)
 
 
+def _folder(text: str) -> str:
+    if not text.strip():
+        raise argparse.ArgumentTypeError("an empty folder name; give a folder to write to (e.g. runs/mine)")
+    return text
+
+
 def _nonneg_float(text: str) -> float:
     try:
         v = float(text)
@@ -141,8 +147,7 @@ def _curve_parameters(args) -> tuple[dict | None, str | None]:
     make, brk = TABLE_BUTTONS[args.button]
     make = make if args.make is None else args.make * 1e-3
     brk = brk if args.break_ is None else args.break_ * 1e-3
-    curve = forcecurves.load(args.force_curve, n=forcecurves.LOAD_POINTS)
-    params = forcecurves.button_parameters(curve, x_make=make, x_break=brk)
+    curve, params = forcecurves.load_parameters(args.force_curve, x_make=make, x_break=brk)
     print(f"button: {args.button} table button with the measured curve of {curve.name} "
           f"(make {make * 1e3:g} mm, break {brk * 1e3:g} mm)")
     print(forcecurves.CREDIT)
@@ -277,9 +282,8 @@ def _designs(args) -> list:
         if item in BUTTONS:
             d = dict(name=item, button=item)
         elif path.suffix.lower() == ".csv":
-            curve = forcecurves.load(path, n=forcecurves.LOAD_POINTS)
-            d = dict(name=path.stem, button=args.table_button, credit=forcecurves.CREDIT,
-                     button_parameters=forcecurves.button_parameters(curve, x_make=make, x_break=brk))
+            _, params = forcecurves.load_parameters(path, x_make=make, x_break=brk)
+            d = dict(name=path.stem, button=args.table_button, credit=forcecurves.CREDIT, button_parameters=params)
         elif path.suffix.lower() == ".fmu":
             if not path.is_file():
                 raise ProtocolError(f"{item}: no such button FMU; check the path")
@@ -417,7 +421,7 @@ def parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="cmd", required=True, metavar="COMMAND")
 
     b = sub.add_parser("build-fmus", help="build the FMUs from the Modelica sources")
-    b.add_argument("--out", help="output folder (default: fmus/)")
+    b.add_argument("--out", type=_folder, help="output folder (default: fmus/)")
     b.add_argument("--only", nargs="*", help="Modelica class names to build")
     b.set_defaults(fn=cmd_build)
 
@@ -446,14 +450,14 @@ def parser() -> argparse.ArgumentParser:
     pr.add_argument("--pc-e", type=_finite_float, default=None, help="expected p-center, s")
     pr.add_argument("--path", choices=("fused", "coupled"), default="fused")
     pr.add_argument("--button-fmu", help="a third-party button FMU (implies --path coupled)")
-    pr.add_argument("--out", default="runs/press")
+    pr.add_argument("--out", type=_folder, default="runs/press")
     curve_options(pr)
     common(pr, trials=False)
     pr.set_defaults(fn=cmd_press)
 
     tr = sub.add_parser("train", help="learn a command for one button and test it")
     tr.add_argument("--button", choices=BUTTONS, default="linear")
-    tr.add_argument("--out", default=None)
+    tr.add_argument("--out", type=_folder, default=None)
     tr.add_argument("--antagonist", action="store_true", help="also learn an active antagonist command")
     tr.add_argument("--path", choices=("fused", "coupled"), default="fused")
     tr.add_argument("--button-fmu", help="a third-party button FMU (implies --path coupled)")
@@ -462,7 +466,7 @@ def parser() -> argparse.ArgumentParser:
     tr.set_defaults(fn=cmd_train)
 
     t2 = sub.add_parser("table2", help="all four buttons: the paper's Table 2")
-    t2.add_argument("--out", default="runs/table2")
+    t2.add_argument("--out", type=_folder, default="runs/table2")
     t2.add_argument("--jobs", type=_positive_int, default=1,
                     help="buttons trained at once in worker processes (same results; 2 on 2 cores)")
     t2.add_argument("--seeds", type=_seed_list, default=None,
@@ -474,7 +478,7 @@ def parser() -> argparse.ArgumentParser:
     cp.add_argument("designs", nargs="+", metavar="DESIGN",
                     help="a button (linear, tactile, touch, midair), a measured force-curve .csv, a folder of "
                          "them, or a button .fmu")
-    cp.add_argument("--out", default="runs/compare")
+    cp.add_argument("--out", type=_folder, default="runs/compare")
     cp.add_argument("--jobs", type=_positive_int, default=1, help="designs trained at once in worker processes")
     cp.add_argument("--table-button", choices=tuple(TABLE_BUTTONS), default="linear",
                     help="the table button a force curve is put on (default linear)")
@@ -492,7 +496,7 @@ def parser() -> argparse.ArgumentParser:
     sw.add_argument("spec", type=_sweep_spec, metavar="NAME=V1,V2,...",
                     help="omega, or any NAME that --set takes, with its values, e.g. omega=0,0.1,0.2,0.33")
     sw.add_argument("--button", choices=BUTTONS, default="tactile")
-    sw.add_argument("--out", default="runs/sweep")
+    sw.add_argument("--out", type=_folder, default="runs/sweep")
     sw.add_argument("--jobs", type=_positive_int, default=1, help="values trained at once in worker processes")
     common(sw)
     sw.set_defaults(fn=cmd_sweep)
@@ -507,7 +511,7 @@ def parser() -> argparse.ArgumentParser:
     ck.set_defaults(fn=cmd_check)
 
     rn = sub.add_parser("run", help="the main job: build, one press per button, a reduced Table 2")
-    rn.add_argument("--out", default="runs")
+    rn.add_argument("--out", type=_folder, default="runs")
     rn.add_argument("--trials", type=_trials, default=20)
     rn.add_argument("--seed", type=_seed, default=1)
     rn.set_defaults(fn=cmd_run)

@@ -79,7 +79,7 @@ def load(path: str | Path, n: int = 81, max_travel: float | None = None) -> Forc
         raise ForceCurveError(f"{path}: not a force-curve CSV (missing column {missing}; "
                               f"needs force in gf and displacement in mm)")
     if not rows:
-        raise ForceCurveError(f"{path}: has a header but no data rows")
+        raise ForceCurveError(f"{path}: has a header but no data rows; export the measurement's samples too")
     values = np.empty((len(rows), 2))
     for i, r in enumerate(rows):
         try:
@@ -93,12 +93,14 @@ def load(path: str | Path, n: int = 81, max_travel: float | None = None) -> Forc
         raise ForceCurveError(f"{path}: line {bad[0] + 2}: non-finite force or displacement (NaN/inf); "
                               f"the file is corrupt")
     if len(rows) < 20:
-        raise ForceCurveError(f"{path}: only {len(rows)} samples; a measured press and release has thousands")
+        raise ForceCurveError(f"{path}: only {len(rows)} samples; a measured press and release has thousands: "
+                              f"give the whole measurement, not a summary")
     f = values[:, 0] * GF
     d = values[:, 1] * 1e-3
     k = int(np.argmax(d))
     if k < 10 or d.size - k < 10:
-        raise ForceCurveError(f"{path}: no press followed by a release (peak travel at line {k + 2})")
+        raise ForceCurveError(f"{path}: no press followed by a release (peak travel at line {k + 2}, the last); "
+                              f"give a measurement of both the press and the release")
     top = d[k] if max_travel is None else min(d[k], max_travel)
     if not top > 0:
         raise ForceCurveError(f"{path}: the displacement never leaves 0; the file is corrupt")
@@ -215,6 +217,17 @@ def fd_table(curve: ForceCurve, n: int = TABLE_POINTS, *, x_bottom: float = X_BO
         knots.append(j)
     k = np.array(sorted(knots))
     return FDTable(x=xs[k].copy(), press=p[k].copy(), release=r[k].copy(), x_contact=x_contact)
+
+
+def load_parameters(path, *, x_make: float = X_MAKE, x_break: float = X_BREAK) -> tuple[ForceCurve, dict]:
+    """(curve, button_parameters) of a force-curve file; an error names the file too."""
+    curve = load(path, n=LOAD_POINTS)
+    try:
+        return curve, button_parameters(curve, x_make=x_make, x_break=x_break)
+    except ForceCurveError as exc:
+        text = str(exc)
+        text = text[len(curve.name) + 2:] if text.startswith(f"{curve.name}: ") else text
+        raise ForceCurveError(f"{path} ({curve.name}): {text}") from None
 
 
 def button_parameters(curve: ForceCurve, n: int = TABLE_POINTS, *, x_make: float = X_MAKE,
