@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import signal
 import time
 from contextlib import contextmanager
@@ -937,11 +938,16 @@ def _sweep_values(name: str, values, settings: Settings | None, omega: float) ->
                 w = float(text)
             except ValueError:
                 w = math.nan
-            if not (math.isfinite(w) and w >= 0):
-                raise ProtocolError(f"sweep omega={text!r}: ω must be a finite number >= 0")
+            if not (math.isfinite(w) and 0 <= w <= MAX_OMEGA):
+                raise ProtocolError(f"sweep omega={text!r}: ω must be a number in 0..{MAX_OMEGA:g}")
             runs.append((f"omega={text}", base, w))
         else:
-            runs.append((f"{name}={text}", Settings.from_assignments([f"{name}={text}"], base=base), omega))
+            try:
+                st = Settings.from_assignments([f"{name}={text}"], base=base)
+            except ProtocolError as exc:  # worded for --set: say it is the sweep's
+                msg = re.sub(r"^--set(: | '[^']*': )", "", str(exc))
+                raise ProtocolError(f"sweep {name}={text}: {msg}") from None
+            runs.append((f"{name}={text}", st, omega))
     return runs
 
 

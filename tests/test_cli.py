@@ -228,7 +228,7 @@ def test_sweep_writes_its_table_and_figures(env, tmp_path):
 @pytest.mark.parametrize("spec, words", [
     ("omega", ["'omega'", "NAME=V1,V2"]),
     ("omega=0,,1", ["NAME=V1,V2"]),
-    ("omega=1,-1", ["omega='-1'", ">= 0"]),
+    ("omega=1,-1", ["omega='-1'", "0..1000"]),
     ("noise.sigma_x=1,2", ["noise.sigma_x=1", "known:"]),
 ])
 def test_a_bad_sweep_is_one_line(env, tmp_path, spec, words):

@@ -384,9 +384,9 @@ def test_sweep_gives_each_value_the_result_train_gives_it(fmu_dir, tmp_path):
 
 
 @pytest.mark.parametrize("name, values, words", [
-    ("omega", ["-1"], ["omega='-1'", ">= 0"]),
+    ("omega", ["-1"], ["omega='-1'", "0..1000"]),
     ("omega", ["0.1", "0.1"], ["distinct values"]),
-    ("colour", ["1"], ["--set 'colour=1'", "known:"]),
+    ("colour", ["1"], ["sweep colour=1: ", "known:"]),
     ("noise.sigma_v", ["lots"], ["noise.sigma_v", "lots"]),
     ("rest_pose", ["start", "floating"], ["Settings.rest_pose", "start, nominal"]),
 ])
