@@ -263,7 +263,7 @@ def _designs(args) -> list:
     make = make_d if args.make is None else args.make * 1e-3
     brk = break_d if args.break_ is None else args.break_ * 1e-3
     items: list[str] = []
-    for item in args.designs:  # a folder stands for the force curves in it
+    for item in args.designs:  # a folder stands for the force curves and button FMUs in it
         path = Path(item)
         if path.is_dir():
             csvs = sorted(path.glob("*.csv"))
@@ -271,10 +271,11 @@ def _designs(args) -> list:
             for p in csvs:
                 if p not in curves:
                     print(f"{p}: skipped, not a force curve (no force and displacement columns)")
-            if not curves:
-                raise ProtocolError(f"{item}: a folder with no force-curve CSV in it (columns force, "
-                                    f"displacement); name the files or the buttons to compare")
-            items += [str(p) for p in curves]
+            fmus = sorted(p for p in path.glob("*.fmu") if p.is_file())
+            if not curves and not fmus:
+                raise ProtocolError(f"{item}: a folder with no force-curve CSV (columns force, displacement) "
+                                    f"and no button .fmu in it; name the files or the buttons to compare")
+            items += [str(p) for p in curves + fmus]
         else:
             items.append(item)
     for item in items:
@@ -476,8 +477,8 @@ def parser() -> argparse.ArgumentParser:
 
     cp = sub.add_parser("compare", help="button designs side by side: shipped buttons, force curves, button FMUs")
     cp.add_argument("designs", nargs="+", metavar="DESIGN",
-                    help="a button (linear, tactile, touch, midair), a measured force-curve .csv, a folder of "
-                         "them, or a button .fmu")
+                    help="a button (linear, tactile, touch, midair), a measured force-curve .csv, a button "
+                         ".fmu, or a folder of force curves and button FMUs")
     cp.add_argument("--out", type=_folder, default="runs/compare")
     cp.add_argument("--jobs", type=_positive_int, default=1, help="designs trained at once in worker processes")
     cp.add_argument("--table-button", choices=tuple(TABLE_BUTTONS), default="linear",

@@ -203,7 +203,25 @@ def test_compare_a_folder_of_force_curves_skips_its_other_csvs(env, tmp_path):
     empty = tmp_path / "empty"
     empty.mkdir()
     one_line_error(cli(env, "compare", empty, "--trials", 2, "--out", "o2", cwd=tmp_path),
-                   "empty", "no force-curve CSV")
+                   "empty", "no force-curve CSV", "no button .fmu")
+
+
+def test_compare_a_folder_of_button_fmus(env, tmp_path, fmu_dir):
+    """A folder stands for its button FMUs too (an input-device engineer's batch): two copies
+    of the shipped touch surface train as two designs, and, same FMU and seed, give the same row."""
+    folder = tmp_path / "buttons"
+    folder.mkdir()
+    for name in ("GlassA.fmu", "GlassB.fmu"):
+        shutil.copy(fmu_dir / "TouchButton.fmu", folder / name)
+    (folder / "notes.txt").write_text("not a design")
+    r = cli(env, "compare", folder, "--kind", "touch", "--trials", 1, "--set", "test_presses=3", "--set",
+            "h_coupled=0.001", "--out", "o", cwd=tmp_path)
+    assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr
+    designs = json.loads((tmp_path / "o" / "compare.json").read_text())["designs"]
+    assert list(designs) == ["GlassA", "GlassB"]
+    a, b = designs["GlassA"], designs["GlassB"]
+    for k in ("perceptual_error_ms", "activation_success", "peak_muscle_force_n", "command"):
+        assert a[k] == b[k], k
 
 
 def test_compare_with_a_corrupt_force_curve(env, tmp_path, bad_files):
