@@ -5,7 +5,9 @@ ctypes functions of `Slave.raw_calls` and the ports' ctypes buffers. `plain_fuse
 `plain_coupled_run` here are the loops as first written, through `Slave.set`, `do_step` and
 `get` (numpy views, a method call and a status check in Python per call): the same FMI
 calls with the same arguments in the same order, so the results must be equal bit for bit.
-Run this file to check that on every button and print the speed-up:
+`CoupledPress.run` runs its loop in C (pnm_master.c) when it was built with the FMUs; the
+second table sets that against its bare-call Python loop (`native=None`), bit for bit too.
+Run this file to check that on every button and print the speed-ups:
 
     PYNEUROMECH_FMU_DIR=/tmp/fmus PYTHONPATH=. python bench/lean_loops.py [--repeats 3]
 """
@@ -128,6 +130,39 @@ def compare(presser, repeats: int = 3, seed: int = 3) -> tuple[float, float, boo
     return float(np.median(ta[1:])), float(np.median(tb[1:])), same
 
 
+def compare_native(presser, repeats: int = 3, seed: int = 3) -> tuple[float, float, bool]:
+    """(bare-call Python loop s, C loop s, bit-identical) for one coupled press of `presser`."""
+    sim = presser.sim
+    native = sim.native
+    if native is None:
+        raise SystemExit("no pnm_master.so beside the FMUs: build them with 'pyneuromech build-fmus'")
+    from pyneuromech.neural import Command, excitation
+    from pyneuromech.protocol import DEFAULT_COMMAND
+    from pyneuromech.sensing import draw_start_height
+
+    st = presser.settings
+    rng = np.random.default_rng(seed)
+    s0 = draw_start_height(presser.kind, rng, sd_on_cap=st.start_sd_on_cap, sd_hover=st.start_sd_hover)
+    exc = excitation(Command(*DEFAULT_COMMAND), presser.t_neural, rng, st.sigma_n, presser.pacemaker, st.noise_model)
+    kw = dict(duration=st.window, dt_neural=st.dt_neural, h=presser.h, parameters=presser.parameters,
+              **presser.extra)
+    tp, tc, same = [], [], True
+    try:
+        for _ in range(repeats + 1):
+            sim.native = None
+            t0 = time.perf_counter()
+            a = sim.run(s0, exc.u_ag, exc.u_an, **kw)
+            tp.append(time.perf_counter() - t0)
+            sim.native = native
+            t0 = time.perf_counter()
+            b = sim.run(s0, exc.u_ag, exc.u_an, **kw)
+            tc.append(time.perf_counter() - t0)
+            same = same and all(np.array_equal(a[k], b[k]) for k in a)
+    finally:
+        sim.native = native
+    return float(np.median(tp[1:])), float(np.median(tc[1:])), same
+
+
 def main(argv=None) -> None:
     from pyneuromech.protocol import BUTTONS, Presser
 
@@ -143,6 +178,15 @@ def main(argv=None) -> None:
             finally:
                 pr.close()
             print(f"{b:8s} {path:8s} {ta * 1e3:10.1f} {tb * 1e3:10.1f} {ta / tb:8.2f}  {same}")
+    print("\nthe coupled loop in C (pnm_master.c) against the bare-call Python loop, h = 0.1 ms:")
+    print(f"{'button':8s} {'python ms':>10s} {'C ms':>10s} {'speed-up':>8s}  bit-identical")
+    for b in BUTTONS:
+        pr = Presser(b, path="coupled")
+        try:
+            tp, tc, same = compare_native(pr, a.repeats)
+        finally:
+            pr.close()
+        print(f"{b:8s} {tp * 1e3:10.1f} {tc * 1e3:10.1f} {tp / tc:8.2f}  {same}")
 
 
 if __name__ == "__main__":

@@ -17,6 +17,7 @@ Instances are created once and re-initialised with `fmi2Reset` between presses.
 """
 from __future__ import annotations
 
+import ctypes
 import math
 from pathlib import Path
 
@@ -108,10 +109,52 @@ class FusedPress:
         self.slave.close()
 
 
+_MASTER = "pnm_master.so"
+_MASTERS: dict[str, object] = {}
+
+
+class _NativeFMU(ctypes.Structure):
+    """pnm_master.c's pnm_fmu: one instance's FMI calls and its ports' buffers."""
+
+    _fields_ = [("component", ctypes.c_void_p), ("set", ctypes.c_void_p), ("step", ctypes.c_void_p),
+                ("get", ctypes.c_void_p), ("in_vr", ctypes.c_void_p), ("n_in", ctypes.c_size_t),
+                ("in_val", ctypes.c_void_p), ("out_vr", ctypes.c_void_p), ("n_out", ctypes.c_size_t),
+                ("out_val", ctypes.c_void_p)]
+
+    @classmethod
+    def of(cls, slave: Slave, pin, pout) -> "_NativeFMU":
+        comp, set_real, do_step, get_real = slave.raw_calls()
+        addr = lambda x: ctypes.cast(x, ctypes.c_void_p).value  # noqa: E731
+        return cls(comp.value if hasattr(comp, "value") else comp, addr(set_real), addr(do_step), addr(get_real),
+                   addr(pin._vr), pin._n, addr(pin._val), addr(pout._vr), pout._n, addr(pout._val))
+
+
+def _native_loop(folder: Path):
+    """pnm_coupled_loop of folder/pnm_master.so (loaded once per process), or None."""
+    path = Path(folder) / _MASTER
+    key = str(path)
+    if key not in _MASTERS:
+        fn = None
+        if path.is_file():
+            try:
+                fn = ctypes.CDLL(key).pnm_coupled_loop
+            except (OSError, AttributeError):
+                fn = None
+        if fn is not None:
+            p, d, L = ctypes.POINTER(_NativeFMU), ctypes.POINTER(ctypes.c_double), ctypes.c_long
+            fn.argtypes = [p, p, p, p, d, d, d, L, ctypes.c_double, ctypes.c_double, ctypes.c_double, L,
+                           d, d, ctypes.POINTER(L)]
+            fn.restype = ctypes.c_int
+        _MASTERS[key] = fn
+    return _MASTERS[key]
+
+
 class CoupledPress:
     """Separate finger, muscle (x2) and button FMUs coupled at a fixed communication step."""
 
-    def __init__(self, finger: str | Path, muscle: str | Path, button: str | Path):
+    def __init__(self, finger: str | Path, muscle: str | Path, button: str | Path, *, native: bool | None = None):
+        """`native`: run the loop in C (pnm_master.so beside the finger FMU, built with the
+        FMUs); None: in C when it is there, else in Python; False: in Python (the reference)."""
         from .contract import check_button
 
         check_button(button, str(button))  # before any instance exists: nothing to leak
@@ -133,11 +176,17 @@ class CoupledPress:
         self._f_out = self.finger.port(["s_finger", "v_finger", "f_contact", "delta"])
         self._m_in = [m.port(["u", "l", "ldot"]) for m in (self.agonist, self.antagonist)]
         self._m_out = [m.port(["f", "a", "f_c"]) for m in (self.agonist, self.antagonist)]
+        self._mp = list(zip(self._m_in, self._m_out))
         self._b_in = self.button.port(list(BUTTON_INPUTS))
         self._b_out = self.button.port(list(BUTTON_OUTPUTS))
         self.x_make = self.button.start_value("x_make")
         self.x_break = self.button.start_value("x_break")
         self._has_start = self.button.has("s_finger_start")
+        self.native = _native_loop(Path(finger).parent) if native is not False else None
+        if native and self.native is None:
+            self.close()
+            raise FMUError(f"no {_MASTER} beside {finger}: build the FMUs with 'pyneuromech build-fmus' "
+                           f"(it compiles the coupled loop too), or pass native=None")
 
     def run(self, s_start: float, u_ag: np.ndarray, u_an: np.ndarray, *, duration: float,
             dt_neural: float = 1e-3, h: float = 1e-4, record_every: int = 10,
@@ -171,17 +220,12 @@ class CoupledPress:
             f_m.append(float(m.get(self._m_out[i])[0]))
         # The Gauss-Seidel loop, on the bare ctypes calls (Slave.raw_calls) and the ports'
         # ctypes buffers: the same FMI calls with the same values as through Slave.set /
-        # do_step / get (bit-identical results), 1.8-2.6x faster (bench/lean_loops.py).
+        # do_step / get (bit-identical results), 1.8-2.6x faster (bench/lean_loops.py); in C
+        # (pnm_master.so, `native`) when it was built: the same again, bit for bit.
         # Every get (above too) leaves its values in the port's buffer, read by row().
-        ag, an, fi, bu = self.agonist, self.antagonist, self.finger, self.button
-        (ca, sa, da, ga), (cn, sn, dn, gn) = ag.raw_calls(), an.raw_calls()
-        (cf, sf, df, gf), (cb, sb, db, gb) = fi.raw_calls(), bu.raw_calls()
-        pai, pao, pni, pno = self._m_in[0], self._m_out[0], self._m_in[1], self._m_out[1]
-        pfi, pfo, pbi, pbo = self._f_in, self._f_out, self._b_in, self._b_out
-        aiv, aov, niv, nov = pai._val, pao._val, pni._val, pno._val
-        fiv, fov, biv, bov = pfi._val, pfo._val, pbi._val, pbo._val
+        aov, nov, fov, bov = self._m_out[0]._val, self._m_out[1]._val, self._f_out._val, self._b_out._val
         ua, un = _held_all(u_ag, n, h, dt_neural), _held_all(u_an, n, h, dt_neural)
-        n0 = [len(x.records) for x in (ag, an, fi, bu)]
+        n0 = [len(x.records) for x in (self.agonist, self.antagonist, self.finger, self.button)]
 
         def row():
             return (fov[0], fov[1], fov[2], fov[3], bov[0], bov[1], bov[2],
@@ -196,6 +240,33 @@ class CoupledPress:
         # step's mean muscle force (trapezoid of the forces at t and t + h), the button the
         # step's mean contact force (trapezoid of the finger's f_contact at t and t + h)
         f_drive, fc, v_last = -f_m[0] + f_m[1], float(fo[2]), v
+        state = (s, v, v_last, f_drive, fc, b0, b1)
+        if self.native is not None:
+            rec = np.vstack((np.asarray(rows), self._native_loop(n, h, record_every, ua, un, s_rest, state, n0)))
+        else:
+            rec = np.asarray(rows + self._python_loop(n, h, record_every, ua, un, s_rest, state, n0, row))
+        if not np.all(np.isfinite(rec)):
+            i, j = np.argwhere(~np.isfinite(rec))[0]
+            src = self._source_of(SIGNALS[j])
+            raise self._upstream(float(i * h * record_every), ((float(rec[i, j]), src, SIGNALS[j]),))
+        out = {name: rec[:, i] for i, name in enumerate(SIGNALS)}
+        out["t"] = np.arange(len(rec)) * h * record_every
+        out["x_make"] = float(bparams.get("x_make", self.x_make))
+        out["x_break"] = float(bparams.get("x_break", self.x_break))
+        return out
+
+    def _python_loop(self, n, h, record_every, ua, un, s_rest, state, n0, row) -> list:
+        """The Gauss-Seidel steps k = 0 .. n-1 (see `run`); the recorded rows."""
+        ag, an, fi, bu = self.agonist, self.antagonist, self.finger, self.button
+        (ca, sa, da, ga), (cn, sn, dn, gn) = ag.raw_calls(), an.raw_calls()
+        (cf, sf, df, gf), (cb, sb, db, gb) = fi.raw_calls(), bu.raw_calls()
+        pai, pao, pni, pno = self._m_in[0], self._m_out[0], self._m_in[1], self._m_out[1]
+        pfi, pfo, pbi, pbo = self._f_in, self._f_out, self._b_in, self._b_out
+        aiv, aov, niv, nov = pai._val, pao._val, pni._val, pno._val
+        fiv, fov, biv, bov = pfi._val, pfo._val, pbi._val, pbo._val
+        L0 = self.L0
+        s, v, v_last, f_drive, fc, b0, b1 = state
+        rows = []
         for k, t in enumerate(_times(n, h)):
             dv = v - v_last
             v_end = v + dv
@@ -205,31 +276,31 @@ class CoupledPress:
             aiv[1] = L0 + disp
             aiv[2] = v_end
             if (st := sa(ca, pai._vr, pai._n, aiv)) > 1:
-                raise self._upstream(t, ((s, fi, "s_finger"), (v, fi, "v_finger"))) or ag.failed("set", st, n0[0], port=pai)
+                raise self._fail(0, 0, st, n0, t, h, s, v, b0, b1)
             if (st := da(ca, t, h, 1)) > 1:
-                raise self._upstream(t, ((s, fi, "s_finger"), (v, fi, "v_finger"))) or ag.failed("step", st, n0[0], t=t, h=h)
+                raise self._fail(0, 1, st, n0, t, h, s, v, b0, b1)
             if (st := ga(ca, pao._vr, pao._n, aov)) > 1:
-                raise ag.failed("get", st, n0[0], port=pao)
+                raise self._fail(0, 2, st, n0, t, h, s, v, b0, b1)
             niv[0] = un[k]
             niv[1] = L0 - disp
             niv[2] = -v_end
             if (st := sn(cn, pni._vr, pni._n, niv)) > 1:
-                raise self._upstream(t, ((s, fi, "s_finger"), (v, fi, "v_finger"))) or an.failed("set", st, n0[1], port=pni)
+                raise self._fail(1, 0, st, n0, t, h, s, v, b0, b1)
             if (st := dn(cn, t, h, 1)) > 1:
-                raise self._upstream(t, ((s, fi, "s_finger"), (v, fi, "v_finger"))) or an.failed("step", st, n0[1], t=t, h=h)
+                raise self._fail(1, 1, st, n0, t, h, s, v, b0, b1)
             if (st := gn(cn, pno._vr, pno._n, nov)) > 1:
-                raise an.failed("get", st, n0[1], port=pno)
+                raise self._fail(1, 2, st, n0, t, h, s, v, b0, b1)
             f_end = -aov[0] + nov[0]
             fiv[0] = 0.5 * (f_drive + f_end)
             f_drive = f_end
             fiv[1] = b0
             fiv[2] = b1
             if (st := sf(cf, pfi._vr, pfi._n, fiv)) > 1:
-                raise self._upstream(t, self._finger_sources(aov, nov, b0, b1)) or fi.failed("set", st, n0[2], port=pfi)
+                raise self._fail(2, 0, st, n0, t, h, s, v, b0, b1)
             if (st := df(cf, t, h, 1)) > 1:
-                raise self._upstream(t, self._finger_sources(aov, nov, b0, b1)) or fi.failed("step", st, n0[2], t=t, h=h)
+                raise self._fail(2, 1, st, n0, t, h, s, v, b0, b1)
             if (st := gf(cf, pfo._vr, pfo._n, fov)) > 1:
-                raise fi.failed("get", st, n0[2], port=pfo)
+                raise self._fail(2, 2, st, n0, t, h, s, v, b0, b1)
             s = fov[0]
             v_last = v
             v = fov[1]
@@ -237,25 +308,53 @@ class CoupledPress:
             fc = fov[2]
             biv[1] = s
             if (st := sb(cb, pbi._vr, pbi._n, biv)) > 1:
-                raise self._upstream(t, ((fov[2], fi, "f_contact"), (s, fi, "s_finger"))) or bu.failed("set", st, n0[3], port=pbi)
+                raise self._fail(3, 0, st, n0, t, h, s, v, b0, b1)
             if (st := db(cb, t, h, 1)) > 1:
-                raise self._upstream(t, ((fov[2], fi, "f_contact"), (s, fi, "s_finger"))) or bu.failed("step", st, n0[3], t=t, h=h)
+                raise self._fail(3, 1, st, n0, t, h, s, v, b0, b1)
             if (st := gb(cb, pbo._vr, pbo._n, bov)) > 1:
-                raise bu.failed("get", st, n0[3], port=pbo)
+                raise self._fail(3, 2, st, n0, t, h, s, v, b0, b1)
             b0 = bov[0]
             b1 = bov[1]
             if (k + 1) % record_every == 0:
                 rows.append(row())
-        rec = np.asarray(rows)
-        if not np.all(np.isfinite(rec)):
-            i, j = np.argwhere(~np.isfinite(rec))[0]
-            src = self._source_of(SIGNALS[j])
-            raise self._upstream(float(i * h * record_every), ((float(rec[i, j]), src, SIGNALS[j]),))
-        out = {name: rec[:, i] for i, name in enumerate(SIGNALS)}
-        out["t"] = np.arange(len(rows)) * h * record_every
-        out["x_make"] = float(bparams.get("x_make", self.x_make))
-        out["x_break"] = float(bparams.get("x_break", self.x_break))
-        return out
+        return rows
+
+    def _native_loop(self, n, h, record_every, ua, un, s_rest, state, n0) -> np.ndarray:
+        """The same steps in C (pnm_master.c); the recorded rows."""
+        fmus = [_NativeFMU.of(sl, pin, pout) for sl, pin, pout in
+                ((self.agonist, *self._mp[0]), (self.antagonist, *self._mp[1]),
+                 (self.finger, self._f_in, self._f_out), (self.button, self._b_in, self._b_out))]
+        times = np.ascontiguousarray(np.arange(n) * h)  # the floats of _times
+        ua_a, un_a = np.ascontiguousarray(ua, dtype=float), np.ascontiguousarray(un, dtype=float)
+        rec = np.empty((n // record_every, len(SIGNALS)))
+        st_buf = (ctypes.c_double * 7)(*state)
+        fail = (ctypes.c_long * 3)()
+        dp = ctypes.POINTER(ctypes.c_double)
+        st = self.native(*[ctypes.byref(f) for f in fmus], ua_a.ctypes.data_as(dp), un_a.ctypes.data_as(dp),
+                         times.ctypes.data_as(dp), n, h, self.L0, s_rest, record_every, st_buf,
+                         rec.ctypes.data_as(dp), fail)
+        if st:
+            s, v, _, _, _, b0, b1 = st_buf
+            raise self._fail(fail[1], fail[2], st, n0, float(times[fail[0]]), h, s, v, b0, b1)
+        return rec
+
+    def _fail(self, who: int, call: int, st: int, n0, t: float, h: float, s, v, b0, b1) -> FMUError:
+        """The error of FMU `who` (agonist, antagonist, finger, button) failing `call` (set,
+        step, get) at t, worded as its Slave would; a non-finite input it choked on is blamed
+        on the FMU that produced it (`_upstream`)."""
+        slave = (self.agonist, self.antagonist, self.finger, self.button)[who]
+        pin, pout = ((*self._mp[0],), (*self._mp[1],), (self._f_in, self._f_out), (self._b_in, self._b_out))[who]
+        name = ("set", "step", "get")[call]
+        if call == 2:
+            return slave.failed("get", st, n0[who], port=pout)
+        fov = self._f_out._val
+        given = (((s, self.finger, "s_finger"), (v, self.finger, "v_finger")) if who < 2 else
+                 self._finger_sources(self._m_out[0]._val, self._m_out[1]._val, b0, b1) if who == 2 else
+                 ((fov[2], self.finger, "f_contact"), (s, self.finger, "s_finger")))
+        blamed = self._upstream(t, given)
+        if blamed is not None:
+            return blamed
+        return slave.failed(name, st, n0[who], port=pin) if call == 0 else slave.failed(name, st, n0[who], t=t, h=h)
 
     def _finger_sources(self, aov, nov, b0, b1):
         return ((aov[0], self.agonist, "f"), (nov[0], self.antagonist, "f"), (b0, self.button, "s_cap"),

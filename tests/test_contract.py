@@ -201,18 +201,23 @@ def test_a_button_whose_output_turns_nan_is_named_not_the_finger(tmp_path, fmu_d
     the error names the button, its output and the time (CoupledPress._upstream)."""
     from pyneuromech.cosim import CoupledPress
 
-    fmu = nan_output_copy(fmu_dir / "LinearButton.fmu", tmp_path / "NanOutput.fmu", after_calls=2000)
-    assert check_button_file(fmu) == []
-    cp = CoupledPress(fmu_dir / "Finger.fmu", fmu_dir / "HillMuscle.fmu", fmu)
-    t = np.arange(300) * 1e-3
-    try:
-        with pytest.raises(FMUError) as e:
-            cp.run(0.0, np.where(t >= 0.02, 0.5, 0.0), 0 * t, duration=0.3, h=1e-4)
-    finally:
-        cp.close()
-    msg = str(e.value)
+    messages = []
+    for native in (True, False):  # the loop in C and in Python word it alike
+        fmu = nan_output_copy(fmu_dir / "LinearButton.fmu", tmp_path / f"{native}" / "NanOutput.fmu",
+                              after_calls=2000)
+        assert check_button_file(fmu) == []
+        cp = CoupledPress(fmu_dir / "Finger.fmu", fmu_dir / "HillMuscle.fmu", fmu, native=native)
+        t = np.arange(300) * 1e-3
+        try:
+            with pytest.raises(FMUError) as e:
+                cp.run(0.0, np.where(t >= 0.02, 0.5, 0.0), 0 * t, duration=0.3, h=1e-4)
+        finally:
+            cp.close()
+        messages.append(str(e.value).replace(str(fmu.parent), "DIR"))
+    msg = messages[0]
     assert msg.startswith("button (NanOutput.fmu): its output s_cap became nan at t = 0.19"), msg
     assert "check-button" in msg and "finger" not in msg.lower()
+    assert messages[1] == msg
 
 
 @pytest.mark.parametrize("stem, ok", [("Linear", False), ("Tactile", False), ("Touch", True), ("MidAir", True)])

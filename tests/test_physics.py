@@ -622,6 +622,28 @@ def test_fused_equals_coupled(fmu_dir, kind):
         assert np.max(np.abs(a - b)) < 0.05 * scale + 1e-12, name
 
 
+@pytest.mark.parametrize("kind", list(START))
+def test_the_coupled_loop_in_c_is_the_python_loop_bit_for_bit(fmu_dir, kind):
+    """CoupledPress runs its steps in C (pnm_master.c, built with the FMUs) or in Python
+    (native=False): the same FMI calls with the same values, so every recorded sample is the
+    same double, at the default step with every 10th step recorded and at 1 ms with all."""
+    u_ag, u_an = _excitation()
+    paths = (fmu_dir / "Finger.fmu", fmu_dir / "HillMuscle.fmu", fmu_dir / f"{kind}Button.fmu")
+    c, py = CoupledPress(*paths, native=True), CoupledPress(*paths, native=False)
+    try:
+        assert c.native is not None and py.native is None
+        for h, every in ((1e-4, 10), (1e-3, 1)):
+            a = c.run(START[kind], u_ag, u_an, duration=FC_DURATION, h=h, record_every=every)
+            b = py.run(START[kind], u_ag, u_an, duration=FC_DURATION, h=h, record_every=every)
+            assert a.keys() == b.keys()
+            for name in a:
+                assert np.array_equal(a[name], b[name]), (h, name)
+            assert np.ptp(a["s_finger"]) > 1e-3  # a real press, not two idle runs
+    finally:
+        c.close()
+        py.close()
+
+
 def test_touch_impact_is_on_time(fmu_dir):
     """The coupled finger reaches the touch surface when the fused one does.
 

@@ -150,6 +150,7 @@ def _patched_copy(src: Path, dst: Path, anchor: str, code: str, after: bool = Fa
 
     from pyneuromech.build.fmu import CFLAGS, PLATFORM, fmi_headers_dir
 
+    Path(dst).parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
         stage = Path(tmp)
         with zipfile.ZipFile(src) as z:

@@ -30,6 +30,9 @@ def build_all(out_dir: Path, models: list[str] | None = None, *, jobs: int | Non
         paths = list(pool.map(lambda ir: build_fmu(ir, out_dir), irs))
     for p in paths:
         progress(f"  built {p}")
+    from .master import build_master
+
+    progress(f"  built {build_master(out_dir)} (the coupled press's loop in C)")
     progress(f"built {len(paths)} FMUs in {time.perf_counter() - t0:.1f} s into {out_dir}")
     return paths
 

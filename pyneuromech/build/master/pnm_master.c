@@ -1,0 +1,116 @@
+/* pnm_master.c: the inner loop of pyneuromech.cosim.CoupledPress.run in C.
+ *
+ * The same FMI calls, in the same order, with the same values as the Python loop (the
+ * Gauss-Seidel step muscles -> finger -> button with the end-of-step prediction of the
+ * muscles' inputs and the trapezoid means of the forces, docs/DESIGN.md section 6): every
+ * value is computed by the same IEEE double operations in the same order (compiled with
+ * -ffp-contract=off, so no fused multiply-add), so the results are bit-identical to the
+ * Python loop; what goes is the interpreter's overhead per call.
+ *
+ * The four FMUs are instances fmpy created; their fmi2SetReal / fmi2DoStep / fmi2GetReal
+ * and value-reference and value buffers come from the caller (pyneuromech.fmi.Port). On a
+ * failed call the loop stops and reports the step, the FMU and the call; the caller words
+ * the error from the buffers, which hold the values of that moment.
+ */
+#include <stddef.h>
+
+#define PNM_EXPORT __attribute__((visibility("default")))
+
+typedef int (*pnm_set_fn)(void *, const unsigned int *, size_t, const double *);
+typedef int (*pnm_step_fn)(void *, double, double, int);
+typedef int (*pnm_get_fn)(void *, const unsigned int *, size_t, double *);
+
+/* One FMU instance with its input and output ports. */
+typedef struct {
+    void *component;
+    pnm_set_fn set;
+    pnm_step_fn step;
+    pnm_get_fn get;
+    const unsigned int *in_vr;
+    size_t n_in;
+    double *in_val;
+    const unsigned int *out_vr;
+    size_t n_out;
+    double *out_val;
+} pnm_fmu;
+
+/* Which FMU and which call failed (fail[1], fail[2]). */
+enum { PNM_AGONIST = 0, PNM_ANTAGONIST = 1, PNM_FINGER = 2, PNM_BUTTON = 3 };
+enum { PNM_SET = 0, PNM_STEP = 1, PNM_GET = 2 };
+
+/* The loop's state between steps, as the Python loop names it. */
+enum { S_S, S_V, S_V_LAST, S_F_DRIVE, S_FC, S_B0, S_B1, S_N };
+
+static int pnm_call(pnm_fmu *f, double t, double h, int *call)
+{
+    int st = f->set(f->component, f->in_vr, f->n_in, f->in_val);
+    if (st > 1) { *call = PNM_SET; return st; }
+    st = f->step(f->component, t, h, 1);
+    if (st > 1) { *call = PNM_STEP; return st; }
+    st = f->get(f->component, f->out_vr, f->n_out, f->out_val);
+    if (st > 1) { *call = PNM_GET; return st; }
+    return 0;
+}
+
+/* Steps k = 0 .. n-1 at t = times[k]; a row of 13 signals into rec after every
+ * record_every-th step (the order of cosim.SIGNALS). Returns 0, or the failing fmi2Status
+ * with fail = {k, fmu, call}; state holds the loop's state at that moment. */
+PNM_EXPORT int pnm_coupled_loop(pnm_fmu *ag, pnm_fmu *an, pnm_fmu *fi, pnm_fmu *bu,
+                                const double *ua, const double *un, const double *times, long n,
+                                double h, double L0, double s_rest, long record_every,
+                                double *state, double *rec, long *fail)
+{
+    double s = state[S_S], v = state[S_V], v_last = state[S_V_LAST];
+    double f_drive = state[S_F_DRIVE], fc = state[S_FC], b0 = state[S_B0], b1 = state[S_B1];
+    double *aiv = ag->in_val, *aov = ag->out_val, *niv = an->in_val, *nov = an->out_val;
+    double *fiv = fi->in_val, *fov = fi->out_val, *biv = bu->in_val, *bov = bu->out_val;
+    long k, row = 0;
+    int st = 0, call = 0, who = 0;
+
+    for (k = 0; k < n; k++) {
+        double t = times[k];
+        double dv = v - v_last;
+        double v_end = v + dv;
+        double disp = s + (v + 0.5 * dv) * h - s_rest;
+        double f_end;
+
+        aiv[0] = ua[k];
+        aiv[1] = L0 + disp;
+        aiv[2] = v_end;
+        if ((st = pnm_call(ag, t, h, &call)) != 0) { who = PNM_AGONIST; break; }
+        niv[0] = un[k];
+        niv[1] = L0 - disp;
+        niv[2] = -v_end;
+        if ((st = pnm_call(an, t, h, &call)) != 0) { who = PNM_ANTAGONIST; break; }
+        f_end = -aov[0] + nov[0];
+        fiv[0] = 0.5 * (f_drive + f_end);
+        f_drive = f_end;
+        fiv[1] = b0;
+        fiv[2] = b1;
+        if ((st = pnm_call(fi, t, h, &call)) != 0) { who = PNM_FINGER; break; }
+        s = fov[0];
+        v_last = v;
+        v = fov[1];
+        biv[0] = 0.5 * (fc + fov[2]);
+        fc = fov[2];
+        biv[1] = s;
+        if ((st = pnm_call(bu, t, h, &call)) != 0) { who = PNM_BUTTON; break; }
+        b0 = bov[0];
+        b1 = bov[1];
+        if ((k + 1) % record_every == 0) {
+            double *r = rec + 13 * row++;
+            r[0] = fov[0]; r[1] = fov[1]; r[2] = fov[2]; r[3] = fov[3];
+            r[4] = bov[0]; r[5] = bov[1]; r[6] = bov[2];
+            r[7] = aov[0]; r[8] = nov[0]; r[9] = aov[1]; r[10] = nov[1]; r[11] = aov[2]; r[12] = nov[2];
+        }
+    }
+    state[S_S] = s; state[S_V] = v; state[S_V_LAST] = v_last;
+    state[S_F_DRIVE] = f_drive; state[S_FC] = fc; state[S_B0] = b0; state[S_B1] = b1;
+    if (st != 0) {
+        fail[0] = k;
+        fail[1] = who;
+        fail[2] = call;
+        return st;
+    }
+    return 0;
+}
