@@ -3,13 +3,14 @@
 Two paths give the same press (DESIGN.md §6):
 
 - `FusedPress`: the composite Modelica model (`Examples.<Kind>Press`) exported as one FMU;
-  the fast path used for learning.
+  the path the shipped buttons learn on.
 - `CoupledPress`: the separate FMUs (finger, two instances of the Hill muscle, a button —
   ours or any FMU meeting the contract in `fmus/README.md`) coupled by this master at a
   fixed communication step, Gauss–Seidel order muscles -> finger -> button; the muscles
   are given the finger state predicted at the end of the step, the finger and the button
   the step's trapezoid mean of the muscle and contact forces (second order where no light
-  cap rides on the pulp).
+  cap rides on the pulp). The loop runs in C (pnm_master.so, built with the FMUs) or, the
+  same bit for bit, in Python.
 
 Both take the excitation of each muscle as samples on a neural grid (`dt_neural`, held
 constant between samples) and return a dict of equally spaced arrays on the recording grid.
