@@ -659,11 +659,22 @@ def _train_all(jobs_kw: dict[str, dict], jobs: int, collect: Callable[[str, dict
     from concurrent.futures import ProcessPoolExecutor
 
     stop = multiprocessing.get_context().Event()
+    failed = None
     with _interrupt_as_flag(on_hit=stop.set), ProcessPoolExecutor(
             max_workers=min(jobs, len(jobs_kw)), initializer=_worker_init, initargs=(stop,)) as pool:
         futures = {name: pool.submit(_train_job, kw) for name, kw in jobs_kw.items()}
         for name in jobs_kw:
-            collect(name, futures[name].result())
+            try:
+                r = futures[name].result()
+            except Exception as exc:  # the first failure: no queued job starts; the running ones
+                if failed is None:    # finish and are collected
+                    failed = exc
+                    for f in futures.values():
+                        f.cancel()
+                continue
+            collect(name, r)
+    if failed is not None:
+        raise failed
 
 
 def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/table2", *,
@@ -848,7 +859,13 @@ def _train_cases(jobs_kw: dict[str, dict], jobs: int, write: Callable[[dict], ob
         results[name] = r
         write(done())
 
-    _train_all(jobs_kw, jobs, collect)
+    try:
+        _train_all(jobs_kw, jobs, collect)
+    except (FMUError, ProtocolError) as exc:  # say what the table holds, not only what failed
+        if not results:
+            raise
+        kept = ", ".join(done())
+        raise type(exc)(f"{exc} (the table holds the cases finished before: {kept})") from None
     return done(), tests
 
 

@@ -224,6 +224,26 @@ def test_compare_a_folder_of_button_fmus(env, tmp_path, fmu_dir):
         assert a[k] == b[k], k
 
 
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_compare_keeps_the_designs_finished_when_one_fails_in_training(env, tmp_path, fmu_dir, jobs):
+    """A button FMU that passes its check but breaks down in training (NaN outputs from its
+    fmi2GetReal call 47 000 on: the two exercise presses take 22 000, a trial's presses 10 000):
+    one error line that names it and the designs the table holds; every design that finished,
+    in a worker next to it too, is in compare.json."""
+    from toy_fmus import nan_output_copy
+
+    fmu = nan_output_copy(fmu_dir / "LinearButton.fmu", tmp_path / "Late.fmu", after_calls=47_000)
+    designs = ["linear", fmu] if jobs == 1 else [fmu, "linear", "tactile"]
+    r = cli(env, "compare", *designs, "--trials", 5, "--jobs", jobs, "--set", "test_presses=3", "--out", "o",
+            cwd=tmp_path)
+    line = one_line_error(r, "Late.fmu", "its output s_cap became nan", "the table holds the cases finished before")
+    table = json.loads((tmp_path / "o" / "compare.json").read_text())["designs"]
+    assert "linear" in table and "Late" not in table
+    assert line.endswith(f"finished before: {', '.join(table)})")
+    for name in ("linear", "tactile"):  # a design whose result.json exists is in the table
+        assert (tmp_path / "o" / name / "result.json").exists() == (name in table), name
+
+
 def test_compare_with_a_corrupt_force_curve(env, tmp_path, bad_files):
     one_line_error(cli(env, "compare", "linear", bad_files / "corrupt.csv", "--trials", 2, "--out", "o",
                        cwd=tmp_path), "corrupt.csv")
