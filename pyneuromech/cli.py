@@ -670,7 +670,7 @@ def entry(argv: list[str] | None = None) -> int:
     if os.environ.get(_CHILD_ENV) == "1":
         return _child(argv, signal)
     state: dict = {"child": None, "pending": [], "ready": False, "interrupts": 0, "killed": False}
-    lock = threading.Lock()
+    lock = threading.RLock()  # re-entrant: a signal handler may interrupt the main thread holding it
 
     def to_group(signum):
         with lock:
