@@ -614,7 +614,23 @@ def _child(argv: list[str], signal) -> int:
             os.close(int(fd))
         except (OSError, ValueError):
             pass
-    return main(argv)
+    rc = main(argv)
+    if rc == EXIT_INTERRUPT:
+        # CPython ends a process by SIGINT when a KeyboardInterrupt escaped a nested eval (an
+        # import's, say) even if this code caught it later; the supervisor would then add its
+        # own line. Run the exit handlers (the FMU extractions' cleanup) and leave with our code.
+        import atexit
+
+        try:
+            atexit._run_exitfuncs()
+        finally:
+            for stream in (sys.stdout, sys.stderr):
+                try:
+                    stream.flush()
+                except (OSError, ValueError):
+                    pass
+            os._exit(rc)
+    return rc
 
 
 def _out_folder(argv: list[str]) -> str | None:

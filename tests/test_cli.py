@@ -18,6 +18,7 @@ import time
 import zipfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from pyneuromech import cli as cli_module
@@ -562,6 +563,23 @@ def test_two_quick_interrupts_stop_at_once_and_keep_the_history(env, tmp_path):
     assert len(hist) >= 3
     assert [h["trial"] for h in hist] == list(range(1, len(hist) + 1))
     assert str(out / "history.json") in lines[0]
+
+
+def test_an_interrupt_while_a_command_starts_is_one_line(env, tmp_path):
+    """A Ctrl-C 0.2-0.6 s after the start lands while the child imports and sets up training:
+    one line and exit 130 every time. (CPython ended such a child by SIGINT after it had caught
+    the KeyboardInterrupt and said so, and the supervisor then added a second line.)"""
+    for i, delay in enumerate(np.arange(0.2, 0.61, 0.05)):
+        proc = subprocess.Popen([sys.executable, "-m", "pyneuromech.cli", "train", "--trials", "2", "--out",
+                                 f"o{i}"], env=env, cwd=tmp_path, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.PIPE, text=True, preexec_fn=_sigint_default)
+        time.sleep(delay)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+        if proc.returncode == 0:  # it finished first: nothing to interrupt
+            continue
+        assert proc.returncode == 130 and "Traceback" not in err, (delay, proc.returncode, err)
+        assert len(err.splitlines()) == 1 and err.startswith("pyneuromech: interrupted"), (delay, err)
 
 
 def test_a_third_interrupt_kills_a_simulation_hung_in_native_code(env, tmp_path, fmu_dir):
