@@ -345,8 +345,10 @@ def cmd_sweep(args) -> int:
     from .protocol import sweep
 
     name, values = args.spec
+    if args.button_fmu is not None and not Path(args.button_fmu).is_file():
+        raise _Stop(f"{args.button_fmu}: no such button FMU; check the path")
     t = sweep(args.button, name, values, trials=args.trials, seed=args.seed, out=args.out, omega=args.omega,
-              settings=_settings(args), jobs=args.jobs)
+              settings=_settings(args), jobs=args.jobs, button_fmu=args.button_fmu)
     return _report_cases(Path(args.out), "sweep", t["rows"], len(values), "value")
 
 
@@ -496,7 +498,9 @@ def parser() -> argparse.ArgumentParser:
     sw = sub.add_parser("sweep", help="one button for each value of one setting (e.g. ω): same budget and seed")
     sw.add_argument("spec", type=_sweep_spec, metavar="NAME=V1,V2,...",
                     help="omega, or any NAME that --set takes, with its values, e.g. omega=0,0.1,0.2,0.33")
-    sw.add_argument("--button", choices=BUTTONS, default="tactile")
+    sw.add_argument("--button", choices=BUTTONS, default="tactile",
+                    help="the button, or with --button-fmu its start-height convention")
+    sw.add_argument("--button-fmu", default=None, help="a third-party button FMU to sweep (coupled path)")
     sw.add_argument("--out", type=_folder, default="runs/sweep")
     sw.add_argument("--jobs", type=_positive_int, default=1, help="values trained at once in worker processes")
     common(sw)

@@ -970,13 +970,15 @@ def _sweep_values(name: str, values, settings: Settings | None, omega: float) ->
 
 def sweep(button: str, name: str, values, trials: int = DEFAULT_TRIALS, seed: int = 1,
           out: str | Path = "runs/sweep", *, omega: float = OMEGA, settings: Settings | None = None,
-          jobs: int = 1, progress: Callable[[str], None] | None = print) -> dict:
+          jobs: int = 1, button_fmu=None, progress: Callable[[str], None] | None = print) -> dict:
     """Train and test ``button`` once per value of one setting, same budget and seed: ω (the
     paper's "Adapting use of force to the task" and Fig. 9) or any field ``--set`` takes
     (e.g. ``noise.sigma_v``, ``device.latency``, ``rest_pose``). Writes out/<name>=<value>/ as
     `train` writes it, sweep.json/.csv/.md, sweep.png (perceptual error ± SD, success, peak
     force and peak velocity against the value), dv_curves.png and fd_curves.png. A row equals
-    `train` with that value and seed, bit for bit."""
+    `train` with that value and seed, bit for bit. With ``button_fmu`` the button is that FMU
+    (coupled path; ``button`` names its start-height convention), checked and pressed once
+    before the first value trains."""
     from . import plots
 
     _kind(button)
@@ -987,16 +989,19 @@ def sweep(button: str, name: str, values, trials: int = DEFAULT_TRIALS, seed: in
     from .paths import ensure_fmus
 
     ensure_fmus()
+    if button_fmu is not None:
+        _preflight(button_fmu, lambda msg: None, button)
+    label_of = Path(button_fmu).stem if button_fmu is not None else button
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
     jobs_kw = {label: dict(button=button, trials=trials, omega=w, seed=seed, out=outdir / label, settings=st,
-                           progress=_named(progress, label))
+                           progress=_named(progress, label), button_fmu=button_fmu)
                for label, st, w in runs}
-    done, tests = _train_cases(jobs_kw, jobs, lambda d: _write_sweep(outdir, button, name, d, trials, seed))
+    done, tests = _train_cases(jobs_kw, jobs, lambda d: _write_sweep(outdir, label_of, name, d, trials, seed))
     plots.sweep_figure(done, [k.partition("=")[2] for k in done], name, outdir / "sweep.png",
-                       title=f"{button}: {trials} trials per value, seed {seed}")
+                       title=f"{label_of}: {trials} trials per value, seed {seed}")
     _curve_figures(outdir, tests)
-    return _write_sweep(outdir, button, name, done, trials, seed)
+    return _write_sweep(outdir, label_of, name, done, trials, seed)
 
 
 def _write_sweep(outdir: Path, button: str, name: str, results: dict, trials: int, seed: int) -> dict:

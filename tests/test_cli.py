@@ -245,6 +245,28 @@ def test_compare_keeps_the_designs_finished_when_one_fails_in_training(env, tmp_
         assert (tmp_path / "o" / name / "result.json").exists() == (name in table), name
 
 
+def test_sweep_of_a_button_fmu_gives_the_rows_train_gives(env, tmp_path, fmu_dir):
+    """`sweep --button-fmu`: a setting swept on a third-party button (coupled path); a row is
+    what `train --button-fmu` gives that value, bit for bit."""
+    fmu = tmp_path / "Glass.fmu"
+    shutil.copy(fmu_dir / "TouchButton.fmu", fmu)
+    common = ["--button", "touch", "--button-fmu", fmu, "--trials", 2, "--set", "test_presses=3",
+              "--set", "h_coupled=0.001"]
+    r = cli(env, "sweep", "omega=0.1,0.33", *common, "--out", "sw", cwd=tmp_path)
+    assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr
+    data = json.loads((tmp_path / "sw" / "sweep.json").read_text())
+    assert data["button"] == "Glass" and data["values"] == ["0.1", "0.33"]
+    r = cli(env, "train", *common, "--omega", "0.33", "--out", "tr", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    one = json.loads((tmp_path / "tr" / "result.json").read_text())
+    row = json.loads((tmp_path / "sw" / "omega=0.33" / "result.json").read_text())
+    assert row["path"] == one["path"] == "coupled"
+    for k in ("command", "perceptual_error_ms", "activation_success", "peak_muscle_force_n", "test_score"):
+        assert row[k] == one[k], k
+    one_line_error(cli(env, "sweep", "omega=0.1", "--button-fmu", "nothere.fmu", "--out", "x", cwd=tmp_path),
+                   "nothere.fmu", "no such button FMU")
+
+
 def test_compare_with_a_corrupt_force_curve(env, tmp_path, bad_files):
     one_line_error(cli(env, "compare", "linear", bad_files / "corrupt.csv", "--trials", 2, "--out", "o",
                        cwd=tmp_path), "corrupt.csv")
