@@ -130,7 +130,7 @@ class _NativeFMU(ctypes.Structure):
                    addr(pin._vr), pin._n, addr(pin._val), addr(pout._vr), pout._n, addr(pout._val))
 
 
-def _native_loop(folder: Path):
+def _load_native(folder: Path):
     """pnm_coupled_loop of folder/pnm_master.so (loaded once per process), or None."""
     path = Path(folder) / _MASTER
     key = str(path)
@@ -177,13 +177,16 @@ class CoupledPress:
         self._f_out = self.finger.port(["s_finger", "v_finger", "f_contact", "delta"])
         self._m_in = [m.port(["u", "l", "ldot"]) for m in (self.agonist, self.antagonist)]
         self._m_out = [m.port(["f", "a", "f_c"]) for m in (self.agonist, self.antagonist)]
-        self._mp = list(zip(self._m_in, self._m_out))
         self._b_in = self.button.port(list(BUTTON_INPUTS))
         self._b_out = self.button.port(list(BUTTON_OUTPUTS))
         self.x_make = self.button.start_value("x_make")
         self.x_break = self.button.start_value("x_break")
         self._has_start = self.button.has("s_finger_start")
-        self.native = _native_loop(Path(finger).parent) if native is not False else None
+        # the four instances in the loop's order, with their (input, output) ports
+        self._slaves = (self.agonist, self.antagonist, self.finger, self.button)
+        self._ports = ((self._m_in[0], self._m_out[0]), (self._m_in[1], self._m_out[1]),
+                       (self._f_in, self._f_out), (self._b_in, self._b_out))
+        self.native = _load_native(Path(finger).parent) if native is not False else None
         if native and self.native is None:
             self.close()
             raise FMUError(f"no {_MASTER} beside {finger}: build the FMUs with 'pyneuromech build-fmus' "
@@ -226,7 +229,7 @@ class CoupledPress:
         # Every get (above too) leaves its values in the port's buffer, read by row().
         aov, nov, fov, bov = self._m_out[0]._val, self._m_out[1]._val, self._f_out._val, self._b_out._val
         ua, un = _held_all(u_ag, n, h, dt_neural), _held_all(u_an, n, h, dt_neural)
-        n0 = [len(x.records) for x in (self.agonist, self.antagonist, self.finger, self.button)]
+        n0 = [len(x.records) for x in self._slaves]
 
         def row():
             return (fov[0], fov[1], fov[2], fov[3], bov[0], bov[1], bov[2],
@@ -322,9 +325,7 @@ class CoupledPress:
 
     def _native_loop(self, n, h, record_every, ua, un, s_rest, state, n0) -> np.ndarray:
         """The same steps in C (pnm_master.c); the recorded rows."""
-        fmus = [_NativeFMU.of(sl, pin, pout) for sl, pin, pout in
-                ((self.agonist, *self._mp[0]), (self.antagonist, *self._mp[1]),
-                 (self.finger, self._f_in, self._f_out), (self.button, self._b_in, self._b_out))]
+        fmus = [_NativeFMU.of(sl, pin, pout) for sl, (pin, pout) in zip(self._slaves, self._ports)]
         times = np.ascontiguousarray(np.arange(n) * h)  # the floats of _times
         ua_a, un_a = np.ascontiguousarray(ua, dtype=float), np.ascontiguousarray(un, dtype=float)
         rec = np.empty((n // record_every, len(SIGNALS)))
@@ -343,23 +344,19 @@ class CoupledPress:
         """The error of FMU `who` (agonist, antagonist, finger, button) failing `call` (set,
         step, get) at t, worded as its Slave would; a non-finite input it choked on is blamed
         on the FMU that produced it (`_upstream`)."""
-        slave = (self.agonist, self.antagonist, self.finger, self.button)[who]
-        pin, pout = ((*self._mp[0],), (*self._mp[1],), (self._f_in, self._f_out), (self._b_in, self._b_out))[who]
+        slave, (pin, pout) = self._slaves[who], self._ports[who]
         name = ("set", "step", "get")[call]
         if call == 2:
             return slave.failed("get", st, n0[who], port=pout)
-        fov = self._f_out._val
-        given = (((s, self.finger, "s_finger"), (v, self.finger, "v_finger")) if who < 2 else
-                 self._finger_sources(self._m_out[0]._val, self._m_out[1]._val, b0, b1) if who == 2 else
-                 ((fov[2], self.finger, "f_contact"), (s, self.finger, "s_finger")))
+        fi = self.finger
+        given = (((s, fi, "s_finger"), (v, fi, "v_finger")) if who < 2 else
+                 ((self._m_out[0]._val[0], self.agonist, "f"), (self._m_out[1]._val[0], self.antagonist, "f"),
+                  (b0, self.button, "s_cap"), (b1, self.button, "v_cap")) if who == 2 else
+                 ((self._f_out._val[2], fi, "f_contact"), (s, fi, "s_finger")))
         blamed = self._upstream(t, given)
         if blamed is not None:
             return blamed
         return slave.failed(name, st, n0[who], port=pin) if call == 0 else slave.failed(name, st, n0[who], t=t, h=h)
-
-    def _finger_sources(self, aov, nov, b0, b1):
-        return ((aov[0], self.agonist, "f"), (nov[0], self.antagonist, "f"), (b0, self.button, "s_cap"),
-                (b1, self.button, "v_cap"))
 
     def _source_of(self, signal: str) -> Slave:
         if signal in BUTTON_OUTPUTS:

@@ -169,14 +169,12 @@ class Settings:
             if v > self.window:
                 raise ProtocolError(f"Settings.{name} = {v:g} s is longer than the {self.window:g} s press window; "
                                     f"feedback latencies are tens of ms")
-        for name, hi in (("omega", MAX_OMEGA), ("f_ref", None)):
-            v = getattr(self, name)
-            if name == "f_ref" and not v >= MIN_F_REF:
-                raise ProtocolError(f"Settings.f_ref = {v!r} N is below {MIN_F_REF:g} N; F_M / f_ref would swamp "
-                                    f"every other term of Eq. 2 (1 N is the default, 10 N full activation)")
-            if hi is not None and not (isinstance(v, (int, float)) and 0 <= v <= hi):
-                raise ProtocolError(f"Settings.{name} = {v!r} must lie in 0..{hi:g} (ω·F_M against E_A = 1: "
-                                    f"0.33 is the paper's)")
+        if not self.f_ref >= MIN_F_REF:
+            raise ProtocolError(f"Settings.f_ref = {self.f_ref!r} N is below {MIN_F_REF:g} N; F_M / f_ref would "
+                                f"swamp every other term of Eq. 2 (1 N is the default, 10 N full activation)")
+        if not (isinstance(self.omega, (int, float)) and 0 <= self.omega <= MAX_OMEGA):
+            raise ProtocolError(f"Settings.omega = {self.omega!r} must lie in 0..{MAX_OMEGA:g} (ω·F_M against "
+                                f"E_A = 1: 0.33 is the paper's)")
 
     @classmethod
     def from_assignments(cls, items: list[str], base: "Settings | None" = None) -> "Settings":

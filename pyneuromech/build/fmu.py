@@ -422,16 +422,21 @@ def _compile(job: _Job) -> None:
     bindir = job.stage / "binaries" / PLATFORM
     bindir.mkdir(parents=True, exist_ok=True)
     src = job.stage / "sources"
-    cmd = (["gcc"] + CFLAGS + ["-I", str(src), "-I", str(fmi_headers_dir()), "-o", str(bindir / f"{job.identifier}.so")]
-           + [str(src / s) for s in job.sources] + ["-lm"])
+    run_gcc(job.identifier, CFLAGS + ["-I", str(src), "-I", str(fmi_headers_dir()), "-o",
+                                      str(bindir / f"{job.identifier}.so")]
+            + [str(src / s) for s in job.sources] + ["-lm"])
+
+
+def run_gcc(label: str, args: list[str]) -> None:
+    """Run gcc with ``args``; a BuildError naming ``label`` with gcc's first errors if it fails."""
     try:
-        r = subprocess.run(cmd, capture_output=True, text=True)
+        r = subprocess.run(["gcc", *args], capture_output=True, text=True)
     except OSError as e:
-        raise BuildError(f"{job.identifier}: cannot run gcc: {e}") from e
+        raise BuildError(f"{label}: cannot run gcc: {e}") from e
     if r.returncode != 0:
         lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
         first = [ln for ln in lines if "error" in ln] or lines
-        raise BuildError(f"{job.identifier}: gcc failed (exit {r.returncode}):\n" + "\n".join(first[:10]))
+        raise BuildError(f"{label}: gcc failed (exit {r.returncode}):\n" + "\n".join(first[:10]))
 
 
 def _package(job: _Job) -> Path:

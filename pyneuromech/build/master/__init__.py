@@ -6,29 +6,23 @@ values, bit for bit (tests/test_physics.py checks it on every button).
 """
 from __future__ import annotations
 
-import subprocess
 from pathlib import Path
 
-from ..errors import BuildError
+from ..fmu import CFLAGS as FMU_CFLAGS
+from ..fmu import run_gcc
 
 SOURCE = Path(__file__).with_name("pnm_master.c")
 LIBRARY = "pnm_master.so"
-# -ffp-contract=off: no fused multiply-add, so every value is the Python loop's, bit for bit
-CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-fPIC", "-shared", "-fvisibility=hidden",
-          "-ffp-contract=off"]
+# the FMUs' flags, and -ffp-contract=off: no fused multiply-add, so every value is the
+# Python loop's, bit for bit
+CFLAGS = [*FMU_CFLAGS, "-ffp-contract=off"]
 
 
 def build_master(out_dir: Path) -> Path:
     """Compile pnm_master.c into out_dir/pnm_master.so (written whole, then renamed)."""
     out = Path(out_dir) / LIBRARY
     tmp = out.with_name(f".{LIBRARY}.tmp")
-    try:
-        r = subprocess.run(["gcc", *CFLAGS, "-o", str(tmp), str(SOURCE)], capture_output=True, text=True)
-    except OSError as exc:
-        raise BuildError(f"pnm_master: cannot run gcc: {exc}") from exc
-    if r.returncode != 0:
-        first = [ln for ln in (r.stderr or r.stdout).splitlines() if ln.strip()]
-        raise BuildError(f"pnm_master: gcc failed (exit {r.returncode}):\n" + "\n".join(first[:10]))
+    run_gcc("pnm_master", [*CFLAGS, "-o", str(tmp), str(SOURCE)])
     tmp.replace(out)
     return out
 
