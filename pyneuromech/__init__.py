@@ -1,13 +1,13 @@
 """pyneuromech: neuromechanical simulation of a button press (Oulasvirta, Kim & Lee, CHI 2018).
 
-One-call functions: `simulate_press`, `train`, `table2`, `compare`, `sweep` (see
-`pyneuromech.protocol`).
+One-call functions: `simulate_press`, `train`, `table2`, `compare`, `sweep`, and
+`model_parameters` (what ``Settings.model`` may set); see `pyneuromech.protocol`.
 """
 __version__ = "0.1.0"
 
 
 def __getattr__(name):  # lazy: importing the package must not load fmpy/skopt
-    if name in {"simulate_press", "train", "table2", "compare", "sweep", "Settings"}:
+    if name in {"simulate_press", "train", "table2", "compare", "sweep", "model_parameters", "Settings"}:
         from . import protocol
 
         return getattr(protocol, name)

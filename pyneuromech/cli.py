@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import os
 import sys
 import time
@@ -83,11 +84,15 @@ _trials = _int_at_least(1, "in 1..10000: the learner's cost grows with the cube 
 
 
 def _seed_list(text: str) -> list[int]:
-    parts = [p for p in text.split(",") if p.strip()]
-    seeds = [_seed(p.strip()) for p in parts]
-    if not seeds or len(set(seeds)) != len(seeds):
+    parts = [p.strip() for p in text.split(",")]
+    if not parts or any(not p for p in parts):  # "1,,2" or "1,": a seed is missing, not skipped
+        raise argparse.ArgumentTypeError(f"'{text}' is not a list of distinct seeds like 1,2,3 (an empty entry)")
+    seeds = [_seed(p) for p in parts]
+    if len(set(seeds)) != len(seeds):
         raise argparse.ArgumentTypeError(f"'{text}' is not a list of distinct seeds like 1,2,3")
     return seeds
+
+
 _seed = _int_at_least(0, "a whole number in 0..4294967295 (2**32 - 1)", 2**32 - 1)
 
 
@@ -128,6 +133,45 @@ def cmd_build(args) -> int:
     return 0
 
 
+def cmd_build_button(args) -> int:
+    """A button of the user's own in Modelica -> an FMU of it, then check-button on it."""
+    import types
+
+    from .build.all import build_all
+    from .build.errors import BuildError
+    from .build.frontend import classes_in
+    from .build.models import FMU_MODELS, identifier
+    from .paths import fmu_dir
+
+    files = [Path(f) for f in args.files]
+    for f in files:
+        if not f.is_file():
+            raise BuildError(f"{f}: no such Modelica file; check the path")
+        if f.suffix != ".mo":
+            raise BuildError(f"{f}: not a Modelica file (.mo); give the .mo file that defines the button")
+    found = classes_in(files)
+    models = [n for n, kind, partial in found if kind in ("model", "block") and not partial]
+    if args.cls:
+        if args.cls not in {n for n, _, _ in found}:
+            raise BuildError(f"--class {args.cls}: not defined in {', '.join(map(str, files))} (it defines "
+                             f"{', '.join(models) or 'no model'}); give a class of these files")
+        cls = args.cls
+    elif len(models) == 1:
+        cls = models[0]
+    else:
+        raise BuildError(f"{', '.join(map(str, files))} define{'s' if len(files) == 1 else ''} "
+                         f"{len(models)} models ({', '.join(models) or 'none'}); name the button with --class")
+    out = Path(args.out) if args.out else files[0].parent
+    ident = identifier(cls)
+    shipped = {identifier(m) for m in FMU_MODELS}
+    if ident in shipped and out.resolve() == fmu_dir().resolve():
+        raise BuildError(f"{out / (ident + '.fmu')} is one of the project's own FMUs; rename the class or "
+                         f"give another --out")
+    print(f"building {cls} from {', '.join(map(str, files))} (with the NeuroMechanic package)", flush=True)
+    path = build_all(out, [cls], extra=tuple(files), master=False, jobs=1)[0]
+    return cmd_check(types.SimpleNamespace(fmu=str(path), no_press=args.no_press, push=args.push))
+
+
 def _curve_parameters(args) -> tuple[dict | None, str | None]:
     """(button_parameters, credit) for --force-curve FILE [--make MM --break MM], or (None, None)."""
     from .protocol import ProtocolError
@@ -162,7 +206,7 @@ def cmd_press(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)  # before simulating: a bad --out fails at once
     a = simulate_press(args.button, args.command, args.pc_e, args.seed, path=args.path, button_fmu=args.button_fmu,
-                       button_parameters=params)
+                       button_parameters=params, settings=_settings(args))
     stem = f"press_{args.button}"
     a.trajectory.to_csv(out / f"{stem}.csv")
     theta = tuple(round(v, 3) for v in (a.command.mu, a.command.tau, a.command.sigma))
@@ -172,6 +216,41 @@ def cmd_press(args) -> int:
     print(f"{args.button}: onset {a.onset * 1e3:.0f} ms, {act}, peak agonist active force "
           f"{a.trajectory.muscle_force.max():.2f} N, pc_o {a.percept.pc_o * 1e3:.1f} ms")
     print(f"trajectory: {out / (stem + '.csv')}  plot: {out / (stem + '.png')}")
+    return 0
+
+
+def cmd_parameters(args) -> int:
+    from .protocol import model_parameters
+
+    if args.button_fmu:
+        from .contract import check_button
+
+        check_button(args.button_fmu, args.button_fmu)
+    path = "coupled" if args.button_fmu else args.path
+    params = model_parameters(args.button, path=path, button_fmu=args.button_fmu)
+    shown = [p for p in params.values() if args.grep is None or args.grep in p.name]
+    what = Path(args.button_fmu).name if args.button_fmu else f"{args.button} ({path} path)"
+    print(f"parameters of the press model, {what}: set one with --set model.NAME=VALUE "
+          f"(train, table2, compare, sweep, press)")
+    rows = []  # an array's elements (button.x_tab[1] ... [24]) on one row
+    for p in shown:
+        m = re.fullmatch(r"(.+)\[(\d+)\]", p.name)
+        value = "-" if p.value is None else f"{p.value:.6g}"
+        if m and rows and rows[-1][0] == m.group(1):
+            rows[-1][1].append(value)
+            continue
+        rng = (f"{p.min:g}..{p.max:g}" if p.min is not None and p.max is not None else
+               f">= {p.min:g}" if p.min is not None else f"<= {p.max:g}" if p.max is not None else "")
+        rows.append((m.group(1) if m else p.name, [value], f"{p.unit:<7} {rng:<6}", p.description, bool(m)))
+    width = max([len(r[0]) + (8 if r[4] else 0) for r in rows] + [4])
+    for base, values, unit, descr, is_array in rows:
+        name = f"{base}[1..{len(values)}]" if is_array else base
+        value = f"{values[0]} .. {values[-1]}" if is_array else values[0]
+        print(f"  {name:<{width}}  {value:>14} {unit} {descr}")
+    if any(r[4] for r in rows):
+        print("  (an array's elements are set one by one: --set model.NAME[3]=VALUE)")
+    if not shown:
+        print(f"  (none matches '{args.grep}')")
     return 0
 
 
@@ -442,9 +521,10 @@ def parser() -> argparse.ArgumentParser:
         if trials:
             sp.add_argument("--trials", type=_trials, default=DEFAULT_TRIALS)
             sp.add_argument("--omega", type=_nonneg_float, default=0.33, help="ergonomics weight ω (Eq. 2)")
-            sp.add_argument("--set", dest="settings", action="append", default=[], metavar="NAME=VALUE",
-                            help="a protocol setting (protocol.Settings), e.g. midair_plane=start, best=uci, "
-                                 "test_presses=200, noise.sigma_a=0.01; repeatable")
+        sp.add_argument("--set", dest="settings", action="append", default=[], metavar="NAME=VALUE",
+                        help="a protocol setting (protocol.Settings), e.g. midair_plane=start, best=uci, "
+                             "test_presses=200, noise.sigma_a=0.01, or a parameter of the press model, "
+                             "e.g. model.finger.c_f=3 ('pyneuromech parameters' lists them); repeatable")
 
     pr = sub.add_parser("press", help="simulate one press")
     pr.add_argument("--button", choices=BUTTONS, default="linear")
@@ -505,6 +585,26 @@ def parser() -> argparse.ArgumentParser:
     sw.add_argument("--jobs", type=_positive_int, default=1, help="values trained at once in worker processes")
     common(sw)
     sw.set_defaults(fn=cmd_sweep)
+
+    bb = sub.add_parser("build-button", help="build a button of your own, written in Modelica, into an FMU and "
+                                              "check it against the contract")
+    bb.add_argument("files", nargs="+", metavar="FILE.mo",
+                    help="the Modelica file(s) of the button; they may use the NeuroMechanic package's classes "
+                         "(extend NeuroMechanic.FMUs.BaseClasses.PartialButton)")
+    bb.add_argument("--class", dest="cls", default=None, metavar="NAME",
+                    help="the button's class (default: the one non-partial model the files define)")
+    bb.add_argument("--out", type=_folder, default=None, help="folder for the FMU (default: the first file's folder)")
+    bb.add_argument("--no-press", action="store_true", help="check the declarations only, no exercise press")
+    bb.add_argument("--push", type=_excitation, default=None, metavar="LEVEL",
+                    help="agonist excitation of the exercise press (default 0.5)")
+    bb.set_defaults(fn=cmd_build_button)
+
+    pa = sub.add_parser("parameters", help="the press model's parameters that --set model.NAME=VALUE sets")
+    pa.add_argument("--button", choices=BUTTONS, default="linear")
+    pa.add_argument("--path", choices=("fused", "coupled"), default="fused")
+    pa.add_argument("--button-fmu", help="a third-party button FMU (its parameters, with the separate finger and muscles)")
+    pa.add_argument("--grep", metavar="TEXT", default=None, help="only the parameters whose name contains TEXT")
+    pa.set_defaults(fn=cmd_parameters)
 
     ck = sub.add_parser("check-button", help="check a button FMU against the contract")
     ck.add_argument("fmu")

@@ -20,11 +20,12 @@ from __future__ import annotations
 
 import ctypes
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .fmi import FMUError, Slave
+from .fmi import FMUError, Slave, bound
 
 #: Signals recorded for every press (names as in the composite FMUs and fmus/README.md).
 SIGNALS = ("s_finger", "v_finger", "f_contact", "delta", "s_cap", "v_cap", "x_b",
@@ -33,6 +34,73 @@ SIGNALS = ("s_finger", "v_finger", "f_contact", "delta", "s_cap", "v_cap", "x_b"
 BUTTON_INPUTS = ("f_contact", "s_finger")
 BUTTON_OUTPUTS = ("s_cap", "v_cap", "x_b")
 BUTTON_PARAMETERS = ("x_make", "x_break")
+
+#: Parameters the protocol sets itself before every press (start height, the muscles' rest pose,
+#: mid-air's reference, the muscle anchor, the runtime's internal step): not model parameters
+#: a user sets (protocol.Settings has the start heights, rest_pose and midair_plane).
+PROTOCOL_PARAMETERS = frozenset({"s_start", "s_rest_offset", "s_ref", "s_finger_start", "origin.s0",
+                                 "_internalStep"})
+
+
+@dataclass(frozen=True)
+class ModelParameter:
+    """A parameter of the press model, named as in the composite Modelica model
+    (`Examples.<Kind>Press`): ``finger.c_f``, ``agonist.PCSA``, ``L0``, ``button.m_cap``,
+    ``x_make``; ``targets`` are the (FMU role, variable) pairs it is set on: ("press", name)
+    for the fused FMU, or the separate finger, agonist, antagonist and button FMUs."""
+
+    name: str
+    value: float | None
+    unit: str
+    description: str
+    targets: tuple[tuple[str, str], ...]
+    min: float | None = None  # the declared range (modelDescription min/max), None: unbounded
+    max: float | None = None
+
+    def outside(self, value: float) -> str:
+        """Why ``value`` is outside the declared range ('lies below its minimum 0'), or ''."""
+        if self.min is not None and value < self.min:
+            return f"lies below its minimum {self.min:g}"
+        if self.max is not None and value > self.max:
+            return f"lies above its maximum {self.max:g}"
+        return ""
+
+
+def _real_parameters(md) -> list:
+    return [v for v in md.modelVariables
+            if v.type == "Real" and v.causality == "parameter" and v.name not in PROTOCOL_PARAMETERS]
+
+
+def _param(name: str, v, targets, description: str | None = None) -> ModelParameter:
+    start = None if v.start is None else float(v.start)
+    return ModelParameter(name, start, v.unit or "", description or v.description or "", tuple(targets),
+                          bound(v, "min"), bound(v, "max"))
+
+
+def fused_parameters(md) -> dict[str, ModelParameter]:
+    """The settable parameters of a composite press FMU (its modelDescription ``md``)."""
+    return {v.name: _param(v.name, v, [("press", v.name)]) for v in _real_parameters(md)}
+
+
+def coupled_parameters(finger_md, muscle_md, button_md) -> dict[str, ModelParameter]:
+    """The same parameters over the separate FMUs, under the composite model's names: the
+    finger's as ``finger.<name>`` (its gravity as ``g``), each muscle instance's as
+    ``agonist.<name>`` / ``antagonist.<name>`` (last path component), the rest length ``L0``
+    on both, and the button's by its own names (a name the finger or muscles use wins)."""
+    out: dict[str, ModelParameter] = {}
+    for v in _real_parameters(finger_md):
+        name = "g" if v.name == "g" else f"finger.{v.name}"
+        out[name] = _param(name, v, [("finger", v.name)])
+    for v in _real_parameters(muscle_md):
+        if v.name == "L0":
+            out["L0"] = _param("L0", v, [("agonist", "L0"), ("antagonist", "L0")])
+            continue
+        key = v.name.rsplit(".", 1)[-1]
+        for role in ("agonist", "antagonist"):
+            out.setdefault(f"{role}.{key}", _param(f"{role}.{key}", v, [(role, v.name)]))
+    for v in _real_parameters(button_md):
+        out.setdefault(v.name, _param(v.name, v, [("button", v.name)]))
+    return out
 
 
 def _check_run(duration: float, h: float, dt_neural: float, u_ag, u_an) -> int:
@@ -68,6 +136,10 @@ class FusedPress:
         self._out = self.slave.port(list(SIGNALS))
         self.x_make = self.slave.start_value("x_make")
         self.x_break = self.slave.start_value("x_break")
+
+    def model_parameters(self) -> dict[str, ModelParameter]:
+        """The parameters `run(parameters=...)` takes, by name (`fused_parameters`)."""
+        return fused_parameters(self.slave.md)
 
     def run(self, s_start: float, u_ag: np.ndarray, u_an: np.ndarray, *, duration: float,
             dt_neural: float = 1e-3, h: float = 1e-3, parameters: dict | None = None) -> dict:
@@ -186,30 +258,51 @@ class CoupledPress:
         self._slaves = (self.agonist, self.antagonist, self.finger, self.button)
         self._ports = ((self._m_in[0], self._m_out[0]), (self._m_in[1], self._m_out[1]),
                        (self._f_in, self._f_out), (self._b_in, self._b_out))
+        self._params = coupled_parameters(self.finger.md, self.agonist.md, self.button.md)
+        self._role = {"finger": self.finger, "agonist": self.agonist, "antagonist": self.antagonist,
+                      "button": self.button}
         self.native = _load_native(Path(finger).parent) if native is not False else None
         if native and self.native is None:
             self.close()
             raise FMUError(f"no {_MASTER} beside {finger}: build the FMUs with 'pyneuromech build-fmus' "
                            f"(it compiles the coupled loop too), or pass native=None")
 
+    def model_parameters(self) -> dict[str, ModelParameter]:
+        """The parameters `run(parameters=...)` takes, by the composite model's names
+        (`coupled_parameters`)."""
+        return dict(self._params)
+
     def run(self, s_start: float, u_ag: np.ndarray, u_an: np.ndarray, *, duration: float,
             dt_neural: float = 1e-3, h: float = 1e-4, record_every: int = 10,
             parameters: dict | None = None) -> dict:
+        """One press; ``parameters`` by the composite model's names (`model_parameters`), plus
+        the protocol's ``s_rest_offset`` and (mid-air) ``s_finger_start``."""
         n = _check_run(duration, h, dt_neural, u_ag, u_an)
         if record_every < 1:
             raise FMUError(f"record_every must be >= 1 (got {record_every})")
         p = dict(parameters or {})
         # the muscles' rest pose relative to the start pose, as the composite FMUs' parameter
         s_rest = s_start + float(p.pop("s_rest_offset", 0.0))
-        bparams = {k: p.pop(k) for k in list(p) if self.button.has(k)}
+        given: dict[str, dict] = {role: {} for role in self._role}
         if self._has_start:
-            bparams.setdefault("s_finger_start", s_start)
-        self.finger.start({"s_start": s_start, **p})
-        self.agonist.start()
-        self.antagonist.start()
+            given["button"]["s_finger_start"] = p.pop("s_finger_start", s_start)
+        for name, value in p.items():
+            par = self._params.get(name)
+            if par is None:
+                raise FMUError(f"the coupled press has no parameter '{name}' (finger {self.finger.path.name}, "
+                               f"muscles {self.agonist.path.name}, button {self.button.path.name}); "
+                               f"'pyneuromech parameters' lists them")
+            for role, var in par.targets:
+                given[role][var] = value
+        L0 = float(given["agonist"].get("L0", self.L0))
+        if not L0 > 0:
+            raise FMUError(f"the muscles' rest length L0 = {L0!r} m must be positive")
+        bparams = given["button"]
+        self.finger.start({"s_start": s_start, **given["finger"]})
+        self.agonist.start(given["agonist"])
+        self.antagonist.start(given["antagonist"])
         self.button.start(bparams)
         rows = []
-        L0 = self.L0
         # consistent inputs at t = 0 before the first record (no default-input artefacts)
         self.button.set(self._b_in, (0.0, s_start))
         bo = self.button.get(self._b_out).copy()
@@ -246,9 +339,9 @@ class CoupledPress:
         f_drive, fc, v_last = -f_m[0] + f_m[1], float(fo[2]), v
         state = (s, v, v_last, f_drive, fc, b0, b1)
         if self.native is not None:
-            rec = np.vstack((np.asarray(rows), self._native_loop(n, h, record_every, ua, un, s_rest, state, n0)))
+            rec = np.vstack((np.asarray(rows), self._native_loop(n, h, record_every, ua, un, L0, s_rest, state, n0)))
         else:
-            rec = np.asarray(rows + self._python_loop(n, h, record_every, ua, un, s_rest, state, n0, row))
+            rec = np.asarray(rows + self._python_loop(n, h, record_every, ua, un, L0, s_rest, state, n0, row))
         if not np.all(np.isfinite(rec)):
             i, j = np.argwhere(~np.isfinite(rec))[0]
             src = self._source_of(SIGNALS[j])
@@ -259,7 +352,7 @@ class CoupledPress:
         out["x_break"] = float(bparams.get("x_break", self.x_break))
         return out
 
-    def _python_loop(self, n, h, record_every, ua, un, s_rest, state, n0, row) -> list:
+    def _python_loop(self, n, h, record_every, ua, un, L0, s_rest, state, n0, row) -> list:
         """The Gauss-Seidel steps k = 0 .. n-1 (see `run`); the recorded rows."""
         ag, an, fi, bu = self.agonist, self.antagonist, self.finger, self.button
         (ca, sa, da, ga), (cn, sn, dn, gn) = ag.raw_calls(), an.raw_calls()
@@ -268,7 +361,6 @@ class CoupledPress:
         pfi, pfo, pbi, pbo = self._f_in, self._f_out, self._b_in, self._b_out
         aiv, aov, niv, nov = pai._val, pao._val, pni._val, pno._val
         fiv, fov, biv, bov = pfi._val, pfo._val, pbi._val, pbo._val
-        L0 = self.L0
         s, v, v_last, f_drive, fc, b0, b1 = state
         rows = []
         for k, t in enumerate(_times(n, h)):
@@ -323,7 +415,7 @@ class CoupledPress:
                 rows.append(row())
         return rows
 
-    def _native_loop(self, n, h, record_every, ua, un, s_rest, state, n0) -> np.ndarray:
+    def _native_loop(self, n, h, record_every, ua, un, L0, s_rest, state, n0) -> np.ndarray:
         """The same steps in C (pnm_master.c); the recorded rows."""
         fmus = [_NativeFMU.of(sl, pin, pout) for sl, (pin, pout) in zip(self._slaves, self._ports)]
         times = np.ascontiguousarray(np.arange(n) * h)  # the floats of _times
@@ -333,7 +425,7 @@ class CoupledPress:
         fail = (ctypes.c_long * 3)()
         dp = ctypes.POINTER(ctypes.c_double)
         st = self.native(*[ctypes.byref(f) for f in fmus], ua_a.ctypes.data_as(dp), un_a.ctypes.data_as(dp),
-                         times.ctypes.data_as(dp), n, h, self.L0, s_rest, record_every, st_buf,
+                         times.ctypes.data_as(dp), n, h, L0, s_rest, record_every, st_buf,
                          rec.ctypes.data_as(dp), fail)
         if st:
             s, v, _, _, _, b0, b1 = st_buf

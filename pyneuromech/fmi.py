@@ -155,6 +155,25 @@ def describe(path: str | os.PathLike, *, need_cosimulation: bool = True):
     return md
 
 
+def bound(var, attr: str) -> float | None:
+    """A variable's declared min or max (fmpy keeps them as text), None if absent or not a number."""
+    v = getattr(var, attr, None)
+    try:
+        return None if v is None else float(v)
+    except (TypeError, ValueError):
+        return None
+
+
+def _outside(var, value: float) -> str:
+    """'lies below its minimum 0' (or above its maximum) if value is outside var's declared range, else ''."""
+    lo, hi = bound(var, "min"), bound(var, "max")
+    if lo is not None and value < lo:
+        return f"lies below its minimum {lo:g}"
+    if hi is not None and value > hi:
+        return f"lies above its maximum {hi:g}"
+    return ""
+
+
 @dataclass
 class Port:
     """Preallocated value references and values for a batch of `fmi2SetReal`/`fmi2GetReal`.
@@ -381,6 +400,10 @@ class Slave:
             if not ok:
                 raise FMUError(f"{self.name} ({self.path.name}): parameter '{name}' = {value!r} is not a "
                                f"finite number; pass a finite float")
+            out = _outside(self.variables.get(name), float(value))
+            if out:
+                raise FMUError(f"{self.name} ({self.path.name}): parameter '{name}' = {value!r} {out} "
+                               f"declared in its modelDescription.xml; pass a value within it")
         if self._dirty:
             self._call("fmi2Reset", self._fmu.reset)
         self._dirty = True

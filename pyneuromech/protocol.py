@@ -29,7 +29,7 @@ from typing import Callable
 import numpy as np
 
 from . import neural, sensing
-from .cosim import CoupledPress, FusedPress
+from .cosim import PROTOCOL_PARAMETERS, CoupledPress, FusedPress, ModelParameter
 from .fmi import FMUError
 from .cues import Percept, perceive
 from .neural import Command, Pacemaker, excitation
@@ -119,6 +119,12 @@ class Settings:
     # at the window's start, which narrows its spread near μ = 0, and the learner exploits it;
     # 0.15 s (3 σ_n) leaves the noise whole in 99.9 % of presses (DESIGN.md §7; 0: the full range)
     mu_min: float = 0.15
+    # parameters of the press model set before every press, (name, value) pairs named as in the
+    # composite Modelica model (Examples.<Kind>Press): finger.c_f, agonist.PCSA, L0,
+    # button.m_cap, x_make, ...; on the separate FMUs the same names reach the finger, both
+    # muscles or the button (cosim.coupled_parameters; a button FMU's own names). From the
+    # command line: --set model.finger.c_f=3; `pyneuromech parameters` lists them
+    model: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
         from .neural import NOISE_MODELS
@@ -172,6 +178,16 @@ class Settings:
         if not self.f_ref >= MIN_F_REF:
             raise ProtocolError(f"Settings.f_ref = {self.f_ref!r} N is below {MIN_F_REF:g} N; F_M / f_ref would "
                                 f"swamp every other term of Eq. 2 (1 N is the default, 10 N full activation)")
+        names = [p[0] if isinstance(p, tuple) and len(p) == 2 else None for p in self.model]
+        for pair, name in zip(self.model, names):
+            value = pair[1] if name is not None else None
+            if not (isinstance(name, str) and name and isinstance(value, (int, float)) and math.isfinite(value)):
+                raise ProtocolError(f"Settings.model entry {pair!r} must be a (parameter name, finite number) pair")
+            if name in PROTOCOL_PARAMETERS:
+                raise ProtocolError(f"model.{name} is set by the protocol before every press; change the start "
+                                    f"heights, rest_pose or midair_plane settings instead")
+        if len(set(names)) != len(names):
+            raise ProtocolError(f"Settings.model sets a parameter twice: {sorted(n for n in set(names) if names.count(n) > 1)}")
         if not (isinstance(self.omega, (int, float)) and 0 <= self.omega <= MAX_OMEGA):
             raise ProtocolError(f"Settings.omega = {self.omega!r} must lie in 0..{MAX_OMEGA:g} (ω·F_M against "
                                 f"E_A = 1: 0.33 is the paper's)")
@@ -179,16 +195,30 @@ class Settings:
     @classmethod
     def from_assignments(cls, items: list[str], base: "Settings | None" = None) -> "Settings":
         """Settings with ``NAME=VALUE`` overrides (``noise.NAME`` / ``device.NAME`` for a field
-        of the SensoryNoise / InputDevice), values parsed by the field's type; a
-        ProtocolError names a bad one."""
+        of the SensoryNoise / InputDevice, ``model.NAME`` for a parameter of the press model),
+        values parsed by the field's type; a ProtocolError names a bad one. Which model
+        parameters exist is checked when the FMUs are known (`check_model_parameters`)."""
         nested = {"noise": SensoryNoise, "device": InputDevice}
-        top = {f.name: f for f in fields(cls) if f.name not in nested and f.name != "omega"}
+        top = {f.name: f for f in fields(cls) if f.name not in nested and f.name not in ("omega", "model")}
         tables = {"": top, **{k: {f.name: f for f in fields(c)} for k, c in nested.items()}}
-        known = ", ".join(list(top) + [f"{k}.{n}" for k in nested for n in tables[k]])
+        known = ", ".join(list(top) + [f"{k}.{n}" for k in nested for n in tables[k]] + ["model.<parameter>"])
         kw: dict = {}
         sub: dict[str, dict] = {k: {} for k in nested}
+        model = dict((base or cls()).model)
         for item in items:
             name, sep, text = item.partition("=")
+            if name.strip().startswith("model."):
+                pname = name.strip()[len("model."):]
+                try:
+                    value = float(text)
+                    if not (pname and sep and math.isfinite(value)):
+                        raise ValueError
+                except ValueError:
+                    raise ProtocolError(f"--set {item!r}: give model.NAME=NUMBER with a parameter of the press model "
+                                        f"('pyneuromech parameters' lists them)") from None
+                model[pname] = value
+                kw["model"] = tuple(model.items())
+                continue
             group, dot, key = name.strip().rpartition(".")
             table = tables.get(group)
             if not sep or table is None or key not in table:
@@ -296,6 +326,17 @@ class Presser:
         if button_fmu is None:
             self.parameters = {(k if k in ("x_make", "x_break") or k.startswith("button.") else f"button.{k}"): v
                                for k, v in self.parameters.items()}
+        model = dict(self.settings.model)
+        if model:  # the press model's parameters (--set model.NAME=VALUE), by the composite model's names
+            try:
+                _check_model(model, self.sim.model_parameters(), self.kind, path, button_fmu, d)
+                clash = sorted(set(model) & set(self.parameters))
+                if clash:
+                    raise ProtocolError(f"--set model.{clash[0]} is also set by the force curve; set it in one place")
+            except BaseException:
+                self.sim.close()
+                raise
+            self.parameters.update(model)
         mk = self.parameters.get("x_make", self.sim.x_make)
         bk = self.parameters.get("x_break", self.sim.x_break)
         if mk is None or bk is None or not bk < mk:
@@ -330,6 +371,65 @@ class Presser:
 
     def close(self) -> None:
         self.sim.close()
+
+
+def model_parameters(button: str = "linear", *, path: str = "fused", button_fmu=None,
+                     fmu_dir: Path | None = None) -> dict[str, ModelParameter]:
+    """The press model's parameters that ``Settings.model`` (``--set model.NAME=VALUE``) may
+    set for ``button`` on ``path`` (or with the button FMU ``button_fmu``), by name, with
+    their values, units and descriptions; read from the FMUs' model descriptions."""
+    from .cosim import coupled_parameters, fused_parameters
+    from .fmi import describe
+    from .paths import ensure_fmus
+
+    kind = _kind(button)
+    if path not in ("fused", "coupled"):
+        raise ProtocolError(f"unknown path '{path}'; use 'fused' or 'coupled'")
+    d = Path(fmu_dir) if fmu_dir else ensure_fmus()
+    if button_fmu is None and path == "fused":
+        return fused_parameters(describe(d / f"{FUSED_FMU[kind]}.fmu"))
+    bfmu = Path(button_fmu) if button_fmu is not None else d / f"{BUTTON_FMU[kind]}.fmu"
+    return coupled_parameters(describe(d / "Finger.fmu"), describe(d / "HillMuscle.fmu"), describe(bfmu))
+
+
+def _check_model(model: dict, known: dict, kind: str, path: str, button_fmu, fmu_dir: Path) -> None:
+    """ProtocolError for the first name in ``model`` that is not a parameter in ``known``."""
+    import difflib
+
+    for name, value in model.items():
+        if name in known:
+            out = known[name].outside(value)
+            if out:
+                raise ProtocolError(f"--set model.{name}={value:g} {out} (the press model's declared range); "
+                                    f"give a value within it")
+            continue
+        where = (f"the button FMU {Path(button_fmu).name} and the separate finger and muscle FMUs" if button_fmu
+                 else f"the {kind} press model ({path} path)")
+        same = [k for k in known if k.lower() == name.lower()]  # a wrong case first
+        near = same or difflib.get_close_matches(name, list(known), n=3, cutoff=0.6)
+        hint = f" (did you mean {', '.join(near)}?)" if near else ""
+        listing = f"--button-fmu {button_fmu}" if button_fmu else f"--button {kind}" + (
+            " --path coupled" if path == "coupled" else "")
+        raise ProtocolError(f"--set model.{name}: {where} has no parameter '{name}'{hint}; "
+                            f"'pyneuromech parameters {listing}' lists them")
+
+
+def check_model_parameters(button: str, settings: Settings | None, *, path: str = "fused", button_fmu=None) -> None:
+    """Before a batch trains: every ``settings.model`` name exists for this case (ProtocolError)."""
+    model = dict((settings or Settings()).model)
+    if model:
+        path = "coupled" if button_fmu is not None else path
+        from .paths import ensure_fmus
+
+        _check_model(model, model_parameters(button, path=path, button_fmu=button_fmu), button, path, button_fmu,
+                     ensure_fmus())
+
+
+def _settings_json(st: Settings) -> dict:
+    """`asdict(st)` with the model parameters as a {name: value} mapping."""
+    d = asdict(st)
+    d["model"] = dict(st.model)
+    return d
 
 
 def _check_seed(seed) -> None:
@@ -569,7 +669,7 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
         "seed": seed,
         "omega": float(omega),
         "path": presser.path,
-        "settings": asdict(st),  # every protocol constant this result was made with
+        "settings": _settings_json(st),  # every protocol constant this result was made with
         "seconds": time.perf_counter() - t0,
         "history": history,
         # how the learner's search went: EI picks of a point already tried (typical of a search
@@ -689,6 +789,8 @@ def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/
     from .paths import ensure_fmus
 
     ensure_fmus()  # build once here, not in every worker
+    for b in buttons:  # a model parameter one button lacks stops the table before any button trains
+        check_model_parameters(b, settings)
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
     results, tests = {}, {}
@@ -827,6 +929,8 @@ def compare(designs: list[Design], trials: int = DEFAULT_TRIALS, seed: int = 1, 
     ensure_fmus()
     # every button FMU is checked and pressed once before any design is trained: a bad one
     # stops the comparison now, not after the designs before it (train presses it again)
+    for d in designs:
+        check_model_parameters(d.button, settings, button_fmu=d.button_fmu)
     for d in designs:
         if d.button_fmu is not None:
             _preflight(d.button_fmu, lambda msg: None, d.name)
@@ -987,6 +1091,8 @@ def sweep(button: str, name: str, values, trials: int = DEFAULT_TRIALS, seed: in
     from .paths import ensure_fmus
 
     ensure_fmus()
+    for _, st, _ in runs:
+        check_model_parameters(button, st, button_fmu=button_fmu)
     if button_fmu is not None:
         _preflight(button_fmu, lambda msg: None, button)
     label_of = Path(button_fmu).stem if button_fmu is not None else button
@@ -1014,5 +1120,5 @@ def _write_sweep(outdir: Path, button: str, name: str, results: dict, trials: in
     return data
 
 
-__all__ = ["simulate_press", "train", "table2", "table2_seeds", "compare", "sweep", "Design", "Settings", "Presser",
-           "Attempt", "metrics", "ProtocolError", "BUTTONS", "PAPER_TABLE2"]
+__all__ = ["simulate_press", "train", "table2", "table2_seeds", "compare", "sweep", "model_parameters", "Design",
+           "Settings", "Presser", "Attempt", "metrics", "ProtocolError", "BUTTONS", "PAPER_TABLE2"]

@@ -75,6 +75,8 @@ def _sigint_default():  # a child started from a shell's background job may inhe
     (["press", "--seed", "-1"], ["--seed", "0..4294967295"]),
     (["train", "--seed", "4294967296"], ["--seed", "0..4294967295", "got 4294967296"]),
     (["table2", "--seeds", "1,4294967296"], ["--seeds", "0..4294967295"]),
+    (["table2", "--seeds", "1,,2"], ["--seeds", "'1,,2'", "empty entry"]),
+    (["table2", "--seeds", "1,2,1"], ["--seeds", "distinct seeds"]),
     (["train", "--omega", "1e308"], ["--omega", "0..1000", "0.33"]),
     (["train", "--set", "window=1e9"], ["Settings.window = 1e+09 s", "samples per press", "shorter"]),
     (["train", "--set", "dt_neural=1e-12"], ["dt_neural = 1e-12", "samples per press"]),
@@ -316,10 +318,34 @@ def test_compare_in_worker_processes_gives_the_same_table(env, tmp_path):
     ("omega=0.1", ["--set 'omega=0.1'", "use --omega"]),
     ("test_presses=many", ["test_presses takes a int value"]),
     ("noise.sigma_a=-1", ["SensoryNoise.sigma_a", ">= 0"]),
-    ("colour=blue", ["--set 'colour=blue'", "known:", "midair_plane", "noise.sigma_a"]),
+    ("colour=blue", ["--set 'colour=blue'", "known:", "midair_plane", "noise.sigma_a", "model.<parameter>"]),
+    ("model.finger.cf=3", ["model.finger.cf", "no parameter", "finger.c_f", "pyneuromech parameters --button linear"]),
+    ("model.finger.c_f=soft", ["model.NAME=NUMBER"]),
+    ("model.s_start=0.01", ["model.s_start", "set by the protocol"]),
+    ("model.finger.rho=-985", ["model.finger.rho=-985", "below its minimum 0"]),  # the declared range
 ])
 def test_a_bad_setting_is_one_line(env, tmp_path, setting, words):
     one_line_error(cli(env, "train", "--trials", 2, "--set", setting, "--out", "o", cwd=tmp_path), *words)
+    assert not (tmp_path / "o").exists()
+
+
+def test_parameters_lists_what_set_model_takes_and_a_press_takes_it(env, tmp_path):
+    """`pyneuromech parameters` lists the press model's parameters with value, unit and
+    description (an array on one row); `press --set model.x_make=...` activates later."""
+    r = cli(env, "parameters", "--button", "tactile", cwd=tmp_path)
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+    rows = {line.split()[0]: line for line in r.stdout.splitlines()[1:] if line.startswith("  ")}
+    assert "1.5" in rows["finger.c_f"] and "N.s/m" in rows["finger.c_f"] and "Pulp damping" in rows["finger.c_f"]
+    assert "0.0022" in rows["x_make"] and "button.f_press[1..24]" in rows and "button.f_press[1]" not in rows
+    coupled = cli(env, "parameters", "--button", "tactile", "--path", "coupled", cwd=tmp_path)
+    assert {line.split()[0] for line in coupled.stdout.splitlines()[1:] if line.startswith("  ")} == set(rows)
+    times = []
+    for make in ("0.0015", "0.003"):
+        p = cli(env, "press", "--button", "tactile", "--command", "0.1,0.4,0.15", "--set", f"model.x_make={make}",
+                "--set", "model.x_break=0.001", "--out", make, cwd=tmp_path)
+        assert p.returncode == 0, p.stderr
+        times.append(float(p.stdout.split("activated at ")[1].split(" ms")[0]))
+    assert times[1] > times[0] + 2.0, times
 
 
 def test_settings_reach_the_run_and_are_recorded(env, tmp_path):
@@ -330,6 +356,47 @@ def test_settings_reach_the_run_and_are_recorded(env, tmp_path):
     assert res["presses"] == 7 and len(res["pc_o"]) == 7
     assert res["settings"]["midair_plane"] == "start" and res["settings"]["noise"]["sigma_v"] == 0.03
     assert res["settings"]["noise"]["sigma_a"] == 5e-4 and res["settings"]["attempts"] == 10  # the rest default
+
+
+# -- build-button -------------------------------------------------------------------------------
+
+MY_BUTTONS = ROOT / "tests" / "data" / "MyButtons.mo"
+
+
+def test_build_button_builds_a_users_modelica_button_and_checks_it(env, tmp_path):
+    r = cli(env, "build-button", MY_BUTTONS, "--class", "MyButtons.DomeButton", "--out", "fmus", cwd=tmp_path)
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+    fmu = tmp_path / "fmus" / "DomeButton.fmu"
+    assert fmu.is_file()
+    assert "activates at" in r.stdout and "meets the button contract" in r.stdout
+    t = cli(env, "train", "--button-fmu", fmu, "--trials", 2, "--set", "attempts=2", "--set", "test_presses=3",
+            "--set", "model.k=400", "--out", "o", cwd=tmp_path)
+    assert t.returncode == 0, t.stderr
+    assert json.loads((tmp_path / "o" / "result.json").read_text())["settings"]["model"] == {"k": 400.0}
+
+
+def test_build_button_of_a_model_that_breaks_the_contract_lists_why(env, tmp_path):
+    src = MY_BUTTONS.read_text().replace('parameter Real x_break(unit="m") = 0.001 "Release when x_b <= x_break";', "")
+    (tmp_path / "NoBreak.mo").write_text(src)
+    r = cli(env, "build-button", "NoBreak.mo", "--class", "MyButtons.DomeButton", cwd=tmp_path)
+    assert (tmp_path / "DomeButton.fmu").is_file()
+    assert "x_break" in r.stdout
+    one_line_error(r, "does not meet the button contract", code=1)
+
+
+@pytest.mark.parametrize("args, words", [
+    (["missing.mo"], ["missing.mo", "no such Modelica file"]),
+    (["notes.txt"], ["notes.txt", "not a Modelica file"]),
+    ([str(MY_BUTTONS)], ["2 models", "MyButtons.DomeButton", "MyButtons.SameLinear", "--class"]),
+    ([str(MY_BUTTONS), "--class", "MyButtons.Nope"], ["--class MyButtons.Nope", "not defined", "DomeButton"]),
+    (["Evented.mo"], ["Evented.mo:5", "when"]),
+])
+def test_build_button_with_bad_input_is_one_line(env, tmp_path, args, words):
+    (tmp_path / "notes.txt").write_text("not Modelica\n")
+    (tmp_path / "Evented.mo").write_text(
+        'model Evented "A button with an event"\n  Real x(start=0, fixed=true) "State";\n'
+        'equation\n  der(x) = 1;\n  when x > 1 then\n    terminate("done");\n  end when;\nend Evented;\n')
+    one_line_error(cli(env, "build-button", *args, cwd=tmp_path), *words)
 
 
 # -- check-button -------------------------------------------------------------------------------

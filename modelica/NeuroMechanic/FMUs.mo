@@ -5,12 +5,12 @@ package FMUs "Causal wrappers exported as the separate co-simulation FMUs (butto
   model Finger "FMU: finger bone + pulp; the cap position and velocity come from the button"
     parameter SI.Position s_start = 0 "Initial s_finger (undeformed pulp surface)";
     parameter SI.Acceleration g = 0 "Gravitational acceleration";
-    parameter SI.Length radius = 0.007 "Bone radius";
-    parameter SI.Length length = 0.06 "Bone length";
+    parameter SI.Length radius(min=0) = 0.007 "Bone radius";
+    parameter SI.Length length(min=0) = 0.06 "Bone length";
     parameter SI.Density rho = 985 "Bone density";
-    parameter SI.TranslationalSpringConstant k0 = 300 "Pulp stiffness at zero compression";
-    parameter SI.ReciprocalLength k_m = 1200 "Pulp stiffening exponent";
-    parameter SI.TranslationalDampingConstant c_f = 1.5 "Pulp damping";
+    parameter SI.TranslationalSpringConstant k0(min=0) = 300 "Pulp stiffness at zero compression";
+    parameter SI.ReciprocalLength k_m(min=0) = 1200 "Pulp stiffening exponent";
+    parameter SI.TranslationalDampingConstant c_f(min=0) = 1.5 "Pulp damping";
     NeuroMechanic.Interfaces.RealInput f_drive(unit="N") "Net external (muscle) force on the bone, positive up";
     NeuroMechanic.Interfaces.RealInput s_cap(unit="m") "Cap top (surface) position";
     NeuroMechanic.Interfaces.RealInput v_cap(unit="m/s") "Cap top (surface) velocity";
@@ -34,14 +34,14 @@ package FMUs "Causal wrappers exported as the separate co-simulation FMUs (butto
   end Finger;
 
   model HillMuscle "FMU: one Hill muscle (agonist or antagonist), driven by its length and lengthening velocity"
-    parameter SI.Length L0 = 0.3 "Rest length";
-    parameter SI.Area PCSA = 4e-4 "Physiological cross-sectional area";
-    parameter Real k_c(unit="1") = 6 "Passive exponential shape of Eq. 4";
-    parameter SI.TranslationalSpringConstant k_max = 100 "Slope of the force-length relation";
-    parameter SI.Length l_m = 0.2 "Length at which the force-length relation vanishes";
-    parameter SI.Velocity v_m = 1.5 "Maximum shortening velocity";
-    parameter SI.Frequency f_n = 4 "Natural frequency of the activation filter";
-    parameter Real zeta(unit="1") = 0.5 "Damping ratio of the activation filter";
+    parameter SI.Length L0(min=0) = 0.3 "Rest length";
+    parameter SI.Area PCSA(min=0) = 4e-4 "Physiological cross-sectional area";
+    parameter Real k_c(unit="1", min=0) = 6 "Passive exponential shape of Eq. 4";
+    parameter SI.TranslationalSpringConstant k_max(min=0) = 100 "Slope of the force-length relation";
+    parameter SI.Length l_m(min=0) = 0.2 "Length at which the force-length relation vanishes";
+    parameter SI.Velocity v_m(min=0) = 1.5 "Maximum shortening velocity";
+    parameter SI.Frequency f_n(min=0) = 4 "Natural frequency of the activation filter";
+    parameter Real zeta(unit="1", min=0) = 0.5 "Damping ratio of the activation filter";
     NeuroMechanic.Interfaces.RealInput u(unit="1") "Neural excitation";
     NeuroMechanic.Interfaces.RealInput l(unit="m") "Muscle length";
     NeuroMechanic.Interfaces.RealInput ldot(unit="m/s") "Muscle lengthening velocity";

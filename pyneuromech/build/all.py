@@ -12,8 +12,10 @@ from .models import FMU_MODELS
 
 
 def build_all(out_dir: Path, models: list[str] | None = None, *, jobs: int | None = None,
-              modelica_dir: Path | None = None, progress=print) -> list[Path]:
-    """Build ``models`` (default: every FMU of the project) into ``out_dir``."""
+              modelica_dir: Path | None = None, extra: tuple[Path, ...] = (), master: bool = True,
+              progress=print) -> list[Path]:
+    """Build ``models`` (default: every FMU of the project) into ``out_dir``; ``extra`` .mo
+    files join the package (a user's own models); ``master``: also the coupled loop in C."""
     from ..paths import MODELICA_DIR
     from .fmu import build_fmu
 
@@ -23,16 +25,17 @@ def build_all(out_dir: Path, models: list[str] | None = None, *, jobs: int | Non
     t0 = time.perf_counter()
     irs = []
     for name in models:
-        irs.append(load_model(name, Path(modelica_dir or MODELICA_DIR)))
+        irs.append(load_model(name, Path(modelica_dir or MODELICA_DIR), tuple(extra)))
         progress(f"  flattened {name}")
     jobs = jobs or max(1, min(len(irs), os.cpu_count() or 1))
     with ThreadPoolExecutor(max_workers=jobs) as pool:
         paths = list(pool.map(lambda ir: build_fmu(ir, out_dir), irs))
     for p in paths:
         progress(f"  built {p}")
-    from .master import build_master
+    if master:
+        from .master import build_master
 
-    progress(f"  built {build_master(out_dir)} (the coupled press's loop in C)")
+        progress(f"  built {build_master(out_dir)} (the coupled press's loop in C)")
     progress(f"built {len(paths)} FMUs in {time.perf_counter() - t0:.1f} s into {out_dir}")
     return paths
 

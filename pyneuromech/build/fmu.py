@@ -374,8 +374,10 @@ int pnm_eval_init(const double *p, double *x0, PnmWork *w)
         add_var(vr_l + i, v.name, v.description, {"causality": "local", "variability": "continuous",
                                                   "initial": "calculated"}, {"unit": v.unit})
     for i, v in enumerate(ir.parameters):
+        bounds = {k: _xml_double(b) for k, b in (("min", v.min), ("max", v.max)) if b is not None}
         add_var(vr_p + i, v.name, v.description, {"causality": "parameter", "variability": "fixed",
-                                                  "initial": "exact"}, {"unit": v.unit, "start": _xml_double(p0[i])})
+                                                  "initial": "exact"},
+                {"unit": v.unit, **bounds, "start": _xml_double(p0[i])})
     add_var(vr_h, INTERNAL_STEP_NAME, "Fixed RK4 step inside fmi2DoStep (a step h uses ceil(h/_internalStep) "
             "sub-steps)", {"causality": "parameter", "variability": "fixed", "initial": "exact"},
             {"unit": "s", "start": _xml_double(internal_step), "min": "0.0"})

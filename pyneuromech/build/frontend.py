@@ -23,6 +23,7 @@ Steps of :func:`load_model`:
 from __future__ import annotations
 
 import logging
+import math
 import re
 import time
 from dataclasses import dataclass
@@ -38,7 +39,24 @@ from .models import identifier as _identifier
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["load_model", "BuildError", "clear_cache"]
+__all__ = ["load_model", "classes_in", "BuildError", "clear_cache"]
+
+
+def classes_in(files: list[Path]) -> list[tuple[str, str, bool]]:
+    """(qualified name, kind, partial) of every class the ``files`` define, in file order
+    (lexical scan; the files are not parsed)."""
+    out = []
+    for f in files:
+        try:
+            text = Path(f).read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise BuildError(f"{f}: cannot read this Modelica file ({exc}); give a UTF-8 text file") from None
+        masked = adapter.mask_comments_and_strings(text)
+        for name, span in adapter.scan_source(text, str(f)).classes.items():
+            partial = bool(re.match(r"(?:(?:encapsulated|final|replaceable|expandable)\s+)*partial\b",
+                                    masked[span.start:]))
+            out.append((name, span.kind, partial))
+    return out
 
 
 @dataclass
@@ -64,13 +82,23 @@ def _rel(path: Path) -> str:
         return str(path)
 
 
-def _library(modelica_dir: Path) -> _Library:
+def _library(modelica_dir: Path, extra: tuple[Path, ...] = ()) -> _Library:
+    """Every .mo file under ``modelica_dir`` plus the ``extra`` files (a user's own models,
+    which may use the package's classes), parsed into one tree."""
     modelica_dir = Path(modelica_dir)
     if not modelica_dir.is_dir():
         raise BuildError(f"{modelica_dir}: Modelica directory not found")
     files = sorted(p for p in modelica_dir.rglob("*.mo") if p.is_file())
     if not files:
         raise BuildError(f"{modelica_dir}: no .mo files")
+    for f in extra:
+        f = Path(f)
+        if not f.is_file():
+            raise BuildError(f"{f}: Modelica file not found")
+        if f.suffix != ".mo":
+            raise BuildError(f"{f}: not a Modelica file (.mo)")
+        if f.resolve() not in {g.resolve() for g in files}:
+            files.append(f)
     key = (str(modelica_dir.resolve()),) + tuple((str(f), f.stat().st_mtime_ns) for f in files)
     lib = _CACHE.get(key)
     if lib is not None:
@@ -83,7 +111,10 @@ def _library(modelica_dir: Path) -> _Library:
     short_causal: dict[str, str] = {}
     texts = {}
     for f in files:
-        text = f.read_text(encoding="utf-8")
+        try:
+            text = f.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise BuildError(f"{_rel(f)}: cannot read this Modelica file ({exc}); give a UTF-8 text file") from None
         shown = _rel(f)
         scan = adapter.scan_source(text, shown)
         scans[shown] = scan
@@ -181,10 +212,21 @@ def _meta(var, attr, default=""):
     return v if isinstance(v, str) else default
 
 
-def load_model(class_name: str, modelica_dir: Path) -> ModelIR:
-    """Flatten ``class_name`` from the Modelica sources under ``modelica_dir`` to a ModelIR."""
+def _bound(var, attr) -> float | None:
+    """A literal, finite min/max attribute of a pymoca symbol, else None."""
+    v = getattr(var, attr, None)
+    try:
+        v = float(v)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None
+
+
+def load_model(class_name: str, modelica_dir: Path, extra: tuple[Path, ...] = ()) -> ModelIR:
+    """Flatten ``class_name`` from the Modelica sources under ``modelica_dir`` (and the
+    ``extra`` .mo files) to a ModelIR."""
     t0 = time.perf_counter()
-    lib = _library(Path(modelica_dir))
+    lib = _library(Path(modelica_dir), tuple(extra))
     source_files = _check_constructs(class_name, lib)
     from pymoca.backends.casadi import generator
 
@@ -349,10 +391,12 @@ def _build_ir(class_name: str, model, source_files: list[str], lib: _Library) ->
 
     def mkvar(nm, start=None):
         v = var_by_name.get(nm)
-        unit = ""
+        unit, lo, hi = "", None, None
         if v is not None:
             unit = _meta(v, "unit", "")
-        return Variable(name=nm, description=descr.get(nm, ""), unit=unit, start=start)
+            lo, hi = _bound(v, "min"), _bound(v, "max")
+        return Variable(name=nm, description=descr.get(re.sub(r"\[\d+\]", "", nm), ""), unit=unit, start=start,
+                        min=lo, max=hi)
 
     outputs = [mkvar(n) for n in out_names]
     out_exprs = [value_of[n] for n in out_names]
@@ -538,16 +582,23 @@ _DECL = re.compile(r"(?P<name>[A-Za-z_]\w*)\s*(?:\[[^\]]*\])?\s*(?:\((?:[^;()\"]
 _EXTENDS = re.compile(r"\bextends\s+([A-Za-z_][\w.]*)")
 
 
-def _descriptions(lib: _Library, class_name: str) -> dict[str, str]:
-    """Description strings of the top-level declarations of ``class_name`` and the classes
-    it extends (lexical, best effort; the nearest declaration wins); key "" is the class's
-    own description."""
-    out: dict[str, str] = {}
-    seen: set[str] = set()
+_COMPONENT = re.compile(r"(?:^|[;\n])\s*(?:(?:final|parameter|constant|input|output|discrete|flow|replaceable|"
+                        r"inner|outer)\s+)*(?P<type>[A-Za-z_][\w.]*)\s+(?P<name>[A-Za-z_]\w*)\s*[\[(\";=]")
+_NOT_TYPES = {"extends", "import", "equation", "algorithm", "model", "block", "connector", "package", "function",
+              "record", "type", "class", "end", "connect", "if", "for", "when", "within", "partial", "annotation",
+              "protected", "public", "initial", "der"}
 
-    def visit(name: str, own: bool) -> None:
+
+def _descriptions(lib: _Library, class_name: str) -> dict[str, str]:
+    """Description strings of the declarations of ``class_name`` and the classes it extends
+    (lexical, best effort; the nearest declaration wins), and of its components' declarations
+    under their dotted paths (``finger.c_f``: the description of ``c_f`` in the finger's
+    class), as OpenModelica writes them; key "" is the class's own description."""
+    out: dict[str, str] = {}
+
+    def visit(name: str, own: bool, prefix: str, seen: set[str], depth: int) -> None:
         span = lib.classes.get(name)
-        if span is None or name in seen:
+        if span is None or name in seen or depth > 8:
             return
         seen.add(name)
         try:
@@ -555,17 +606,23 @@ def _descriptions(lib: _Library, class_name: str) -> dict[str, str]:
         except OSError:
             return
         body = text[span.start:span.end]
-        if own:
+        if own and not prefix:
             m = re.match(r"[^\"]*?\b" + re.escape(name.rsplit(".", 1)[-1]) + r"\s*\"([^\"]*)\"", body)
             if m:
                 out[""] = m.group(1)
         for md in _DECL.finditer(body):
-            out.setdefault(md.group("name"), md.group("descr"))
+            out.setdefault(prefix + md.group("name"), md.group("descr"))
         masked = adapter.mask_comments_and_strings(body)
+        for mc in _COMPONENT.finditer(masked):
+            if mc.group("type") in _NOT_TYPES or mc.group("name") in _NOT_TYPES:
+                continue
+            cls = adapter.resolve(mc.group("type"), name, lib.classes)
+            if cls is not None and cls != name:
+                visit(cls, True, f"{prefix}{mc.group('name')}.", set(), depth + 1)
         for me in _EXTENDS.finditer(masked):
             base = adapter.resolve(me.group(1), name, lib.classes)
             if base is not None:
-                visit(base, False)
+                visit(base, False, prefix, seen, depth)
 
-    visit(class_name, True)
+    visit(class_name, True, "", set(), 0)
     return out

@@ -19,6 +19,8 @@ class Variable:
     description: str = ""
     unit: str = ""
     start: float | None = None
+    min: float | None = None  # declared bounds (Modelica min/max attributes), None: unbounded
+    max: float | None = None
 
 
 @dataclass

@@ -1,0 +1,147 @@
+"""Parameters of the press model set from the protocol (Settings.model, ``--set model.NAME=V``):
+the same name reaches the composite FMU and the separate finger, muscle and button FMUs, and
+changes the press there alike; effects of parameters whose consequence is known; refusals."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from pyneuromech.protocol import ProtocolError, Settings, model_parameters, simulate_press, sweep, train
+
+
+def _model(**kw) -> Settings:
+    return Settings.from_assignments([f"model.{k}={v}" for k, v in kw.items()])
+
+
+@pytest.mark.parametrize("button, name, value", [
+    ("linear", "finger.c_f", 4.5),  # pulp damping x3
+    ("linear", "agonist.k_max", 150.0),  # a stronger agonist
+    ("tactile", "button.m_cap", 0.006),  # a 6 g cap
+    ("touch", "L0", 0.25),  # shorter muscles: more strain for the same travel
+    ("midair", "agonist.sigma_p", 16000.0),  # Eq. 4's passive element twice as stiff
+])
+def test_a_model_parameter_changes_both_paths_alike(fmu_dir, button, name, value):
+    """Same command and seed, the parameter changed: the fused FMU and the separate FMUs
+    still agree within the tolerances of the unchanged press (finger within 0.3 mm, pulp
+    compression within 0.15 mm; test_protocol.py), and the change itself is the same on both
+    paths: the coupled press moves by the fused press's change within 25 % of it (measured
+    4-16 % on the key switches, whose coupling is first order, 1e-5 on touch and mid-air).
+    A parameter that one path ignored would move that path by nothing."""
+    assert name in model_parameters(button) and name in model_parameters(button, path="coupled")
+    cmd = (0.08, 0.9 if button in ("touch", "midair") else 0.3, 0.15)
+    st = _model(**{name: value})
+    f0, c0 = (simulate_press(button, cmd, seed=3, path=p).trajectory for p in ("fused", "coupled"))
+    f1, c1 = (simulate_press(button, cmd, seed=3, path=p, settings=st).trajectory for p in ("fused", "coupled"))
+    for signal, tol in (("s_finger", 3e-4), ("delta", 1.5e-4)):
+        assert np.max(np.abs(getattr(f1, signal) - getattr(c1, signal))) < tol, signal
+        d_fused = getattr(f1, signal) - getattr(f0, signal)
+        d_coupled = getattr(c1, signal) - getattr(c0, signal)
+        moved = np.max(np.abs(d_fused))
+        if signal == "s_finger":
+            assert moved > 1e-4, moved
+        if moved > 1e-5:
+            assert np.max(np.abs(d_fused - d_coupled)) < 0.25 * moved, signal
+
+
+def test_a_deeper_make_point_activates_later_on_the_same_travel(fmu_dir):
+    """x_make is the display's threshold on the transducer signal (travel), not a property of
+    the mechanics: the same press moves the same way bit for bit, and activates later the
+    deeper the make point, at the time its travel first reaches it."""
+    cmd = (0.2, 0.35, 0.15)
+    times, first = [], None
+    for make in (0.0012, 0.0018, 0.0024, 0.003):
+        a = simulate_press("linear", cmd, seed=2, settings=_model(x_make=make, x_break=make - 0.0002))
+        tr = a.trajectory
+        first = tr.s_finger if first is None else first
+        assert np.array_equal(tr.s_finger, first)
+        assert a.activation_time is not None
+        k = int(np.argmax(tr.x_b >= make))
+        assert a.activation_time == pytest.approx(tr.t[k], abs=1.5e-3)
+        times.append(a.activation_time)
+    assert all(b > a for a, b in zip(times, times[1:])), times
+
+
+def test_a_stiffer_passive_element_shortens_the_midair_travel(fmu_dir):
+    """Eq. 4: the agonist's passive force k_s (exp(k_c e) - 1), e its shortening strain,
+    resists the travel, with k_s = sigma_p PCSA. The same command travels less far the larger
+    sigma_p; an agonist of twice the default PCSA (the same k_s) travels as far as one of
+    twice the default sigma_p; the lengthened antagonist's passive element (e < 0, so no
+    force) does not change the downward travel."""
+    cmd = (0.2, 0.6, 0.2)
+    travel = {}
+    for sp in (4000.0, 8000.0, 16000.0):
+        tr = simulate_press("midair", cmd, seed=1, settings=_model(**{"agonist.sigma_p": sp})).trajectory
+        travel[sp] = tr.s_finger[0] - tr.s_finger.min()
+    assert travel[4000.0] > travel[8000.0] > travel[16000.0] > 0.005, travel
+    wide = simulate_press("midair", cmd, seed=1, settings=_model(**{"agonist.PCSA": 0.0008})).trajectory
+    assert wide.s_finger[0] - wide.s_finger.min() == pytest.approx(travel[16000.0], rel=1e-9)
+    other = simulate_press("midair", cmd, seed=1, settings=_model(**{"antagonist.sigma_p": 16000.0})).trajectory
+    assert other.s_finger[0] - other.s_finger.min() == pytest.approx(travel[8000.0], rel=1e-6)
+
+
+def test_an_unknown_or_reserved_parameter_is_refused_with_the_names_that_exist(fmu_dir, tmp_path):
+    with pytest.raises(ProtocolError) as e:
+        simulate_press("linear", settings=_model(**{"finger.cf": 3.0}))
+    assert "finger.cf" in str(e.value) and "finger.c_f" in str(e.value) and "pyneuromech parameters" in str(e.value)
+    with pytest.raises(ProtocolError) as e:
+        simulate_press("linear", path="coupled", settings=_model(**{"agonist.pcsa": 3.0}))
+    assert "agonist.PCSA" in str(e.value) and "--path coupled" in str(e.value)
+    with pytest.raises(ProtocolError) as e:
+        Settings.from_assignments(["model.s_start=0.01"])
+    assert "set by the protocol" in str(e.value)
+    with pytest.raises(ProtocolError) as e:
+        Settings.from_assignments(["model.finger.c_f=soft"])
+    assert "model.NAME=NUMBER" in str(e.value)
+    with pytest.raises(ProtocolError) as e:  # a mid-air button has no cap: refused before linear trains
+        from pyneuromech.protocol import table2
+
+        table2(trials=1, out=tmp_path / "t2", settings=_model(**{"button.m_cap": 0.004}), progress=None)
+    assert "midair" in str(e.value) and "button.m_cap" in str(e.value)
+    assert not (tmp_path / "t2").exists()
+
+
+def test_the_result_records_the_model_parameters_and_a_sweep_row_is_train(fmu_dir, tmp_path):
+    """A sweep over a model parameter is `train` with that value, bit for bit, and each
+    result.json records the parameters it was made with."""
+    small = Settings.from_assignments(["attempts=2", "test_presses=3", "model.x_break=0.001"])
+    rows = sweep("linear", "model.x_make", ["0.0015", "0.003"], trials=2, seed=4, out=tmp_path / "sw",
+                 settings=small, progress=None)["rows"]
+    alone = train("linear", trials=2, seed=4, figures=False, progress=None,
+                  settings=small.with_(model=small.model + (("x_make", 0.003),)))
+    row = rows["model.x_make=0.003"]
+    for k in ("perceptual_error_ms", "activation_success", "peak_muscle_force_n", "test_score"):
+        assert row[k] == alone[k], k
+    saved = json.loads((tmp_path / "sw" / "model.x_make=0.003" / "result.json").read_text())
+    assert saved["settings"]["model"] == {"x_break": 0.001, "x_make": 0.003}
+
+
+def test_every_parameter_is_described_and_both_paths_declare_the_same_ranges(fmu_dir):
+    """Each parameter of the press model carries its Modelica description (components'
+    parameters under their dotted paths, as OpenModelica writes them) and, where the
+    Modelica declares one, its range; the composite FMU and the separate FMUs declare the
+    same range for the same name, and a physical quantity (mass, density, stiffness,
+    damping, length) may not go negative."""
+    for button in ("linear", "tactile", "touch", "midair"):
+        fused, coupled = model_parameters(button), model_parameters(button, path="coupled")
+        assert set(fused) == set(coupled), button
+        for name, p in fused.items():
+            assert p.description, name
+            assert (p.min, p.max) == (coupled[name].min, coupled[name].max), name
+        for name in ("finger.rho", "finger.c_f", "finger.k0", "agonist.PCSA", "antagonist.sigma_p", "L0"):
+            assert fused[name].min == 0.0, name
+
+
+def test_a_slave_refuses_a_parameter_outside_its_declared_range(fmu_dir):
+    from pyneuromech.fmi import FMUError, Slave
+
+    sl = Slave(fmu_dir / "Finger.fmu")
+    try:
+        with pytest.raises(FMUError) as e:
+            sl.start({"rho": -1.0})
+        assert "'rho' = -1.0 lies below its minimum 0" in str(e.value)
+        sl.start({"rho": 1100.0})  # within it: accepted
+    finally:
+        sl.close()
+
