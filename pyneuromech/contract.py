@@ -271,6 +271,7 @@ def exercise_button(path, *, fmu_dir=None, push: float | None = None) -> PressCh
             coarse_error = float(np.max(np.abs(coarse["s_finger"][:m] - out["s_finger"][:m])))
         except FMUError:  # unstable at the longer step: not a contract problem
             coarse_error = math.inf
+        reset_failure = sim.button.reset_failure  # the second press above reset the instance
     except FMUError as exc:
         text = str(exc)
         failed = [f"pressing it failed: {text} (fix the model: it must run a whole press)"]
@@ -303,6 +304,10 @@ def exercise_button(path, *, fmu_dir=None, push: float | None = None) -> PressCh
         problems.append(f"s_cap rises {rise * 1e3:.2f} mm while the finger pushes it: the axis is up, so a "
                         f"pressed cap must move to negative s_cap")
     blocking = list(problems)
+    if reset_failure:  # FMI 2.0 requires fmi2Reset; the master copes, at the cost of an instantiation a press
+        problems.append(f"fmi2Reset fails ({reset_failure}); FMI 2.0 requires it, so the master "
+                        f"creates the button's instance again before every press instead (slower): fix the "
+                        f"exporter's reset if you can")
     if act is None:
         problems.append(f"pushed by the shipped finger (agonist up to {check['peak_muscle_force']:.1f} N, contact "
                         f"force up to {check['peak_contact_force']:.1f} N), x_b reaches only {x_b.max():.4g}, "

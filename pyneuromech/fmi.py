@@ -227,6 +227,10 @@ class Slave:
         self._vr = {v.name: v.valueReference for v in self.md.modelVariables if v.type == "Real"}
         self._fmu = None
         self._dirty = False
+        self._logging_on = logging_on
+        #: why fmi2Reset failed, if it did: the instance is then created again before each run
+        #: (FMI 2.0 requires fmi2Reset; some exporters' FMUs fail it)
+        self.reset_failure: str | None = None
         unzipdir = _unzipped(self.path)
         try:
             self._fmu = FMU2Slave(
@@ -405,7 +409,7 @@ class Slave:
                 raise FMUError(f"{self.name} ({self.path.name}): parameter '{name}' = {value!r} {out} "
                                f"declared in its modelDescription.xml; pass a value within it")
         if self._dirty:
-            self._call("fmi2Reset", self._fmu.reset)
+            self._reset()
         self._dirty = True
         self._call("fmi2SetupExperiment", lambda: self._fmu.setupExperiment(startTime=start_time))
         if parameters:
@@ -428,6 +432,30 @@ class Slave:
             fmu.fmi2DoStep(fmu.component, t, h, 1)
         except Exception as exc:
             raise self.failed("step", None, n, t=t, h=h, exc=exc) from None
+
+    def _reset(self) -> None:
+        """fmi2Reset; if the FMU fails it, free the instance and instantiate it again (the same
+        callbacks and name), and from then on only that: a master that reuses instances must
+        still run an FMU whose reset is broken. `reset_failure` says why."""
+        fmu = self._fmu
+        if self.reset_failure is None:
+            n = len(self.records)
+            try:
+                fmu.reset()
+                return
+            except Exception as exc:
+                said = [m for st, _, m in self.records[n:] if st >= 2 and m]
+                code = getattr(exc, "status", None)
+                how = (f"status {code} ({_STATUS[code]})" if isinstance(code, int) and 0 <= code < 6
+                       else _one_line(exc) or type(exc).__name__)
+                self.reset_failure = f"it returns {how}" + (f": {said[-1].rstrip('.')}" if said else "")
+        try:
+            fmu.fmi2FreeInstance(fmu.component)
+        except Exception:
+            pass
+        fmu.component = None
+        self._call("fmi2Instantiate", lambda: fmu.instantiate(callbacks=self._callbacks, loggingOn=self._logging_on),
+                   hint="its fmi2Reset failed and a new instance could not be created; check that the FMU is intact")
 
     def _free_library(self) -> None:
         if self._fmu is not None:

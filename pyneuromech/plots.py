@@ -200,6 +200,9 @@ def sweep_figure(results: Mapping[str, Mapping], values: Sequence[str], name: st
         ax.errorbar(x[order], y, yerr=yerr, marker="o", capsize=3)
         if ticks is not None:
             ax.set_xticks(x, ticks, rotation=25, ha="right", fontsize=7)
+        else:  # at most 4 numeric ticks, so long values (0.0015 ...) do not run together
+            ax.xaxis.set_major_locator(plt.MaxNLocator(4))
+            ax.tick_params(axis="x", labelsize=8)
         ax.set_xlabel(name)
         ax.set_title(label, fontsize=9)
         ax.grid(alpha=0.3)

@@ -247,6 +247,26 @@ def test_compare_keeps_the_designs_finished_when_one_fails_in_training(env, tmp_
         assert (tmp_path / "o" / name / "result.json").exists() == (name in table), name
 
 
+def test_a_button_fmu_whose_reset_fails_trains_with_a_warning(env, tmp_path, fmu_dir):
+    """fmi2Reset returns fmi2Error: check-button lists it (exit 1), train warns once and
+    trains on fresh instances, with the shipped button's result bit for bit."""
+    from toy_fmus import reset_failing_copy
+
+    fmu = reset_failing_copy(fmu_dir / "LinearButton.fmu", tmp_path / "NoReset.fmu")
+    r = cli(env, "check-button", fmu, cwd=tmp_path)
+    assert "fmi2Reset fails" in r.stdout
+    one_line_error(r, "does not meet the button contract: 1 problem", code=1)
+    kw = ("--trials", 2, "--set", "attempts=3", "--set", "test_presses=4")
+    t = cli(env, "train", "--button-fmu", fmu, *kw, "--out", "a", cwd=tmp_path)
+    assert t.returncode == 0, t.stderr
+    warned = [line for line in t.stdout.splitlines() if "warning" in line]
+    assert len(warned) == 1 and "fmi2Reset fails" in warned[0], t.stdout
+    s = cli(env, "train", "--path", "coupled", *kw, "--out", "b", cwd=tmp_path)
+    assert s.returncode == 0, s.stderr
+    a, b = (json.loads((tmp_path / d / "result.json").read_text()) for d in "ab")
+    assert a["pc_o"] == b["pc_o"] and a["peak_muscle_force_n"] == b["peak_muscle_force_n"]
+
+
 def test_sweep_of_a_button_fmu_gives_the_rows_train_gives(env, tmp_path, fmu_dir):
     """`sweep --button-fmu`: a setting swept on a third-party button (coupled path); a row is
     what `train --button-fmu` gives that value, bit for bit."""

@@ -232,3 +232,30 @@ def test_exercise_press_says_which_buttons_take_a_1_ms_step(fmu_dir, stem, ok):
         assert r.coarse_step_error < 5e-5 and "--set h_coupled=0.001" in r.step_advice()
     else:
         assert r.coarse_step_error > 2e-4 and "keep the default 0.1 ms" in r.step_advice()
+
+
+def test_a_button_whose_reset_fails_is_instantiated_again_and_presses_alike(tmp_path, fmu_dir):
+    """An FMU whose fmi2Reset returns fmi2Error (FMI 2.0 requires it; some exporters' FMUs fail
+    it): the master frees and instantiates the instance again before each press instead, so
+    a reused Presser gives the presses of the shipped button bit for bit, and the exercise
+    press names the failure (not a blocking problem: training goes on, with a warning)."""
+    from toy_fmus import reset_failing_copy
+
+    from pyneuromech.neural import Command
+    from pyneuromech.protocol import Presser
+
+    bad = reset_failing_copy(fmu_dir / "LinearButton.fmu", tmp_path / "NoReset.fmu")
+    r = exercise_button(bad, fmu_dir=fmu_dir)
+    assert len(r.problems) == 1 and "fmi2Reset fails" in r.problems[0] and "does not implement" in r.problems[0]
+    assert r.blocking == [] and r.activated_at is not None
+    ours, theirs = Presser("linear", path="coupled"), Presser("linear", button_fmu=bad)
+    try:
+        for i in range(3):
+            a, b = (p.press(Command(0.1, 0.35, 0.15), 0.2, np.random.default_rng(i)) for p in (ours, theirs))
+            assert np.array_equal(a.trajectory.s_finger, b.trajectory.s_finger), i
+            assert a.activation_time == b.activation_time
+        assert theirs.sim.button.reset_failure and ours.sim.button.reset_failure is None
+    finally:
+        ours.close()
+        theirs.close()
+

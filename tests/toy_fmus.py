@@ -142,6 +142,14 @@ def nan_output_copy(src: Path, dst: Path, after_calls: int) -> Path:
     return _patched_copy(src, dst, anchor, nan, after=True)
 
 
+def reset_failing_copy(src: Path, dst: Path) -> Path:
+    """A copy of the FMU ``src`` whose fmi2Reset logs an error and returns fmi2Error: an
+    exporter's FMU that cannot be reset, which FMI 2.0 requires."""
+    anchor = '    set_defaults(inst);\n    pnm_log(inst, fmi2OK, "logEvents", "Reset.");\n'
+    fail = '    pnm_log(inst, fmi2Error, "logStatusError", "this FMU does not implement fmi2Reset");\n    return fmi2Error;\n'
+    return _patched_copy(src, dst, anchor, fail)
+
+
 def _patched_copy(src: Path, dst: Path, anchor: str, code: str, after: bool = False) -> Path:
     """``src`` rebuilt from its sources/ with ``code`` inserted before (after) ``anchor`` of the
     runtime's pnm_fmi2.c, which must occur once."""
