@@ -137,38 +137,9 @@ def cmd_build_button(args) -> int:
     """A button of the user's own in Modelica -> an FMU of it, then check-button on it."""
     import types
 
-    from .build.all import build_all
-    from .build.errors import BuildError
-    from .build.frontend import classes_in
-    from .build.models import FMU_MODELS, identifier
-    from .paths import fmu_dir
+    from .build.all import build_button
 
-    files = [Path(f) for f in args.files]
-    for f in files:
-        if not f.is_file():
-            raise BuildError(f"{f}: no such Modelica file; check the path")
-        if f.suffix != ".mo":
-            raise BuildError(f"{f}: not a Modelica file (.mo); give the .mo file that defines the button")
-    found = classes_in(files)
-    models = [n for n, kind, partial in found if kind in ("model", "block") and not partial]
-    if args.cls:
-        if args.cls not in {n for n, _, _ in found}:
-            raise BuildError(f"--class {args.cls}: not defined in {', '.join(map(str, files))} (it defines "
-                             f"{', '.join(models) or 'no model'}); give a class of these files")
-        cls = args.cls
-    elif len(models) == 1:
-        cls = models[0]
-    else:
-        raise BuildError(f"{', '.join(map(str, files))} define{'s' if len(files) == 1 else ''} "
-                         f"{len(models)} models ({', '.join(models) or 'none'}); name the button with --class")
-    out = Path(args.out) if args.out else files[0].parent
-    ident = identifier(cls)
-    shipped = {identifier(m) for m in FMU_MODELS}
-    if ident in shipped and out.resolve() == fmu_dir().resolve():
-        raise BuildError(f"{out / (ident + '.fmu')} is one of the project's own FMUs; rename the class or "
-                         f"give another --out")
-    print(f"building {cls} from {', '.join(map(str, files))} (with the NeuroMechanic package)", flush=True)
-    path = build_all(out, [cls], extra=tuple(files), master=False, jobs=1)[0]
+    path = build_button(args.files, args.cls, args.out, progress=lambda m: print(m, flush=True))
     return cmd_check(types.SimpleNamespace(fmu=str(path), no_press=args.no_press, push=args.push))
 
 

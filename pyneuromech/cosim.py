@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .fmi import FMUError, Slave, bound
+from .fmi import FMUError, Slave, bound, outside
 
 #: Signals recorded for every press (names as in the composite FMUs and fmus/README.md).
 SIGNALS = ("s_finger", "v_finger", "f_contact", "delta", "s_cap", "v_cap", "x_b",
@@ -59,11 +59,7 @@ class ModelParameter:
 
     def outside(self, value: float) -> str:
         """Why ``value`` is outside the declared range ('lies below its minimum 0'), or ''."""
-        if self.min is not None and value < self.min:
-            return f"lies below its minimum {self.min:g}"
-        if self.max is not None and value > self.max:
-            return f"lies above its maximum {self.max:g}"
-        return ""
+        return outside(value, self.min, self.max)
 
 
 def _real_parameters(md) -> list:

@@ -164,9 +164,8 @@ def bound(var, attr: str) -> float | None:
         return None
 
 
-def _outside(var, value: float) -> str:
-    """'lies below its minimum 0' (or above its maximum) if value is outside var's declared range, else ''."""
-    lo, hi = bound(var, "min"), bound(var, "max")
+def outside(value: float, lo: float | None, hi: float | None) -> str:
+    """'lies below its minimum 0' (or above its maximum) if value is outside [lo, hi], else ''."""
     if lo is not None and value < lo:
         return f"lies below its minimum {lo:g}"
     if hi is not None and value > hi:
@@ -404,7 +403,8 @@ class Slave:
             if not ok:
                 raise FMUError(f"{self.name} ({self.path.name}): parameter '{name}' = {value!r} is not a "
                                f"finite number; pass a finite float")
-            out = _outside(self.variables.get(name), float(value))
+            var = self.variables.get(name)
+            out = outside(float(value), bound(var, "min"), bound(var, "max"))
             if out:
                 raise FMUError(f"{self.name} ({self.path.name}): parameter '{name}' = {value!r} {out} "
                                f"declared in its modelDescription.xml; pass a value within it")

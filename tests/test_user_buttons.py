@@ -16,12 +16,11 @@ MY_BUTTONS = Path(__file__).resolve().parent / "data" / "MyButtons.mo"
 
 @pytest.fixture(scope="module")
 def user_fmus(tmp_path_factory, fmu_dir):
-    from pyneuromech.build.all import build_all
+    from pyneuromech import build_button
 
     out = tmp_path_factory.mktemp("user_fmus")
-    paths = build_all(out, ["MyButtons.DomeButton", "MyButtons.SameLinear"], extra=(MY_BUTTONS,), master=False,
-                      progress=lambda s: None)
-    return dict(zip(("dome", "same"), paths))
+    return {key: build_button([MY_BUTTONS], f"MyButtons.{cls}", out, progress=lambda s: None)
+            for key, cls in (("dome", "DomeButton"), ("same", "SameLinear"))}
 
 
 def test_a_users_copy_of_the_linear_switch_presses_exactly_like_the_shipped_one(user_fmus):

@@ -40,4 +40,42 @@ def build_all(out_dir: Path, models: list[str] | None = None, *, jobs: int | Non
     return paths
 
 
-__all__ = ["build_all", "BuildError"]
+def build_button(files, cls: str | None = None, out: Path | None = None, *, progress=print) -> Path:
+    """A button of the user's own, in the Modelica ``files`` (which may use the NeuroMechanic
+    package's classes), built into ``out/<Identifier>.fmu`` (default: beside the first file).
+    ``cls``: its class; default the one non-partial model the files define. Check the FMU
+    with `contract.exercise_button` (the CLI's build-button does)."""
+    from ..paths import fmu_dir
+    from .frontend import classes_in
+    from .models import identifier
+
+    files = [Path(f) for f in files]
+    if not files:
+        raise BuildError("no Modelica file given; give the .mo file that defines the button")
+    for f in files:
+        if not f.is_file():
+            raise BuildError(f"{f}: no such Modelica file; check the path")
+        if f.suffix != ".mo":
+            raise BuildError(f"{f}: not a Modelica file (.mo); give the .mo file that defines the button")
+    found = classes_in(files)
+    models = [n for n, kind, partial in found if kind in ("model", "block") and not partial]
+    named = ", ".join(map(str, files))
+    if cls is not None:
+        if cls not in {n for n, _, _ in found}:
+            raise BuildError(f"--class {cls}: not defined in {named} (it defines {', '.join(models) or 'no model'}); "
+                             f"give a class of these files")
+    elif len(models) == 1:
+        cls = models[0]
+    else:
+        raise BuildError(f"{named} define{'s' if len(files) == 1 else ''} {len(models)} models "
+                         f"({', '.join(models) or 'none'}); name the button with --class")
+    out = Path(out) if out is not None else files[0].parent
+    ident = identifier(cls)
+    if ident in {identifier(m) for m in FMU_MODELS} and out.resolve() == fmu_dir().resolve():
+        raise BuildError(f"{out / (ident + '.fmu')} is one of the project's own FMUs; rename the class or "
+                         f"give another --out")
+    progress(f"building {cls} from {named} (with the NeuroMechanic package)")
+    return build_all(out, [cls], extra=tuple(files), master=False, jobs=1, progress=progress)[0]
+
+
+__all__ = ["build_all", "build_button", "BuildError"]
