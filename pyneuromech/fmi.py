@@ -84,9 +84,17 @@ def _tmp_root() -> str:
     return _TMP_ROOTS[pid]
 
 
-def _unzipped(path: Path) -> str:
+def _unzipped(path: Path, private: bool = False) -> str:
     """Extract an FMU once per process (keyed by path and mtime; a forked worker reuses what
-    its parent extracted, which stays until the parent ends)."""
+    its parent extracted, which stays until the parent ends); ``private``: a new extraction
+    of its own (for an FMU that can be instantiated only once per process: each instance then
+    loads its own copy of the library, with its own global state)."""
+    if private:
+        target = tempfile.mkdtemp(dir=_tmp_root())
+        try:
+            return extract(str(path), unzipdir=target)
+        except Exception as exc:
+            raise FMUError(f"{path}: cannot extract the FMU ({_one_line(exc)}); re-export it") from None
     key = (str(path.resolve()), path.stat().st_mtime)
     if key not in _EXTRACTED or not os.path.isdir(_EXTRACTED[key]):
         target = tempfile.mkdtemp(dir=_tmp_root())
@@ -230,7 +238,12 @@ class Slave:
         #: why fmi2Reset failed, if it did: the instance is then created again before each run
         #: (FMI 2.0 requires fmi2Reset; some exporters' FMUs fail it)
         self.reset_failure: str | None = None
-        unzipdir = _unzipped(self.path)
+        # canBeInstantiatedOnlyOncePerProcess (e.g. an exporter's solver in global variables):
+        # a master that runs a second instance, or re-creates one while another lives (the
+        # check press beside the training's), gives each its own copy of the binary
+        once = bool(getattr(self.md.coSimulation, "canBeInstantiatedOnlyOncePerProcess", False))
+        unzipdir = _unzipped(self.path, private=once)
+        self._private_dir = unzipdir if once else None
         try:
             self._fmu = FMU2Slave(
                 guid=self.md.guid,
@@ -239,6 +252,7 @@ class Slave:
                 instanceName=self.name,
             )
         except Exception as exc:
+            self._free_library()  # its private extraction, if any
             raise FMUError(f"{self.path}: cannot load its binary for {fmpy_platform} ({_one_line(exc)}); rebuild it "
                            f"for this platform ('fmpy compile {self.path.name}' if it ships sources)") from None
         self._callbacks = self._make_callbacks()
@@ -464,6 +478,9 @@ class Slave:
             except Exception:
                 pass
             self._fmu = None
+        if getattr(self, "_private_dir", None):
+            shutil.rmtree(self._private_dir, ignore_errors=True)
+            self._private_dir = None
 
     def close(self) -> None:
         """Terminate and free the instance and unload its library; safe to call twice."""

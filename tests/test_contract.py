@@ -259,3 +259,40 @@ def test_a_button_whose_reset_fails_is_instantiated_again_and_presses_alike(tmp_
         ours.close()
         theirs.close()
 
+
+def test_an_fmu_instantiable_once_per_process_gets_a_binary_per_instance(tmp_path, fmu_dir, monkeypatch):
+    """canBeInstantiatedOnlyOncePerProcess="true", and the binary refuses a second live
+    instance (toy_fmus.once_per_process_copy): sharing one loaded library, as an ordinary
+    FMU's instances do, the second instance fails; each Slave loads a private copy instead,
+    so training (whose check press runs beside the training's instance) gives the shipped
+    button's result bit for bit, and the private copies go when the instances close."""
+    import pathlib
+
+    import pyneuromech.fmi as fmi
+    from toy_fmus import once_per_process_copy
+
+    from pyneuromech.protocol import Settings, train
+
+    once = once_per_process_copy(fmu_dir / "LinearButton.fmu", tmp_path / "Once.fmu")
+    with monkeypatch.context() as m:  # the shared extraction every instance of an ordinary FMU loads
+        shared = fmi._unzipped
+        m.setattr(fmi, "_unzipped", lambda path, private=False: shared(path))
+        first = Slave(once, "first")
+        try:
+            with pytest.raises(FMUError, match="only once per process"):
+                Slave(once, "second")
+        finally:
+            first.close()
+    first = Slave(once, "first")
+    try:
+        second = Slave(once, "second")  # while `first` lives: its own copy
+        dirs = [pathlib.Path(first._private_dir), pathlib.Path(second._private_dir)]
+        assert dirs[0] != dirs[1] and all(d.is_dir() for d in dirs)
+        second.close()
+        assert not dirs[1].exists()
+    finally:
+        first.close()
+    small = Settings(attempts=3, test_presses=4)
+    a = train("linear", trials=2, seed=3, button_fmu=once, settings=small, figures=False, progress=None)
+    b = train("linear", trials=2, seed=3, path="coupled", settings=small, figures=False, progress=None)
+    assert np.array_equal(a["pc_o"], b["pc_o"], equal_nan=True) and a["peak_muscle_force_n"] == b["peak_muscle_force_n"]

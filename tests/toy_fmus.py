@@ -150,9 +150,29 @@ def reset_failing_copy(src: Path, dst: Path) -> Path:
     return _patched_copy(src, dst, anchor, fail)
 
 
-def _patched_copy(src: Path, dst: Path, anchor: str, code: str, after: bool = False) -> Path:
+def once_per_process_copy(src: Path, dst: Path) -> Path:
+    """A copy of the FMU ``src`` that declares canBeInstantiatedOnlyOncePerProcess="true" and
+    means it: its library keeps one live instance in a global, and fmi2Instantiate of a
+    second one while the first lives fails (as an exporter's solver in global variables would
+    corrupt it)."""
+    import tempfile
+
+    refuse = ('    if (pnm_test_live) {\n        functions->logger(functions->componentEnvironment, instanceName, '
+              'fmi2Error, "logStatusError", "fmi2Instantiate: this FMU can be instantiated only once per '
+              'process");\n        return NULL;\n    }\n    pnm_test_live = 1;\n')
+    edits = [("fmi2Component fmi2Instantiate(fmi2String instanceName,", "static int pnm_test_live = 0;\n\n"),
+             ("    inst = (PnmInstance *)functions->allocateMemory(1, sizeof(PnmInstance));\n", refuse),
+             ("    free_memory = inst->free_memory;\n", "    pnm_test_live = 0;\n")]
+    with tempfile.TemporaryDirectory() as tmp:
+        patched = _patched_copy(src, Path(tmp) / "once.fmu", *edits[0], more=edits[1:])
+        return edited_copy(patched, dst, lambda xml: xml.replace('canBeInstantiatedOnlyOncePerProcess="false"',
+                                                                   'canBeInstantiatedOnlyOncePerProcess="true"'))
+
+
+def _patched_copy(src: Path, dst: Path, anchor: str, code: str, after: bool = False, more=()) -> Path:
     """``src`` rebuilt from its sources/ with ``code`` inserted before (after) ``anchor`` of the
-    runtime's pnm_fmi2.c, which must occur once."""
+    runtime's pnm_fmi2.c, which must occur once; ``more``: further (anchor, code) insertions
+    before their anchors."""
     import subprocess
     import tempfile
 
@@ -168,9 +188,13 @@ def _patched_copy(src: Path, dst: Path, anchor: str, code: str, after: bool = Fa
         assert text.count(anchor) == 1, "the FMI runtime changed where a test patches it: update toy_fmus.py"
         if after:  # just before the anchor's last line (its return)
             head, _, last = anchor.rstrip("\n").rpartition("\n")
-            fmi2.write_text(text.replace(anchor, head + "\n" + code + last + "\n"))
+            text = text.replace(anchor, head + "\n" + code + last + "\n")
         else:
-            fmi2.write_text(text.replace(anchor, code + anchor))
+            text = text.replace(anchor, code + anchor)
+        for a, c in more:
+            assert text.count(a) == 1, "the FMI runtime changed where a test patches it: update toy_fmus.py"
+            text = text.replace(a, c + a)
+        fmi2.write_text(text)
         (lib,) = (stage / "binaries" / PLATFORM).glob("*.so")
         srcs = sorted(str(p) for p in (stage / "sources").glob("*.c"))
         subprocess.run(["gcc", *CFLAGS, "-I", str(stage / "sources"), "-I", str(fmi_headers_dir()),
