@@ -67,9 +67,9 @@ def _real_parameters(md) -> list:
             if v.type == "Real" and v.causality == "parameter" and v.name not in PROTOCOL_PARAMETERS]
 
 
-def _param(name: str, v, targets, description: str | None = None) -> ModelParameter:
+def _param(name: str, v, targets) -> ModelParameter:
     start = None if v.start is None else float(v.start)
-    return ModelParameter(name, start, v.unit or "", description or v.description or "", tuple(targets),
+    return ModelParameter(name, start, v.unit or "", v.description or "", tuple(targets),
                           bound(v, "min"), bound(v, "max"))
 
 
@@ -280,8 +280,9 @@ class CoupledPress:
         # the muscles' rest pose relative to the start pose, as the composite FMUs' parameter
         s_rest = s_start + float(p.pop("s_rest_offset", 0.0))
         given: dict[str, dict] = {role: {} for role in self._role}
+        start_ref = p.pop("s_finger_start", s_start)  # the optional contract parameter, if the button has it
         if self._has_start:
-            given["button"]["s_finger_start"] = p.pop("s_finger_start", s_start)
+            given["button"]["s_finger_start"] = start_ref
         for name, value in p.items():
             par = self._params.get(name)
             if par is None:

@@ -178,14 +178,14 @@ class Settings:
         if not self.f_ref >= MIN_F_REF:
             raise ProtocolError(f"Settings.f_ref = {self.f_ref!r} N is below {MIN_F_REF:g} N; F_M / f_ref would "
                                 f"swamp every other term of Eq. 2 (1 N is the default, 10 N full activation)")
-        names = [p[0] if isinstance(p, tuple) and len(p) == 2 else None for p in self.model]
-        for pair, name in zip(self.model, names):
-            value = pair[1] if name is not None else None
-            if not (isinstance(name, str) and name and isinstance(value, (int, float)) and math.isfinite(value)):
+        for pair in self.model:
+            if not (isinstance(pair, tuple) and len(pair) == 2 and isinstance(pair[0], str) and pair[0]
+                    and isinstance(pair[1], (int, float)) and math.isfinite(pair[1])):
                 raise ProtocolError(f"Settings.model entry {pair!r} must be a (parameter name, finite number) pair")
-            if name in PROTOCOL_PARAMETERS:
-                raise ProtocolError(f"model.{name} is set by the protocol before every press; change the start "
+            if pair[0] in PROTOCOL_PARAMETERS:
+                raise ProtocolError(f"model.{pair[0]} is set by the protocol before every press; change the start "
                                     f"heights, rest_pose or midair_plane settings instead")
+        names = [name for name, _ in self.model]
         if len(set(names)) != len(names):
             raise ProtocolError(f"Settings.model sets a parameter twice: {sorted(n for n in set(names) if names.count(n) > 1)}")
         if not (isinstance(self.omega, (int, float)) and 0 <= self.omega <= MAX_OMEGA):
@@ -329,7 +329,7 @@ class Presser:
         model = dict(self.settings.model)
         if model:  # the press model's parameters (--set model.NAME=VALUE), by the composite model's names
             try:
-                _check_model(model, self.sim.model_parameters(), self.kind, path, button_fmu, d)
+                _check_model(model, self.sim.model_parameters(), self.kind, path, button_fmu)
                 clash = sorted(set(model) & set(self.parameters))
                 if clash:
                     raise ProtocolError(f"--set model.{clash[0]} is also set by the force curve; set it in one place")
@@ -392,8 +392,9 @@ def model_parameters(button: str = "linear", *, path: str = "fused", button_fmu=
     return coupled_parameters(describe(d / "Finger.fmu"), describe(d / "HillMuscle.fmu"), describe(bfmu))
 
 
-def _check_model(model: dict, known: dict, kind: str, path: str, button_fmu, fmu_dir: Path) -> None:
-    """ProtocolError for the first name in ``model`` that is not a parameter in ``known``."""
+def _check_model(model: dict, known: dict, kind: str, path: str, button_fmu) -> None:
+    """ProtocolError for the first name in ``model`` that is not a parameter in ``known``, or
+    whose value lies outside the parameter's declared range."""
     import difflib
 
     for name, value in model.items():
@@ -419,10 +420,7 @@ def check_model_parameters(button: str, settings: Settings | None, *, path: str 
     model = dict((settings or Settings()).model)
     if model:
         path = "coupled" if button_fmu is not None else path
-        from .paths import ensure_fmus
-
-        _check_model(model, model_parameters(button, path=path, button_fmu=button_fmu), button, path, button_fmu,
-                     ensure_fmus())
+        _check_model(model, model_parameters(button, path=path, button_fmu=button_fmu), button, path, button_fmu)
 
 
 def _settings_json(st: Settings) -> dict:

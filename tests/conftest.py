@@ -13,6 +13,7 @@ def toy_fmus(tmp_path_factory):
 
     irs = {
         "button": button_ir("ToyButton"),
+        "no_start": button_ir("NoStartHeight", with_start=False),  # the optional s_finger_start left out
         "no_make": button_ir("NoMake", drop=("x_make",)),
         "x_b_param": button_ir("XbParameter", x_b_as_parameter=True),
         "mm": button_ir("CapInMm", units={"s_cap": "mm"}),

@@ -296,3 +296,18 @@ def test_an_fmu_instantiable_once_per_process_gets_a_binary_per_instance(tmp_pat
     a = train("linear", trials=2, seed=3, button_fmu=once, settings=small, figures=False, progress=None)
     b = train("linear", trials=2, seed=3, path="coupled", settings=small, figures=False, progress=None)
     assert np.array_equal(a["pc_o"], b["pc_o"], equal_nan=True) and a["peak_muscle_force_n"] == b["peak_muscle_force_n"]
+
+
+def test_a_button_without_the_optional_start_height_is_pressed_as_mid_air_too(toy_fmus):
+    """s_finger_start is optional in the contract: a button without it, trained with mid-air's
+    start heights (--kind midair, 3 cm above), is pressed like the same button with it
+    (whose equations do not use it), instead of the master handing the parameter elsewhere."""
+    from pyneuromech.protocol import simulate_press
+
+    assert check_button_file(toy_fmus["no_start"]) == []
+    cmd = (0.1, 0.6, 0.2)
+    a = simulate_press("midair", cmd, seed=4, button_fmu=toy_fmus["no_start"]).trajectory
+    b = simulate_press("midair", cmd, seed=4, button_fmu=toy_fmus["button"]).trajectory
+    assert a.s_finger[0] > 0.01
+    assert np.array_equal(a.s_finger, b.s_finger) and np.array_equal(a.x_b, b.x_b)
+
