@@ -206,13 +206,15 @@ def cmd_parameters(args) -> int:
     rows = []  # an array's elements (button.x_tab[1] ... [24]) on one row
     for p in shown:
         m = re.fullmatch(r"(.+)\[(\d+)\]", p.name)
-        value = "-" if p.value is None else f"{p.value:.6g}"
+        value = ("-" if p.value is None else ("true" if p.value else "false") if p.type == "Boolean"
+                 else f"{p.value:.6g}")
         if m and rows and rows[-1][0] == m.group(1):
             rows[-1][1].append(value)
             continue
         rng = (f"{p.min:g}..{p.max:g}" if p.min is not None and p.max is not None else
                f">= {p.min:g}" if p.min is not None else f"<= {p.max:g}" if p.max is not None else "")
-        rows.append((m.group(1) if m else p.name, [value], f"{p.unit:<7} {rng:<6}", p.description, bool(m)))
+        unit = p.unit if p.type == "Real" else p.type
+        rows.append((m.group(1) if m else p.name, [value], f"{unit:<7} {rng:<6}", p.description, bool(m)))
     width = max([len(r[0]) + (8 if r[4] else 0) for r in rows] + [4])
     for base, values, unit, descr, is_array in rows:
         name = f"{base}[1..{len(values)}]" if is_array else base

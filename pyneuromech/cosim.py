@@ -56,26 +56,36 @@ class ModelParameter:
     targets: tuple[tuple[str, str], ...]
     min: float | None = None  # the declared range (modelDescription min/max), None: unbounded
     max: float | None = None
+    type: str = "Real"  # its FMI type: Real, Integer, Enumeration or Boolean (0 / 1 here)
 
-    def outside(self, value: float) -> str:
-        """Why ``value`` is outside the declared range ('lies below its minimum 0'), or ''."""
+    def refuses(self, value: float) -> str:
+        """Why ``value`` will not do ('lies below its minimum 0', 'is Boolean: give 0 or 1'), or ''."""
+        if self.type in ("Integer", "Enumeration") and not float(value).is_integer():
+            return f"is not a whole number, and {self.name} is {self.type}"
+        if self.type == "Boolean" and value not in (0, 1):
+            return f"is not 0 or 1 (false or true), and {self.name} is Boolean"
         return outside(value, self.min, self.max)
 
 
-def _real_parameters(md) -> list:
-    return [v for v in md.modelVariables
-            if v.type == "Real" and v.causality == "parameter" and v.name not in PROTOCOL_PARAMETERS]
+def _parameters(md) -> list:
+    return [v for v in md.modelVariables if v.type in ("Real", "Integer", "Enumeration", "Boolean")
+            and v.causality == "parameter" and v.name not in PROTOCOL_PARAMETERS]
 
 
 def _param(name: str, v, targets) -> ModelParameter:
-    start = None if v.start is None else float(v.start)
+    if v.start is None:
+        start = None
+    elif v.type == "Boolean":
+        start = 1.0 if str(v.start).strip().lower() in ("true", "1") else 0.0
+    else:
+        start = float(v.start)
     return ModelParameter(name, start, v.unit or "", v.description or "", tuple(targets),
-                          bound(v, "min"), bound(v, "max"))
+                          bound(v, "min"), bound(v, "max"), v.type)
 
 
 def fused_parameters(md) -> dict[str, ModelParameter]:
     """The settable parameters of a composite press FMU (its modelDescription ``md``)."""
-    return {v.name: _param(v.name, v, [("press", v.name)]) for v in _real_parameters(md)}
+    return {v.name: _param(v.name, v, [("press", v.name)]) for v in _parameters(md)}
 
 
 def coupled_parameters(finger_md, muscle_md, button_md) -> dict[str, ModelParameter]:
@@ -84,17 +94,17 @@ def coupled_parameters(finger_md, muscle_md, button_md) -> dict[str, ModelParame
     ``agonist.<name>`` / ``antagonist.<name>`` (last path component), the rest length ``L0``
     on both, and the button's by its own names (a name the finger or muscles use wins)."""
     out: dict[str, ModelParameter] = {}
-    for v in _real_parameters(finger_md):
+    for v in _parameters(finger_md):
         name = "g" if v.name == "g" else f"finger.{v.name}"
         out[name] = _param(name, v, [("finger", v.name)])
-    for v in _real_parameters(muscle_md):
+    for v in _parameters(muscle_md):
         if v.name == "L0":
             out["L0"] = _param("L0", v, [("agonist", "L0"), ("antagonist", "L0")])
             continue
         key = v.name.rsplit(".", 1)[-1]
         for role in ("agonist", "antagonist"):
             out.setdefault(f"{role}.{key}", _param(f"{role}.{key}", v, [(role, v.name)]))
-    for v in _real_parameters(button_md):
+    for v in _parameters(button_md):
         out.setdefault(v.name, _param(v.name, v, [("button", v.name)]))
     return out
 

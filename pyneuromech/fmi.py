@@ -232,6 +232,9 @@ class Slave:
         self.records: list[tuple[int, str, str]] = []  # (status, category, message)
         self.variables = {v.name: v for v in self.md.modelVariables}
         self._vr = {v.name: v.valueReference for v in self.md.modelVariables if v.type == "Real"}
+        #: parameters of the other FMI types, set with fmi2SetInteger / fmi2SetBoolean (name -> (type, vr))
+        self._typed = {v.name: (v.type, v.valueReference) for v in self.md.modelVariables
+                       if v.type in ("Integer", "Enumeration", "Boolean") and v.causality == "parameter"}
         self._fmu = None
         self._dirty = False
         self._logging_on = logging_on
@@ -408,7 +411,27 @@ class Slave:
         if self._fmu is None or self._fmu.component is None:
             raise self._closed("start()")
         parameters = dict(parameters or {})
-        for name, value in parameters.items():
+        typed: dict[str, list] = {"Integer": [], "Boolean": []}  # (vr, value) of the non-Real ones
+        for name, value in list(parameters.items()):
+            if name in self._typed:
+                typ, vr = self._typed[name]
+                typ = "Integer" if typ == "Enumeration" else typ
+                try:
+                    v = float(value)
+                except (TypeError, ValueError):
+                    v = math.nan
+                if not (v.is_integer() and (typ == "Integer" or v in (0.0, 1.0))):
+                    want = "a whole number" if typ == "Integer" else "0 or 1 (false or true)"
+                    raise FMUError(f"{self.name} ({self.path.name}): parameter '{name}' is {typ}, so {value!r} "
+                                   f"will not do; pass {want}")
+                var = self.variables.get(name)
+                out = outside(v, bound(var, "min"), bound(var, "max"))
+                if out:
+                    raise FMUError(f"{self.name} ({self.path.name}): parameter '{name}' = {value!r} {out} "
+                                   f"declared in its modelDescription.xml; pass a value within it")
+                typed[typ].append((vr, int(v)))
+                del parameters[name]
+                continue
             self.vr(name)
             try:
                 ok = math.isfinite(float(value))
@@ -432,6 +455,13 @@ class Slave:
             self._call(f"setting the parameters {', '.join(parameters)}",
                        lambda: self._fmu.fmi2SetReal(self._fmu.component, p._vr, p._n, p._val),
                        hint="pass only parameters and inputs of this FMU, with valid values")
+        for typ, pairs in typed.items():
+            if pairs:
+                vrs, vals = [v for v, _ in pairs], [x for _, x in pairs]
+                setter = self._fmu.setInteger if typ == "Integer" else self._fmu.setBoolean
+                values = vals if typ == "Integer" else [bool(x) for x in vals]
+                self._call(f"setting the {typ} parameters", lambda: setter(vrs, values),
+                           hint="pass only parameters of this FMU, with valid values")
         self._call("fmi2EnterInitializationMode", self._fmu.enterInitializationMode,
                    hint="check the parameter values")
         self._call("fmi2ExitInitializationMode", self._fmu.exitInitializationMode,

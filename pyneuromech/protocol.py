@@ -399,10 +399,10 @@ def _check_model(model: dict, known: dict, kind: str, path: str, button_fmu) -> 
 
     for name, value in model.items():
         if name in known:
-            out = known[name].outside(value)
+            out = known[name].refuses(value)
             if out:
-                raise ProtocolError(f"--set model.{name}={value:g} {out} (the press model's declared range); "
-                                    f"give a value within it")
+                raise ProtocolError(f"--set model.{name}={value:g} {out} (as the press model declares it); "
+                                    f"give a value it takes")
             continue
         where = (f"the button FMU {Path(button_fmu).name} and the separate finger and muscle FMUs" if button_fmu
                  else f"the {kind} press model ({path} path)")

@@ -41,7 +41,7 @@ def test_a_users_dome_button_follows_its_own_spring_and_stop(user_fmus):
     from fmpy import read_model_description
 
     p = {v.name: float(v.start) for v in read_model_description(str(user_fmus["dome"])).modelVariables
-         if v.causality == "parameter"}
+         if v.causality == "parameter" and v.type == "Real"}
     a = simulate_press("linear", (0.1, 0.5, 0.25), seed=2, button_fmu=user_fmus["dome"])
     tr = a.trajectory
     travel = -tr.s_cap
@@ -53,3 +53,79 @@ def test_a_users_dome_button_follows_its_own_spring_and_stop(user_fmus):
     assert a.activation_time is not None
     i = int(np.argmax(tr.x_b >= p["x_make"]))
     assert a.activation_time == pytest.approx(tr.t[i], abs=1.5e-3)
+
+
+def test_integer_and_boolean_parameters_keep_their_type_and_change_the_press(user_fmus):
+    """A Modelica Integer or Boolean parameter is an FMI Integer or Boolean (as OpenModelica
+    exports it), set with fmi2SetInteger / fmi2SetBoolean through --set model.NAME=V: two
+    domes side by side double the spring (the quasi-static contact force per travel), and
+    without the hard stop the cap travels past it."""
+    from fmpy import read_model_description
+
+    from pyneuromech.protocol import Settings, model_parameters
+
+    md = {v.name: v for v in read_model_description(str(user_fmus["dome"])).modelVariables}
+    assert (md["n_domes"].type, md["n_domes"].start, md["n_domes"].min) == ("Integer", "1", "1")
+    assert (md["hard_stop"].type, str(md["hard_stop"].start).lower()) == ("Boolean", "true")
+    params = model_parameters("linear", button_fmu=user_fmus["dome"])
+    assert params["n_domes"].type == "Integer" and params["hard_stop"].value == 1.0
+    cmd = (0.1, 0.5, 0.25)
+
+    def press(**kw):
+        st = Settings.from_assignments([f"model.{k}={v}" for k, v in kw.items()])
+        return simulate_press("linear", cmd, seed=2, button_fmu=user_fmus["dome"], settings=st).trajectory
+
+    one, two, free = press(), press(n_domes=2), press(hard_stop=0)
+    k, x_stop = float(md["k"].start), float(md["x_stop"].start)
+    for tr, n in ((one, 1), (two, 2)):
+        travel = -tr.s_cap
+        slow = (np.abs(tr.v_cap) < 2e-3) & (travel > 2e-4) & (travel < x_stop - 1e-4)
+        assert slow.sum() > 5
+        assert np.max(np.abs(tr.f_contact[slow] - n * k * travel[slow])) < 0.02, n
+    assert (-one.s_cap).max() < x_stop + 1e-4 < x_stop + 1e-3 < (-free.s_cap).max()
+
+
+@pytest.mark.parametrize("setting, words", [
+    ("n_domes=1.5", ["model.n_domes=1.5", "not a whole number", "Integer"]),
+    ("n_domes=0", ["model.n_domes=0", "below its minimum 1"]),
+    ("hard_stop=2", ["model.hard_stop=2", "not 0 or 1", "Boolean"]),
+])
+def test_a_typed_parameter_refuses_a_value_of_another_kind(user_fmus, setting, words):
+    from pyneuromech.protocol import ProtocolError, Settings
+
+    with pytest.raises(ProtocolError) as e:
+        simulate_press("linear", button_fmu=user_fmus["dome"], settings=Settings.from_assignments([f"model.{setting}"]))
+    for w in words:
+        assert w in str(e.value), (w, str(e.value))
+
+
+def test_the_runtime_keeps_each_variable_to_its_own_type(user_fmus):
+    """FMI 2.0 types are strict: fmi2SetReal on an Integer parameter, fmi2GetInteger on a Real
+    and fmi2SetBoolean after initialization fail with a message naming the variable; a
+    Boolean set before initialization is read back."""
+    from pyneuromech.fmi import FMUError, Slave
+
+    sl = Slave(user_fmus["dome"], "dome")
+    try:
+        fmu = sl._fmu
+        n_vr, b_vr, k_vr = (sl.variables[n].valueReference for n in ("n_domes", "hard_stop", "k"))
+        fmu.setupExperiment(startTime=0.0)
+        with pytest.raises(Exception):
+            fmu.setReal([n_vr], [2.0])
+        assert any('"n_domes" is an Integer variable; use fmi2SetInteger' in m for m in sl.log), sl.log[-3:]
+        fmu.setBoolean([b_vr], [False])
+        fmu.enterInitializationMode()
+        with pytest.raises(Exception):
+            fmu.getInteger([k_vr])
+        assert any('"k" is a Real variable; use fmi2GetReal' in m for m in sl.log), sl.log[-3:]
+        fmu.exitInitializationMode()
+        assert fmu.getBoolean([b_vr]) == [False] and fmu.getInteger([n_vr]) == [1]
+        with pytest.raises(Exception):
+            fmu.setBoolean([b_vr], [True])
+        assert any("cannot be set after initialization" in m for m in sl.log), sl.log[-3:]
+    finally:
+        sl.close()
+    with pytest.raises(FMUError, match="'n_domes' is Integer"):
+        with Slave(user_fmus["dome"], "dome") as s2:
+            s2.start({"n_domes": 2.5})
+

@@ -258,6 +258,8 @@ def _prepare(ir: ModelIR, out_dir: Path, internal_step: float, stage_root: Path)
     model_c.append(_c_array("int", "pnm_x_exact", "PNM_NX", ["1" if e else "0" for e in x_exact]))
     model_c.append(_c_array("double", "pnm_u_start", "PNM_NU", [_c_double(v) for v in u0]))
     model_c.append(_c_array("double", "pnm_p_start", "PNM_NP", [_c_double(v) for v in p0]))
+    p_type = {"Real": "PNM_REAL", "Integer": "PNM_INTEGER", "Boolean": "PNM_BOOLEAN"}
+    model_c.append(_c_array("int", "pnm_p_type", "PNM_NP", [p_type[v.type] for v in ir.parameters]))
     model_c.append("const char *const pnm_variable_names[PNM_NVR] = {\n"
                    + "".join(f"    {_c_string(n)},\n" for n in names) + "};\n\n")
     model_c.append(f"""int pnm_eval_ode(const double *x, const double *u, const double *p, double *dx, PnmWork *w)
@@ -342,14 +344,14 @@ int pnm_eval_init(const double *p, double *x0, PnmWork *w)
 
     mv = ET.SubElement(root, "ModelVariables")
 
-    def add_var(vr: int, name: str, desc: str, attrs: dict, real: dict):
+    def add_var(vr: int, name: str, desc: str, attrs: dict, real: dict, typ: str = "Real"):
         assert names[vr] == name
         a = {"name": name, "valueReference": str(vr)}
         if desc:
             a["description"] = desc
         a.update(attrs)
         sv = ET.SubElement(mv, "ScalarVariable", a)
-        ET.SubElement(sv, "Real", {k: v for k, v in real.items() if v not in (None, "")})
+        ET.SubElement(sv, typ, {k: v for k, v in real.items() if v not in (None, "")})
 
     add_var(0, "time", "Simulation time", {"causality": "independent", "variability": "continuous"}, {"unit": "s"})
     for i, v in enumerate(ir.states):
@@ -374,10 +376,16 @@ int pnm_eval_init(const double *p, double *x0, PnmWork *w)
         add_var(vr_l + i, v.name, v.description, {"causality": "local", "variability": "continuous",
                                                   "initial": "calculated"}, {"unit": v.unit})
     for i, v in enumerate(ir.parameters):
+        attrs = {"causality": "parameter", "variability": "fixed", "initial": "exact"}
+        if v.type == "Boolean":
+            add_var(vr_p + i, v.name, v.description, attrs, {"start": "true" if p0[i] else "false"}, "Boolean")
+            continue
+        if v.type == "Integer":
+            bounds = {k: str(int(b)) for k, b in (("min", v.min), ("max", v.max)) if b is not None}
+            add_var(vr_p + i, v.name, v.description, attrs, {**bounds, "start": str(int(p0[i]))}, "Integer")
+            continue
         bounds = {k: _xml_double(b) for k, b in (("min", v.min), ("max", v.max)) if b is not None}
-        add_var(vr_p + i, v.name, v.description, {"causality": "parameter", "variability": "fixed",
-                                                  "initial": "exact"},
-                {"unit": v.unit, **bounds, "start": _xml_double(p0[i])})
+        add_var(vr_p + i, v.name, v.description, attrs, {"unit": v.unit, **bounds, "start": _xml_double(p0[i])})
     add_var(vr_h, INTERNAL_STEP_NAME, "Fixed RK4 step inside fmi2DoStep (a step h uses ceil(h/_internalStep) "
             "sub-steps)", {"causality": "parameter", "variability": "fixed", "initial": "exact"},
             {"unit": "s", "start": _xml_double(internal_step), "min": "0.0"})

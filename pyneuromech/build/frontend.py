@@ -457,8 +457,11 @@ def _build_ir(class_name: str, model, source_files: list[str], lib: _Library) ->
             in_vars.append(mkvar(nm, float(s[i]) if s is not None else 0.0))
     par_vars = []
     for v, arr in free_vars:
+        # a Modelica Integer or Boolean parameter keeps its type in the FMU (CasADi sees a double)
+        typ = {bool: "Boolean", int: "Integer"}.get(getattr(v, "python_type", float), "Real")
         for i, nm in enumerate(_scalar_names(v.symbol)):
             par_vars.append(mkvar(nm, float(arr[i]) if arr is not None else None))
+            par_vars[-1].type = typ
     no_default = [p.name for p in par_vars if p.start is None]
     if no_default:
         raise BuildError(f"{where}: parameters without a value: {no_default}")

@@ -1,6 +1,6 @@
 within;
 package MyButtons "A user's own buttons, written against the button contract (fmus/README.md)"
-  model DomeButton "Rubber-dome key: linear dome spring from rest, a hard stop at 3 mm"
+  model DomeButton "Rubber-dome key: linear dome springs from rest, a hard stop at 3 mm"
     input Real f_contact(unit="N") "Force of the finger pulp on the cap (>= 0, down)";
     input Real s_finger(unit="m") "Finger pulp surface position";
     output Real s_cap(unit="m") "Cap top position (0 at rest)";
@@ -13,13 +13,15 @@ package MyButtons "A user's own buttons, written against the button contract (fm
     parameter Real c(unit="N.s/m", min=0) = 0.3 "Dome damping";
     parameter Real x_stop(unit="m", min=0) = 0.003 "Travel at the hard stop";
     parameter Real k_stop(unit="N/m", min=0) = 1e5 "Stop stiffness";
+    parameter Integer n_domes(min=1) = 1 "Domes side by side under the cap (their springs add)";
+    parameter Boolean hard_stop = true "A hard stop at x_stop (false: the domes alone)";
     Real s(unit="m", start=0, fixed=true) "Cap position";
     Real v(unit="m/s", start=0, fixed=true) "Cap velocity";
     Real f_stop(unit="N") "Stop force (>= 0, up)";
   equation
     der(s) = v;
-    f_stop = noEvent(if -s > x_stop then k_stop*(-s - x_stop) else 0);
-    m*der(v) = -f_contact - k*s - c*v + f_stop;
+    f_stop = if hard_stop then noEvent(if -s > x_stop then k_stop*(-s - x_stop) else 0) else 0;
+    m*der(v) = -f_contact - n_domes*k*s - c*v + f_stop;
     s_cap = s;
     v_cap = v;
     x_b = -s;

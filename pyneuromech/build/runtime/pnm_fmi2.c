@@ -365,12 +365,45 @@ static fmi2Status check_vrs(PnmInstance *inst, const char *function, const fmi2V
     return fmi2OK;
 }
 
+/* The FMI type of a valid value reference: an Integer or Boolean parameter, else Real. */
+static int vr_type(fmi2ValueReference r)
+{
+#if PNM_NP > 0
+    if (r >= PNM_VR_P && r < PNM_VR_HINT) return pnm_p_type[r - PNM_VR_P];
+#else
+    (void)r;
+#endif
+    return PNM_REAL;
+}
+
+static const char *type_name(int type)
+{
+    return type == PNM_INTEGER ? "Integer" : type == PNM_BOOLEAN ? "Boolean" : "Real";
+}
+
+/* check_vrs, and every reference of FMI type `type`: a get/set of the wrong type names it. */
+static fmi2Status check_typed_vrs(PnmInstance *inst, const char *function, const fmi2ValueReference vr[],
+                                  size_t nvr, const void *values, int type)
+{
+    size_t i;
+    if (check_vrs(inst, function, vr, nvr, values) != fmi2OK) return fmi2Error;
+    for (i = 0; i < nvr; i++) {
+        int t = vr_type(vr[i]);
+        if (t != type) { /* "fmi2SetReal: "n" is an Integer variable; use fmi2SetInteger." */
+            pnm_log_error(inst, "%s: \"%s\" is a%s %s variable; use %.7s%s.", function, pnm_variable_names[vr[i]],
+                          t == PNM_INTEGER ? "n" : "", type_name(t), function, type_name(t));
+            return fmi2Error;
+        }
+    }
+    return fmi2OK;
+}
+
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
     size_t i;
     int need_out = 0, need_der = 0;
     CHECK_CALL("fmi2GetReal", GET_PHASES);
-    if (check_vrs(inst, "fmi2GetReal", vr, nvr, value) != fmi2OK) return fmi2Error;
+    if (check_typed_vrs(inst, "fmi2GetReal", vr, nvr, value, PNM_REAL) != fmi2OK) return fmi2Error;
     for (i = 0; i < nvr; i++) {
         if (vr[i] >= PNM_VR_Y && vr[i] < PNM_VR_P) need_out = 1;
         if (vr[i] >= PNM_VR_DX && vr[i] < PNM_VR_U) need_der = 1;
@@ -391,7 +424,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     size_t i;
     int phase;
     CHECK_CALL("fmi2SetReal", SET_PHASES);
-    if (check_vrs(inst, "fmi2SetReal", vr, nvr, value) != fmi2OK) return fmi2Error;
+    if (check_typed_vrs(inst, "fmi2SetReal", vr, nvr, value, PNM_REAL) != fmi2OK) return fmi2Error;
     phase = inst->s.phase;
     /* check everything first so that a rejected call changes nothing */
     for (i = 0; i < nvr; i++) {
@@ -456,16 +489,48 @@ static fmi2Status no_such_variables(PnmInstance *inst, const char *function, con
     return fmi2Error;
 }
 
+/* Integer and Boolean variables are parameters only, held as doubles in PnmState.p. */
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
 {
+    size_t i;
     CHECK_CALL("fmi2GetInteger", GET_PHASES);
-    return no_such_variables(inst, "fmi2GetInteger", vr, nvr, value);
+    if (check_typed_vrs(inst, "fmi2GetInteger", vr, nvr, value, PNM_INTEGER) != fmi2OK) return fmi2Error;
+    for (i = 0; i < nvr; i++) {
+        value[i] = (fmi2Integer)inst->s.p[vr[i] - PNM_VR_P];
+    }
+    return fmi2OK;
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
 {
+    size_t i;
     CHECK_CALL("fmi2GetBoolean", GET_PHASES);
-    return no_such_variables(inst, "fmi2GetBoolean", vr, nvr, value);
+    if (check_typed_vrs(inst, "fmi2GetBoolean", vr, nvr, value, PNM_BOOLEAN) != fmi2OK) return fmi2Error;
+    for (i = 0; i < nvr; i++) {
+        value[i] = inst->s.p[vr[i] - PNM_VR_P] != 0.0 ? fmi2True : fmi2False;
+    }
+    return fmi2OK;
+}
+
+/* A fixed Integer/Boolean parameter may be set before initialization ends; nothing changes on refusal. */
+static fmi2Status set_typed(PnmInstance *inst, const char *function, const fmi2ValueReference vr[], size_t nvr,
+                            const double value[])
+{
+    size_t i;
+    if (nvr > 0 && !(inst->s.phase == PNM_INSTANTIATED || inst->s.phase == PNM_INIT_MODE)) {
+        pnm_log_error(inst, "%s: the fixed parameter \"%s\" cannot be set after initialization.", function,
+                      pnm_variable_names[vr[0]]);
+        return fmi2Error;
+    }
+    for (i = 0; i < nvr; i++) {
+        inst->s.p[vr[i] - PNM_VR_P] = value[i];
+    }
+    if (nvr > 0) {
+        inst->s.initial_valid = 0;
+        inst->s.outputs_valid = 0;
+        inst->s.derivatives_valid = 0;
+    }
+    return fmi2OK;
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
@@ -476,14 +541,30 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
 {
+    double v[PNM_ARR(PNM_NP)];
+    size_t i;
     CHECK_CALL("fmi2SetInteger", SET_PHASES);
-    return no_such_variables(inst, "fmi2SetInteger", vr, nvr, value);
+    if (check_typed_vrs(inst, "fmi2SetInteger", vr, nvr, value, PNM_INTEGER) != fmi2OK) return fmi2Error;
+    if (nvr > PNM_NP) {
+        pnm_log_error(inst, "fmi2SetInteger: %u values for at most %u parameters.", (unsigned)nvr, (unsigned)PNM_NP);
+        return fmi2Error;
+    }
+    for (i = 0; i < nvr; i++) v[i] = (double)value[i];
+    return set_typed(inst, "fmi2SetInteger", vr, nvr, v);
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
 {
+    double v[PNM_ARR(PNM_NP)];
+    size_t i;
     CHECK_CALL("fmi2SetBoolean", SET_PHASES);
-    return no_such_variables(inst, "fmi2SetBoolean", vr, nvr, value);
+    if (check_typed_vrs(inst, "fmi2SetBoolean", vr, nvr, value, PNM_BOOLEAN) != fmi2OK) return fmi2Error;
+    if (nvr > PNM_NP) {
+        pnm_log_error(inst, "fmi2SetBoolean: %u values for at most %u parameters.", (unsigned)nvr, (unsigned)PNM_NP);
+        return fmi2Error;
+    }
+    for (i = 0; i < nvr; i++) v[i] = value[i] ? 1.0 : 0.0;
+    return set_typed(inst, "fmi2SetBoolean", vr, nvr, v);
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])

@@ -107,6 +107,11 @@ extern const double pnm_x_start[PNM_ARR(PNM_NX)];
 extern const int pnm_x_exact[PNM_ARR(PNM_NX)]; /* 1: initial="exact", 0: calculated from p */
 extern const double pnm_u_start[PNM_ARR(PNM_NU)];
 extern const double pnm_p_start[PNM_ARR(PNM_NP)];
+/* FMI type of each parameter; an Integer or Boolean one is held as a double in PnmState.p */
+#define PNM_REAL 0
+#define PNM_INTEGER 1
+#define PNM_BOOLEAN 2
+extern const int pnm_p_type[PNM_ARR(PNM_NP)];
 extern const char *const pnm_variable_names[PNM_NVR];
 
 /* ---- generated model functions (model_<id>.c); return 0 on success ---- */
