@@ -96,6 +96,12 @@ def _seed_list(text: str) -> list[int]:
 _seed = _int_at_least(0, "a whole number in 0..4294967295 (2**32 - 1)", 2**32 - 1)
 
 
+def _fmu_file(text: str) -> str:
+    if not text.strip():
+        raise argparse.ArgumentTypeError("an empty path; give the button's .fmu file")
+    return text
+
+
 def _folder(text: str) -> str:
     if not text.strip():
         raise argparse.ArgumentTypeError("an empty folder name; give a folder to write to (e.g. runs/mine)")
@@ -208,17 +214,19 @@ def cmd_parameters(args) -> int:
         m = re.fullmatch(r"(.+)\[(\d+)\]", p.name)
         value = ("-" if p.value is None else ("true" if p.value else "false") if p.type == "Boolean"
                  else f"{p.value:.6g}")
-        if m and rows and rows[-1][0] == m.group(1):
+        if m and rows and rows[-1][0] == m.group(1) and rows[-1][5][-1] + 1 == int(m.group(2)):
             rows[-1][1].append(value)
+            rows[-1][5].append(int(m.group(2)))
             continue
         rng = (f"{p.min:g}..{p.max:g}" if p.min is not None and p.max is not None else
                f">= {p.min:g}" if p.min is not None else f"<= {p.max:g}" if p.max is not None else "")
         unit = p.unit if p.type == "Real" else p.type
-        rows.append((m.group(1) if m else p.name, [value], f"{unit:<7} {rng:<6}", p.description, bool(m)))
+        rows.append((m.group(1) if m else p.name, [value], f"{unit:<7} {rng:<6}", p.description, bool(m),
+                     [int(m.group(2))] if m else [0]))
     width = max([len(r[0]) + (8 if r[4] else 0) for r in rows] + [4])
-    for base, values, unit, descr, is_array in rows:
-        name = f"{base}[1..{len(values)}]" if is_array else base
-        value = f"{values[0]} .. {values[-1]}" if is_array else values[0]
+    for base, values, unit, descr, is_array, idx in rows:
+        name = (f"{base}[{idx[0]}]" if len(idx) == 1 else f"{base}[{idx[0]}..{idx[-1]}]") if is_array else base
+        value = f"{values[0]} .. {values[-1]}" if is_array and len(values) > 1 else values[0]
         print(f"  {name:<{width}}  {value:>14} {unit} {descr}")
     if any(r[4] for r in rows):
         print("  (an array's elements are set one by one: --set model.NAME[3]=VALUE)")
@@ -505,7 +513,7 @@ def parser() -> argparse.ArgumentParser:
                     help="MU,TAU,SIGMA (s, 0..1, s); default: a moderate press for the button")
     pr.add_argument("--pc-e", type=_finite_float, default=None, help="expected p-center, s")
     pr.add_argument("--path", choices=("fused", "coupled"), default="fused")
-    pr.add_argument("--button-fmu", help="a third-party button FMU (implies --path coupled)")
+    pr.add_argument("--button-fmu", type=_fmu_file, help="a third-party button FMU (implies --path coupled)")
     pr.add_argument("--out", type=_folder, default="runs/press")
     curve_options(pr)
     common(pr, trials=False)
@@ -516,7 +524,7 @@ def parser() -> argparse.ArgumentParser:
     tr.add_argument("--out", type=_folder, default=None)
     tr.add_argument("--antagonist", action="store_true", help="also learn an active antagonist command")
     tr.add_argument("--path", choices=("fused", "coupled"), default="fused")
-    tr.add_argument("--button-fmu", help="a third-party button FMU (implies --path coupled)")
+    tr.add_argument("--button-fmu", type=_fmu_file, help="a third-party button FMU (implies --path coupled)")
     curve_options(tr)
     common(tr)
     tr.set_defaults(fn=cmd_train)
@@ -553,7 +561,7 @@ def parser() -> argparse.ArgumentParser:
                     help="omega, or any NAME that --set takes, with its values, e.g. omega=0,0.1,0.2,0.33")
     sw.add_argument("--button", choices=BUTTONS, default="tactile",
                     help="the button, or with --button-fmu its start-height convention")
-    sw.add_argument("--button-fmu", default=None, help="a third-party button FMU to sweep (coupled path)")
+    sw.add_argument("--button-fmu", type=_fmu_file, default=None, help="a third-party button FMU to sweep (coupled path)")
     sw.add_argument("--out", type=_folder, default="runs/sweep")
     sw.add_argument("--jobs", type=_positive_int, default=1, help="values trained at once in worker processes")
     common(sw)
@@ -575,7 +583,7 @@ def parser() -> argparse.ArgumentParser:
     pa = sub.add_parser("parameters", help="the press model's parameters that --set model.NAME=VALUE sets")
     pa.add_argument("--button", choices=BUTTONS, default="linear")
     pa.add_argument("--path", choices=("fused", "coupled"), default="fused")
-    pa.add_argument("--button-fmu", help="a third-party button FMU (its parameters, with the separate finger and muscles)")
+    pa.add_argument("--button-fmu", type=_fmu_file, help="a third-party button FMU (its parameters, with the separate finger and muscles)")
     pa.add_argument("--grep", metavar="TEXT", default=None, help="only the parameters whose name contains TEXT")
     pa.set_defaults(fn=cmd_parameters)
 
@@ -685,13 +693,17 @@ def _child(argv: list[str], signal) -> int:
     """The supervised child: take SIGINT (it started ignored), tell the parent, run `main`."""
     signal.signal(signal.SIGINT, signal.default_int_handler)
     fd = os.environ.pop(_READY_ENV, None)
-    if fd is not None:
-        try:
-            os.write(int(fd), b"1")
-            os.close(int(fd))
-        except (OSError, ValueError):
-            pass
-    rc = main(argv)
+    try:
+        if fd is not None:
+            try:
+                os.write(int(fd), b"1")
+                os.close(int(fd))
+            except (OSError, ValueError):
+                pass
+        rc = main(argv)
+    except KeyboardInterrupt:  # between taking SIGINT and main's own handler: nothing has run
+        print("pyneuromech: interrupted", file=sys.stderr)
+        rc = EXIT_INTERRUPT
     if rc == EXIT_INTERRUPT:
         # CPython ends a process by SIGINT when a KeyboardInterrupt escaped a nested eval (an
         # import's, say) even if this code caught it later; the supervisor would then add its

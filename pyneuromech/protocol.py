@@ -211,11 +211,13 @@ class Settings:
                 pname = name.strip()[len("model."):]
                 try:
                     value = float(text)
-                    if not (pname and sep and math.isfinite(value)):
+                    if not (pname and sep):
                         raise ValueError
                 except ValueError:
                     raise ProtocolError(f"--set {item!r}: give model.NAME=NUMBER with a parameter of the press model "
                                         f"('pyneuromech parameters' lists them)") from None
+                if not math.isfinite(value):
+                    raise ProtocolError(f"--set {item!r}: a parameter's value must be a finite number")
                 model[pname] = value
                 kw["model"] = tuple(model.items())
                 continue
@@ -332,7 +334,9 @@ class Presser:
                 _check_model(model, self.sim.model_parameters(), self.kind, path, button_fmu)
                 clash = sorted(set(model) & set(self.parameters))
                 if clash:
-                    raise ProtocolError(f"--set model.{clash[0]} is also set by the force curve; set it in one place")
+                    raise ProtocolError(f"--set model.{clash[0]} is also set by the force curve (its table, or "
+                                        f"--make/--break); set it in one place")
+                _check_consistent(model, self.sim.model_parameters())
             except BaseException:
                 self.sim.close()
                 raise
@@ -404,23 +408,56 @@ def _check_model(model: dict, known: dict, kind: str, path: str, button_fmu) -> 
                 raise ProtocolError(f"--set model.{name}={value:g} {out} (as the press model declares it); "
                                     f"give a value it takes")
             continue
-        where = (f"the button FMU {Path(button_fmu).name} and the separate finger and muscle FMUs" if button_fmu
-                 else f"the {kind} press model ({path} path)")
+        where = (f"the button FMU {Path(button_fmu).name} and the separate finger and muscle FMUs have"
+                 if button_fmu else f"the {kind} press model ({path} path) has")
+        base = re.sub(r"\[[^\]]*\]$", "", name)
+        n = sum(1 for k in known if re.fullmatch(re.escape(base) + r"\[\d+\]", k))
+        if n:  # an array: its elements are the parameters
+            raise ProtocolError(f"--set model.{name}: {base} is an array of {n} elements; set them one by one, "
+                                f"model.{base}[i]=VALUE with i in 1..{n}")
         same = [k for k in known if k.lower() == name.lower()]  # a wrong case first
         near = same or difflib.get_close_matches(name, list(known), n=3, cutoff=0.6)
         hint = f" (did you mean {', '.join(near)}?)" if near else ""
         listing = f"--button-fmu {button_fmu}" if button_fmu else f"--button {kind}" + (
             " --path coupled" if path == "coupled" else "")
-        raise ProtocolError(f"--set model.{name}: {where} has no parameter '{name}'{hint}; "
+        raise ProtocolError(f"--set model.{name}: {where} no parameter '{name}'{hint}; "
                             f"'pyneuromech parameters {listing}' lists them")
 
 
 def check_model_parameters(button: str, settings: Settings | None, *, path: str = "fused", button_fmu=None) -> None:
-    """Before a batch trains: every ``settings.model`` name exists for this case (ProtocolError)."""
+    """Before a batch trains: every ``settings.model`` name exists for this case, its value is
+    one the parameter takes, and the make/break thresholds and FD table stay consistent
+    (ProtocolError naming the case)."""
     model = dict((settings or Settings()).model)
     if model:
         path = "coupled" if button_fmu is not None else path
-        _check_model(model, model_parameters(button, path=path, button_fmu=button_fmu), button, path, button_fmu)
+        known = model_parameters(button, path=path, button_fmu=button_fmu)
+        _check_model(model, known, button, path, button_fmu)
+        label = Path(button_fmu).stem if button_fmu is not None else button
+        _check_consistent(model, known, f"{label}: ")
+
+
+def _check_consistent(model: dict, known: dict, who: str = "") -> None:
+    """ProtocolError if the model parameters leave x_break >= x_make, or an FD table
+    (button.x_tab / f_press / f_release) not strictly increasing from 0 or with its release
+    branch above its press branch (the table button's declared rules)."""
+    value = lambda k: model.get(k, known[k].value if k in known else None)  # noqa: E731
+    mk, bk = value("x_make"), value("x_break")
+    if ("x_make" in model or "x_break" in model) and mk is not None and bk is not None and not bk < mk:
+        raise ProtocolError(f"{who}--set model.x_make / x_break: the make/break thresholds ({mk:g}, {bk:g}) need "
+                            f"x_break < x_make; set both so that release lies below activation")
+    if not any(re.fullmatch(r"button\.(x_tab|f_press|f_release)\[\d+\]", k) for k in model):
+        return
+    n = sum(1 for k in known if re.fullmatch(r"button\.x_tab\[\d+\]", k))
+    x, fp, fr = (np.array([value(f"button.{a}[{i}]") for i in range(1, n + 1)], dtype=float)
+                 for a in ("x_tab", "f_press", "f_release"))
+    if n and not (x[0] == 0.0 and np.all(np.diff(x) > 0)):
+        raise ProtocolError(f"{who}--set model.button.x_tab[...]: the FD table's travel points must increase "
+                            f"strictly from 0 (now {', '.join(f'{v:g}' for v in x[:6])}{', ...' if n > 6 else ''})")
+    if n and np.any(fr > fp):
+        i = int(np.argmax(fr > fp)) + 1
+        raise ProtocolError(f"{who}--set model.button.f_release[{i}] = {fr[i - 1]:g} N lies above f_press[{i}] = "
+                            f"{fp[i - 1]:g} N; the release branch of an FD table runs at or below the press branch")
 
 
 def _settings_json(st: Settings) -> dict:
@@ -1059,6 +1096,8 @@ def _sweep_values(name: str, values, settings: Settings | None, omega: float) ->
                 raise ProtocolError(f"sweep omega={text!r}: ω must be a number in 0..{MAX_OMEGA:g}")
             runs.append((f"omega={text}", base, w))
         else:
+            if name.startswith("model.") and name[len("model."):] in dict(base.model):
+                raise ProtocolError(f"sweep {name}: --set {name} gives it too; sweep it or set it, not both")
             try:
                 st = Settings.from_assignments([f"{name}={text}"], base=base)
             except ProtocolError as exc:  # worded for --set: say it is the sweep's

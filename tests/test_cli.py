@@ -76,6 +76,9 @@ def _sigint_default():  # a child started from a shell's background job may inhe
     (["train", "--seed", "4294967296"], ["--seed", "0..4294967295", "got 4294967296"]),
     (["table2", "--seeds", "1,4294967296"], ["--seeds", "0..4294967295"]),
     (["table2", "--seeds", "1,,2"], ["--seeds", "'1,,2'", "empty entry"]),
+    (["press", "--button-fmu", ""], ["--button-fmu", "empty path"]),
+    (["table2", "--trials", "1", "--set", "model.x_make=0.0021"], ["midair:", "x_break < x_make"]),
+    (["sweep", "model.x_make=0.002,0.003", "--set", "model.x_make=0.001"], ["sweep model.x_make", "not both"]),
     (["table2", "--seeds", "1,2,1"], ["--seeds", "distinct seeds"]),
     (["train", "--omega", "1e308"], ["--omega", "0..1000", "0.33"]),
     (["train", "--set", "window=1e9"], ["Settings.window = 1e+09 s", "samples per press", "shorter"]),
@@ -343,6 +346,10 @@ def test_compare_in_worker_processes_gives_the_same_table(env, tmp_path):
     ("model.finger.c_f=soft", ["model.NAME=NUMBER"]),
     ("model.s_start=0.01", ["model.s_start", "set by the protocol"]),
     ("model.finger.rho=-985", ["model.finger.rho=-985", "below its minimum 0"]),  # the declared range
+    ("model.x_make=nan", ["model.x_make=nan", "finite number"]),
+    ("model.button.f_press=1", ["button.f_press is an array of 24 elements", "model.button.f_press[i]=VALUE"]),
+    ("model.button.x_tab[3]=0.0001", ["x_tab", "increase strictly from 0"]),
+    ("model.button.f_release[3]=5", ["f_release[3] = 5 N lies above f_press[3]"]),
 ])
 def test_a_bad_setting_is_one_line(env, tmp_path, setting, words):
     one_line_error(cli(env, "train", "--trials", 2, "--set", setting, "--out", "o", cwd=tmp_path), *words)
@@ -357,6 +364,8 @@ def test_parameters_lists_what_set_model_takes_and_a_press_takes_it(env, tmp_pat
     rows = {line.split()[0]: line for line in r.stdout.splitlines()[1:] if line.startswith("  ")}
     assert "1.5" in rows["finger.c_f"] and "N.s/m" in rows["finger.c_f"] and "Pulp damping" in rows["finger.c_f"]
     assert "0.0022" in rows["x_make"] and "button.f_press[1..24]" in rows and "button.f_press[1]" not in rows
+    some = cli(env, "parameters", "--button", "tactile", "--grep", "f_press[1", cwd=tmp_path).stdout
+    assert "button.f_press[1] " in some and "button.f_press[10..19]" in some  # the elements shown, by index
     coupled = cli(env, "parameters", "--button", "tactile", "--path", "coupled", cwd=tmp_path)
     assert {line.split()[0] for line in coupled.stdout.splitlines()[1:] if line.startswith("  ")} == set(rows)
     times = []
@@ -410,12 +419,27 @@ def test_build_button_of_a_model_that_breaks_the_contract_lists_why(env, tmp_pat
     ([str(MY_BUTTONS)], ["2 models", "MyButtons.DomeButton", "MyButtons.SameLinear", "--class"]),
     ([str(MY_BUTTONS), "--class", "MyButtons.Nope"], ["--class MyButtons.Nope", "not defined", "DomeButton"]),
     (["Evented.mo"], ["Evented.mo:5", "when"]),
+    ([str(MY_BUTTONS), "--class", "MyButtons"], ["--class MyButtons", "a package, not a model"]),
+    (["."], [": a folder", ".mo file"]),
+    (["Small.mo:der(f)"], ["der() of a variable fixed by an algebraic equation", "f"]),
+    (["Small.mo:w"], ["structurally singular", "['w']"]),
+    (["Small.mo:novalue"], ["parameter k has no value", "= VALUE"]),
 ])
 def test_build_button_with_bad_input_is_one_line(env, tmp_path, args, words):
     (tmp_path / "notes.txt").write_text("not Modelica\n")
     (tmp_path / "Evented.mo").write_text(
         'model Evented "A button with an event"\n  Real x(start=0, fixed=true) "State";\n'
         'equation\n  der(x) = 1;\n  when x > 1 then\n    terminate("done");\n  end when;\nend Evented;\n')
+    if args[0].startswith("Small.mo:"):  # a small model broken one way
+        how = args[0].split(":", 1)[1]
+        extra = {"der(f)": ("  Real g;\n", "  g = der(f);\n"), "w": ("  Real w;\n  Real z;\n", "  z = 1;\n  2*z = 2;\n"),
+                 "novalue": ("", "")}[how]
+        k = "  parameter Real k(unit=\"N/m\");\n" if how == "novalue" else "  parameter Real k(unit=\"N/m\") = 100;\n"
+        (tmp_path / "Small.mo").write_text(
+            'model Small "A spring"\n' + k + '  Real x(start=0, fixed=true);\n  Real v(start=0, fixed=true);\n'
+            '  Real f;\n' + extra[0] + 'equation\n  der(x) = v;\n  f = k*x;\n  0.001*der(v) = -f;\n' + extra[1]
+            + 'end Small;\n')
+        args = ["Small.mo"]
     one_line_error(cli(env, "build-button", *args, cwd=tmp_path), *words)
 
 

@@ -53,6 +53,8 @@ def build_button(files, cls: str | None = None, out: Path | None = None, *, prog
     if not files:
         raise BuildError("no Modelica file given; give the .mo file that defines the button")
     for f in files:
+        if f.is_dir():
+            raise BuildError(f"{f}: a folder; give the .mo file that defines the button")
         if not f.is_file():
             raise BuildError(f"{f}: no such Modelica file; check the path")
         if f.suffix != ".mo":
@@ -61,15 +63,24 @@ def build_button(files, cls: str | None = None, out: Path | None = None, *, prog
     models = [n for n, kind, partial in found if kind in ("model", "block") and not partial]
     named = ", ".join(map(str, files))
     if cls is not None:
-        if cls not in {n for n, _, _ in found}:
+        kinds = {n: kind for n, kind, _ in found}
+        if cls not in kinds:
             raise BuildError(f"--class {cls}: not defined in {named} (it defines {', '.join(models) or 'no model'}); "
                              f"give a class of these files")
+        if cls not in models:
+            raise BuildError(f"--class {cls}: a {'partial ' if kinds[cls] in ('model', 'block') else ''}"
+                             f"{kinds[cls]}, not a model to build; give one of {', '.join(models) or 'its models'}")
     elif len(models) == 1:
         cls = models[0]
+    elif not models:
+        raise BuildError(f"{named} define{'s' if len(files) == 1 else ''} no model to build; write the button as "
+                         f"a model (see tests/data/MyButtons.mo)")
     else:
         raise BuildError(f"{named} define{'s' if len(files) == 1 else ''} {len(models)} models "
                          f"({', '.join(models) or 'none'}); name the button with --class")
     out = Path(out) if out is not None else files[0].parent
+    if out.exists() and not out.is_dir():
+        raise BuildError(f"--out {out}: a file, not a folder; give the folder to write the FMU to")
     ident = identifier(cls)
     if ident in {identifier(m) for m in FMU_MODELS} and out.resolve() == fmu_dir().resolve():
         raise BuildError(f"{out / (ident + '.fmu')} is one of the project's own FMUs; rename the class or "

@@ -271,9 +271,10 @@ def _build_ir(class_name: str, model, source_files: list[str], lib: _Library) ->
         if arr is None and isinstance(v.value, ca.MX):
             dep.append(v)
         elif arr is None:
-            # no binding at all: free, start from 'start' if numeric
-            arr = _numeric_array(getattr(v, "start", None), n)
-            free_vars.append((v, arr))
+            # no binding at all: OpenModelica takes the start value (0 unless given) with a
+            # warning; a parameter a user forgot to set would silently be 0 here, so refuse it
+            raise BuildError(f"{where}: parameter {v.symbol.name()} has no value; give it one "
+                             f"(parameter ... {v.symbol.name().rsplit('.', 1)[-1]} = VALUE) or bind it in a modifier")
         else:
             free_vars.append((v, arr))
     consts_mx = [c.symbol for c in model.constants]
@@ -341,9 +342,10 @@ def _build_ir(class_name: str, model, source_files: list[str], lib: _Library) ->
     P = ca.vertcat(*p_sx) if p_sx else ca.SX(0, 1)
     W = ca.vertcat(XD, Z)
     nw = W.numel()
-    if res.numel() > nw:
+    if res.numel() > 0:
         # Equations without any unknown constrain states: der() was applied to a variable that
-        # an algebraic equation fixes (index > 1), which needs index reduction.
+        # an algebraic equation fixes (index > 1), which needs index reduction (also when the
+        # equations are as many as the unknowns: then another unknown is left without one).
         Jw = ca.jacobian(res, W).sparsity()
         x_names_ = [nm for s in x_mx for nm in _scalar_names(s)]
         culprits = []
@@ -509,7 +511,7 @@ def _solve_explicit(res: ca.SX, W: ca.SX, where: str, files: list[str],
                 f"reduction, which the pymoca build does not do; write an explicit velocity "
                 f"state (der(s) = v)" for loc, d in zip(locs, ders)))
         raise BuildError(f"{where}: structurally singular equation system; cannot determine "
-                         f"{[names[c] for c in unmatched]}")
+                         f"{[names[c] for c in unmatched]}: each unknown needs an equation of its own")
     nb, rowperm, colperm, rowblock, colblock, _, _ = sp.btf()
     blocks = [(list(rowperm[rowblock[b]:rowblock[b + 1]]), list(colperm[colblock[b]:colblock[b + 1]]))
               for b in range(nb)]
@@ -560,7 +562,8 @@ def _solve_explicit(res: ca.SX, W: ca.SX, where: str, files: list[str],
 
 def _unmatched_columns(sp: ca.Sparsity) -> list[int]:
     """Columns left unmatched by a maximum bipartite matching of the sparsity pattern."""
-    rows_of = [list(sp.get_row()[sp.colind()[c]:sp.colind()[c + 1]]) for c in range(sp.size2())]
+    row, colind = sp.row(), sp.colind()
+    rows_of = [list(row[colind[c]:colind[c + 1]]) for c in range(sp.size2())]
     match_row: dict[int, int] = {}
 
     def augment(c, seen):
