@@ -205,10 +205,14 @@ class Settings:
         kw: dict = {}
         sub: dict[str, dict] = {k: {} for k in nested}
         model = dict((base or cls()).model)
+        given: set[str] = set()
         for item in items:
             name, sep, text = item.partition("=")
             if name.strip().startswith("model."):
-                pname = name.strip()[len("model."):]
+                pname = name.strip()[len("model."):].strip()
+                if pname in given:
+                    raise ProtocolError(f"--set model.{pname} is given twice; give it once")
+                given.add(pname)
                 try:
                     value = float(text)
                     if not (pname and sep):
@@ -363,8 +367,14 @@ class Presser:
         if st.rest_pose == "nominal":
             nominal = 0.0 if self.kind in sensing.PHYSICAL_KINDS else st.mean_start_hover
             params = {**params, "s_rest_offset": nominal - s0}
-        out = self.sim.run(s0, exc.u_ag, exc.u_an, duration=st.window, dt_neural=st.dt_neural,
-                           h=self.h, parameters=params, **self.extra)
+        try:
+            out = self.sim.run(s0, exc.u_ag, exc.u_an, duration=st.window, dt_neural=st.dt_neural,
+                               h=self.h, parameters=params, **self.extra)
+        except FMUError as err:
+            if not st.model:
+                raise
+            raise FMUError(f"{err} (with the press model's parameters set by --set: "
+                           f"{', '.join(f'model.{k}={v:g}' for k, v in st.model)})") from None
         traj = Trajectory.from_mapping(out)
         t_act = st.device.activation_time(traj, rng)  # the ideal device: detect_activation, no draws
         percept = perceive(traj, t_act, rng, st.noise, variances=st.cue_variances)

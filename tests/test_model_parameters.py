@@ -94,6 +94,13 @@ def test_an_unknown_or_reserved_parameter_is_refused_with_the_names_that_exist(f
     with pytest.raises(ProtocolError) as e:
         Settings.from_assignments(["model.finger.c_f=soft"])
     assert "model.NAME=NUMBER" in str(e.value)
+    with pytest.raises(ProtocolError, match="model.x_make is given twice"):
+        Settings.from_assignments(["model.x_make=0.003", "model. x_make = 0.002"])
+    from pyneuromech.fmi import FMUError
+
+    with pytest.raises(FMUError) as e:  # a massless cap blows up: the error says which --set was in force
+        simulate_press("linear", settings=_model(**{"button.m_cap": 0.0}))
+    assert "button.s" in str(e.value) and "model.button.m_cap=0" in str(e.value)
     with pytest.raises(ProtocolError) as e:  # a mid-air button has no cap: refused before linear trains
         from pyneuromech.protocol import table2
 
