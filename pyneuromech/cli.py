@@ -1,4 +1,5 @@
-"""The `pyneuromech` command line: build-fmus, press, train, table2, compare, sweep, check-button, run."""
+"""The `pyneuromech` command line: build-fmus, press, train, table2, compare, sweep,
+build-button, parameters, check-button, run."""
 from __future__ import annotations
 
 import argparse
