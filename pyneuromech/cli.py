@@ -315,7 +315,9 @@ def _settings(args):
 def _designs(args) -> list:
     """Designs named on the command line: a button kind, a force-curve .csv (on the linear or
     --table-button's FD table, --make/--break in mm), a folder of them (its other CSVs are
-    skipped, each with a line) or a button .fmu (--kind's start heights)."""
+    skipped, each with a line) or a button .fmu (--kind's start heights); any of them with
+    parameters of the press model of its own, DESIGN:NAME=VALUE[:NAME=VALUE...]
+    (linear:x_make=0.0015:button.m_cap=0.004)."""
     from . import forcecurves
     from .protocol import BUTTONS, Design, ProtocolError
 
@@ -340,6 +342,15 @@ def _designs(args) -> list:
         else:
             items.append(item)
     for item in items:
+        # DESIGN:NAME=VALUE[:NAME=VALUE...]: the design with parameters of the press model of its own
+        head, *assigns = item.split(":")
+        if assigns and all("=" in a for a in assigns) and not Path(item).exists():
+            from .protocol import Settings
+
+            model = Settings.from_assignments([f"model.{a}" for a in assigns]).model
+            item = head
+        else:
+            assigns, model = [], ()
         path = Path(item)
         if item in BUTTONS:
             d = dict(name=item, button=item)
@@ -353,6 +364,9 @@ def _designs(args) -> list:
         else:
             raise ProtocolError(f"design {item!r} is neither a button ({', '.join(BUTTONS)}) nor a force-curve "
                                 f".csv nor a button .fmu")
+        if assigns:
+            d["name"] = ":".join([d["name"], *(a.replace(" ", "") for a in assigns)])
+            d["model"] = model
         n = seen[d["name"]] = seen.get(d["name"], 0) + 1
         if n > 1:
             d["name"] = f"{d['name']}-{n}"
@@ -542,7 +556,8 @@ def parser() -> argparse.ArgumentParser:
     cp = sub.add_parser("compare", help="button designs side by side: shipped buttons, force curves, button FMUs")
     cp.add_argument("designs", nargs="+", metavar="DESIGN",
                     help="a button (linear, tactile, touch, midair), a measured force-curve .csv, a button "
-                         ".fmu, or a folder of force curves and button FMUs")
+                         ".fmu, or a folder of force curves and button FMUs; DESIGN:NAME=VALUE[:...] gives it "
+                         "parameters of the press model of its own (linear:x_make=0.0015:x_break=0.0012)")
     cp.add_argument("--out", type=_folder, default="runs/compare")
     cp.add_argument("--jobs", type=_positive_int, default=1, help="designs trained at once in worker processes")
     cp.add_argument("--table-button", choices=tuple(TABLE_BUTTONS), default="linear",

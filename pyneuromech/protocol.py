@@ -950,6 +950,17 @@ class Design:
     button_fmu: str | None = None
     button_parameters: dict | None = None
     credit: str | None = None
+    #: the design's own parameters of the press model, (name, value) pairs as in Settings.model,
+    #: on top of the comparison's settings (e.g. a shallower make point: (("x_make", 0.0015),))
+    model: tuple[tuple[str, float], ...] = ()
+
+    def settings(self, base: Settings | None) -> Settings:
+        """``base`` with this design's model parameters added (ProtocolError if both set one)."""
+        base = base or Settings()
+        both = sorted(set(dict(base.model)) & set(dict(self.model)))
+        if both:
+            raise ProtocolError(f"design {self.name}: model.{both[0]} is set for it and by --set too; set it in one place")
+        return base.with_(model=tuple(base.model) + tuple(self.model)) if self.model else base
 
 
 def compare(designs: list[Design], trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/compare",
@@ -975,14 +986,18 @@ def compare(designs: list[Design], trials: int = DEFAULT_TRIALS, seed: int = 1, 
     # every button FMU is checked and pressed once before any design is trained: a bad one
     # stops the comparison now, not after the designs before it (train presses it again)
     for d in designs:
-        check_model_parameters(d.button, settings, button_fmu=d.button_fmu)
+        try:
+            check_model_parameters(d.button, d.settings(settings), button_fmu=d.button_fmu)
+        except ProtocolError as exc:
+            raise ProtocolError(str(exc) if str(exc).startswith("design ") else f"design {d.name}: {exc}") from None
     for d in designs:
         if d.button_fmu is not None:
             _preflight(d.button_fmu, lambda msg: None, d.name)
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
     jobs_kw = {d.name: dict(button=d.button, trials=trials, omega=omega, seed=seed, out=outdir / d.name,
-                            settings=settings, progress=_named(progress, d.name) if d.name != d.button else progress,
+                            settings=d.settings(settings) if d.model else settings,
+                            progress=_named(progress, d.name) if d.name != d.button else progress,
                             button_fmu=d.button_fmu, button_parameters=d.button_parameters, credit=d.credit)
                for d in designs}
     credits = sorted({d.credit for d in designs if d.credit})

@@ -79,6 +79,7 @@ def _sigint_default():  # a child started from a shell's background job may inhe
     (["press", "--button-fmu", ""], ["--button-fmu", "empty path"]),
     (["table2", "--trials", "1", "--set", "model.x_make=0.0021"], ["midair:", "x_break < x_make"]),
     (["sweep", "model.x_make=0.002,0.003", "--set", "model.x_make=0.001"], ["sweep model.x_make", "not both"]),
+    (["compare", "linear", "linear:nope=1"], ["design linear:nope=1", "no parameter 'nope'"]),
     (["table2", "--seeds", "1,2,1"], ["--seeds", "distinct seeds"]),
     (["train", "--omega", "1e308"], ["--omega", "0..1000", "0.33"]),
     (["train", "--set", "window=1e9"], ["Settings.window = 1e+09 s", "samples per press", "shorter"]),

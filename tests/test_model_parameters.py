@@ -152,3 +152,22 @@ def test_a_slave_refuses_a_parameter_outside_its_declared_range(fmu_dir):
     finally:
         sl.close()
 
+
+def test_a_design_with_parameters_of_its_own_is_compared_as_train_gives_it(fmu_dir, tmp_path):
+    """compare's Design.model (the CLI's linear:x_make=0.0015:x_break=0.001): that design's row
+    is `train` with those parameters, bit for bit, beside the unchanged button."""
+    from pyneuromech.protocol import Design, compare
+
+    small = Settings(attempts=2, test_presses=3)
+    shallow = (("x_make", 0.0015), ("x_break", 0.001))
+    rows = compare([Design("linear"), Design("shallow", model=shallow)], trials=2, seed=6, out=tmp_path / "c",
+                   settings=small, progress=None)["designs"]
+    alone = train("linear", trials=2, seed=6, figures=False, progress=None, settings=small.with_(model=shallow))
+    for k in ("perceptual_error_ms", "activation_success", "peak_muscle_force_n", "test_score"):
+        assert rows["shallow"][k] == alone[k], k
+    saved = json.loads((tmp_path / "c" / "shallow" / "result.json").read_text())
+    assert saved["settings"]["model"] == dict(shallow)
+    with pytest.raises(ProtocolError, match="design shallow: model.x_make is set for it and by --set too"):
+        compare([Design("shallow", model=shallow)], trials=1, out=tmp_path / "d", progress=None,
+                settings=Settings.from_assignments(["model.x_make=0.003"]))
+
