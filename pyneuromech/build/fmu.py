@@ -243,6 +243,7 @@ def _prepare(ir: ModelIR, out_dir: Path, internal_step: float, stage_root: Path)
 #define PNM_NY {ny}
 #define PNM_NL {nl}
 #define PNM_NP {np_}
+#define PNM_N_TYPED {sum(1 for v in ir.parameters if v.type != "Real")} /* Integer and Boolean parameters */
 #define PNM_INTERNAL_STEP {_c_double(internal_step)}
 /* work array sizes of the CasADi functions (maximum over f_ode, f_out, f_init) */
 #define PNM_SZ_ARG {sz['arg']}

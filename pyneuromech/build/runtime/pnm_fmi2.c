@@ -387,6 +387,7 @@ static fmi2Status check_typed_vrs(PnmInstance *inst, const char *function, const
 {
     size_t i;
     if (check_vrs(inst, function, vr, nvr, values) != fmi2OK) return fmi2Error;
+    if (PNM_N_TYPED == 0 && type == PNM_REAL) return fmi2OK; /* every variable is a Real */
     for (i = 0; i < nvr; i++) {
         int t = vr_type(vr[i]);
         if (t != type) { /* "fmi2SetReal: "n" is an Integer variable; use fmi2SetInteger." */
