@@ -150,6 +150,23 @@ def cmd_build_button(args) -> int:
     return cmd_check(types.SimpleNamespace(fmu=str(path), no_press=args.no_press, push=args.push))
 
 
+def cmd_build_press(args) -> int:
+    """A press model of the user's own in Modelica -> an FMU of it, then one press with it."""
+    from .build.all import build_model
+    from .contract import check_press
+    from .protocol import simulate_press
+
+    path = build_model(args.files, args.cls, args.out, progress=lambda m: print(m, flush=True))
+    check_press(path, args.button)
+    a = simulate_press(args.button, seed=1, press_fmu=path)
+    act = "not activated" if a.activation_time is None else f"activates at {a.activation_time:.3f} s"
+    print(f"{path}: a press model; one {args.button} press with the default command: {act}, peak agonist "
+          f"active force {a.trajectory.muscle_force.max():.2f} N, finger travel "
+          f"{(a.trajectory.s_finger[0] - a.trajectory.s_finger.min()) * 1e3:.1f} mm")
+    print(f"{path}: train on it with 'pyneuromech train --press-fmu {path} --button {args.button}'")
+    return 0
+
+
 def _curve_parameters(args) -> tuple[dict | None, str | None]:
     """(button_parameters, credit) for --force-curve FILE [--make MM --break MM], or (None, None)."""
     from .protocol import ProtocolError
@@ -184,7 +201,7 @@ def cmd_press(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)  # before simulating: a bad --out fails at once
     a = simulate_press(args.button, args.command, args.pc_e, args.seed, path=args.path, button_fmu=args.button_fmu,
-                       button_parameters=params, settings=_settings(args))
+                       button_parameters=params, settings=_settings(args), press_fmu=args.press_fmu)
     stem = f"press_{args.button}"
     a.trajectory.to_csv(out / f"{stem}.csv")
     theta = tuple(round(v, 3) for v in (a.command.mu, a.command.tau, a.command.sigma))
@@ -204,10 +221,15 @@ def cmd_parameters(args) -> int:
         from .contract import check_button
 
         check_button(args.button_fmu, args.button_fmu)
+    if args.press_fmu:
+        from .contract import check_press
+
+        check_press(args.press_fmu, args.button)
     path = "coupled" if args.button_fmu else args.path
-    params = model_parameters(args.button, path=path, button_fmu=args.button_fmu)
+    params = model_parameters(args.button, path=path, button_fmu=args.button_fmu, press_fmu=args.press_fmu)
     shown = [p for p in params.values() if args.grep is None or args.grep in p.name]
-    what = Path(args.button_fmu).name if args.button_fmu else f"{args.button} ({path} path)"
+    own = args.button_fmu or args.press_fmu
+    what = Path(own).name if own else f"{args.button} ({path} path)"
     print(f"parameters of the press model, {what}: set one with --set model.NAME=VALUE "
           f"(train, table2, compare, sweep, press)")
     rows = []  # an array's elements (button.x_tab[1] ... [24]) on one row
@@ -259,7 +281,7 @@ def cmd_train(args) -> int:
     try:
         r = train(args.button, trials=args.trials, omega=args.omega, seed=args.seed, out=out,
                   antagonist=args.antagonist, path=args.path, button_fmu=args.button_fmu,
-                  button_parameters=params, credit=credit, settings=_settings(args))
+                  button_parameters=params, credit=credit, settings=_settings(args), press_fmu=args.press_fmu)
     except KeyboardInterrupt:
         kept = _trials_kept(out, t0)
         raise _Stop("interrupted before the test presses were done, so no result.json was written "
@@ -423,7 +445,7 @@ def cmd_sweep(args) -> int:
     if args.button_fmu is not None and not Path(args.button_fmu).is_file():
         raise _Stop(f"{args.button_fmu}: no such button FMU; check the path")
     t = sweep(args.button, name, values, trials=args.trials, seed=args.seed, out=args.out, omega=args.omega,
-              settings=_settings(args), jobs=args.jobs, button_fmu=args.button_fmu)
+              settings=_settings(args), jobs=args.jobs, button_fmu=args.button_fmu, press_fmu=args.press_fmu)
     return _report_cases(Path(args.out), "sweep", t["rows"], len(values), "value")
 
 
@@ -529,6 +551,8 @@ def parser() -> argparse.ArgumentParser:
     pr.add_argument("--pc-e", type=_finite_float, default=None, help="expected p-center, s")
     pr.add_argument("--path", choices=("fused", "coupled"), default="fused")
     pr.add_argument("--button-fmu", type=_fmu_file, help="a third-party button FMU (implies --path coupled)")
+    pr.add_argument("--press-fmu", type=_fmu_file, default=None,
+                    help="a whole press model of your own as one FMU (fused path; --button gives its start heights), e.g. from build-press")
     pr.add_argument("--out", type=_folder, default="runs/press")
     curve_options(pr)
     common(pr, trials=False)
@@ -540,6 +564,8 @@ def parser() -> argparse.ArgumentParser:
     tr.add_argument("--antagonist", action="store_true", help="also learn an active antagonist command")
     tr.add_argument("--path", choices=("fused", "coupled"), default="fused")
     tr.add_argument("--button-fmu", type=_fmu_file, help="a third-party button FMU (implies --path coupled)")
+    tr.add_argument("--press-fmu", type=_fmu_file, default=None,
+                    help="a whole press model of your own as one FMU (fused path; --button gives its start heights), e.g. from build-press")
     curve_options(tr)
     common(tr)
     tr.set_defaults(fn=cmd_train)
@@ -578,6 +604,8 @@ def parser() -> argparse.ArgumentParser:
     sw.add_argument("--button", choices=BUTTONS, default="tactile",
                     help="the button, or with --button-fmu its start-height convention")
     sw.add_argument("--button-fmu", type=_fmu_file, default=None, help="a third-party button FMU to sweep (coupled path)")
+    sw.add_argument("--press-fmu", type=_fmu_file, default=None,
+                    help="a whole press model of your own as one FMU (fused path; --button gives its start heights), e.g. from build-press")
     sw.add_argument("--out", type=_folder, default="runs/sweep")
     sw.add_argument("--jobs", type=_positive_int, default=1, help="values trained at once in worker processes")
     common(sw)
@@ -596,10 +624,22 @@ def parser() -> argparse.ArgumentParser:
                     help="agonist excitation of the exercise press (default 0.5)")
     bb.set_defaults(fn=cmd_build_button)
 
+    bp = sub.add_parser("build-press", help="build a whole press model of your own (finger, muscles and button, "
+                                             "e.g. extending NeuroMechanic.Examples.LinearPress) into an FMU")
+    bp.add_argument("files", nargs="+", metavar="FILE.mo", help="the Modelica file(s) of the press model")
+    bp.add_argument("--class", dest="cls", default=None, metavar="NAME",
+                    help="the model's class (default: the one non-partial model the files define)")
+    bp.add_argument("--out", type=_folder, default=None, help="folder for the FMU (default: the first file's folder)")
+    bp.add_argument("--button", choices=BUTTONS, default="linear",
+                    help="whose start heights its check press uses (default linear)")
+    bp.set_defaults(fn=cmd_build_press)
+
     pa = sub.add_parser("parameters", help="the press model's parameters that --set model.NAME=VALUE sets")
     pa.add_argument("--button", choices=BUTTONS, default="linear")
     pa.add_argument("--path", choices=("fused", "coupled"), default="fused")
     pa.add_argument("--button-fmu", type=_fmu_file, help="a third-party button FMU (its parameters, with the separate finger and muscles)")
+    pa.add_argument("--press-fmu", type=_fmu_file, default=None,
+                    help="a whole press model of your own as one FMU (fused path; --button gives its start heights), e.g. from build-press")
     pa.add_argument("--grep", metavar="TEXT", default=None, help="only the parameters whose name contains TEXT")
     pa.set_defaults(fn=cmd_parameters)
 

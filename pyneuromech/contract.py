@@ -163,6 +163,44 @@ def check_button_file(path) -> list[str]:
     return problems
 
 
+#: A whole press model as one FMU (the composite `Examples.<Kind>Press`, or a user's own that
+#: extends or rewrites one): what the fused path reads and sets (fmus/README.md).
+PRESS_REQUIRED = {"u_ag": "input", "u_an": "input", "s_start": "parameter", "x_make": "parameter",
+                  "x_break": "parameter",
+                  **{name: "output" for name in ("s_finger", "v_finger", "f_contact", "delta", "s_cap", "v_cap",
+                                                 "x_b", "f_ag", "f_an", "a_ag", "a_an", "fc_ag", "fc_an")}}
+
+
+def press_problems(md) -> list[str]:
+    """Everything that keeps an FMU (its model description) from being a press model, one line each."""
+    problems = []
+    if md.coSimulation is None:
+        problems.append("it has no CoSimulation interface: export it as an FMI 2.0 co-simulation FMU")
+    variables = {v.name: v for v in md.modelVariables}
+    for name, causality in PRESS_REQUIRED.items():
+        v = variables.get(name)
+        if v is None:
+            problems.append(f"it has no {causality} '{name}'")
+        elif v.type != "Real" or v.causality != causality:
+            problems.append(f"'{name}' is a {v.type} {v.causality}, not a Real {causality}")
+    return problems
+
+
+def check_press(path, kind: str = "press") -> None:
+    """Raise `FMUError` with one line naming what keeps a press FMU from the fused path's contract."""
+    md = describe(path)
+    problems = press_problems(md)
+    if problems:
+        hint = (" (it looks like a button FMU: give it with --button-fmu)"
+                if not button_problems(md) else "")
+        raise FMUError(f"{Path(path).name} is not a press model{hint}: " + "; ".join(problems[:6])
+                       + (f"; and {len(problems) - 6} more" if len(problems) > 6 else "")
+                       + "; extend NeuroMechanic.Examples.BaseClasses.PartialPress (fmus/README.md)")
+    if kind == "midair" and "s_ref" not in {v.name for v in md.modelVariables}:
+        raise FMUError(f"{Path(path).name}: a mid-air press model needs the parameter 's_ref' (the plane's "
+                       f"reference height), as NeuroMechanic.Examples.MidAirPress has")
+
+
 def check_button(md_or_path, label: str | None = None) -> None:
     """Raise `FMUError` with one line naming every contract problem of a button FMU."""
     md = describe(md_or_path) if isinstance(md_or_path, (str, bytes)) or hasattr(md_or_path, "__fspath__") else md_or_path
@@ -320,5 +358,5 @@ def exercise_button(path, *, fmu_dir=None, push: float | None = None) -> PressCh
     return PressCheck(problems, **check, blocking=blocking)
 
 
-__all__ = ["REQUIRED", "OPTIONAL", "PressCheck", "button_problems", "check_button", "check_button_file",
-           "exercise_button"]
+__all__ = ["REQUIRED", "OPTIONAL", "PRESS_REQUIRED", "PressCheck", "button_problems", "check_button",
+           "check_button_file", "check_press", "exercise_button", "press_problems"]

@@ -296,21 +296,30 @@ class Presser:
 
     def __init__(self, button: str, *, path: str = "fused", button_fmu: str | Path | None = None,
                  settings: Settings | None = None, fmu_dir: Path | None = None,
-                 button_parameters: dict[str, float] | None = None):
+                 button_parameters: dict[str, float] | None = None, press_fmu: str | Path | None = None):
+        """``press_fmu``: a whole press model of the user's own as one FMU (fused path; its
+        `button` names the start heights and make/break conventions)."""
         from .paths import ensure_fmus
 
         self.kind = _kind(button)
         self.settings = settings or Settings()
         d = Path(fmu_dir) if fmu_dir else ensure_fmus()
+        if press_fmu is not None:
+            if button_fmu is not None or path == "coupled":
+                raise ProtocolError("a press FMU is the whole model on the fused path; it cannot be combined with "
+                                    "--button-fmu or --path coupled")
+            from .contract import check_press
+
+            check_press(press_fmu, self.kind)
         if button_fmu is not None:
             path = "coupled"
         if path not in ("fused", "coupled"):
             raise ProtocolError(f"unknown path '{path}'; use 'fused' or 'coupled'")
-        shipped = ([f"{FUSED_FMU[self.kind]}.fmu"] if path == "fused" else
+        shipped = ([] if press_fmu is not None else [f"{FUSED_FMU[self.kind]}.fmu"] if path == "fused" else
                    ["Finger.fmu", "HillMuscle.fmu"] + ([] if button_fmu else [f"{BUTTON_FMU[self.kind]}.fmu"]))
         try:
             if path == "fused":
-                self.sim = FusedPress(d / shipped[0])
+                self.sim = FusedPress(Path(press_fmu) if press_fmu is not None else d / shipped[0])
                 self.h = self.settings.h
                 self.extra = {}
             else:
@@ -335,7 +344,7 @@ class Presser:
         model = dict(self.settings.model)
         if model:  # the press model's parameters (--set model.NAME=VALUE), by the composite model's names
             try:
-                _check_model(model, self.sim.model_parameters(), self.kind, path, button_fmu)
+                _check_model(model, self.sim.model_parameters(), self.kind, path, button_fmu, press_fmu)
                 clash = sorted(set(model) & set(self.parameters))
                 if clash:
                     raise ProtocolError(f"--set model.{clash[0]} is also set by the force curve (its table, or "
@@ -388,7 +397,7 @@ class Presser:
 
 
 def model_parameters(button: str = "linear", *, path: str = "fused", button_fmu=None,
-                     fmu_dir: Path | None = None) -> dict[str, ModelParameter]:
+                     fmu_dir: Path | None = None, press_fmu=None) -> dict[str, ModelParameter]:
     """The press model's parameters that ``Settings.model`` (``--set model.NAME=VALUE``) may
     set for ``button`` on ``path`` (or with the button FMU ``button_fmu``), by name, with
     their values, units and descriptions; read from the FMUs' model descriptions."""
@@ -399,6 +408,8 @@ def model_parameters(button: str = "linear", *, path: str = "fused", button_fmu=
     kind = _kind(button)
     if path not in ("fused", "coupled"):
         raise ProtocolError(f"unknown path '{path}'; use 'fused' or 'coupled'")
+    if press_fmu is not None:
+        return fused_parameters(describe(press_fmu))
     d = Path(fmu_dir) if fmu_dir else ensure_fmus()
     if button_fmu is None and path == "fused":
         return fused_parameters(describe(d / f"{FUSED_FMU[kind]}.fmu"))
@@ -406,7 +417,7 @@ def model_parameters(button: str = "linear", *, path: str = "fused", button_fmu=
     return coupled_parameters(describe(d / "Finger.fmu"), describe(d / "HillMuscle.fmu"), describe(bfmu))
 
 
-def _check_model(model: dict, known: dict, kind: str, path: str, button_fmu) -> None:
+def _check_model(model: dict, known: dict, kind: str, path: str, button_fmu, press_fmu=None) -> None:
     """ProtocolError for the first name in ``model`` that is not a parameter in ``known``, or
     whose value lies outside the parameter's declared range."""
     import difflib
@@ -419,7 +430,8 @@ def _check_model(model: dict, known: dict, kind: str, path: str, button_fmu) -> 
                                     f"give a value it takes")
             continue
         where = (f"the button FMU {Path(button_fmu).name} and the separate finger and muscle FMUs have"
-                 if button_fmu else f"the {kind} press model ({path} path) has")
+                 if button_fmu else f"the press FMU {Path(press_fmu).name} has" if press_fmu
+                 else f"the {kind} press model ({path} path) has")
         base = re.sub(r"\[[^\]]*\]$", "", name)
         n = sum(1 for k in known if re.fullmatch(re.escape(base) + r"\[\d+\]", k))
         if n:  # an array: its elements are the parameters
@@ -428,22 +440,24 @@ def _check_model(model: dict, known: dict, kind: str, path: str, button_fmu) -> 
         same = [k for k in known if k.lower() == name.lower()]  # a wrong case first
         near = same or difflib.get_close_matches(name, list(known), n=3, cutoff=0.6)
         hint = f" (did you mean {', '.join(near)}?)" if near else ""
-        listing = f"--button-fmu {button_fmu}" if button_fmu else f"--button {kind}" + (
-            " --path coupled" if path == "coupled" else "")
+        listing = (f"--button-fmu {button_fmu}" if button_fmu else f"--press-fmu {press_fmu}" if press_fmu
+                   else f"--button {kind}" + (" --path coupled" if path == "coupled" else ""))
         raise ProtocolError(f"--set model.{name}: {where} no parameter '{name}'{hint}; "
                             f"'pyneuromech parameters {listing}' lists them")
 
 
-def check_model_parameters(button: str, settings: Settings | None, *, path: str = "fused", button_fmu=None) -> None:
+def check_model_parameters(button: str, settings: Settings | None, *, path: str = "fused", button_fmu=None,
+                           press_fmu=None) -> None:
     """Before a batch trains: every ``settings.model`` name exists for this case, its value is
     one the parameter takes, and the make/break thresholds and FD table stay consistent
     (ProtocolError naming the case)."""
     model = dict((settings or Settings()).model)
     if model:
         path = "coupled" if button_fmu is not None else path
-        known = model_parameters(button, path=path, button_fmu=button_fmu)
-        _check_model(model, known, button, path, button_fmu)
-        label = Path(button_fmu).stem if button_fmu is not None else button
+        known = model_parameters(button, path=path, button_fmu=button_fmu, press_fmu=press_fmu)
+        _check_model(model, known, button, path, button_fmu, press_fmu)
+        fmu = button_fmu if button_fmu is not None else press_fmu
+        label = Path(fmu).stem if fmu is not None else button
         _check_consistent(model, known, f"{label}: ")
 
 
@@ -513,9 +527,10 @@ def _hindsight(names, x, cmd: Command, atts: list[Attempt]) -> list[tuple[list[f
 
 def simulate_press(button: str, command=None, pc_e: float | None = None, seed: int = 0,
                    *, path: str = "fused", button_fmu=None, settings: Settings | None = None,
-                   button_parameters: dict[str, float] | None = None) -> Attempt:
+                   button_parameters: dict[str, float] | None = None, press_fmu=None) -> Attempt:
     """One press of ``button`` with command θ = (μ, τ, σ) (paper Eq. 1); default: a
-    moderate command of DEFAULT_COMMANDS."""
+    moderate command of DEFAULT_COMMANDS. ``press_fmu``: a press model of the user's own
+    (one FMU, fused path), pressed with ``button``'s start heights."""
     _check_seed(seed)
     if command is None:
         command = DEFAULT_COMMANDS.get(button, DEFAULT_COMMAND)
@@ -526,7 +541,7 @@ def simulate_press(button: str, command=None, pc_e: float | None = None, seed: i
     if not cmd.in_bounds():
         raise ProtocolError(f"command {tuple(command)} is outside the bounds {neural.COMMAND_BOUNDS}")
     presser = Presser(button, path=path, button_fmu=button_fmu, settings=settings,
-                      button_parameters=button_parameters)
+                      button_parameters=button_parameters, press_fmu=press_fmu)
     try:
         return presser.press(cmd, cmd.mu + 0.1 if pc_e is None else pc_e, np.random.default_rng(seed))
     finally:
@@ -623,8 +638,9 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
           out: str | Path | None = None, *, antagonist: bool = False, path: str = "fused",
           button_fmu=None, settings: Settings | None = None, figures: bool = True,
           button_parameters: dict[str, float] | None = None, credit: str | None = None,
-          progress: Callable[[str], None] | None = print) -> dict:
-    """Learn a command for ``button`` and test it (paper "Training and testing").
+          press_fmu=None, progress: Callable[[str], None] | None = print) -> dict:
+    """Learn a command for ``button`` and test it (paper "Training and testing"); with
+    ``press_fmu``, on a press model of the user's own (one FMU) with ``button``'s conventions.
 
     Returns (and writes to ``out/result.json``) Table 2's measures plus the learned command,
     trials, seed, the learning history and the test presses' p-centers. An interrupt (Ctrl-C)
@@ -643,7 +659,7 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
     outdir = Path(out) if out is not None else None
     say = progress or (lambda s: None)
     presser = Presser(kind, path=path, button_fmu=button_fmu, settings=st,
-                      button_parameters=button_parameters)
+                      button_parameters=button_parameters, press_fmu=press_fmu)
     try:
         if button_fmu is not None:
             _preflight(button_fmu, say, kind, st.h_coupled)
@@ -714,6 +730,7 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
         "seed": seed,
         "omega": float(omega),
         "path": presser.path,
+        **({"press_fmu": str(press_fmu)} if press_fmu is not None else {}),
         "settings": _settings_json(st),  # every protocol constant this result was made with
         "seconds": time.perf_counter() - t0,
         "history": history,
@@ -1134,7 +1151,7 @@ def _sweep_values(name: str, values, settings: Settings | None, omega: float) ->
 
 def sweep(button: str, name: str, values, trials: int = DEFAULT_TRIALS, seed: int = 1,
           out: str | Path = "runs/sweep", *, omega: float = OMEGA, settings: Settings | None = None,
-          jobs: int = 1, button_fmu=None, progress: Callable[[str], None] | None = print) -> dict:
+          jobs: int = 1, button_fmu=None, press_fmu=None, progress: Callable[[str], None] | None = print) -> dict:
     """Train and test ``button`` once per value of one setting, same budget and seed: ω (the
     paper's "Adapting use of force to the task" and Fig. 9) or any field ``--set`` takes
     (e.g. ``noise.sigma_v``, ``device.latency``, ``rest_pose``). Writes out/<name>=<value>/ as
@@ -1154,14 +1171,19 @@ def sweep(button: str, name: str, values, trials: int = DEFAULT_TRIALS, seed: in
 
     ensure_fmus()
     for _, st, _ in runs:
-        check_model_parameters(button, st, button_fmu=button_fmu)
+        check_model_parameters(button, st, button_fmu=button_fmu, press_fmu=press_fmu)
     if button_fmu is not None:
         _preflight(button_fmu, lambda msg: None, button)
-    label_of = Path(button_fmu).stem if button_fmu is not None else button
+    if press_fmu is not None:
+        from .contract import check_press
+
+        check_press(press_fmu, button)
+    own = button_fmu if button_fmu is not None else press_fmu
+    label_of = Path(own).stem if own is not None else button
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
     jobs_kw = {label: dict(button=button, trials=trials, omega=w, seed=seed, out=outdir / label, settings=st,
-                           progress=_named(progress, label), button_fmu=button_fmu)
+                           progress=_named(progress, label), button_fmu=button_fmu, press_fmu=press_fmu)
                for label, st, w in runs}
     done, tests = _train_cases(jobs_kw, jobs, lambda d: _write_sweep(outdir, label_of, name, d, trials, seed))
     plots.sweep_figure(done, [k.partition("=")[2] for k in done], name, outdir / "sweep.png",

@@ -405,6 +405,16 @@ def test_build_button_builds_a_users_modelica_button_and_checks_it(env, tmp_path
     assert json.loads((tmp_path / "o" / "result.json").read_text())["settings"]["model"] == {"k": 400.0}
 
 
+def test_build_press_builds_a_users_press_model_and_presses_it(env, tmp_path):
+    r = cli(env, "build-press", ROOT / "tests" / "data" / "MyPress.mo", "--out", "fmus", cwd=tmp_path)
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+    assert "a press model; one linear press" in r.stdout and "activates at" in r.stdout
+    p = cli(env, "press", "--press-fmu", tmp_path / "fmus" / "MyLinearPress.fmu", "--out", "p", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    one_line_error(cli(env, "press", "--press-fmu", tmp_path / "fmus" / "MyLinearPress.fmu", "--path", "coupled",
+                       cwd=tmp_path), "a press FMU is the whole model on the fused path")
+
+
 def test_build_button_of_a_model_that_breaks_the_contract_lists_why(env, tmp_path):
     src = MY_BUTTONS.read_text().replace('parameter Real x_break(unit="m") = 0.001 "Release when x_b <= x_break";', "")
     (tmp_path / "NoBreak.mo").write_text(src)

@@ -12,6 +12,7 @@ import pytest
 from pyneuromech.protocol import simulate_press
 
 MY_BUTTONS = Path(__file__).resolve().parent / "data" / "MyButtons.mo"
+MY_PRESS = Path(__file__).resolve().parent / "data" / "MyPress.mo"
 
 
 @pytest.fixture(scope="module")
@@ -128,4 +129,31 @@ def test_the_runtime_keeps_each_variable_to_its_own_type(user_fmus):
     with pytest.raises(FMUError, match="'n_domes' is Integer"):
         with Slave(user_fmus["dome"], "dome") as s2:
             s2.start({"n_domes": 2.5})
+
+
+def test_a_users_press_model_is_the_shipped_press_with_its_modification(tmp_path, fmu_dir):
+    """A whole press model of the user's own (MyPress.mo: the linear press with L0 = 0.25 m,
+    by an extends modifier) built into one FMU and pressed and trained on the fused path
+    (--press-fmu) gives, bit for bit, the shipped linear press with --set model.L0=0.25;
+    a button FMU given as a press model is refused, saying it looks like a button."""
+    from pyneuromech.build.all import build_model
+    from pyneuromech.contract import check_press
+    from pyneuromech.fmi import FMUError
+    from pyneuromech.protocol import Settings, train
+
+    fmu = build_model([MY_PRESS], out=tmp_path, progress=lambda s: None)
+    check_press(fmu, "linear")
+    short = Settings.from_assignments(["model.L0=0.25"])
+    cmd = (0.1, 0.35, 0.15)
+    ours = simulate_press("linear", cmd, seed=3, press_fmu=fmu).trajectory
+    shipped = simulate_press("linear", cmd, seed=3, settings=short).trajectory
+    default = simulate_press("linear", cmd, seed=3).trajectory
+    assert np.array_equal(ours.s_finger, shipped.s_finger) and np.array_equal(ours.f_ag, shipped.f_ag)
+    assert not np.array_equal(ours.s_finger, default.s_finger)
+    small = Settings(attempts=2, test_presses=3)
+    a = train("linear", trials=2, seed=2, press_fmu=fmu, settings=small, figures=False, progress=None)
+    b = train("linear", trials=2, seed=2, settings=small.with_(model=short.model), figures=False, progress=None)
+    assert a["test_score"] == b["test_score"] and a["press_fmu"] == str(fmu)
+    with pytest.raises(FMUError, match="is not a press model .it looks like a button FMU"):
+        check_press(fmu_dir / "LinearButton.fmu")
 

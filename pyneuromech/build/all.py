@@ -40,25 +40,26 @@ def build_all(out_dir: Path, models: list[str] | None = None, *, jobs: int | Non
     return paths
 
 
-def build_button(files, cls: str | None = None, out: Path | None = None, *, progress=print) -> Path:
-    """A button of the user's own, in the Modelica ``files`` (which may use the NeuroMechanic
-    package's classes), built into ``out/<Identifier>.fmu`` (default: beside the first file).
-    ``cls``: its class; default the one non-partial model the files define. Check the FMU
-    with `contract.exercise_button` (the CLI's build-button does)."""
+def build_model(files, cls: str | None = None, out: Path | None = None, *, progress=print) -> Path:
+    """A model of the user's own (a button, or a whole press model), in the Modelica ``files``
+    (which may use the NeuroMechanic package's classes), built into ``out/<Identifier>.fmu``
+    (default: beside the first file). ``cls``: its class; default the one non-partial model
+    the files define. Check a button with `contract.exercise_button` (the CLI's build-button
+    does), a press model with `contract.check_press` (build-press)."""
     from ..paths import fmu_dir
     from .frontend import classes_in
     from .models import identifier
 
     files = [Path(f) for f in files]
     if not files:
-        raise BuildError("no Modelica file given; give the .mo file that defines the button")
+        raise BuildError("no Modelica file given; give the .mo file that defines the model")
     for f in files:
         if f.is_dir():
-            raise BuildError(f"{f}: a folder; give the .mo file that defines the button")
+            raise BuildError(f"{f}: a folder; give the .mo file that defines the model")
         if not f.is_file():
             raise BuildError(f"{f}: no such Modelica file; check the path")
         if f.suffix != ".mo":
-            raise BuildError(f"{f}: not a Modelica file (.mo); give the .mo file that defines the button")
+            raise BuildError(f"{f}: not a Modelica file (.mo); give the .mo file that defines the model")
     found = classes_in(files)
     models = [n for n, kind, partial in found if kind in ("model", "block") and not partial]
     named = ", ".join(map(str, files))
@@ -73,11 +74,11 @@ def build_button(files, cls: str | None = None, out: Path | None = None, *, prog
     elif len(models) == 1:
         cls = models[0]
     elif not models:
-        raise BuildError(f"{named} define{'s' if len(files) == 1 else ''} no model to build; write the button as "
+        raise BuildError(f"{named} define{'s' if len(files) == 1 else ''} no model to build; write it as "
                          f"a model (see tests/data/MyButtons.mo)")
     else:
         raise BuildError(f"{named} define{'s' if len(files) == 1 else ''} {len(models)} models "
-                         f"({', '.join(models) or 'none'}); name the button with --class")
+                         f"({', '.join(models) or 'none'}); name the one to build with --class")
     out = Path(out) if out is not None else files[0].parent
     if out.exists() and not out.is_dir():
         raise BuildError(f"--out {out}: a file, not a folder; give the folder to write the FMU to")
@@ -89,4 +90,7 @@ def build_button(files, cls: str | None = None, out: Path | None = None, *, prog
     return build_all(out, [cls], extra=tuple(files), master=False, jobs=1, progress=progress)[0]
 
 
-__all__ = ["build_all", "build_button", "BuildError"]
+#: the name the CLI's build-button and the package export
+build_button = build_model
+
+__all__ = ["build_all", "build_model", "build_button", "BuildError"]
