@@ -27,6 +27,7 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .cosim import SIGNALS
 from .fmi import FMUError, describe
 
 REQUIRED = {
@@ -166,9 +167,7 @@ def check_button_file(path) -> list[str]:
 #: A whole press model as one FMU (the composite `Examples.<Kind>Press`, or a user's own that
 #: extends or rewrites one): what the fused path reads and sets (fmus/README.md).
 PRESS_REQUIRED = {"u_ag": "input", "u_an": "input", "s_start": "parameter", "x_make": "parameter",
-                  "x_break": "parameter",
-                  **{name: "output" for name in ("s_finger", "v_finger", "f_contact", "delta", "s_cap", "v_cap",
-                                                 "x_b", "f_ag", "f_an", "a_ag", "a_an", "fc_ag", "fc_an")}}
+                  "x_break": "parameter", **{name: "output" for name in SIGNALS}}
 
 
 def press_problems(md) -> list[str]:

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .fmi import FMUError, Slave, bound, outside
+from .fmi import FMUError, Slave, bound, refusal
 
 #: Signals recorded for every press (names as in the composite FMUs and fmus/README.md).
 SIGNALS = ("s_finger", "v_finger", "f_contact", "delta", "s_cap", "v_cap", "x_b",
@@ -59,12 +59,8 @@ class ModelParameter:
     type: str = "Real"  # its FMI type: Real, Integer, Enumeration or Boolean (0 / 1 here)
 
     def refuses(self, value: float) -> str:
-        """Why ``value`` will not do ('lies below its minimum 0', 'is Boolean: give 0 or 1'), or ''."""
-        if self.type in ("Integer", "Enumeration") and not float(value).is_integer():
-            return f"is not a whole number, and {self.name} is {self.type}"
-        if self.type == "Boolean" and value not in (0, 1):
-            return f"is not 0 or 1 (false or true), and {self.name} is Boolean"
-        return outside(value, self.min, self.max)
+        """Why ``value`` will not do ('lies below its minimum 0', 'is not a whole number'), or ''."""
+        return refusal(value, self.type, self.min, self.max)
 
 
 def _parameters(md) -> list:
@@ -265,8 +261,6 @@ class CoupledPress:
         self._ports = ((self._m_in[0], self._m_out[0]), (self._m_in[1], self._m_out[1]),
                        (self._f_in, self._f_out), (self._b_in, self._b_out))
         self._params = coupled_parameters(self.finger.md, self.agonist.md, self.button.md)
-        self._role = {"finger": self.finger, "agonist": self.agonist, "antagonist": self.antagonist,
-                      "button": self.button}
         self.native = _load_native(Path(finger).parent) if native is not False else None
         if native and self.native is None:
             self.close()
@@ -289,7 +283,7 @@ class CoupledPress:
         p = dict(parameters or {})
         # the muscles' rest pose relative to the start pose, as the composite FMUs' parameter
         s_rest = s_start + float(p.pop("s_rest_offset", 0.0))
-        given: dict[str, dict] = {role: {} for role in self._role}
+        given: dict[str, dict] = {role: {} for role in ("finger", "agonist", "antagonist", "button")}
         start_ref = p.pop("s_finger_start", s_start)  # the optional contract parameter, if the button has it
         if self._has_start:
             given["button"]["s_finger_start"] = start_ref

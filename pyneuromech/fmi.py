@@ -172,8 +172,13 @@ def bound(var, attr: str) -> float | None:
         return None
 
 
-def outside(value: float, lo: float | None, hi: float | None) -> str:
-    """'lies below its minimum 0' (or above its maximum) if value is outside [lo, hi], else ''."""
+def refusal(value: float, typ: str, lo: float | None, hi: float | None) -> str:
+    """Why ``value`` will not do for a parameter of FMI type ``typ`` declared within [lo, hi]
+    ('is not a whole number', 'lies below its minimum 0', ...), else ''."""
+    if typ in ("Integer", "Enumeration") and not float(value).is_integer():
+        return "is not a whole number"
+    if typ == "Boolean" and value not in (0, 1):
+        return "is not 0 or 1 (false or true)"
     if lo is not None and value < lo:
         return f"lies below its minimum {lo:g}"
     if hi is not None and value > hi:
@@ -296,8 +301,8 @@ class Slave:
         cb.freeMemory = self._free_fn
         return cb
 
-    def _failure(self, what: str, n_before: int, exc: BaseException | None, hint: str,
-                 status_code: int | None = None) -> FMUError:
+    def _why(self, n_before: int, exc: BaseException | None, status_code: int | None = None) -> str:
+        """' with status 3 (error): <the FMU's last message since n_before>' for a failed call."""
         new = self.records[n_before:] if n_before <= len(self.records) else self.records
         said = [m for s, _, m in new if s >= 2 and m] or [m for _, _, m in new if m]
         status = ""
@@ -307,8 +312,11 @@ class Slave:
             status = f" with status {status_code} ({_STATUS[status_code] if 0 <= status_code < 6 else 'illegal'})"
         elif exc is not None:
             status = f" ({_one_line(exc)})"
-        told = f": {said[-1].rstrip('.')}" if said else " (the FMU logged no message)"
-        return FMUError(f"{self.name} ({self.path.name}): {what} failed{status}{told}; {hint}")
+        return status + (f": {said[-1].rstrip('.')}" if said else " (the FMU logged no message)")
+
+    def _failure(self, what: str, n_before: int, exc: BaseException | None, hint: str,
+                 status_code: int | None = None) -> FMUError:
+        return FMUError(f"{self.name} ({self.path.name}): {what} failed{self._why(n_before, exc, status_code)}; {hint}")
 
     def _closed(self, what: str) -> FMUError:
         return FMUError(f"{self.name} ({self.path.name}): {what} on a closed instance; create a new Slave")
@@ -413,38 +421,24 @@ class Slave:
         parameters = dict(parameters or {})
         typed: dict[str, list] = {"Integer": [], "Boolean": []}  # (vr, value) of the non-Real ones
         for name, value in list(parameters.items()):
-            if name in self._typed:
-                typ, vr = self._typed[name]
-                typ = "Integer" if typ == "Enumeration" else typ
-                try:
-                    v = float(value)
-                except (TypeError, ValueError):
-                    v = math.nan
-                if not (v.is_integer() and (typ == "Integer" or v in (0.0, 1.0))):
-                    want = "a whole number" if typ == "Integer" else "0 or 1 (false or true)"
-                    raise FMUError(f"{self.name} ({self.path.name}): parameter '{name}' is {typ}, so {value!r} "
-                                   f"will not do; pass {want}")
-                var = self.variables.get(name)
-                out = outside(v, bound(var, "min"), bound(var, "max"))
-                if out:
-                    raise FMUError(f"{self.name} ({self.path.name}): parameter '{name}' = {value!r} {out} "
-                                   f"declared in its modelDescription.xml; pass a value within it")
-                typed[typ].append((vr, int(v)))
-                del parameters[name]
-                continue
-            self.vr(name)
+            typ, vr = self._typed.get(name, ("Real", None))
+            if vr is None:
+                self.vr(name)  # a Real variable of this FMU, or a named error
             try:
-                ok = math.isfinite(float(value))
+                v = float(value)
             except (TypeError, ValueError):
-                ok = False
-            if not ok:
+                v = math.nan
+            if not math.isfinite(v):
                 raise FMUError(f"{self.name} ({self.path.name}): parameter '{name}' = {value!r} is not a "
                                f"finite number; pass a finite float")
             var = self.variables.get(name)
-            out = outside(float(value), bound(var, "min"), bound(var, "max"))
-            if out:
-                raise FMUError(f"{self.name} ({self.path.name}): parameter '{name}' = {value!r} {out} "
-                               f"declared in its modelDescription.xml; pass a value within it")
+            why = refusal(v, typ, bound(var, "min"), bound(var, "max"))
+            if why:
+                raise FMUError(f"{self.name} ({self.path.name}): parameter '{name}' = {value!r} {why} "
+                               f"('{name}' is {typ}, as declared in its modelDescription.xml); pass a value it takes")
+            if vr is not None:
+                typed["Boolean" if typ == "Boolean" else "Integer"].append((vr, int(v)))
+                del parameters[name]
         if self._dirty:
             self._reset()
         self._dirty = True
@@ -488,11 +482,7 @@ class Slave:
                 fmu.reset()
                 return
             except Exception as exc:
-                said = [m for st, _, m in self.records[n:] if st >= 2 and m]
-                code = getattr(exc, "status", None)
-                how = (f"status {code} ({_STATUS[code]})" if isinstance(code, int) and 0 <= code < 6
-                       else _one_line(exc) or type(exc).__name__)
-                self.reset_failure = f"it returns {how}" + (f": {said[-1].rstrip('.')}" if said else "")
+                self.reset_failure = f"it returns{self._why(n, exc)}"
         try:
             fmu.fmi2FreeInstance(fmu.component)
         except Exception:

@@ -344,12 +344,13 @@ class Presser:
         model = dict(self.settings.model)
         if model:  # the press model's parameters (--set model.NAME=VALUE), by the composite model's names
             try:
-                _check_model(model, self.sim.model_parameters(), self.kind, path, button_fmu, press_fmu)
+                known = self.sim.model_parameters()
+                _check_model(model, known, self.kind, path, button_fmu, press_fmu)
                 clash = sorted(set(model) & set(self.parameters))
                 if clash:
                     raise ProtocolError(f"--set model.{clash[0]} is also set by the force curve (its table, or "
                                         f"--make/--break); set it in one place")
-                _check_consistent(model, self.sim.model_parameters())
+                _check_consistent(model, known)
             except BaseException:
                 self.sim.close()
                 raise
@@ -426,8 +427,8 @@ def _check_model(model: dict, known: dict, kind: str, path: str, button_fmu, pre
         if name in known:
             out = known[name].refuses(value)
             if out:
-                raise ProtocolError(f"--set model.{name}={value:g} {out} (as the press model declares it); "
-                                    f"give a value it takes")
+                raise ProtocolError(f"--set model.{name}={value:g} {out} (the press model declares {name} "
+                                    f"{known[name].type}); give a value it takes")
             continue
         where = (f"the button FMU {Path(button_fmu).name} and the separate finger and muscle FMUs have"
                  if button_fmu else f"the press FMU {Path(press_fmu).name} has" if press_fmu
