@@ -1,7 +1,9 @@
 """pyneuromech: neuromechanical simulation of a button press (Oulasvirta, Kim & Lee, CHI 2018).
 
 One-call functions: `simulate_press`, `train`, `table2`, `compare`, `sweep`, and
-`model_parameters` (what ``Settings.model`` may set); see `pyneuromech.protocol`; and
+`model_parameters` (what ``Settings.model`` may set); see `pyneuromech.protocol`;
+`compare_seeds` and `sweep_seeds` (over several seeds, paired differences;
+`pyneuromech.seeds`); and
 `build_button` (a button of your own in Modelica -> an FMU; `pyneuromech.build.all`).
 """
 __version__ = "0.1.0"
@@ -12,6 +14,10 @@ def __getattr__(name):  # lazy: importing the package must not load fmpy/skopt
         from . import protocol
 
         return getattr(protocol, name)
+    if name in {"compare_seeds", "sweep_seeds"}:
+        from . import seeds
+
+        return getattr(seeds, name)
     if name == "build_button":
         from .build import all as build
 

@@ -281,11 +281,12 @@ def cmd_train(args) -> int:
     try:
         r = train(args.button, trials=args.trials, omega=args.omega, seed=args.seed, out=out,
                   antagonist=args.antagonist, path=args.path, button_fmu=args.button_fmu,
-                  button_parameters=params, credit=credit, settings=_settings(args), press_fmu=args.press_fmu)
+                  button_parameters=params, credit=credit, settings=_settings(args), press_fmu=args.press_fmu,
+                  resume=args.resume)
     except KeyboardInterrupt:
         kept = _trials_kept(out, t0)
         raise _Stop("interrupted before the test presses were done, so no result.json was written "
-                    "(run train again for one)"
+                    "(the same command with --resume goes on from the trials done)"
                     + (f"; {kept}" if kept else ""), EXIT_INTERRUPT) from None
     except (BuildError, FMUError, ProtocolError) as exc:
         kept = _trials_kept(out, t0)
@@ -304,7 +305,8 @@ def cmd_train(args) -> int:
         tested = (f"testing of the best command so far stopped after {len(r['pc_o'])} presses, written"
                   if r.get("tests_interrupted") else "the best command so far was tested and written")
         print(f"pyneuromech: interrupted after {r['trials']} of {r['trials_requested']} trials; {tested} "
-              f"to {out / 'result.json'}", file=sys.stderr)
+              f"to {out / 'result.json'} (the same command with --resume goes on from trial {r['trials'] + 1})",
+              file=sys.stderr)
         return EXIT_INTERRUPT
     return 0
 
@@ -316,12 +318,12 @@ def cmd_table2(args) -> int:
         from .protocol import table2_seeds
 
         t = table2_seeds(args.seeds, trials=args.trials, out=args.out, omega=args.omega, jobs=args.jobs,
-                         settings=_settings(args))
+                         settings=_settings(args), resume=args.resume)
         print((Path(args.out) / "table2_seeds.md").read_text())
         print(f"per-seed tables and figures: {Path(args.out).resolve()}/seed-*")
-        return 0
+        return _seeds_interrupted(t, Path(args.out) / "table2_seeds.json")
     t = table2(trials=args.trials, seed=args.seed, out=args.out, omega=args.omega, jobs=args.jobs,
-               settings=_settings(args))
+               settings=_settings(args), resume=args.resume)
     print((Path(args.out) / "table2.md").read_text())
     print(f"table and figures: {Path(args.out).resolve()}")
     return _table_interrupted(t, Path(args.out))
@@ -403,9 +405,32 @@ def cmd_compare(args) -> int:
     from .protocol import compare
 
     designs = _designs(args)
+    if args.seeds:
+        from .seeds import compare_seeds
+
+        t = compare_seeds(designs, args.seeds, trials=args.trials, out=args.out, omega=args.omega, jobs=args.jobs,
+                          settings=_settings(args), resume=args.resume)
+        return _report_seeds(Path(args.out), "compare", t, "design")
     t = compare(designs, trials=args.trials, seed=args.seed, out=args.out, omega=args.omega, jobs=args.jobs,
-                settings=_settings(args))
+                settings=_settings(args), resume=args.resume)
     return _report_cases(Path(args.out), "compare", t["designs"], len(designs), "design")
+
+
+def _seeds_interrupted(t: dict, where: Path) -> int:
+    """EXIT_INTERRUPT (with a line) when a multi-seed run stopped before its last seed ended;
+    0 otherwise."""
+    if t["complete"]:
+        return 0
+    print(f"pyneuromech: interrupted; {where} summarises the seeds run ({', '.join(map(str, t['seeds']))}; "
+          f"the last one in part; the same command with --resume goes on)", file=sys.stderr)
+    return EXIT_INTERRUPT
+
+
+def _report_seeds(out: Path, stem: str, t: dict, case: str) -> int:
+    print((out / f"{stem}_seeds.md").read_text())
+    print(f"summary and figure: {out.resolve()} ({stem}_seeds.md/.json/.png); per seed: seed-*/ "
+          f"({stem}.md, one folder per {case})")
+    return _seeds_interrupted(t, out / f"{stem}_seeds.json")
 
 
 def _report_cases(out: Path, stem: str, rows: dict, expected: int, case: str) -> int:
@@ -414,7 +439,8 @@ def _report_cases(out: Path, stem: str, rows: dict, expected: int, case: str) ->
     print((out / f"{stem}.md").read_text())
     print(f"table and figures: {out.resolve()} ({stem}.png, dv_curves.png, fd_curves.png; one folder per {case})")
     if any(r.get("interrupted") for r in rows.values()) or len(rows) < expected:
-        print(f"pyneuromech: interrupted; {out / f'{stem}.json'} holds the {case}s finished", file=sys.stderr)
+        print(f"pyneuromech: interrupted; {out / f'{stem}.json'} holds the {case}s finished (the same command "
+              f"with --resume keeps them and goes on)", file=sys.stderr)
         return EXIT_INTERRUPT
     return 0
 
@@ -444,8 +470,16 @@ def cmd_sweep(args) -> int:
     name, values = args.spec
     if args.button_fmu is not None and not Path(args.button_fmu).is_file():
         raise _Stop(f"{args.button_fmu}: no such button FMU; check the path")
+    if args.seeds:
+        from .seeds import sweep_seeds
+
+        t = sweep_seeds(args.button, name, values, args.seeds, trials=args.trials, out=args.out, omega=args.omega,
+                        settings=_settings(args), jobs=args.jobs, button_fmu=args.button_fmu,
+                        press_fmu=args.press_fmu, resume=args.resume)
+        return _report_seeds(Path(args.out), "sweep", t, "value")
     t = sweep(args.button, name, values, trials=args.trials, seed=args.seed, out=args.out, omega=args.omega,
-              settings=_settings(args), jobs=args.jobs, button_fmu=args.button_fmu, press_fmu=args.press_fmu)
+              settings=_settings(args), jobs=args.jobs, button_fmu=args.button_fmu, press_fmu=args.press_fmu,
+              resume=args.resume)
     return _report_cases(Path(args.out), "sweep", t["rows"], len(values), "value")
 
 
@@ -453,7 +487,8 @@ def _table_interrupted(t: dict, out: Path) -> int:
     done = [b for b, r in t["buttons"].items() if not r.get("interrupted")]
     if any(r.get("interrupted") for r in t["buttons"].values()):
         print(f"pyneuromech: interrupted; {out / 'table2.json'} holds the buttons finished "
-              f"({', '.join(done) or 'none'}) and the interrupted one", file=sys.stderr)
+              f"({', '.join(done) or 'none'}) and the interrupted one (the same command with --resume goes on)",
+              file=sys.stderr)
         return EXIT_INTERRUPT
     return 0
 
@@ -539,6 +574,11 @@ def parser() -> argparse.ArgumentParser:
         if trials:
             sp.add_argument("--trials", type=_trials, default=DEFAULT_TRIALS)
             sp.add_argument("--omega", type=_nonneg_float, default=0.33, help="ergonomics weight ω (Eq. 2)")
+        if trials:
+            sp.add_argument("--resume", action="store_true",
+                            help="use what --out holds from a run with the same inputs: a finished result is "
+                                 "kept, an interrupted one goes on from its history.json (same result as an "
+                                 "uninterrupted run); a larger --trials extends it")
         sp.add_argument("--set", dest="settings", action="append", default=[], metavar="NAME=VALUE",
                         help="a protocol setting (protocol.Settings), e.g. midair_plane=start, best=uci, "
                              "test_presses=200, noise.sigma_a=0.01, or a parameter of the press model, "
@@ -586,6 +626,9 @@ def parser() -> argparse.ArgumentParser:
                          "parameters of the press model of its own (linear:x_make=0.0015:x_break=0.0012)")
     cp.add_argument("--out", type=_folder, default="runs/compare")
     cp.add_argument("--jobs", type=_positive_int, default=1, help="designs trained at once in worker processes")
+    cp.add_argument("--seeds", type=_seed_list, default=None,
+                    help="several seeds, e.g. 1,2,3: one comparison each, their mean ± SD and each design's "
+                         "difference from the first, paired by seed, with a 95%% CI")
     cp.add_argument("--table-button", choices=tuple(TABLE_BUTTONS), default="linear",
                     help="the table button a force curve is put on (default linear)")
     cp.add_argument("--make", type=_nonneg_float, metavar="MM", default=None,
@@ -608,6 +651,9 @@ def parser() -> argparse.ArgumentParser:
                     help="a whole press model of your own as one FMU (fused path; --button gives its start heights), e.g. from build-press")
     sw.add_argument("--out", type=_folder, default="runs/sweep")
     sw.add_argument("--jobs", type=_positive_int, default=1, help="values trained at once in worker processes")
+    sw.add_argument("--seeds", type=_seed_list, default=None,
+                    help="several seeds, e.g. 1,2,3: one sweep each, their mean ± SD and each value's "
+                         "difference from the first, paired by seed, with a 95%% CI")
     common(sw)
     sw.set_defaults(fn=cmd_sweep)
 

@@ -209,3 +209,58 @@ def sweep_figure(results: Mapping[str, Mapping], values: Sequence[str], name: st
     if title:
         fig.suptitle(title, fontsize=9)
     return _save(fig, path)
+
+
+def over_seeds(summary: Mapping[str, Mapping], path: Path, labels: Mapping[str, str] | None = None,
+               paired: Mapping[str, Mapping] | None = None, reference: str | None = None,
+               title: str = "", note: str | None = None) -> Path:
+    """Cases (designs or sweep values) over several seeds (`pyneuromech.seeds`), for
+    perceptual error, success, peak muscle force and the realised objective. Top row: each
+    seed's value as a dot, the mean over the seeds as a bar with ± 1 SD (clipped to the
+    measure's range). Bottom row, with ``paired``: each case's difference from ``reference``,
+    paired by seed, with its 95 % confidence interval."""
+    names = list(summary)
+    labels = labels or {n: n for n in names}
+    x = np.arange(len(names))
+    panels = [("perceptual error (ms)", "perceptual_error_ms", 1.0, (0, None)),
+              ("activation success (%)", "activation_success", 100.0, (0, 100)),
+              ("peak muscle force (N)", "peak_muscle_force_n", 1.0, (0, None)),
+              ("test score (Eq. 2)", "test_score", 1.0, (0, None))]
+    others = [n for n in names if paired and n in paired]
+    rows = 2 if others else 1
+    fig, axes = plt.subplots(rows, len(panels), figsize=(max(9.0, 1.1 * len(names) * len(panels)), 3.8 * rows),
+                             squeeze=False)
+    for ax, (label, key, k, (lo, hi)) in zip(axes[0], panels):
+        mean = np.array([summary[n][key]["mean"] for n in names], dtype=float) * k
+        sd = np.nan_to_num(np.array([summary[n][key]["sd"] for n in names], dtype=float) * k)
+        below = np.minimum(sd, mean - lo) if lo is not None else sd
+        above = np.minimum(sd, hi - mean) if hi is not None else sd
+        ax.bar(x, np.nan_to_num(mean), yerr=np.nan_to_num([below, above]).clip(0), capsize=3, alpha=0.45,
+               color=[f"C{i % 10}" for i in range(len(names))])
+        for i, n in enumerate(names):
+            v = np.array(summary[n][key]["values"], dtype=float) * k
+            jitter = np.linspace(-0.18, 0.18, v.size) if v.size > 1 else np.zeros(v.size)
+            ax.plot(i + jitter, v, "k.", ms=4)
+        ax.set_xticks(x, [labels[n] for n in names], rotation=35, ha="right", fontsize=7)
+        ax.set_title(label + (" over seeds" if rows == 2 else ""), fontsize=9)
+        ax.grid(axis="y", alpha=0.3)
+    if others:
+        xo = np.arange(len(others))
+        for ax, (label, key, k, _) in zip(axes[1], panels):
+            mean = np.array([paired[n][key]["mean"] for n in others], dtype=float) * k
+            ci = np.array([paired[n][key]["ci95"] for n in others], dtype=float) * k
+            err = np.nan_to_num(np.abs(ci.T - mean))
+            ax.axhline(0, color="0.4", lw=0.8)
+            ax.errorbar(xo, mean, yerr=err, fmt="o", capsize=4, color="C3")
+            ax.set_xticks(xo, [labels[n] for n in others], rotation=35, ha="right", fontsize=7)
+            ax.set_xlim(-0.6, len(others) - 0.4)
+            ax.set_title(f"Δ {label} from {labels.get(reference, reference)}", fontsize=9)
+            if ax is axes[1][0]:
+                ax.set_ylabel("paired by seed, 95 % CI", fontsize=8)
+            ax.grid(axis="y", alpha=0.3)
+    import textwrap
+
+    head = [line for part in (title, note) if part for line in textwrap.wrap(part, 120)]
+    if head:
+        fig.suptitle("\n".join(head), fontsize=8)
+    return _save(fig, path)

@@ -319,12 +319,15 @@ class Presser:
                    ["Finger.fmu", "HillMuscle.fmu"] + ([] if button_fmu else [f"{BUTTON_FMU[self.kind]}.fmu"]))
         try:
             if path == "fused":
-                self.sim = FusedPress(Path(press_fmu) if press_fmu is not None else d / shipped[0])
+                #: the FMU files this press runs (their digests identify a result for --resume)
+                self.fmus = [Path(press_fmu) if press_fmu is not None else d / shipped[0]]
+                self.sim = FusedPress(self.fmus[0])
                 self.h = self.settings.h
                 self.extra = {}
             else:
                 bfmu = Path(button_fmu) if button_fmu else d / shipped[2]
-                self.sim = CoupledPress(d / "Finger.fmu", d / "HillMuscle.fmu", bfmu)
+                self.fmus = [d / "Finger.fmu", d / "HillMuscle.fmu", bfmu]
+                self.sim = CoupledPress(*self.fmus)
                 self.h = self.settings.h_coupled
                 self.extra = {"record_every": max(1, int(round(self.settings.h / self.settings.h_coupled)))}
         except FMUError as exc:
@@ -635,17 +638,165 @@ def _preflight(button_fmu, say: Callable[[str], None], kind: str, h_coupled: flo
         say(f"[{kind}] note: {name}: {check.step_advice()}")
 
 
+def _digest(path: Path) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()[:16]
+
+
+def _code_digest() -> str:
+    """A hash of the orchestrator's modules (pyneuromech/*.py): a result made by other code is
+    not resumed."""
+    import hashlib
+
+    h = hashlib.sha256()
+    for p in sorted(Path(__file__).resolve().parent.glob("*.py")):
+        h.update(p.name.encode())
+        h.update(p.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _inputs(presser: "Presser", kind: str, seed: int, antagonist: bool, st: Settings,
+            button_parameters, credit) -> dict:
+    """Everything a training's result depends on besides its budget, as JSON: what
+    ``train(resume=True)`` compares with the result.json / history.json it finds."""
+    return {"button": kind, "path": presser.path, "seed": int(seed),  # ω: settings.omega
+            "antagonist": bool(antagonist), "settings": _settings_json(st),
+            "button_parameters": {k: float(v) for k, v in sorted((button_parameters or {}).items())},
+            "credit": credit, "fmus": {p.name: _digest(p) for p in presser.fmus}, "code": _code_digest()}
+
+
+def _canonical(d) -> str:
+    return json.dumps(d, sort_keys=True, default=_json_default, allow_nan=True)
+
+
+#: Settings that change only the test of the learned command, not the training trials: a
+#: history made with other values is still told again on --resume (then tested anew).
+TEST_ONLY_SETTINGS = ("test_presses", "best")
+
+
+def _resumable(outdir: Path, inputs: dict, trials: int, kind: str,
+               say: Callable[[str], None]) -> tuple[dict | None, list[dict]]:
+    """(a finished result with these inputs and budget, None) or (None, the trials of a
+    history.json with these inputs, to tell the learner again); a file made with other inputs
+    or unreadable is named in a line and not used."""
+    def load(name):
+        f = outdir / name
+        if not f.is_file():
+            return None
+        try:
+            data = json.loads(f.read_text())
+            if not isinstance(data, dict):
+                raise ValueError("not a JSON object")
+            return data
+        except (OSError, ValueError) as exc:
+            say(f"[{kind}] resume: {f} cannot be read ({exc}); not used")
+            return None
+
+    def differs(data, name, ignore=()) -> bool:
+        """True (with a line) if ``data`` was made with other inputs than ``inputs``, leaving
+        out the settings named in ``ignore``."""
+        theirs, mine = data.get("inputs"), inputs
+        if ignore and isinstance(theirs, dict) and isinstance(theirs.get("settings"), dict):
+            theirs = {**theirs, "settings": {k: v for k, v in theirs["settings"].items() if k not in ignore}}
+            mine = {**inputs, "settings": {k: v for k, v in inputs["settings"].items() if k not in ignore}}
+        if _canonical(theirs) == _canonical(mine):
+            return False
+        theirs = theirs if isinstance(theirs, dict) else {}
+        keys = []
+        for k in sorted(set(mine) | set(theirs)):
+            a, b = mine.get(k), theirs.get(k)
+            if _canonical(a) == _canonical(b):
+                continue
+            if isinstance(a, dict) and isinstance(b, dict):  # name the part that differs: settings.omega
+                keys += [f"{k}.{j}" for j in sorted(set(a) | set(b)) if _canonical(a.get(j)) != _canonical(b.get(j))]
+            else:
+                keys.append(k)
+        say(f"[{kind}] resume: {outdir / name} was made with other inputs ({', '.join(keys)}); not used")
+        return True
+
+    if not (outdir / "result.json").exists() and not (outdir / "history.json").exists():
+        say(f"[{kind}] resume: {outdir} holds no run to resume; training from trial 1")
+        return None, []
+    result = load("result.json")
+    if result is not None and not differs(result, "result.json"):
+        if not all(_is_number(result.get(m)) for m in COMPARE_METRICS):
+            say(f"[{kind}] resume: {outdir / 'result.json'} lacks some of its measures; not used")
+        elif (not result.get("interrupted") and result.get("trials_requested") == trials
+                and result.get("trials") == trials and (outdir / "test_trajectories.npz").is_file()):
+            try:
+                tests = _load_tests(outdir)
+            except (OSError, ValueError, KeyError) as exc:
+                say(f"[{kind}] resume: {outdir / 'test_trajectories.npz'} cannot be read ({exc}); testing again")
+            else:
+                say(f"[{kind}] resumed: {outdir / 'result.json'} is a finished run with these inputs; "
+                    f"not trained again")
+                result["_tests"] = tests
+                return result, []
+    history = load("history.json")
+    # the trials do not depend on how the best command is chosen and tested
+    if history is None or differs(history, "history.json", ignore=TEST_ONLY_SETTINGS):
+        return None, []
+    trials_done = history.get("trials")
+
+    def trial_ok(h) -> bool:
+        def point(x):
+            return isinstance(x, list) and x and all(_is_number(v) and math.isfinite(v) for v in x)
+        return (isinstance(h, dict) and point(h.get("x")) and _is_number(h.get("score"))
+                and math.isfinite(h["score"]) and (h.get("hindsight_x") is None or (
+                    point(h["hindsight_x"]) and _is_number(h.get("hindsight_score")))))
+
+    if not isinstance(trials_done, list) or not all(map(trial_ok, trials_done)):
+        say(f"[{kind}] resume: {outdir / 'history.json'} does not hold a list of trials (x, score) as train "
+            f"writes it; not used")
+        return None, []
+    return None, trials_done[:trials]
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+@dataclass(frozen=True)
+class _TestPress:
+    """A test press loaded from test_trajectories.npz (a resumed run): its trajectory only."""
+
+    trajectory: Trajectory
+
+
+def _load_tests(outdir: Path) -> list[_TestPress]:
+    with np.load(outdir / "test_trajectories.npz") as z:
+        arrays = {k: z[k] for k in z.files}
+    make, brk = float(arrays.pop("x_make")), float(arrays.pop("x_break"))
+    arrays.pop("activation_time", None)
+    n = len(arrays["t"])
+    return [_TestPress(Trajectory(**{k: v[i] for k, v in arrays.items()}, x_make=make, x_break=brk))
+            for i in range(n)]
+
+
 def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed: int = 1,
           out: str | Path | None = None, *, antagonist: bool = False, path: str = "fused",
           button_fmu=None, settings: Settings | None = None, figures: bool = True,
           button_parameters: dict[str, float] | None = None, credit: str | None = None,
-          press_fmu=None, progress: Callable[[str], None] | None = print) -> dict:
+          press_fmu=None, resume: bool = False, progress: Callable[[str], None] | None = print) -> dict:
     """Learn a command for ``button`` and test it (paper "Training and testing"); with
     ``press_fmu``, on a press model of the user's own (one FMU) with ``button``'s conventions.
 
     Returns (and writes to ``out/result.json``) Table 2's measures plus the learned command,
     trials, seed, the learning history and the test presses' p-centers. An interrupt (Ctrl-C)
     stops after the current trial; the trials done so far are kept and the best of them tested.
+
+    ``resume``: what ``out`` holds from a run with the same inputs (`_inputs`: button, path,
+    ω, seed, settings, model and FD-table parameters, the digests of the FMU files and of the
+    orchestrator's code) is used instead of simulated again: a finished result.json of the
+    same budget is returned as it is; otherwise the trials of history.json are told to the
+    learner again without a press (each proposal must equal the recorded one) and training
+    goes on from there, so the result equals an uninterrupted run's bit for bit. A budget
+    larger than the recorded run's extends it.
     """
     from .optimizer import MotorLearner, command_space
 
@@ -666,12 +817,20 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
             _preflight(button_fmu, say, kind, st.h_coupled)
         if outdir:  # only once the button is known to work: a bad one leaves no empty folder
             outdir.mkdir(parents=True, exist_ok=True)
+        if resume and outdir is None:
+            raise ProtocolError("resuming needs the output folder of the run to resume (--out)")
+        inputs = _inputs(presser, kind, seed, antagonist, st, button_parameters, credit)
+        done, replay = _resumable(outdir, inputs, trials, kind, say) if resume else (None, [])
     except BaseException:
         presser.close()
         raise
+    if done is not None:
+        presser.close()
+        return done
     learner = MotorLearner(command_space(antagonist=antagonist, mu_min=st.mu_min), seed)
     t0 = time.perf_counter()
     history = []
+    replayed = 0
     interrupted = False
     tests: list[Attempt] = []
     tests_interrupted = False
@@ -679,6 +838,20 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
         with _interrupt_as_flag() as intr:
             for k in range(trials):
                 x = learner.ask()
+                if k < len(replay):
+                    rec = replay[k]
+                    if [float(v) for v in rec["x"]] == x:  # the learner asks what it asked then: no press
+                        hx = rec.get("hindsight_x")
+                        learner.tell(x, rec["score"], [(hx, rec["hindsight_score"])] if hx is not None else [])
+                        history.append(rec)
+                        replayed += 1
+                        if k + 1 == len(replay) or k + 1 == trials:
+                            say(f"[{kind}] resumed: trials 1-{replayed} told again from history.json, no press; "
+                                f"best so far {min(h['score'] for h in history):.4f}")
+                        continue
+                    say(f"[{kind}] resumed: trial {k + 1} of history.json is not what the learner asks now; "
+                        f"pressing from trial {k + 1}")
+                    replay = []
                 cmd, pc_e = _command(learner.names, x)
                 atts = [presser.press(cmd, pc_e, np.random.default_rng([seed, k, a])) for a in range(st.attempts)]
                 score = trial_score([a.cost for a in atts])
@@ -687,12 +860,14 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
                 history.append({"trial": k + 1, "x": x, "score": score,
                                 "success": float(np.mean([a.activated for a in atts])),
                                 # the same θ at the pc_e its p-centers favour (None: no hindsight point)
-                                "hindsight_score": hind[0][1] if hind else None})
+                                "hindsight_score": hind[0][1] if hind else None,
+                                "hindsight_x": hind[0][0] if hind else None})
                 best = min(h["score"] for h in history)
                 say(f"[{kind}] trial {k + 1}/{trials}: score {score:.4f}, best so far {best:.4f} "
                     f"({time.perf_counter() - t0:.0f} s)")
                 if outdir:
-                    _write_json(outdir / "history.json", {"button": kind, "seed": seed, "trials": history})
+                    _write_json(outdir / "history.json", {"button": kind, "seed": seed, "inputs": inputs,
+                                                          "trials": history})
                 if intr["hit"] or _stop_requested():
                     interrupted = True
                     intr["hit"] = False
@@ -734,6 +909,8 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
         **({"press_fmu": str(press_fmu)} if press_fmu is not None else {}),
         "settings": _settings_json(st),  # every protocol constant this result was made with
         "seconds": time.perf_counter() - t0,
+        "resumed_trials": replayed,  # trials told again from history.json (--resume), not pressed
+        "inputs": inputs,  # what --resume compares (`_inputs`)
         "history": history,
         # how the learner's search went: EI picks of a point already tried (typical of a search
         # stuck at the box's corners, DESIGN.md §7), over-exploitation fixes, hindsight points
@@ -759,7 +936,8 @@ def _save_trajectories(outdir: Path, tests: list[Attempt]) -> None:
     arrays = {k: np.stack([getattr(a.trajectory, k) for a in tests]) for k in keys
               if getattr(tests[0].trajectory, k) is not None}
     np.savez_compressed(outdir / "test_trajectories.npz", **arrays,
-                        activation_time=np.array([a.activation_time if a.activated else np.nan for a in tests]))
+                        activation_time=np.array([a.activation_time if a.activated else np.nan for a in tests]),
+                        x_make=tests[0].trajectory.x_make, x_break=tests[0].trajectory.x_break)
     tests[0].trajectory.to_csv(outdir / "test_press_001.csv")
 
 
@@ -840,11 +1018,12 @@ def _train_all(jobs_kw: dict[str, dict], jobs: int, collect: Callable[[str, dict
 
 def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/table2", *,
            omega: float = OMEGA, buttons=BUTTONS, settings: Settings | None = None, jobs: int = 1,
-           progress: Callable[[str], None] | None = print) -> dict:
+           resume: bool = False, progress: Callable[[str], None] | None = print) -> dict:
     """Train and test every button; write table2.json/.csv/.md and the figures to ``out``.
 
     ``jobs`` > 1 trains that many buttons at once in worker processes (results are the same
-    bit for bit: every press draws from its own seeded stream)."""
+    bit for bit: every press draws from its own seeded stream). ``resume``: each button as
+    `train` resumes it from out/<button>/."""
     from . import plots
 
     if jobs < 1:
@@ -858,7 +1037,7 @@ def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/
     outdir.mkdir(parents=True, exist_ok=True)
     results, tests = {}, {}
     jobs_kw = {b: dict(button=b, trials=trials, omega=omega, seed=seed, out=outdir / b, settings=settings,
-                       progress=progress) for b in buttons}
+                       resume=resume, progress=progress) for b in buttons}
 
     def collect(b, r):
         tests[b] = r.pop("_tests")
@@ -872,35 +1051,30 @@ def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/
 
 
 def table2_seeds(seeds, trials: int = DEFAULT_TRIALS, out: str | Path = "runs/table2", *,
-                 omega: float = OMEGA, settings: Settings | None = None, jobs: int = 1,
+                 omega: float = OMEGA, settings: Settings | None = None, jobs: int = 1, resume: bool = False,
                  progress: Callable[[str], None] | None = print) -> dict:
     """Table 2 for several seeds (out/seed-S/...) and their mean ± SD: how much of a cell is
     the learner's luck. Writes out/table2_seeds.json and out/table2_seeds.md."""
-    seeds = [int(x) for x in seeds]
-    if not seeds or len(set(seeds)) != len(seeds):
-        raise ProtocolError(f"--seeds needs distinct seeds (got {seeds})")
-    for sd in seeds:
-        _check_seed(sd)
+    from .seeds import _run, check_seeds
+
+    seeds = check_seeds(seeds)
     outdir = Path(out)
-    per_seed = {}
-    for sd in seeds:
-        say = progress or (lambda m: None)
-        say(f"== seed {sd} ({seeds.index(sd) + 1} of {len(seeds)})")
-        per_seed[sd] = table2(trials, sd, outdir / f"seed-{sd}", omega=omega, settings=settings, jobs=jobs,
-                              progress=progress)["buttons"]
-        if any(r.get("interrupted") for r in per_seed[sd].values()):
-            break
-    summary = {}
-    for b in BUTTONS:
-        rows = [per_seed[sd][b] for sd in per_seed if b in per_seed[sd]]
-        summary[b] = {}
-        for m in METRICS:  # over the seeds where the measure exists (an SD needs 2 presses)
-            v = np.array([r[m] for r in rows], dtype=float)
-            ok = v[np.isfinite(v)]
-            summary[b][m] = {"mean": float(ok.mean()) if ok.size else math.nan,
-                             "sd": float(ok.std(ddof=1)) if ok.size > 1 else math.nan,
-                             "values": v.tolist()}
-    data = {"seeds": list(per_seed), "trials": trials, "buttons": summary, "paper": PAPER_TABLE2}
+
+    def one(sd):
+        rows = table2(trials, sd, outdir / f"seed-{sd}", omega=omega, settings=settings, jobs=jobs,
+                      resume=resume, progress=progress)["buttons"]
+        return rows, not any(r.get("interrupted") for r in rows.values())
+
+    return _run(seeds, one, lambda per_seed, complete: _write_table_seeds(outdir, per_seed, complete, trials),
+                progress)
+
+
+def _write_table_seeds(outdir: Path, per_seed: dict, complete: bool, trials: int) -> dict:
+    from .seeds import summarise
+
+    summary = summarise(per_seed, BUTTONS, METRICS)
+    data = {"seeds": list(per_seed), "trials": trials, "buttons": summary, "paper": PAPER_TABLE2,
+            "complete": complete}
     _write_json(outdir / "table2_seeds.json", data)
     scale = {"activation_success": 100.0}
     unit = {"activation_success": " %", "peak_muscle_force_n": " N"}
@@ -982,7 +1156,7 @@ class Design:
 
 
 def compare(designs: list[Design], trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/compare",
-            *, omega: float = OMEGA, settings: Settings | None = None, jobs: int = 1,
+            *, omega: float = OMEGA, settings: Settings | None = None, jobs: int = 1, resume: bool = False,
             progress: Callable[[str], None] | None = print) -> dict:
     """Train and test each design with the same budget, seed and settings (paper "Training
     and testing"), side by side: out/<name>/ as `train` writes it, plus compare.json/.csv/.md
@@ -1016,7 +1190,8 @@ def compare(designs: list[Design], trials: int = DEFAULT_TRIALS, seed: int = 1, 
     jobs_kw = {d.name: dict(button=d.button, trials=trials, omega=omega, seed=seed, out=outdir / d.name,
                             settings=d.settings(settings) if d.model else settings,
                             progress=_named(progress, d.name) if d.name != d.button else progress,
-                            button_fmu=d.button_fmu, button_parameters=d.button_parameters, credit=d.credit)
+                            button_fmu=d.button_fmu, button_parameters=d.button_parameters, credit=d.credit,
+                            resume=resume)
                for d in designs}
     credits = sorted({d.credit for d in designs if d.credit})
     done, tests = _train_cases(jobs_kw, jobs, lambda d: _write_comparison(outdir, d, trials, seed, credits))
@@ -1152,7 +1327,8 @@ def _sweep_values(name: str, values, settings: Settings | None, omega: float) ->
 
 def sweep(button: str, name: str, values, trials: int = DEFAULT_TRIALS, seed: int = 1,
           out: str | Path = "runs/sweep", *, omega: float = OMEGA, settings: Settings | None = None,
-          jobs: int = 1, button_fmu=None, press_fmu=None, progress: Callable[[str], None] | None = print) -> dict:
+          jobs: int = 1, button_fmu=None, press_fmu=None, resume: bool = False,
+          progress: Callable[[str], None] | None = print) -> dict:
     """Train and test ``button`` once per value of one setting, same budget and seed: ω (the
     paper's "Adapting use of force to the task" and Fig. 9) or any field ``--set`` takes
     (e.g. ``noise.sigma_v``, ``device.latency``, ``rest_pose``). Writes out/<name>=<value>/ as
@@ -1184,7 +1360,8 @@ def sweep(button: str, name: str, values, trials: int = DEFAULT_TRIALS, seed: in
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
     jobs_kw = {label: dict(button=button, trials=trials, omega=w, seed=seed, out=outdir / label, settings=st,
-                           progress=_named(progress, label), button_fmu=button_fmu, press_fmu=press_fmu)
+                           progress=_named(progress, label), button_fmu=button_fmu, press_fmu=press_fmu,
+                           resume=resume)
                for label, st, w in runs}
     done, tests = _train_cases(jobs_kw, jobs, lambda d: _write_sweep(outdir, label_of, name, d, trials, seed))
     plots.sweep_figure(done, [k.partition("=")[2] for k in done], name, outdir / "sweep.png",

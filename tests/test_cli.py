@@ -81,6 +81,8 @@ def _sigint_default():  # a child started from a shell's background job may inhe
     (["sweep", "model.x_make=0.002,0.003", "--set", "model.x_make=0.001"], ["sweep model.x_make", "not both"]),
     (["compare", "linear", "linear:nope=1"], ["design linear:nope=1", "no parameter 'nope'"]),
     (["table2", "--seeds", "1,2,1"], ["--seeds", "distinct seeds"]),
+    (["compare", "linear", "tactile", "--seeds", "3,3"], ["--seeds", "distinct seeds"]),
+    (["sweep", "omega=0,0.33", "--seeds", "1,x"], ["--seeds", "'x'"]),
     (["train", "--omega", "1e308"], ["--omega", "0..1000", "0.33"]),
     (["train", "--set", "window=1e9"], ["Settings.window = 1e+09 s", "samples per press", "shorter"]),
     (["train", "--set", "dt_neural=1e-12"], ["dt_neural = 1e-12", "samples per press"]),
@@ -692,7 +694,10 @@ def test_interrupt_tests_the_best_command_so_far_and_loses_nothing(env, tmp_path
     assert f"trial {res['trials']}/200" in stdout and "interrupted after" in stdout
 
 
-def test_two_quick_interrupts_stop_at_once_and_keep_the_history(env, tmp_path):
+def test_two_quick_interrupts_stop_at_once_keep_the_history_and_resume_goes_on(env, tmp_path):
+    """Two quick Ctrl-C leave history.json and no result.json; the same command with
+    --resume (and a budget two trials past the ones kept) tells the kept trials again without
+    pressing and trains the rest: its result is a fresh run's of that budget, bit for bit."""
     out = tmp_path / "train"
     proc, log = _start_training(env, tmp_path, out)
     proc.send_signal(signal.SIGINT)
@@ -706,7 +711,22 @@ def test_two_quick_interrupts_stop_at_once_and_keep_the_history(env, tmp_path):
     hist = json.loads((out / "history.json").read_text())["trials"]  # still valid JSON
     assert len(hist) >= 3
     assert [h["trial"] for h in hist] == list(range(1, len(hist) + 1))
-    assert str(out / "history.json") in lines[0]
+    assert str(out / "history.json") in lines[0] and "--resume" in lines[0]
+    kept = len(hist)
+    n = kept + 2
+    r = cli(env, "train", "--button", "linear", "--trials", n, "--out", out, "--resume", "--set", "test_presses=5",
+            cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert f"trials 1-{kept} told again from history.json, no press" in r.stdout
+    assert f"trial {kept}/{n}:" not in r.stdout and f"trial {n}/{n}:" in r.stdout
+    f = cli(env, "train", "--button", "linear", "--trials", n, "--out", tmp_path / "fresh", "--set",
+            "test_presses=5", cwd=tmp_path)
+    assert f.returncode == 0, f.stderr
+    a, b = (json.loads((d / "result.json").read_text()) for d in (out, tmp_path / "fresh"))
+    assert a["resumed_trials"] == kept and b["resumed_trials"] == 0
+    for k in ("seconds", "resumed_trials"):
+        a.pop(k), b.pop(k)
+    assert a == b
 
 
 def test_an_interrupt_while_a_command_starts_is_one_line(env, tmp_path):
@@ -783,6 +803,33 @@ def test_interrupt_of_a_sweep_keeps_the_values_done(env, tmp_path):
     rows = json.loads((out / "sweep.json").read_text())["rows"]
     assert list(rows) == ["omega=0"] and rows["omega=0"]["interrupted"] and 2 <= rows["omega=0"]["trials"] < 200
     assert (out / "sweep.png").stat().st_size > 0 and not (out / "omega=0.33").exists()
+
+
+def test_interrupt_of_a_comparison_over_seeds_keeps_the_seed_done(env, tmp_path):
+    """Ctrl-C during seed 1 of `compare --seeds 1,2`: both designs of seed 1 are written (the
+    running one tested with its best command so far), the summary over seed 1 is written,
+    seed 2 never starts, and the exit is 130 with one line naming the summary."""
+    out = tmp_path / "cs"
+    proc, log = _start_until(env, tmp_path, ["compare", "linear", "tactile", "--seeds", "1,2", "--trials", 200,
+                                             "--out", out], [out / "seed-1" / "linear" / "history.json"], 2)
+    proc.send_signal(signal.SIGINT)
+    code, err = _finish(proc, log, timeout=120)
+    assert code == 130, err
+    assert "Traceback" not in err and len(err.splitlines()) == 1 and "compare_seeds.json" in err, err
+    data = json.loads((out / "compare_seeds.json").read_text())
+    assert data["seeds"] == [1] and data["complete"] is False and list(data["cases"]) == ["linear"]
+    assert data["cases"]["linear"]["test_score"]["values"] == [
+        json.loads((out / "seed-1" / "compare.json").read_text())["designs"]["linear"]["test_score"]]
+    assert not (out / "seed-2").exists() and (out / "compare_seeds.png").stat().st_size > 0
+
+
+def test_compare_over_seeds_prints_the_paired_table(env, tmp_path):
+    r = cli(env, "compare", "linear", "linear:button.m_cap=0.004", "--seeds", "1,2", "--trials", 2,
+            "--set", "test_presses=4", "--out", tmp_path / "c", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "paired by seed" in r.stdout and "| linear:button.m_cap=0.004 |" in r.stdout
+    data = json.loads((tmp_path / "c" / "compare_seeds.json").read_text())
+    assert data["complete"] and data["paired"]["linear:button.m_cap=0.004"]["test_score"]["n"] == 2
 
 
 def test_sigterm_stops_the_supervised_run_in_one_line_and_keeps_the_history(env, tmp_path):

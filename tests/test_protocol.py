@@ -71,7 +71,7 @@ def test_training_is_bit_for_bit_repeatable(fmu_dir, tmp_path):
                settings=Settings(test_presses=10, hindsight=False)) for _ in range(2)]
     assert h[0]["command"] == h[1]["command"] and h[0]["history"] == h[1]["history"]
     def told(hist):
-        return [{k: v for k, v in e.items() if k != "hindsight_score"} for e in hist]
+        return [{k: v for k, v in e.items() if k not in ("hindsight_score", "hindsight_x")} for e in hist]
 
     assert told(h[0]["history"])[:10] == told(r1["history"])[:10] and told(h[0]["history"]) != told(r1["history"])
     assert 10 <= r1["learner"]["hindsight_points"] <= 12 and h[0]["learner"]["hindsight_points"] == 0

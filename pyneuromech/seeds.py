@@ -1,0 +1,253 @@
+"""Replication over seeds: how much of a result is the learner's luck, and is one design
+better than another beyond it.
+
+A learned command depends on the learner's path, so one seed's table is one draw (the
+paper reports one run per button). `compare_seeds` and `sweep_seeds` repeat `compare` /
+`sweep` for several seeds and summarise each measure by its mean and SD over the seeds.
+
+Designs of one comparison (and values of one sweep) share every seed's random streams:
+attempt a of trial k draws from ``default_rng([seed, k, a])`` whatever the design, so the
+start heights, neural noise and sensor noise are common random numbers. A design's
+difference from the reference (the first design, or the first value) is therefore taken
+*paired by seed*: the mean of the per-seed differences, its standard error, a 95 %
+confidence interval from Student's t with n - 1 degrees of freedom, and in how many seeds
+the design was better. Paired differences cancel what the designs share and are tighter
+than the difference of two means over the same seeds.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from .fmi import FMUError
+from .protocol import (COMPARE_METRICS, DEFAULT_TRIALS, OMEGA, Design, ProtocolError, Settings, _check_seed,
+                       _write_json, compare, sweep)
+
+#: +1: higher is better, -1: lower is better, 0: neither (a trade-off, e.g. force against success)
+BETTER = {"perceptual_error_ms": -1, "perceptual_error_sd_ms": -1, "activation_time_sd_ms": -1,
+          "activation_success": +1, "peak_muscle_force_n": 0, "peak_velocity_m_s": 0, "test_score": -1}
+
+#: How each measure is shown: (scale, unit, digits)
+SHOWN = {"perceptual_error_ms": (1.0, " ms", 0), "perceptual_error_sd_ms": (1.0, " ms", 0),
+         "activation_time_sd_ms": (1.0, " ms", 0), "activation_success": (100.0, " %", 0),
+         "peak_muscle_force_n": (1.0, " N", 2), "peak_velocity_m_s": (1.0, " m/s", 2),
+         "test_score": (1.0, "", 3)}
+
+#: The measures of the paired table (Δ against the reference)
+PAIRED_METRICS = ("perceptual_error_ms", "activation_success", "peak_muscle_force_n", "test_score")
+
+
+def check_seeds(seeds) -> list[int]:
+    """The seeds as ints: one or more, distinct, each a valid seed (ProtocolError otherwise)."""
+    seeds = [int(x) for x in seeds]
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ProtocolError(f"--seeds needs one or more distinct seeds (got {seeds})")
+    for sd in seeds:
+        _check_seed(sd)
+    return seeds
+
+
+def summarise(per_seed: Mapping[int, Mapping[str, Mapping]], cases: Sequence[str],
+              metrics: Sequence[str]) -> dict:
+    """Per case and measure: {"mean", "sd", "values"} over the seeds where the case ran; mean
+    and SD over the seeds where the measure exists (an SD of presses needs two of them); NaN
+    where there are none (SD: fewer than two)."""
+    out = {}
+    for c in cases:
+        rows = [per_seed[sd][c] for sd in per_seed if c in per_seed[sd]]
+        out[c] = {}
+        for m in metrics:
+            v = np.array([r[m] for r in rows], dtype=float)
+            ok = v[np.isfinite(v)]
+            out[c][m] = {"mean": float(ok.mean()) if ok.size else math.nan,
+                         "sd": float(ok.std(ddof=1)) if ok.size > 1 else math.nan,
+                         "values": v.tolist()}
+    return out
+
+
+def paired(per_seed: Mapping[int, Mapping[str, Mapping]], case: str, reference: str,
+           metric: str) -> dict:
+    """``case`` minus ``reference`` in ``metric``, paired by seed (the seeds where both have
+    the measure): n, the per-seed differences, their mean, SE, 95 % CI (Student's t, n - 1
+    degrees of freedom; NaN below two seeds) and the seeds in which ``case`` is better (by
+    BETTER; None for a measure with no better direction)."""
+    from scipy import stats
+
+    d = []
+    for sd in per_seed:
+        if case in per_seed[sd] and reference in per_seed[sd]:
+            a, b = float(per_seed[sd][case][metric]), float(per_seed[sd][reference][metric])
+            if math.isfinite(a) and math.isfinite(b):
+                d.append(a - b)
+    d = np.array(d)
+    n = d.size
+    mean = float(d.mean()) if n else math.nan
+    se = float(d.std(ddof=1) / math.sqrt(n)) if n > 1 else math.nan
+    half = float(stats.t.ppf(0.975, n - 1) * se) if n > 1 else math.nan
+    sign = BETTER.get(metric, 0)
+    return {"n": int(n), "differences": d.tolist(), "mean": mean, "se": se,
+            "ci95": [mean - half, mean + half],
+            "better_in": int(np.sum(sign * d > 0)) if sign else None}
+
+
+def _fmt(m: str, v: float, signed: bool = False) -> str:
+    k, u, digits = SHOWN[m]
+    if not math.isfinite(v):
+        return "n/a"
+    return f"{v * k:+.{digits}f}{u}" if signed else f"{v * k:.{digits}f}{u}"
+
+
+def _cell(m: str, s: Mapping) -> str:
+    """mean ± SD over the seeds (the mean alone where fewer than two seeds have it)."""
+    k, u, digits = SHOWN[m]
+    if not math.isfinite(s["mean"]):
+        return "n/a"
+    spread = f" ± {s['sd'] * k:.{digits}f}" if math.isfinite(s["sd"]) else ""
+    return f"{s['mean'] * k:.{digits}f}{spread}{u}"
+
+
+def _paired_cell(m: str, p: Mapping) -> str:
+    """Δ [95 % CI] (better in k of n seeds); a CI that excludes 0 is marked with *."""
+    if p["n"] == 0:
+        return "n/a"
+    k, u, digits = SHOWN[m]
+    text = _fmt(m, p["mean"], signed=True)
+    lo, hi = p["ci95"]
+    if math.isfinite(lo):
+        text += f" [{lo * k:+.{digits}f}, {hi * k:+.{digits}f}]" + ("*" if lo > 0 or hi < 0 else "")
+    if p["better_in"] is not None:
+        text += f" ({p['better_in']}/{p['n']})"
+    return text
+
+
+_LABEL = {"perceptual_error_ms": "perceptual error", "perceptual_error_sd_ms": "SD",
+          "activation_time_sd_ms": "SD of activation time", "activation_success": "success",
+          "peak_muscle_force_n": "peak force", "peak_velocity_m_s": "peak velocity", "test_score": "test score"}
+
+
+def _write(outdir: Path, stem: str, column: str, per_seed: dict, cases: list[str], caption: str,
+           labels: Mapping[str, str] | None = None, tail: Sequence[str] = (), extra: Mapping | None = None) -> dict:
+    """<stem>.json and <stem>.md: the per-case summary over the seeds and the paired
+    differences from the first case."""
+    labels = labels or {c: c for c in cases}
+    done = [c for c in cases if any(c in per_seed[sd] for sd in per_seed)]
+    summary = summarise(per_seed, done, COMPARE_METRICS)
+    ref = done[0] if done else None
+    diffs = {c: {m: paired(per_seed, c, ref, m) for m in COMPARE_METRICS} for c in done[1:]}
+    data = {"seeds": list(per_seed), "cases": summary, "reference": ref, "paired": diffs, **(extra or {})}
+    outdir.mkdir(parents=True, exist_ok=True)
+    _write_json(outdir / f"{stem}.json", data)
+    md = [caption, "", "Mean ± SD over the seeds:", "",
+          f"| {column} | " + " | ".join(_LABEL[m] for m in COMPARE_METRICS) + " |",
+          "|---|" + "---|" * len(COMPARE_METRICS)]
+    for c in done:
+        md.append(f"| {labels[c]} | " + " | ".join(_cell(m, summary[c][m]) for m in COMPARE_METRICS) + " |")
+    if diffs:
+        md += ["", f"Against {labels[ref]}, paired by seed (every {column} draws the same noise in a seed): "
+                   "mean difference [95 % CI, Student's t; * where it excludes 0] (seeds in which it is better):",
+               "", f"| {column} | " + " | ".join(_LABEL[m] for m in PAIRED_METRICS) + " |",
+               "|---|" + "---|" * len(PAIRED_METRICS)]
+        for c in diffs:
+            md.append(f"| {labels[c]} | " + " | ".join(_paired_cell(m, diffs[c][m]) for m in PAIRED_METRICS) + " |")
+    if tail:
+        md += [""] + list(tail)
+    (outdir / f"{stem}.md").write_text("\n".join(md) + "\n")
+    return data
+
+
+def _run(seeds: list[int], one: Callable[[int], tuple[dict, bool]], write: Callable[[dict, bool], dict],
+         progress) -> dict:
+    """``one(seed)`` -> (rows, complete) for each seed in turn, ``write(rows per seed,
+    complete)`` after each, so the summary on disk always holds the seeds run; stops after an
+    incomplete (interrupted) seed. A seed that fails says what the summary holds."""
+    say = progress or (lambda m: None)
+    per_seed: dict[int, dict] = {}
+    data = None
+    for i, sd in enumerate(seeds):
+        say(f"== seed {sd} ({i + 1} of {len(seeds)})")
+        try:
+            rows, complete = one(sd)
+        except (FMUError, ProtocolError) as exc:
+            if not per_seed:
+                raise
+            raise type(exc)(f"seed {sd}: {exc} (the summary holds seeds {', '.join(map(str, per_seed))})") from None
+        per_seed[sd] = rows
+        data = write(per_seed, complete and i == len(seeds) - 1)
+        if not complete:
+            break
+    return data
+
+
+def _complete(rows: Mapping[str, Mapping], expected: int) -> bool:
+    return len(rows) == expected and not any(r.get("interrupted") for r in rows.values())
+
+
+def compare_seeds(designs: list[Design], seeds, trials: int = DEFAULT_TRIALS, out: str | Path = "runs/compare",
+                  *, omega: float = OMEGA, settings: Settings | None = None, jobs: int = 1,
+                  resume: bool = False, progress: Callable[[str], None] | None = print) -> dict:
+    """`compare` for each seed (out/seed-S/, each as `compare` writes it), then
+    out/compare_seeds.json/.md/.png: each design's measures as mean ± SD over the seeds and
+    each design's paired difference from the first design (module docstring)."""
+    from . import plots
+
+    seeds = check_seeds(seeds)
+    outdir = Path(out)
+    names = [d.name for d in designs]
+
+    def one(sd):
+        rows = compare(designs, trials, sd, outdir / f"seed-{sd}", omega=omega, settings=settings, jobs=jobs,
+                       resume=resume, progress=progress)["designs"]
+        return rows, _complete(rows, len(designs))
+
+    credits = sorted({d.credit for d in designs if d.credit})
+
+    def write(per_seed, complete):
+        data = _write(outdir, "compare_seeds", "design", per_seed, names,
+                      f"Button designs over seeds {list(per_seed)}: {trials} trials each.", tail=credits,
+                      extra={"trials": trials, "credit": credits, "complete": complete})
+        plots.over_seeds(data["cases"], outdir / "compare_seeds.png", paired=data["paired"], reference=data["reference"],
+                         title=f"{trials} trials per design, seeds {list(per_seed)}", note="; ".join(credits) or None)
+        return data
+
+    return _run(seeds, one, write, progress)
+
+
+def sweep_seeds(button: str, name: str, values, seeds, trials: int = DEFAULT_TRIALS,
+                out: str | Path = "runs/sweep", *, omega: float = OMEGA, settings: Settings | None = None,
+                jobs: int = 1, button_fmu=None, press_fmu=None, resume: bool = False,
+                progress: Callable[[str], None] | None = print) -> dict:
+    """`sweep` for each seed (out/seed-S/), then out/sweep_seeds.json/.md/.png: each value's
+    measures as mean ± SD over the seeds and its paired difference from the first value."""
+    from . import plots
+
+    seeds = check_seeds(seeds)
+    outdir = Path(out)
+    vals = [str(v).strip() for v in values]
+    cases = [f"{name}={v}" for v in vals]
+
+    def one(sd):
+        rows = sweep(button, name, values, trials, sd, outdir / f"seed-{sd}", omega=omega, settings=settings,
+                     jobs=jobs, button_fmu=button_fmu, press_fmu=press_fmu, resume=resume, progress=progress)["rows"]
+        return rows, _complete(rows, len(cases))
+
+    own = button_fmu if button_fmu is not None else press_fmu
+    label_of = Path(own).stem if own is not None else button
+    labels = dict(zip(cases, vals))
+
+    def write(per_seed, complete):
+        data = _write(outdir, "sweep_seeds", name, per_seed, cases,
+                      f"{label_of} for each value of {name} over seeds {list(per_seed)}: {trials} trials per value.",
+                      labels=labels, extra={"button": label_of, "setting": name, "values": vals, "trials": trials,
+                                            "complete": complete})
+        plots.over_seeds(data["cases"], outdir / "sweep_seeds.png", labels=labels, paired=data["paired"],
+                         reference=data["reference"],
+                         title=f"{label_of}, {name}: {trials} trials per value, seeds {list(per_seed)}")
+        return data
+
+    return _run(seeds, one, write, progress)
+
+
+__all__ = ["compare_seeds", "sweep_seeds", "summarise", "paired", "check_seeds", "BETTER"]

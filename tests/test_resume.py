@@ -1,0 +1,144 @@
+"""`--resume`: a run goes on from what its output folder holds, with the result an
+uninterrupted run gives, bit for bit; what was made with other inputs is not used."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from pyneuromech.protocol import Settings, compare, Design, train
+
+ST = Settings(test_presses=6)
+VOLATILE = ("seconds", "resumed_trials")
+
+
+def _same(a: dict, b: dict) -> None:
+    a = {k: v for k, v in a.items() if k not in VOLATILE and not k.startswith("_")}
+    b = {k: v for k, v in b.items() if k not in VOLATILE and not k.startswith("_")}
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+
+
+@pytest.fixture(scope="module")
+def fresh(fmu_dir, tmp_path_factory):
+    """An uninterrupted 12-trial run (past the 10-point initial design, so hindsight points
+    are told), and its result as written."""
+    out = tmp_path_factory.mktemp("fresh")
+    r = train("tactile", trials=12, seed=4, out=out, settings=ST, progress=None, figures=False)
+    return out, json.loads((out / "result.json").read_text()), r
+
+
+def test_an_interrupted_run_resumed_equals_the_uninterrupted_one(fresh, tmp_path):
+    """An interrupt after trial 11 leaves history.json with 11 trials and no finished result:
+    resuming tells those 11 again without a press and presses trial 12, and the result is the
+    uninterrupted run's."""
+    _, want, _ = fresh
+    train("tactile", trials=11, seed=4, out=tmp_path, settings=ST, progress=None, figures=False)
+    (tmp_path / "result.json").unlink()  # as a second Ctrl-C during the test presses leaves it
+    lines = []
+    got = train("tactile", trials=12, seed=4, out=tmp_path, settings=ST, progress=lines.append, figures=False,
+                resume=True)
+    assert got["resumed_trials"] == 11
+    assert any("trials 1-11 told again from history.json, no press" in ln for ln in lines)
+    assert sum("trial 12/12" in ln for ln in lines) == 1 and not any("trial 11/12" in ln for ln in lines)
+    _same(json.loads((tmp_path / "result.json").read_text()), want)
+
+
+def test_a_larger_budget_extends_a_finished_run(fresh, tmp_path):
+    train("tactile", trials=9, seed=4, out=tmp_path, settings=ST, progress=None, figures=False)
+    got = train("tactile", trials=12, seed=4, out=tmp_path, settings=ST, progress=None, figures=False, resume=True)
+    assert got["resumed_trials"] == 9
+    _same(got, fresh[1])
+
+
+def test_a_finished_run_is_returned_without_a_press(fresh, monkeypatch):
+    out, want, first = fresh
+    from pyneuromech import protocol
+
+    def no_press(*a, **k):
+        raise AssertionError("pressed")
+
+    monkeypatch.setattr(protocol.Presser, "press", no_press)
+    lines = []
+    got = train("tactile", trials=12, seed=4, out=out, settings=ST, progress=lines.append, figures=False, resume=True)
+    assert any("is a finished run with these inputs; not trained again" in ln for ln in lines)
+    _same(got, want)
+    # the test presses come back from test_trajectories.npz, for the tables' DV and FD figures
+    assert len(got["_tests"]) == len(first["_tests"]) == 6
+    for a, b in zip(got["_tests"], first["_tests"]):
+        np.testing.assert_array_equal(a.trajectory.s_finger, b.trajectory.s_finger)
+        assert a.trajectory.x_make == b.trajectory.x_make
+
+
+@pytest.mark.parametrize("change, key", [(dict(omega=0.2), "settings.omega"), (dict(seed=5), "seed"),
+                                         (dict(settings=Settings(test_presses=6, hindsight=False)),
+                                          "settings.hindsight")])
+def test_what_other_inputs_made_is_not_used(fresh, tmp_path, change, key):
+    out, want, _ = fresh
+    kw = dict(trials=3, seed=4, settings=ST, figures=False)
+    ref = train("tactile", out=tmp_path / "ref", progress=None, **{**kw, **change})
+    for f in ("result.json", "history.json", "test_trajectories.npz"):
+        (tmp_path / "run").mkdir(exist_ok=True)
+        (tmp_path / "run" / f).write_bytes((out / f).read_bytes())
+    lines = []
+    got = train("tactile", out=tmp_path / "run", progress=lines.append, resume=True, **{**kw, **change})
+    assert got["resumed_trials"] == 0
+    assert any(f"was made with other inputs ({key})" in ln for ln in lines), lines
+    _same(got, ref)
+
+
+@pytest.mark.parametrize("text, words", [
+    ('{"trials": [1, 2', "history.json cannot be read"),
+    ('[1, 2]', "history.json cannot be read (not a JSON object)"),
+    (None, "holds no run to resume; training from trial 1"),
+    ("bad score", "does not hold a list of trials (x, score) as train writes it"),
+])
+def test_an_unreadable_or_absent_history_is_named_and_not_used(fresh, tmp_path, text, words):
+    if text == "bad score":  # inputs that match, a trial that does not
+        h = json.loads((fresh[0] / "history.json").read_text())
+        h["trials"][1]["score"] = "0.5"
+        text = json.dumps(h)
+    if text is not None:
+        (tmp_path / "history.json").write_text(text)
+    lines = []
+    got = train("tactile", trials=2, seed=4, out=tmp_path, settings=ST, progress=lines.append, figures=False,
+                resume=True)
+    assert got["resumed_trials"] == 0 and got["trials"] == 2
+    assert any(words in ln for ln in lines), lines
+
+
+def test_a_comparison_resumed_keeps_its_finished_designs(fmu_dir, tmp_path, monkeypatch):
+    """The designs whose result.json holds a finished run with the same inputs are not
+    trained again; the comparison's table is the uninterrupted one's."""
+    designs = [Design("linear"), Design("touch", button="touch")]
+    want = compare(designs, 2, 3, tmp_path / "a", settings=ST, progress=None)["designs"]
+    compare(designs[:1], 2, 3, tmp_path / "b", settings=ST, progress=None)  # as if stopped after linear
+    import pyneuromech.protocol as protocol
+
+    real = protocol.Presser.press
+    pressed = []
+
+    def spy(self, *a, **kw):
+        pressed.append(self.kind)
+        return real(self, *a, **kw)
+
+    monkeypatch.setattr(protocol.Presser, "press", spy)
+    got = compare(designs, 2, 3, tmp_path / "b", settings=ST, progress=None, resume=True)["designs"]
+    for n in want:
+        _same(got[n], want[n])
+    assert "linear" not in pressed and "touch" in pressed
+    assert (tmp_path / "b" / "dv_curves.png").stat().st_size > 0
+
+
+def test_more_test_presses_retest_the_learned_command_without_training_again(fresh, tmp_path):
+    """test_presses changes only the test: the 12 trials are told again without a press, the
+    same command is tested, and its first 6 test presses are the 6 of the first run (press i
+    draws from its own stream)."""
+    out, want, _ = fresh
+    for f in ("result.json", "history.json", "test_trajectories.npz"):
+        (tmp_path / f).write_bytes((out / f).read_bytes())
+    got = train("tactile", trials=12, seed=4, out=tmp_path, settings=Settings(test_presses=10), progress=None,
+                figures=False, resume=True)
+    assert got["resumed_trials"] == 12 and got["presses"] == 10
+    assert got["command"] == want["command"]
+    np.testing.assert_array_equal(got["pc_o"][:6], want["pc_o"])

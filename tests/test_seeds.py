@@ -1,0 +1,123 @@
+"""Replication over seeds (`pyneuromech.seeds`): the paired comparison's statistics, what
+a multi-seed run keeps when a seed fails or is interrupted, and compare/sweep over seeds on
+the real FMUs."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from pyneuromech import seeds as seeds_mod
+from pyneuromech.protocol import COMPARE_METRICS, Design, ProtocolError, Settings, compare
+from pyneuromech.seeds import compare_seeds, paired, summarise, sweep_seeds
+
+
+def _rows(**cases):
+    """{seed: {case: row}} from {case: [value per seed]} for every measure."""
+    n = len(next(iter(cases.values())))
+    return {sd: {c: {m: v[i] for m in COMPARE_METRICS} for c, v in cases.items()} for i, sd in enumerate(range(1, n + 1))}
+
+
+def test_paired_difference_is_students_paired_t_interval():
+    a, b = [0.62, 0.71, 0.55, 0.68, 0.60], [0.66, 0.70, 0.61, 0.75, 0.63]
+    p = paired(_rows(ref=b, case=a), "case", "ref", "test_score")
+    want = stats.ttest_rel(a, b).confidence_interval(0.95)
+    np.testing.assert_allclose(p["ci95"], [want.low, want.high], rtol=1e-12)
+    np.testing.assert_allclose(p["mean"], np.mean(np.subtract(a, b)), rtol=1e-12)
+    assert p["n"] == 5
+    assert p["better_in"] == 4  # a lower score is better: 4 of the 5 seeds (0.71 > 0.70)
+
+
+def test_pairing_by_seed_removes_the_shared_seed_effect():
+    """Common random numbers: when most of a measure's spread is the seed's (the learner's
+    path, shared by both designs), the paired CI of a difference is far narrower than the
+    unpaired (Welch) one from the same values, and it covers the true difference 95 % of
+    the time (2000 synthetic 5-seed experiments; binomial SE 0.5 %)."""
+    rng = np.random.default_rng(7)
+    covered, ratio = 0, []
+    for _ in range(2000):
+        seed_effect = rng.normal(0, 20, size=5)
+        a = 50 + seed_effect + rng.normal(0, 2, 5)
+        b = 44 + seed_effect + rng.normal(0, 2, 5)
+        p = paired(_rows(ref=a, case=b), "case", "ref", "perceptual_error_ms")
+        covered += p["ci95"][0] <= -6 <= p["ci95"][1]
+        welch = stats.ttest_ind(b, a, equal_var=False).confidence_interval(0.95)
+        ratio.append((p["ci95"][1] - p["ci95"][0]) / (welch.high - welch.low))
+    assert abs(covered / 2000 - 0.95) < 0.015
+    assert np.median(ratio) < 0.2
+
+
+def test_summary_skips_missing_measures_and_pairing_needs_both():
+    per_seed = _rows(ref=[1.0, 2.0, math.nan], case=[1.5, math.nan, 4.0])
+    s = summarise(per_seed, ["ref", "case"], ["test_score"])
+    assert s["ref"]["test_score"]["mean"] == 1.5 and s["case"]["test_score"]["mean"] == 2.75
+    p = paired(per_seed, "case", "ref", "test_score")
+    assert p["n"] == 1 and p["differences"] == [0.5]
+    assert all(math.isnan(v) for v in p["ci95"]) and math.isnan(p["se"])  # no CI from one pair
+    assert paired(per_seed, "case", "ref", "peak_muscle_force_n")["better_in"] is None  # a trade-off
+
+
+def _fake_compare(fail_at=None, interrupt_at=None):
+    def fake(designs, trials, seed, out, **kw):
+        if seed == fail_at:
+            raise ProtocolError("the button FMU failed")
+        rows = {d.name: {m: float(seed + i) for m in COMPARE_METRICS} for i, d in enumerate(designs)}
+        if seed == interrupt_at:
+            rows[designs[0].name]["interrupted"] = True
+        return {"designs": rows}
+    return fake
+
+
+def test_a_failing_seed_keeps_the_summary_of_the_seeds_before(tmp_path, monkeypatch):
+    monkeypatch.setattr(seeds_mod, "compare", _fake_compare(fail_at=3))
+    with pytest.raises(ProtocolError, match=r"^seed 3: the button FMU failed \(the summary holds seeds 1, 2\)$"):
+        compare_seeds([Design("a"), Design("b")], [1, 2, 3, 4], trials=2, out=tmp_path, progress=None)
+    data = json.loads((tmp_path / "compare_seeds.json").read_text())
+    assert data["seeds"] == [1, 2] and data["complete"] is False
+    assert data["cases"]["b"]["test_score"]["values"] == [2.0, 3.0]
+    assert data["paired"]["b"]["test_score"]["differences"] == [1.0, 1.0]
+
+
+def test_an_interrupted_seed_ends_the_run_and_is_summarised(tmp_path, monkeypatch):
+    monkeypatch.setattr(seeds_mod, "compare", _fake_compare(interrupt_at=2))
+    data = compare_seeds([Design("a"), Design("b")], [1, 2, 3], trials=2, out=tmp_path, progress=None)
+    assert data["seeds"] == [1, 2] and data["complete"] is False
+    assert (tmp_path / "compare_seeds.png").is_file()
+    done = compare_seeds([Design("a"), Design("b")], [5, 6], trials=2, out=tmp_path / "x", progress=None)
+    assert done["complete"] is True and done["seeds"] == [5, 6]
+
+
+def test_compare_over_seeds_on_the_fmus(fmu_dir, tmp_path):
+    """Each seed's folder is `compare` with that seed, bit for bit; the summary holds its
+    values; a design compared with itself under another name differs by exactly 0 in every
+    seed."""
+    st = Settings(test_presses=5)
+    designs = [Design("linear"), Design("tactile", button="tactile"), Design("same", button="linear")]
+    data = compare_seeds(designs, [2, 5], trials=2, out=tmp_path, settings=st, progress=None, jobs=2)
+    assert data["complete"] and data["reference"] == "linear"
+    direct = compare(designs, 2, 5, tmp_path / "direct", settings=st, progress=None)["designs"]
+    saved = json.loads((tmp_path / "seed-5" / "compare.json").read_text())["designs"]
+    for n in direct:
+        for m in COMPARE_METRICS:
+            assert saved[n][m] == direct[n][m] or (math.isnan(saved[n][m]) and math.isnan(direct[n][m]))
+            assert data["cases"][n][m]["values"][1] == saved[n][m] or math.isnan(saved[n][m])
+    for m in COMPARE_METRICS:
+        p = data["paired"]["same"][m]
+        assert p["n"] == 0 or p["differences"] == [0.0] * p["n"]
+    md = (tmp_path / "compare_seeds.md").read_text()
+    assert "| tactile |" in md and "paired by seed" in md and "nan" not in md
+    assert (tmp_path / "compare_seeds.png").is_file()
+
+
+def test_sweep_over_seeds_pairs_values_with_the_first(fmu_dir, tmp_path):
+    data = sweep_seeds("linear", "noise.sigma_a", ["0.0005", "0.005"], [1, 2], trials=2, out=tmp_path,
+                       settings=Settings(test_presses=4), progress=None, jobs=2)
+    assert data["values"] == ["0.0005", "0.005"] and data["reference"] == "noise.sigma_a=0.0005"
+    row = json.loads((tmp_path / "seed-2" / "sweep.json").read_text())["rows"]["noise.sigma_a=0.005"]
+    ref = json.loads((tmp_path / "seed-2" / "sweep.json").read_text())["rows"]["noise.sigma_a=0.0005"]
+    d = data["paired"]["noise.sigma_a=0.005"]["test_score"]["differences"]
+    assert d[1] == pytest.approx(row["test_score"] - ref["test_score"], abs=1e-15)
+    assert "| 0.005 |" in (tmp_path / "sweep_seeds.md").read_text()
