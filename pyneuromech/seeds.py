@@ -37,7 +37,8 @@ SHOWN = {"perceptual_error_ms": (1.0, " ms", 0), "perceptual_error_sd_ms": (1.0,
          "test_score": (1.0, "", 3)}
 
 #: The measures of the paired table (Δ against the reference)
-PAIRED_METRICS = ("perceptual_error_ms", "activation_success", "peak_muscle_force_n", "test_score")
+PAIRED_METRICS = ("perceptual_error_ms", "perceptual_error_sd_ms", "activation_success", "peak_muscle_force_n",
+                  "test_score")
 
 
 def check_seeds(seeds) -> list[int]:
