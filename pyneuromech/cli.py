@@ -339,7 +339,7 @@ def _settings(args):
 def _designs(args) -> list:
     """Designs named on the command line: a button kind, a force-curve .csv (on the linear or
     --table-button's FD table, --make/--break in mm), a folder of them (its other CSVs are
-    skipped, each with a line) or a button .fmu (--kind's start heights); any of them with
+    skipped, each with a line) or a button or press-model .fmu (--kind's start heights); any of them with
     parameters of the press model of its own, DESIGN:NAME=VALUE[:NAME=VALUE...]
     (linear:x_make=0.0015:button.m_cap=0.004)."""
     from . import forcecurves
@@ -384,7 +384,9 @@ def _designs(args) -> list:
         elif path.suffix.lower() == ".fmu":
             if not path.is_file():
                 raise ProtocolError(f"{item}: no such button FMU; check the path")
-            d = dict(name=path.stem, button=args.kind, button_fmu=str(path))
+            # a whole press model (build-press) runs on the fused path, a button FMU on the coupled one
+            role = "press_fmu" if _is_press_fmu(path) else "button_fmu"
+            d = dict(name=path.stem, button=args.kind, **{role: str(path)})
         else:
             raise ProtocolError(f"design {item!r} is neither a button ({', '.join(BUTTONS)}) nor a force-curve "
                                 f".csv nor a button .fmu")
@@ -399,6 +401,18 @@ def _designs(args) -> list:
         print(f"force curves on the {args.table_button} table button (make {make * 1e3:g} mm, "
               f"break {brk * 1e3:g} mm); {forcecurves.CREDIT}")
     return designs
+
+
+def _is_press_fmu(path: Path) -> bool:
+    """True for an FMU that meets the press contract (contract.PRESS_REQUIRED); anything else,
+    unreadable files too, is taken for a button FMU, whose checks then name its problems."""
+    from .contract import press_problems
+    from .fmi import FMUError, describe
+
+    try:
+        return not press_problems(describe(path))
+    except FMUError:
+        return False
 
 
 def cmd_compare(args) -> int:
@@ -622,7 +636,7 @@ def parser() -> argparse.ArgumentParser:
     cp = sub.add_parser("compare", help="button designs side by side: shipped buttons, force curves, button FMUs")
     cp.add_argument("designs", nargs="+", metavar="DESIGN",
                     help="a button (linear, tactile, touch, midair), a measured force-curve .csv, a button "
-                         ".fmu, or a folder of force curves and button FMUs; DESIGN:NAME=VALUE[:...] gives it "
+                         ".fmu or a press-model .fmu (build-press), or a folder of them; DESIGN:NAME=VALUE[:...] gives it "
                          "parameters of the press model of its own (linear:x_make=0.0015:x_break=0.0012)")
     cp.add_argument("--out", type=_folder, default="runs/compare")
     cp.add_argument("--jobs", type=_positive_int, default=1, help="designs trained at once in worker processes")

@@ -1135,11 +1135,15 @@ class Design:
     """One button design of a comparison: a shipped button kind, optionally with a measured
     FD curve on its table (`button_parameters`, with the data's `credit`) or replaced by a
     third-party button FMU (`button_fmu`, coupled path; `button` then names the start-height
-    convention: on the cap for linear/tactile, hovering for touch/midair)."""
+    convention: on the cap for linear/tactile, hovering for touch/midair) or by a press model
+    of the user's own (`press_fmu`, fused path, the same conventions)."""
 
     name: str
     button: str = "linear"
     button_fmu: str | None = None
+    #: a whole press model of the user's own as one FMU (fused path; `button` names its
+    #: start-height and make/break conventions), e.g. from `pyneuromech build-press`
+    press_fmu: str | None = None
     button_parameters: dict | None = None
     credit: str | None = None
     #: the design's own parameters of the press model, (name, value) pairs as in Settings.model,
@@ -1178,20 +1182,26 @@ def compare(designs: list[Design], trials: int = DEFAULT_TRIALS, seed: int = 1, 
     # every button FMU is checked and pressed once before any design is trained: a bad one
     # stops the comparison now, not after the designs before it (train presses it again)
     for d in designs:
+        if d.button_fmu is not None and d.press_fmu is not None:
+            raise ProtocolError(f"design {d.name}: a button FMU or a press FMU, not both")
         try:
-            check_model_parameters(d.button, d.settings(settings), button_fmu=d.button_fmu)
+            check_model_parameters(d.button, d.settings(settings), button_fmu=d.button_fmu, press_fmu=d.press_fmu)
         except ProtocolError as exc:
             raise ProtocolError(str(exc) if str(exc).startswith("design ") else f"design {d.name}: {exc}") from None
     for d in designs:
         if d.button_fmu is not None:
             _preflight(d.button_fmu, lambda msg: None, d.name)
+        if d.press_fmu is not None:
+            from .contract import check_press
+
+            check_press(d.press_fmu, d.button)
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
     jobs_kw = {d.name: dict(button=d.button, trials=trials, omega=omega, seed=seed, out=outdir / d.name,
                             settings=d.settings(settings) if d.model else settings,
                             progress=_named(progress, d.name) if d.name != d.button else progress,
-                            button_fmu=d.button_fmu, button_parameters=d.button_parameters, credit=d.credit,
-                            resume=resume)
+                            button_fmu=d.button_fmu, press_fmu=d.press_fmu, button_parameters=d.button_parameters,
+                            credit=d.credit, resume=resume)
                for d in designs}
     credits = sorted({d.credit for d in designs if d.credit})
     done, tests = _train_cases(jobs_kw, jobs, lambda d: _write_comparison(outdir, d, trials, seed, credits))

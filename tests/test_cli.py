@@ -233,6 +233,26 @@ def test_compare_a_folder_of_button_fmus(env, tmp_path, fmu_dir):
         assert a[k] == b[k], k
 
 
+def test_compare_tells_a_press_fmu_from_a_button_fmu(env, tmp_path, fmu_dir):
+    """A press model of one's own (build-press) is a design too: an FMU that meets the press
+    contract trains on the fused path, one that meets the button contract on the coupled one.
+    A copy of the shipped tactile press FMU gives the shipped tactile row, bit for bit."""
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    shutil.copy(fmu_dir / "TactilePress.fmu", folder / "MyPress.fmu")
+    shutil.copy(fmu_dir / "TactileButton.fmu", folder / "MyCap.fmu")
+    r = cli(env, "compare", "tactile", folder, "--kind", "tactile", "--trials", 2, "--set", "test_presses=3",
+            "--set", "h_coupled=0.001", "--out", "o", cwd=tmp_path)
+    assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr
+    designs = json.loads((tmp_path / "o" / "compare.json").read_text())["designs"]
+    assert list(designs) == ["tactile", "MyCap", "MyPress"]
+    assert designs["MyPress"]["path"] == "fused" and designs["MyCap"]["path"] == "coupled"
+    assert designs["MyPress"]["press_fmu"].endswith("MyPress.fmu")
+    for k in ("perceptual_error_ms", "perceptual_error_sd_ms", "activation_success", "peak_muscle_force_n",
+              "test_score", "command"):
+        assert designs["MyPress"][k] == designs["tactile"][k], k
+
+
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_compare_keeps_the_designs_finished_when_one_fails_in_training(env, tmp_path, fmu_dir, jobs):
     """A button FMU that passes its check but breaks down in training (NaN outputs from its
