@@ -61,6 +61,10 @@ PAPER_TABLE2 = {
 }
 METRICS = ("perceptual_error_ms", "perceptual_error_sd_ms", "activation_time_sd_ms",
            "activation_success", "peak_muscle_force_n")
+#: Table 2's row labels
+METRIC_LABELS = {"perceptual_error_ms": "Perceptual error", "perceptual_error_sd_ms": "SD of perc. error",
+                 "activation_time_sd_ms": "SD of activation time", "activation_success": "Activation success",
+                 "peak_muscle_force_n": "Peak muscle force"}
 
 
 #: Bounds that keep a run within memory and time (a press is held sample by sample).
@@ -1070,11 +1074,15 @@ def table2_seeds(seeds, trials: int = DEFAULT_TRIALS, out: str | Path = "runs/ta
 
 
 def _write_table_seeds(outdir: Path, per_seed: dict, complete: bool, trials: int) -> dict:
-    from .seeds import summarise
+    from .seeds import _paired_cell, paired, summarise
 
     summary = summarise(per_seed, BUTTONS, METRICS)
-    data = {"seeds": list(per_seed), "trials": trials, "buttons": summary, "paper": PAPER_TABLE2,
-            "complete": complete}
+    ran = [b for b in BUTTONS if any(b in per_seed[sd] for sd in per_seed)]
+    # Table 2's criteria compare buttons: each against linear, paired by seed (pyneuromech.seeds)
+    diffs = {b: {m: paired(per_seed, b, "linear", m) for m in METRICS} for b in ran if b != "linear"} \
+        if "linear" in ran else {}
+    data = {"seeds": list(per_seed), "trials": trials, "buttons": summary, "paired_vs_linear": diffs,
+            "paper": PAPER_TABLE2, "complete": complete}
     _write_json(outdir / "table2_seeds.json", data)
     scale = {"activation_success": 100.0}
     unit = {"activation_success": " %", "peak_muscle_force_n": " N"}
@@ -1090,7 +1098,17 @@ def _write_table_seeds(outdir: Path, per_seed: dict, complete: bool, trials: int
             spread = f" ± {sd:.{digits}f}" if math.isfinite(sd) else ""
             ours = f"{mean:.{digits}f}{spread}{u}" if math.isfinite(mean) else "n/a"
             cells.append(f"{ours} ({PAPER_TABLE2[b][m] * k:.{digits}f})")
-        md.append(f"| {m} | " + " | ".join(cells) + " |")
+        md.append(f"| {METRIC_LABELS[m]} | " + " | ".join(cells) + " |")
+    if diffs and len(per_seed) > 1:  # one seed gives no interval: the table above says it all
+        md += ["", "Against linear, paired by seed: mean difference [95 % CI, Student's t; * where it excludes 0] "
+                   "(seeds in which it is better):", "",
+               "| | " + " | ".join(diffs) + " |", "|---|" + "---|" * len(diffs)]
+        for m in METRICS:
+            k = scale.get(m, 1.0)
+            digits = 2 if m == "peak_muscle_force_n" else 0
+            md.append(f"| {METRIC_LABELS[m]} | " + " | ".join(
+                f"{_paired_cell(m, diffs[b][m])} (paper "
+                f"{(PAPER_TABLE2[b][m] - PAPER_TABLE2['linear'][m]) * k:+.{digits}f})" for b in diffs) + " |")
     (outdir / "table2_seeds.md").write_text("\n".join(md) + "\n")
     return data
 
@@ -1107,9 +1125,7 @@ def _write_table(outdir: Path, results: dict, trials: int, seed: int) -> dict:
     fmt = {"perceptual_error_ms": "{:.0f} ms", "perceptual_error_sd_ms": "{:.0f} ms",
            "activation_time_sd_ms": "{:.0f} ms", "activation_success": "{:.0%}",
            "peak_muscle_force_n": "{:.2f} N"}
-    label = {"perceptual_error_ms": "Perceptual error", "perceptual_error_sd_ms": "SD of perc. error",
-             "activation_time_sd_ms": "SD of activation time", "activation_success": "Activation success",
-             "peak_muscle_force_n": "Peak muscle force"}
+    label = METRIC_LABELS
     attempts, presses = _protocol_sizes(results)
     md = [f"Table 2 reproduced: {trials} trials x {attempts} attempts per button, {presses} test presses, "
           f"seed {seed}.",

@@ -195,6 +195,13 @@ def test_table2_over_seeds_summarises_the_per_seed_tables(fmu_dir, tmp_path):
     md = (tmp_path / "table2_seeds.md").read_text()
     finite_sds = sum(math.isfinite(row[m]["sd"]) for row in data["buttons"].values() for m in METRICS)
     assert md.count(" ± ") == 1 + finite_sds and "nan" not in md  # header + the cells with an SD
+    # Table 2's criteria compare buttons: each against linear, paired by seed
+    for b in ("tactile", "touch", "midair"):
+        for m in METRICS:
+            want = [per[s][b][m] - per[s]["linear"][m] for s in (1, 2)
+                    if math.isfinite(per[s][b][m]) and math.isfinite(per[s]["linear"][m])]
+            assert data["paired_vs_linear"][b][m]["differences"] == want
+    assert "Against linear, paired by seed" in md and "(paper -7)" in md
 
 
 def test_table2_over_one_seed_shows_means_without_a_spread(fmu_dir, tmp_path):
