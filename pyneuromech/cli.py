@@ -106,6 +106,8 @@ def _fmu_file(text: str) -> str:
 def _folder(text: str) -> str:
     if not text.strip():
         raise argparse.ArgumentTypeError("an empty folder name; give a folder to write to (e.g. runs/mine)")
+    if os.path.exists(text) and not os.path.isdir(text):
+        raise argparse.ArgumentTypeError(f"'{text}' is a file, not a folder; give a folder to write to")
     return text
 
 
@@ -284,6 +286,10 @@ def cmd_train(args) -> int:
                   button_parameters=params, credit=credit, settings=_settings(args), press_fmu=args.press_fmu,
                   resume=args.resume)
     except KeyboardInterrupt:
+        res = out / "result.json"
+        if res.is_file() and res.stat().st_mtime >= t0:  # while the figures were drawn
+            raise _Stop(f"interrupted while drawing the figures; {res} is written (the same command with --resume "
+                        f"keeps it and draws the figures)", EXIT_INTERRUPT) from None
         kept = _trials_kept(out, t0)
         raise _Stop("interrupted before the test presses were done, so no result.json was written "
                     "(the same command with --resume goes on from the trials done)"
@@ -305,7 +311,9 @@ def cmd_train(args) -> int:
         tested = (f"testing of the best command so far stopped after {len(r['pc_o'])} presses, written"
                   if r.get("tests_interrupted") else "the best command so far was tested and written")
         print(f"pyneuromech: interrupted after {r['trials']} of {r['trials_requested']} trials; {tested} "
-              f"to {out / 'result.json'} (the same command with --resume goes on from trial {r['trials'] + 1})",
+              f"to {out / 'result.json'} (the same command with --resume "
+              + (f"goes on from trial {r['trials'] + 1})" if r["trials"] < r["trials_requested"]
+                 else "tests its command again)"),
               file=sys.stderr)
         return EXIT_INTERRUPT
     return 0
@@ -427,7 +435,7 @@ def cmd_compare(args) -> int:
         return _report_seeds(Path(args.out), "compare", t, "design")
     t = compare(designs, trials=args.trials, seed=args.seed, out=args.out, omega=args.omega, jobs=args.jobs,
                 settings=_settings(args), resume=args.resume)
-    return _report_cases(Path(args.out), "compare", t["designs"], len(designs), "design")
+    return _report_cases(Path(args.out), "compare", t, "designs", len(designs), "design")
 
 
 def _seeds_interrupted(t: dict, where: Path) -> int:
@@ -447,12 +455,13 @@ def _report_seeds(out: Path, stem: str, t: dict, case: str) -> int:
     return _seeds_interrupted(t, out / f"{stem}_seeds.json")
 
 
-def _report_cases(out: Path, stem: str, rows: dict, expected: int, case: str) -> int:
-    """Print <stem>.md and where the figures went; EXIT_INTERRUPT if a case was interrupted
-    or never started."""
+def _report_cases(out: Path, stem: str, t: dict, key: str, expected: int, case: str) -> int:
+    """Print <stem>.md and where the figures went; EXIT_INTERRUPT if a Ctrl-C came, or a
+    case was interrupted or never started."""
+    rows = t[key]
     print((out / f"{stem}.md").read_text())
     print(f"table and figures: {out.resolve()} ({stem}.png, dv_curves.png, fd_curves.png; one folder per {case})")
-    if any(r.get("interrupted") for r in rows.values()) or len(rows) < expected:
+    if t.get("interrupted") or any(r.get("interrupted") for r in rows.values()) or len(rows) < expected:
         print(f"pyneuromech: interrupted; {out / f'{stem}.json'} holds the {case}s finished (the same command "
               f"with --resume keeps them and goes on)", file=sys.stderr)
         return EXIT_INTERRUPT
@@ -494,14 +503,14 @@ def cmd_sweep(args) -> int:
     t = sweep(args.button, name, values, trials=args.trials, seed=args.seed, out=args.out, omega=args.omega,
               settings=_settings(args), jobs=args.jobs, button_fmu=args.button_fmu, press_fmu=args.press_fmu,
               resume=args.resume)
-    return _report_cases(Path(args.out), "sweep", t["rows"], len(values), "value")
+    return _report_cases(Path(args.out), "sweep", t, "rows", len(values), "value")
 
 
 def _table_interrupted(t: dict, out: Path) -> int:
     done = [b for b, r in t["buttons"].items() if not r.get("interrupted")]
-    if any(r.get("interrupted") for r in t["buttons"].values()):
+    if t.get("interrupted") or any(r.get("interrupted") for r in t["buttons"].values()):
         print(f"pyneuromech: interrupted; {out / 'table2.json'} holds the buttons finished "
-              f"({', '.join(done) or 'none'}) and the interrupted one (the same command with --resume goes on)",
+              f"({', '.join(done) or 'none'}) and any interrupted one (the same command with --resume goes on)",
               file=sys.stderr)
         return EXIT_INTERRUPT
     return 0
@@ -584,7 +593,7 @@ def parser() -> argparse.ArgumentParser:
                         help="break (release) travel, mm, with --force-curve (default: the button's datasheet value)")
 
     def common(sp, trials=True):
-        sp.add_argument("--seed", type=_seed, default=1)
+        sp.add_argument("--seed", type=_seed, default=None, help="the learner's and the noise's seed (default 1)")
         if trials:
             sp.add_argument("--trials", type=_trials, default=DEFAULT_TRIALS)
             sp.add_argument("--omega", type=_nonneg_float, default=0.33, help="ergonomics weight ω (Eq. 2)")
@@ -722,7 +731,7 @@ def parser() -> argparse.ArgumentParser:
 
 #: Options whose value may start with '-' (a negative number first): argparse would take
 #: "--command -0.1,0.3,0.1" for two options; they are joined as "--command=-0.1,0.3,0.1".
-_SIGNED_VALUES = ("--command", "--pc-e")
+_SIGNED_VALUES = ("--command", "--pc-e", "--seed", "--seeds")
 
 
 def _joined_values(argv: list[str]) -> list[str]:
@@ -769,7 +778,12 @@ def _main(argv=None) -> int:
     from .forcecurves import ForceCurveError
     from .protocol import ProtocolError
 
-    args = parser().parse_args(_joined_values(sys.argv[1:] if argv is None else list(argv)))
+    ap = parser()
+    args = ap.parse_args(_joined_values(sys.argv[1:] if argv is None else list(argv)))
+    if hasattr(args, "seed"):
+        if getattr(args, "seeds", None) and args.seed is not None:
+            ap.error("--seed and --seeds: give one of them (--seeds runs each seed in turn)")
+        args.seed = 1 if args.seed is None else args.seed
     if getattr(args, "cmd", None) == "train" and args.out is None:
         args.out = f"runs/train-{args.button}"
     try:

@@ -720,7 +720,8 @@ def _resumable(outdir: Path, inputs: dict, trials: int, kind: str,
                 keys += [f"{k}.{j}" for j in sorted(set(a) | set(b)) if _canonical(a.get(j)) != _canonical(b.get(j))]
             else:
                 keys.append(k)
-        say(f"[{kind}] resume: {outdir / name} was made with other inputs ({', '.join(keys)}); not used")
+        say(f"[{kind}] resume: {outdir / name} was made with other inputs ({', '.join(keys)}); not used "
+            f"(it will be replaced)")
         return True
 
     if not (outdir / "result.json").exists() and not (outdir / "history.json").exists():
@@ -728,14 +729,19 @@ def _resumable(outdir: Path, inputs: dict, trials: int, kind: str,
         return None, []
     result = load("result.json")
     if result is not None and not differs(result, "result.json"):
-        if not all(_is_number(result.get(m)) for m in COMPARE_METRICS):
-            say(f"[{kind}] resume: {outdir / 'result.json'} lacks some of its measures; not used")
-        elif (not result.get("interrupted") and result.get("trials_requested") == trials
-                and result.get("trials") == trials and (outdir / "test_trajectories.npz").is_file()):
+        bad = _result_problem(result, kind)
+        if bad:
+            say(f"[{kind}] resume: {outdir / 'result.json'} {bad}; not used (it will be replaced)")
+        elif (result["interrupted"] is False and result["trials_requested"] == trials
+                and result["trials"] == trials):
+            npz = outdir / "test_trajectories.npz"
             try:
                 tests = _load_tests(outdir)
-            except (OSError, ValueError, KeyError) as exc:
-                say(f"[{kind}] resume: {outdir / 'test_trajectories.npz'} cannot be read ({exc}); testing again")
+                if not _tests_match(tests, result):
+                    raise ValueError(f"its {len(tests)} presses are not the ones result.json measured")
+            except Exception as exc:  # noqa: BLE001 - any damage (truncated zip, arrays missing ...)
+                say(f"[{kind}] resume: {npz} cannot be used ({' '.join(str(exc).split()) or type(exc).__name__}); "
+                    f"testing again")
             else:
                 say(f"[{kind}] resumed: {outdir / 'result.json'} is a finished run with these inputs; "
                     f"not trained again")
@@ -750,9 +756,11 @@ def _resumable(outdir: Path, inputs: dict, trials: int, kind: str,
     def trial_ok(h) -> bool:
         def point(x):
             return isinstance(x, list) and x and all(_is_number(v) and math.isfinite(v) for v in x)
+        hx = h.get("hindsight_x") if isinstance(h, dict) else None
         return (isinstance(h, dict) and point(h.get("x")) and _is_number(h.get("score"))
-                and math.isfinite(h["score"]) and (h.get("hindsight_x") is None or (
-                    point(h["hindsight_x"]) and _is_number(h.get("hindsight_score")))))
+                and math.isfinite(h["score"]) and (hx is None or (
+                    point(hx) and len(hx) == len(h["x"]) and _is_number(h.get("hindsight_score"))
+                    and math.isfinite(h["hindsight_score"]))))
 
     if not isinstance(trials_done, list) or not all(map(trial_ok, trials_done)):
         say(f"[{kind}] resume: {outdir / 'history.json'} does not hold a list of trials (x, score) as train "
@@ -763,6 +771,37 @@ def _resumable(outdir: Path, inputs: dict, trials: int, kind: str,
 
 def _is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _result_problem(r: dict, kind: str) -> str | None:
+    """What keeps a result.json from being returned as a finished run, or None (the fields
+    the tables, figures and the command line read, with the types train writes)."""
+    for m in COMPARE_METRICS:
+        v = r.get(m)
+        if not (_is_number(v) and not math.isinf(v)):
+            return f"has no measure '{m}' as train writes it"
+    if r.get("button") != kind:
+        return f"is a result of the {r.get('button')!r} button"
+    cmd = r.get("command")
+    if not (isinstance(cmd, dict) and "pc_e" in cmd and all(_is_number(v) for v in cmd.values())):
+        return "has no learned command"
+    for key, typ in (("interrupted", bool), ("tests_interrupted", bool), ("trials", int),
+                     ("trials_requested", int), ("presses", int), ("history", list), ("p_centers", list),
+                     ("pc_o", list), ("settings", dict)):
+        if not isinstance(r.get(key), typ) or (typ is int and isinstance(r.get(key), bool)):
+            return f"has no '{key}' as train writes it"
+    if not (len(r["p_centers"]) == len(r["pc_o"]) == r["presses"] and len(r["history"]) == r["trials"]):
+        return "does not hold as many test presses or trials as it says"
+    return None
+
+
+def _tests_match(tests: list, result: dict) -> bool:
+    """The loaded test presses are the ones result.json measured: as many, and their peak
+    muscle force (`metrics`) recomputed from the trajectories equals the recorded one bit for bit."""
+    if len(tests) != result["presses"]:
+        return False
+    peak = np.array([float(np.max(t.trajectory.muscle_force)) for t in tests])
+    return float(np.mean(peak)) == result["peak_muscle_force_n"]
 
 
 @dataclass(frozen=True)
@@ -821,6 +860,10 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
             _preflight(button_fmu, say, kind, st.h_coupled)
         if outdir:  # only once the button is known to work: a bad one leaves no empty folder
             outdir.mkdir(parents=True, exist_ok=True)
+            for f in ("result.json", "history.json", "test_trajectories.npz"):
+                if (outdir / f).is_dir():  # found now, not after the training it would lose
+                    raise ProtocolError(f"{outdir / f} is a folder, where the run writes a file; move it away "
+                                        f"or give another --out")
         if resume and outdir is None:
             raise ProtocolError("resuming needs the output folder of the run to resume (--out)")
         inputs = _inputs(presser, kind, seed, antagonist, st, button_parameters, credit)
@@ -830,6 +873,9 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
         raise
     if done is not None:
         presser.close()
+        if figures and not all((outdir / f).is_file() for f in FIGURES):  # e.g. a Ctrl-C while they were drawn
+            say(f"[{kind}] drawing the figures the finished run lacks")
+            _figures(outdir, kind, done, done["_tests"])
         return done
     learner = MotorLearner(command_space(antagonist=antagonist, mu_min=st.mu_min), seed)
     t0 = time.perf_counter()
@@ -945,6 +991,10 @@ def _save_trajectories(outdir: Path, tests: list[Attempt]) -> None:
     tests[0].trajectory.to_csv(outdir / "test_press_001.csv")
 
 
+#: The figures `train` writes into its folder
+FIGURES = ("dv.png", "fd.png", "p_centers.png", "convergence.png", "test_press_001.png")
+
+
 def _figures(outdir: Path, kind: str, result: dict, tests: list[Attempt]) -> None:
     from . import plots
 
@@ -984,26 +1034,28 @@ def _stop_requested() -> bool:
     return _STOP_EVENT is not None and _STOP_EVENT.is_set()
 
 
-def _train_all(jobs_kw: dict[str, dict], jobs: int, collect: Callable[[str, dict], None]) -> None:
+def _train_all(jobs_kw: dict[str, dict], jobs: int, collect: Callable[[str, dict], None]) -> bool:
     """train(**kw) for every named job, in order; `collect(name, result)` as each finishes.
 
     jobs == 1: one after the other, stopping after an interrupted one. jobs > 1: that many
     worker processes; Ctrl-C reaches the running workers too (same process group), each
     finishes its trial, tests the best command and returns; a job still queued learns of it
-    from an event and stops after its first trial, so every job still reports."""
+    from an event and stops after its first trial, so every job still reports.
+    True if a Ctrl-C came (with jobs > 1 it may land after the workers' last trial, while
+    they test or draw, where no result records it)."""
     if jobs == 1:
         for name, kw in jobs_kw.items():
             r = train(**kw)
             collect(name, r)
             if r["interrupted"]:
-                break
-        return
+                return True
+        return False
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
     stop = multiprocessing.get_context().Event()
     failed = None
-    with _interrupt_as_flag(on_hit=stop.set), ProcessPoolExecutor(
+    with _interrupt_as_flag(on_hit=stop.set) as intr, ProcessPoolExecutor(
             max_workers=min(jobs, len(jobs_kw)), initializer=_worker_init, initargs=(stop,)) as pool:
         futures = {name: pool.submit(_train_job, kw) for name, kw in jobs_kw.items()}
         for name in jobs_kw:
@@ -1018,6 +1070,7 @@ def _train_all(jobs_kw: dict[str, dict], jobs: int, collect: Callable[[str, dict
             collect(name, r)
     if failed is not None:
         raise failed
+    return bool(intr["hit"] or stop.is_set())
 
 
 def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/table2", *,
@@ -1048,10 +1101,13 @@ def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/
         results[b] = r
         _write_table(outdir, {k: results[k] for k in buttons if k in results}, trials, seed)
 
-    _train_all(jobs_kw, jobs, collect)
-    plots.dv_curves({b: [a.trajectory for a in t] for b, t in tests.items()}, outdir / "dv_curves.png")
-    plots.fd_curves({b: [a.trajectory for a in t] for b, t in tests.items()}, outdir / "fd_curves.png")
-    return _write_table(outdir, {k: results[k] for k in buttons if k in results}, trials, seed)
+    hit = _train_all(jobs_kw, jobs, collect)
+    with _interrupt_as_flag() as late:  # a Ctrl-C while the figures are drawn: after them, said
+        plots.dv_curves({b: [a.trajectory for a in t] for b, t in tests.items()}, outdir / "dv_curves.png")
+        plots.fd_curves({b: [a.trajectory for a in t] for b, t in tests.items()}, outdir / "fd_curves.png")
+    table = _write_table(outdir, {k: results[k] for k in buttons if k in results}, trials, seed)
+    table["interrupted"] = bool(hit or late["hit"])
+    return table
 
 
 def table2_seeds(seeds, trials: int = DEFAULT_TRIALS, out: str | Path = "runs/table2", *,
@@ -1065,9 +1121,10 @@ def table2_seeds(seeds, trials: int = DEFAULT_TRIALS, out: str | Path = "runs/ta
     outdir = Path(out)
 
     def one(sd):
-        rows = table2(trials, sd, outdir / f"seed-{sd}", omega=omega, settings=settings, jobs=jobs,
-                      resume=resume, progress=progress)["buttons"]
-        return rows, not any(r.get("interrupted") for r in rows.values())
+        t = table2(trials, sd, outdir / f"seed-{sd}", omega=omega, settings=settings, jobs=jobs, resume=resume,
+                   progress=progress)
+        rows = t["buttons"]
+        return rows, not t["interrupted"] and not any(r.get("interrupted") for r in rows.values())
 
     return _run(seeds, one, lambda per_seed, complete: _write_table_seeds(outdir, per_seed, complete, trials),
                 progress)
@@ -1220,16 +1277,20 @@ def compare(designs: list[Design], trials: int = DEFAULT_TRIALS, seed: int = 1, 
                             credit=d.credit, resume=resume)
                for d in designs}
     credits = sorted({d.credit for d in designs if d.credit})
-    done, tests = _train_cases(jobs_kw, jobs, lambda d: _write_comparison(outdir, d, trials, seed, credits))
+    done, tests, hit = _train_cases(jobs_kw, jobs, lambda d: _write_comparison(outdir, d, trials, seed, credits))
     note = "; ".join(credits) or None
-    plots.design_comparison(done, outdir / "compare.png", note=note)
-    _curve_figures(outdir, tests, note)
-    return _write_comparison(outdir, done, trials, seed, credits)
+    with _interrupt_as_flag() as late:
+        plots.design_comparison(done, outdir / "compare.png", note=note)
+        _curve_figures(outdir, tests, note)
+    data = _write_comparison(outdir, done, trials, seed, credits)
+    data["interrupted"] = bool(hit or late["hit"])
+    return data
 
 
-def _train_cases(jobs_kw: dict[str, dict], jobs: int, write: Callable[[dict], object]) -> tuple[dict, dict]:
+def _train_cases(jobs_kw: dict[str, dict], jobs: int, write: Callable[[dict], object]) -> tuple[dict, dict, bool]:
     """`train` per named case (`_train_all`), `write(results so far)` after each one ends;
-    (results, test presses) of the cases done, in the order of ``jobs_kw``."""
+    (results, test presses) of the cases done, in the order of ``jobs_kw``, and whether a
+    Ctrl-C came."""
     results, tests = {}, {}
 
     def done() -> dict:
@@ -1241,13 +1302,13 @@ def _train_cases(jobs_kw: dict[str, dict], jobs: int, write: Callable[[dict], ob
         write(done())
 
     try:
-        _train_all(jobs_kw, jobs, collect)
+        hit = _train_all(jobs_kw, jobs, collect)
     except (FMUError, ProtocolError) as exc:  # say what the table holds, not only what failed
         if not results:
             raise
         kept = ", ".join(done())
         raise type(exc)(f"{exc} (the table holds the cases finished before: {kept})") from None
-    return done(), tests
+    return done(), tests, hit
 
 
 def _curve_figures(outdir: Path, tests: dict, note: str | None = None) -> None:
@@ -1389,11 +1450,14 @@ def sweep(button: str, name: str, values, trials: int = DEFAULT_TRIALS, seed: in
                            progress=_named(progress, label), button_fmu=button_fmu, press_fmu=press_fmu,
                            resume=resume)
                for label, st, w in runs}
-    done, tests = _train_cases(jobs_kw, jobs, lambda d: _write_sweep(outdir, label_of, name, d, trials, seed))
-    plots.sweep_figure(done, [k.partition("=")[2] for k in done], name, outdir / "sweep.png",
-                       title=f"{label_of}: {trials} trials per value, seed {seed}")
-    _curve_figures(outdir, tests)
-    return _write_sweep(outdir, label_of, name, done, trials, seed)
+    done, tests, hit = _train_cases(jobs_kw, jobs, lambda d: _write_sweep(outdir, label_of, name, d, trials, seed))
+    with _interrupt_as_flag() as late:
+        plots.sweep_figure(done, [k.partition("=")[2] for k in done], name, outdir / "sweep.png",
+                           title=f"{label_of}: {trials} trials per value, seed {seed}")
+        _curve_figures(outdir, tests)
+    data = _write_sweep(outdir, label_of, name, done, trials, seed)
+    data["interrupted"] = bool(hit or late["hit"])
+    return data
 
 
 def _write_sweep(outdir: Path, button: str, name: str, results: dict, trials: int, seed: int) -> dict:

@@ -24,7 +24,7 @@ import numpy as np
 
 from .fmi import FMUError
 from .protocol import (COMPARE_METRICS, DEFAULT_TRIALS, OMEGA, Design, ProtocolError, Settings, _check_seed,
-                       _write_json, compare, sweep)
+                       _interrupt_as_flag, _write_json, compare, sweep)
 
 #: +1: higher is better, -1: lower is better, 0: neither (a trade-off, e.g. force against success)
 BETTER = {"perceptual_error_ms": -1, "perceptual_error_sd_ms": -1, "activation_time_sd_ms": -1,
@@ -176,8 +176,11 @@ def _run(seeds: list[int], one: Callable[[int], tuple[dict, bool]], write: Calla
                 raise
             raise type(exc)(f"seed {sd}: {exc} (the summary holds seeds {', '.join(map(str, per_seed))})") from None
         per_seed[sd] = rows
-        data = write(per_seed, complete and i == len(seeds) - 1)
-        if not complete:
+        with _interrupt_as_flag() as late:  # a Ctrl-C while the summary is drawn ends the run after it
+            data = write(per_seed, complete and i == len(seeds) - 1)
+        if late["hit"] and complete:
+            data = write(per_seed, False)
+        if not complete or late["hit"]:
             break
     return data
 
@@ -199,9 +202,9 @@ def compare_seeds(designs: list[Design], seeds, trials: int = DEFAULT_TRIALS, ou
     names = [d.name for d in designs]
 
     def one(sd):
-        rows = compare(designs, trials, sd, outdir / f"seed-{sd}", omega=omega, settings=settings, jobs=jobs,
-                       resume=resume, progress=progress)["designs"]
-        return rows, _complete(rows, len(designs))
+        t = compare(designs, trials, sd, outdir / f"seed-{sd}", omega=omega, settings=settings, jobs=jobs,
+                    resume=resume, progress=progress)
+        return t["designs"], not t["interrupted"] and _complete(t["designs"], len(designs))
 
     credits = sorted({d.credit for d in designs if d.credit})
 
@@ -230,9 +233,9 @@ def sweep_seeds(button: str, name: str, values, seeds, trials: int = DEFAULT_TRI
     cases = [f"{name}={v}" for v in vals]
 
     def one(sd):
-        rows = sweep(button, name, values, trials, sd, outdir / f"seed-{sd}", omega=omega, settings=settings,
-                     jobs=jobs, button_fmu=button_fmu, press_fmu=press_fmu, resume=resume, progress=progress)["rows"]
-        return rows, _complete(rows, len(cases))
+        t = sweep(button, name, values, trials, sd, outdir / f"seed-{sd}", omega=omega, settings=settings,
+                  jobs=jobs, button_fmu=button_fmu, press_fmu=press_fmu, resume=resume, progress=progress)
+        return t["rows"], not t["interrupted"] and _complete(t["rows"], len(cases))
 
     own = button_fmu if button_fmu is not None else press_fmu
     label_of = Path(own).stem if own is not None else button

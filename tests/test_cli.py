@@ -82,6 +82,8 @@ def _sigint_default():  # a child started from a shell's background job may inhe
     (["compare", "linear", "linear:nope=1"], ["design linear:nope=1", "no parameter 'nope'"]),
     (["table2", "--seeds", "1,2,1"], ["--seeds", "distinct seeds"]),
     (["compare", "linear", "tactile", "--seeds", "3,3"], ["--seeds", "distinct seeds"]),
+    (["compare", "linear", "--seed", "5", "--seeds", "1,2"], ["--seed and --seeds", "one of them"]),
+    (["table2", "--seeds", "-1,2"], ["--seeds", "0..4294967295"]),
     (["sweep", "omega=0,0.33", "--seeds", "1,x"], ["--seeds", "'x'"]),
     (["train", "--omega", "1e308"], ["--omega", "0..1000", "0.33"]),
     (["train", "--set", "window=1e9"], ["Settings.window = 1e+09 s", "samples per press", "shorter"]),
@@ -100,6 +102,12 @@ def test_bad_arguments_give_one_usage_line(env, tmp_path, args, words):
     one_line_error(r, *words, code=2)
     assert r.stdout == ""
     assert not list(tmp_path.iterdir())  # rejected before anything ran
+
+
+def test_an_output_folder_that_is_a_file_is_one_line(env, tmp_path):
+    (tmp_path / "afile").write_text("")
+    r = cli(env, "compare", "linear", "--trials", 1, "--out", "afile", cwd=tmp_path)
+    one_line_error(r, "--out", "'afile' is a file, not a folder", code=2)
 
 
 def test_the_command_lines_bounds_are_the_protocols():

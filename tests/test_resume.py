@@ -142,3 +142,67 @@ def test_more_test_presses_retest_the_learned_command_without_training_again(fre
     assert got["resumed_trials"] == 12 and got["presses"] == 10
     assert got["command"] == want["command"]
     np.testing.assert_array_equal(got["pc_o"][:6], want["pc_o"])
+
+
+def _copy(src, dst):
+    dst.mkdir(exist_ok=True)
+    for f in src.iterdir():
+        if f.is_file():
+            (dst / f.name).write_bytes(f.read_bytes())
+
+
+@pytest.mark.parametrize("damage, words", [
+    ("truncate npz", "test_trajectories.npz cannot be used"),
+    ("drop an array", "test_trajectories.npz cannot be used"),
+    ("npz of fewer presses", "presses are not the ones result.json measured"),
+    ("no command", "has no learned command; not used"),
+    ("infinite measure", "has no measure 'activation_success'"),
+    ("NaN hindsight score", None),
+])
+def test_a_damaged_finished_run_is_named_and_redone_to_the_same_result(fresh, tmp_path, damage, words):
+    """Whatever is damaged is named in a line and not used; what is left (the trials of
+    history.json) is told again, so the result is still the uninterrupted run's."""
+    out, want, _ = fresh
+    _copy(out, tmp_path)
+    npz, res, hist = (tmp_path / f for f in ("test_trajectories.npz", "result.json", "history.json"))
+    r, h = json.loads(res.read_text()), json.loads(hist.read_text())
+    if damage == "truncate npz":
+        npz.write_bytes(npz.read_bytes()[:500])
+    elif damage == "drop an array":
+        with np.load(npz) as z:
+            arrays = {k: z[k] for k in z.files if k != "v_finger"}
+        np.savez_compressed(npz, **arrays)
+    elif damage == "npz of fewer presses":
+        with np.load(npz) as z:
+            arrays = {k: (z[k][:4] if z[k].ndim else z[k]) for k in z.files}
+        np.savez_compressed(npz, **arrays)
+    elif damage == "no command":
+        del r["command"]
+    elif damage == "infinite measure":
+        r["activation_success"] = float("inf")
+    elif damage == "NaN hindsight score":
+        res.unlink()
+        i = next(i for i, e in enumerate(h["trials"]) if e.get("hindsight_x") is not None)
+        h["trials"][i]["hindsight_score"] = float("nan")
+    if res.exists():
+        res.write_text(json.dumps(r))
+    hist.write_text(json.dumps(h))
+    lines = []
+    got = train("tactile", trials=12, seed=4, out=tmp_path, settings=ST, progress=lines.append, figures=False,
+                resume=True)
+    if words is None:  # the whole history is refused: trained anew, to the same result
+        assert got["resumed_trials"] == 0
+        assert any("does not hold a list of trials" in ln for ln in lines), lines
+    else:
+        assert got["resumed_trials"] == 12 and any(words in ln for ln in lines), lines
+    _same(got, want)
+
+
+def test_a_finished_run_without_its_figures_gets_them(fresh, tmp_path):
+    out, _, _ = fresh
+    _copy(out, tmp_path)
+    lines = []
+    train("tactile", trials=12, seed=4, out=tmp_path, settings=ST, progress=lines.append, resume=True)
+    assert any("drawing the figures the finished run lacks" in ln for ln in lines)
+    for f in ("dv.png", "fd.png", "p_centers.png", "convergence.png", "test_press_001.png"):
+        assert (tmp_path / f).stat().st_size > 0

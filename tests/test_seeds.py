@@ -60,14 +60,15 @@ def test_summary_skips_missing_measures_and_pairing_needs_both():
     assert paired(per_seed, "case", "ref", "peak_muscle_force_n")["better_in"] is None  # a trade-off
 
 
-def _fake_compare(fail_at=None, interrupt_at=None):
+def _fake_compare(fail_at=None, interrupt_at=None, late_at=None):
     def fake(designs, trials, seed, out, **kw):
         if seed == fail_at:
             raise ProtocolError("the button FMU failed")
         rows = {d.name: {m: float(seed + i) for m in COMPARE_METRICS} for i, d in enumerate(designs)}
         if seed == interrupt_at:
             rows[designs[0].name]["interrupted"] = True
-        return {"designs": rows}
+        # late_at: a Ctrl-C after every design's last trial (while testing or drawing): no row says so
+        return {"designs": rows, "interrupted": seed in (interrupt_at, late_at)}
     return fake
 
 
@@ -88,6 +89,32 @@ def test_an_interrupted_seed_ends_the_run_and_is_summarised(tmp_path, monkeypatc
     assert (tmp_path / "compare_seeds.png").is_file()
     done = compare_seeds([Design("a"), Design("b")], [5, 6], trials=2, out=tmp_path / "x", progress=None)
     assert done["complete"] is True and done["seeds"] == [5, 6]
+
+
+def test_a_ctrl_c_no_row_records_still_ends_the_run(tmp_path, monkeypatch):
+    monkeypatch.setattr(seeds_mod, "compare", _fake_compare(late_at=1))
+    data = compare_seeds([Design("a"), Design("b")], [1, 2], trials=2, out=tmp_path, progress=None)
+    assert data["seeds"] == [1] and data["complete"] is False
+
+
+def test_a_ctrl_c_in_the_parent_while_workers_train_is_reported(fmu_dir, tmp_path):
+    """With --jobs 2 a Ctrl-C may land after the workers' last trial, where no result records
+    it: `_train_all` still says it came."""
+    import os
+    import signal
+
+    from pyneuromech.protocol import _train_all
+
+    kw = dict(trials=1, seed=1, settings=Settings(test_presses=2), progress=None, figures=False)
+    seen = []
+
+    def collect(name, r):
+        seen.append(name)
+        if len(seen) == 1:
+            os.kill(os.getpid(), signal.SIGINT)  # the parent only, as if it landed between results
+
+    hit = _train_all({b: dict(button=b, out=tmp_path / b, **kw) for b in ("linear", "tactile")}, 2, collect)
+    assert hit is True and seen == ["linear", "tactile"]
 
 
 def test_compare_over_seeds_on_the_fmus(fmu_dir, tmp_path):
