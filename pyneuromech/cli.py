@@ -444,7 +444,8 @@ def _seeds_interrupted(t: dict, where: Path) -> int:
     if t["complete"]:
         return 0
     print(f"pyneuromech: interrupted; {where} summarises the seeds run ({', '.join(map(str, t['seeds']))}; "
-          f"the last one in part; the same command with --resume goes on)", file=sys.stderr)
+          f"a seed the interrupt cut short is in it in part; the same command with --resume goes on)",
+          file=sys.stderr)
     return EXIT_INTERRUPT
 
 

@@ -971,9 +971,9 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
         "cue_weights_mean": {k: float(np.mean([a.percept.weights.get(k, 0.0) for a in tests]))
                              for k in sensing.CUE_NAMES},
     })
-    if outdir:
-        _write_json(outdir / "result.json", result)
+    if outdir:  # the trajectories first: a result.json on disk means its test presses are there too
         _save_trajectories(outdir, tests)
+        _write_json(outdir / "result.json", result)
         if figures:
             _figures(outdir, kind, result, tests)
     result["_tests"] = tests
@@ -985,9 +985,12 @@ def _save_trajectories(outdir: Path, tests: list[Attempt]) -> None:
             "s_cap", "v_cap", "fc_ag", "fc_an")
     arrays = {k: np.stack([getattr(a.trajectory, k) for a in tests]) for k in keys
               if getattr(tests[0].trajectory, k) is not None}
-    np.savez_compressed(outdir / "test_trajectories.npz", **arrays,
-                        activation_time=np.array([a.activation_time if a.activated else np.nan for a in tests]),
-                        x_make=tests[0].trajectory.x_make, x_break=tests[0].trajectory.x_break)
+    tmp = outdir / "test_trajectories.npz.tmp"  # whole or not at all (a Ctrl-C may land while it is written)
+    with open(tmp, "wb") as fh:
+        np.savez_compressed(fh, **arrays,
+                            activation_time=np.array([a.activation_time if a.activated else np.nan for a in tests]),
+                            x_make=tests[0].trajectory.x_make, x_break=tests[0].trajectory.x_break)
+    tmp.replace(outdir / "test_trajectories.npz")
     tests[0].trajectory.to_csv(outdir / "test_press_001.csv")
 
 
