@@ -213,12 +213,14 @@ def sweep_figure(results: Mapping[str, Mapping], values: Sequence[str], name: st
 
 def over_seeds(summary: Mapping[str, Mapping], path: Path, labels: Mapping[str, str] | None = None,
                paired: Mapping[str, Mapping] | None = None, reference: str | None = None,
-               title: str = "", note: str | None = None) -> Path:
+               title: str = "", note: str | None = None, marks: Mapping[str, Mapping[str, float]] | None = None,
+               marks_label: str = "paper") -> Path:
     """Cases (designs or sweep values) over several seeds (`pyneuromech.seeds`), for
     perceptual error, success, peak muscle force and the realised objective. Top row: each
     seed's value as a dot, the mean over the seeds as a bar with ± 1 SD (clipped to the
     measure's range). Bottom row, with ``paired``: each case's difference from ``reference``,
-    paired by seed, with its 95 % confidence interval."""
+    paired by seed, with its 95 % confidence interval; ``marks`` (case -> measure -> a
+    difference, e.g. the paper's Table 2) drawn there as crosses."""
     names = list(summary)
     labels = labels or {n: n for n in names}
     x = np.arange(len(names))
@@ -252,6 +254,11 @@ def over_seeds(summary: Mapping[str, Mapping], path: Path, labels: Mapping[str, 
             err = np.nan_to_num(np.abs(ci.T - mean))
             ax.axhline(0, color="0.4", lw=0.8)
             ax.errorbar(xo, mean, yerr=err, fmt="o", capsize=4, color="C3")
+            if marks:
+                pts = [(i, marks[n][key] * k) for i, n in enumerate(others) if key in marks.get(n, {})]
+                if pts:
+                    ax.plot(*zip(*pts), "kx", ms=8, mew=2, label=marks_label)
+                    ax.legend(fontsize=7, loc="upper left")
             ax.set_xticks(xo, [labels[n] for n in others], rotation=35, ha="right", fontsize=7)
             ax.set_xlim(-0.6, len(others) - 0.4)
             ax.set_title(f"Δ {label} from {labels.get(reference, reference)}", fontsize=9)

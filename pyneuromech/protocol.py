@@ -1170,6 +1170,12 @@ def _write_table_seeds(outdir: Path, per_seed: dict, complete: bool, trials: int
                 f"{_paired_cell(m, diffs[b][m])} (paper "
                 f"{(PAPER_TABLE2[b][m] - PAPER_TABLE2['linear'][m]) * k:+.{digits}f})" for b in diffs) + " |")
     (outdir / "table2_seeds.md").write_text("\n".join(md) + "\n")
+    from . import plots
+
+    plots.over_seeds(summarise(per_seed, ran, COMPARE_METRICS), outdir / "table2_seeds.png",
+                     paired={b: {m: paired(per_seed, b, "linear", m) for m in COMPARE_METRICS} for b in diffs} or None,
+                     reference="linear", title=f"Table 2: {trials} trials per button, seeds {list(per_seed)}",
+                     marks={b: {m: PAPER_TABLE2[b][m] - PAPER_TABLE2["linear"][m] for m in METRICS} for b in diffs})
     return data
 
 

@@ -202,6 +202,7 @@ def test_table2_over_seeds_summarises_the_per_seed_tables(fmu_dir, tmp_path):
                     if math.isfinite(per[s][b][m]) and math.isfinite(per[s]["linear"][m])]
             assert data["paired_vs_linear"][b][m]["differences"] == want
     assert "Against linear, paired by seed" in md and "(paper -7)" in md
+    assert (tmp_path / "table2_seeds.png").stat().st_size > 0
 
 
 def test_table2_over_one_seed_shows_means_without_a_spread(fmu_dir, tmp_path):
