@@ -1134,48 +1134,37 @@ def table2_seeds(seeds, trials: int = DEFAULT_TRIALS, out: str | Path = "runs/ta
 
 
 def _write_table_seeds(outdir: Path, per_seed: dict, complete: bool, trials: int) -> dict:
-    from .seeds import _paired_cell, paired, summarise
+    from . import plots
+    from .seeds import SHOWN, _cell, _paired_cell, paired, summarise
 
-    summary = summarise(per_seed, BUTTONS, METRICS)
+    full = summarise(per_seed, BUTTONS, COMPARE_METRICS)  # the table's measures, and the figure's
     ran = [b for b in BUTTONS if any(b in per_seed[sd] for sd in per_seed)]
     # Table 2's criteria compare buttons: each against linear, paired by seed (pyneuromech.seeds)
-    diffs = {b: {m: paired(per_seed, b, "linear", m) for m in METRICS} for b in ran if b != "linear"} \
+    pairs = {b: {m: paired(per_seed, b, "linear", m) for m in COMPARE_METRICS} for b in ran if b != "linear"} \
         if "linear" in ran else {}
-    data = {"seeds": list(per_seed), "trials": trials, "buttons": summary, "paired_vs_linear": diffs,
+    paper_diff = {b: {m: PAPER_TABLE2[b][m] - PAPER_TABLE2["linear"][m] for m in METRICS} for b in pairs}
+    data = {"seeds": list(per_seed), "trials": trials,
+            "buttons": {b: {m: full[b][m] for m in METRICS} for b in BUTTONS},
+            "paired_vs_linear": {b: {m: pairs[b][m] for m in METRICS} for b in pairs},
             "paper": PAPER_TABLE2, "complete": complete}
     _write_json(outdir / "table2_seeds.json", data)
-    scale = {"activation_success": 100.0}
-    unit = {"activation_success": " %", "peak_muscle_force_n": " N"}
     md = [f"Table 2 over seeds {list(per_seed)}: {trials} trials per button; mean ± SD (paper).", "",
           "| | " + " | ".join(BUTTONS) + " |", "|---|" + "---|" * len(BUTTONS)]
-    for m in METRICS:
-        k = scale.get(m, 1.0)
-        u = unit.get(m, " ms")
-        digits = 2 if m == "peak_muscle_force_n" else 0
-        cells = []
-        for b in BUTTONS:  # an SD needs two seeds with the measure: without, the mean alone
-            mean, sd = summary[b][m]["mean"] * k, summary[b][m]["sd"] * k
-            spread = f" ± {sd:.{digits}f}" if math.isfinite(sd) else ""
-            ours = f"{mean:.{digits}f}{spread}{u}" if math.isfinite(mean) else "n/a"
-            cells.append(f"{ours} ({PAPER_TABLE2[b][m] * k:.{digits}f})")
-        md.append(f"| {METRIC_LABELS[m]} | " + " | ".join(cells) + " |")
-    if diffs and len(per_seed) > 1:  # one seed gives no interval: the table above says it all
+    for m in METRICS:  # an SD needs two seeds with the measure: without, the mean alone
+        k, _, digits = SHOWN[m]
+        md.append(f"| {METRIC_LABELS[m]} | " + " | ".join(
+            f"{_cell(m, full[b][m])} ({PAPER_TABLE2[b][m] * k:.{digits}f})" for b in BUTTONS) + " |")
+    if pairs and len(per_seed) > 1:  # one seed gives no interval: the table above says it all
         md += ["", "Against linear, paired by seed: mean difference [95 % CI, Student's t; * where it excludes 0] "
                    "(seeds in which it is better):", "",
-               "| | " + " | ".join(diffs) + " |", "|---|" + "---|" * len(diffs)]
+               "| | " + " | ".join(pairs) + " |", "|---|" + "---|" * len(pairs)]
         for m in METRICS:
-            k = scale.get(m, 1.0)
-            digits = 2 if m == "peak_muscle_force_n" else 0
+            k, _, digits = SHOWN[m]
             md.append(f"| {METRIC_LABELS[m]} | " + " | ".join(
-                f"{_paired_cell(m, diffs[b][m])} (paper "
-                f"{(PAPER_TABLE2[b][m] - PAPER_TABLE2['linear'][m]) * k:+.{digits}f})" for b in diffs) + " |")
+                f"{_paired_cell(m, pairs[b][m])} (paper {paper_diff[b][m] * k:+.{digits}f})" for b in pairs) + " |")
     (outdir / "table2_seeds.md").write_text("\n".join(md) + "\n")
-    from . import plots
-
-    plots.over_seeds(summarise(per_seed, ran, COMPARE_METRICS), outdir / "table2_seeds.png",
-                     paired={b: {m: paired(per_seed, b, "linear", m) for m in COMPARE_METRICS} for b in diffs} or None,
-                     reference="linear", title=f"Table 2: {trials} trials per button, seeds {list(per_seed)}",
-                     marks={b: {m: PAPER_TABLE2[b][m] - PAPER_TABLE2["linear"][m] for m in METRICS} for b in diffs})
+    plots.over_seeds({b: full[b] for b in ran}, outdir / "table2_seeds.png", paired=pairs or None, reference="linear",
+                     title=f"Table 2: {trials} trials per button, seeds {list(per_seed)}", marks=paper_diff)
     return data
 
 
