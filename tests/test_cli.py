@@ -723,7 +723,7 @@ def test_interrupt_tests_the_best_command_so_far_and_loses_nothing(env, tmp_path
 
 
 def test_two_quick_interrupts_stop_at_once_keep_the_history_and_resume_goes_on(env, tmp_path):
-    """Two quick Ctrl-C leave history.json and no result.json; the same command with
+    """Two quick Ctrl-C leave history.json (and no finished result.json); the same command with
     --resume (and a budget two trials past the ones kept) tells the kept trials again without
     pressing and trains the rest: its result is a fresh run's of that budget, bit for bit."""
     out = tmp_path / "train"
@@ -739,7 +739,14 @@ def test_two_quick_interrupts_stop_at_once_keep_the_history_and_resume_goes_on(e
     hist = json.loads((out / "history.json").read_text())["trials"]  # still valid JSON
     assert len(hist) >= 3
     assert [h["trial"] for h in hist] == list(range(1, len(hist) + 1))
-    assert str(out / "history.json") in lines[0] and "--resume" in lines[0]
+    # the second Ctrl-C stops at once; if the first one's trial ended within the 0.1 s between
+    # them, it lands in the test presses instead, which stop with what they measured
+    if (out / "result.json").is_file():
+        assert "testing of the best command so far stopped after" in lines[0] and "result.json" in lines[0], err
+        assert json.loads((out / "result.json").read_text())["tests_interrupted"] is True
+    else:
+        assert str(out / "history.json") in lines[0], err
+    assert "--resume" in lines[0]
     kept = len(hist)
     n = kept + 2
     r = cli(env, "train", "--button", "linear", "--trials", n, "--out", out, "--resume", "--set", "test_presses=5",
