@@ -275,7 +275,7 @@ def _trials_kept(out: Path, since: float) -> str:
 def cmd_train(args) -> int:
     from .build.errors import BuildError
     from .fmi import FMUError
-    from .protocol import ProtocolError, train
+    from .protocol import ProtocolError, to_json, train
 
     params, credit = _curve_parameters(args)
     out = Path(args.out)
@@ -300,7 +300,7 @@ def cmd_train(args) -> int:
     r.pop("_tests", None)
     keys = ("perceptual_error_ms", "perceptual_error_sd_ms", "activation_time_sd_ms",
             "activation_success", "peak_muscle_force_n", "command")
-    print(json.dumps({k: r[k] for k in keys}, indent=2))
+    print(to_json({k: r[k] for k in keys}, indent=2))
     print(f"result: {(out / 'result.json').resolve()}")
     print(f"result, trajectories and figures: {out.resolve()}")
     if credit:

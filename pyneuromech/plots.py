@@ -271,3 +271,78 @@ def over_seeds(summary: Mapping[str, Mapping], path: Path, labels: Mapping[str, 
     if head:
         fig.suptitle("\n".join(head), fontsize=8)
     return _save(fig, path)
+
+
+#: Table 2's measures, as the table figure draws them: label, key, scale.
+TABLE2_PANELS = (("perceptual error (ms)", "perceptual_error_ms", 1.0),
+                 ("SD of perceptual error (ms)", "perceptual_error_sd_ms", 1.0),
+                 ("SD of activation time (ms)", "activation_time_sd_ms", 1.0),
+                 ("activation success (%)", "activation_success", 100.0),
+                 ("peak muscle force (N)", "peak_muscle_force_n", 1.0))
+
+
+def table2_figure(results: Mapping[str, Mapping], paper: Mapping[str, Mapping], path: Path,
+                  title: str = "") -> Path:
+    """Table 2 as bars: each measure, each button, ours beside the paper's."""
+    names = list(results)
+    x = np.arange(len(names))
+    fig, axes = plt.subplots(1, len(TABLE2_PANELS), figsize=(14.0, 3.4))
+    for ax, (label, key, k) in zip(axes, TABLE2_PANELS):
+        ours = np.array([results[n][key] for n in names], dtype=float) * k
+        theirs = np.array([paper.get(n, {}).get(key, np.nan) for n in names], dtype=float) * k
+        ax.bar(x - 0.2, np.nan_to_num(ours), 0.4, color="C0", label="pyneuromech")
+        ax.bar(x + 0.2, np.nan_to_num(theirs), 0.4, color="0.75", hatch="//", edgecolor="0.4", label="paper")
+        ax.set_xticks(x, names, fontsize=8)
+        ax.set_title(label, fontsize=9)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].legend(fontsize=7)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    return _save(fig, path)
+
+
+def signed_errors_ms(result: Mapping) -> np.ndarray:
+    """pc_o − pc_e of each test press with a p-center, in ms: the perceptual error of Eq. 3
+    with its sign (Table 2's perceptual error is the mean of its absolute value)."""
+    pc_o = np.array([np.nan if v is None else v for v in result["pc_o"]], dtype=float)
+    e = (pc_o - float(result["command"]["pc_e"])) * 1e3
+    return e[np.isfinite(e)]
+
+
+def error_distributions(results: Mapping[str, Mapping], path: Path,
+                        paper: Mapping[str, Mapping] | None = None, title: str = "") -> Path:
+    """Each button's signed perceptual error pc_o − pc_e over the test presses, one panel per
+    button on a common axis: the spread of the integrated p-centers and where the learned
+    pc_e sits in it (an offset raises the mean error without widening the spread, docs/DESIGN.md
+    §7). The paper's mean error is marked at ± its value (its sign is not reported)."""
+    names = list(results)
+    errs = {n: signed_errors_ms(results[n]) for n in names}
+    allv = np.concatenate([e for e in errs.values() if e.size] or [np.zeros(1)])
+    lim = max(200.0, float(np.max(np.abs(allv))) + 10.0)
+    if paper:
+        lim = max(lim, max(paper.get(n, {}).get("perceptual_error_ms", 0.0) for n in names) + 20.0)
+    bins = np.linspace(-lim, lim, 61)
+    fig, axes = plt.subplots(1, len(names), figsize=(3.3 * len(names), 3.2), sharey=True, squeeze=False)
+    for i, (ax, n) in enumerate(zip(axes[0], names)):
+        e = errs[n]
+        ax.hist(e, bins=bins, color=f"C{i % 10}", alpha=0.6)
+        ax.axvline(0, color="k", lw=1.2, label="pc_e")
+        if e.size:
+            ax.axvline(float(np.mean(e)), color="k", ls=":", lw=1.2, label="mean pc_o")
+        text = (f"|e| {np.mean(np.abs(e)):.0f} ± {np.std(np.abs(e), ddof=1):.0f} ms\nSD of pc_o {np.std(e, ddof=1):.0f} ms"
+                if e.size > 1 else "fewer than 2 p-centers")
+        p = (paper or {}).get(n, {})
+        if "perceptual_error_ms" in p:
+            for sgn in (-1, 1):
+                ax.axvline(sgn * p["perceptual_error_ms"], color="0.5", ls="--", lw=1,
+                           label="± paper's mean error" if sgn > 0 else None)
+            text += f"\npaper |e| {p['perceptual_error_ms']:.0f} ± {p['perceptual_error_sd_ms']:.0f} ms"
+        ax.text(0.02, 0.97, text, transform=ax.transAxes, va="top", fontsize=7)
+        ax.set_title(f"{n} (n={e.size})", fontsize=9)
+        ax.set_xlabel("pc_o − pc_e (ms)")
+        if i == 0:
+            ax.set_ylabel("test presses")
+    axes[0][-1].legend(fontsize=6, loc="upper right")
+    if title:
+        fig.suptitle(title, fontsize=9)
+    return _save(fig, path)

@@ -617,10 +617,47 @@ def _json_default(o):
     raise TypeError(type(o).__name__)
 
 
+def jsonable(data):
+    """``data`` as standard JSON values: numpy scalars and arrays as numbers and lists, and a
+    value that is not a finite number (a missing cue's p-center, the SD of fewer than two
+    activations) as null, which every JSON reader takes (a bare NaN is not JSON: jq, R's
+    jsonlite and JavaScript refuse it). `nan_for_null` reads a result back."""
+    if isinstance(data, dict):
+        return {k: jsonable(v) for k, v in data.items()}
+    if isinstance(data, (list, tuple)):
+        return [jsonable(v) for v in data]
+    if isinstance(data, np.ndarray):
+        return jsonable(data.tolist())
+    if isinstance(data, (np.floating, np.integer, np.bool_)):
+        data = data.item()
+    if isinstance(data, float) and not math.isfinite(data):
+        return None
+    return data
+
+
+def to_json(data, **kw) -> str:
+    """The JSON text pyneuromech writes (`jsonable`: null for a non-finite number)."""
+    return json.dumps(jsonable(data), allow_nan=False, **kw)
+
+
 def _write_json(path: Path, data) -> None:
     tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2, default=_json_default, allow_nan=True))
+    tmp.write_text(to_json(data, indent=2))
     tmp.replace(path)
+
+
+def nan_for_null(result: dict) -> dict:
+    """A result.json as `train` returns it: the null that `jsonable` wrote for a non-finite
+    measure, p-center or integrated p-center back as NaN (in place; returns ``result``)."""
+    for m in (*COMPARE_METRICS, "mean_activation_time_ms", "estimated_score"):
+        if m in result and result[m] is None:
+            result[m] = math.nan
+    if isinstance(result.get("p_centers"), list):
+        result["p_centers"] = [{k: math.nan if v is None else v for k, v in pc.items()}
+                               if isinstance(pc, dict) else pc for pc in result["p_centers"]]
+    if isinstance(result.get("pc_o"), list):
+        result["pc_o"] = [math.nan if v is None else v for v in result["pc_o"]]
+    return result
 
 
 def _preflight(button_fmu, say: Callable[[str], None], kind: str, h_coupled: float | None = None) -> None:
@@ -675,7 +712,7 @@ def _inputs(presser: "Presser", kind: str, seed: int, antagonist: bool, st: Sett
 
 
 def _canonical(d) -> str:
-    return json.dumps(d, sort_keys=True, default=_json_default, allow_nan=True)
+    return to_json(d, sort_keys=True)
 
 
 #: Settings that change only the test of the learned command, not the training trials: a
@@ -728,6 +765,8 @@ def _resumable(outdir: Path, inputs: dict, trials: int, kind: str,
         say(f"[{kind}] resume: {outdir} holds no run to resume; training from trial 1")
         return None, []
     result = load("result.json")
+    if result is not None:
+        nan_for_null(result)
     if result is not None and not differs(result, "result.json"):
         bad = _result_problem(result, kind)
         if bad:
@@ -1029,6 +1068,20 @@ _STOP_EVENT = None
 def _worker_init(event) -> None:
     global _STOP_EVENT
     _STOP_EVENT = event
+    _line_buffered()
+
+
+def _line_buffered() -> None:
+    """Flush stdout and stderr at every newline: then each progress line of the parallel jobs
+    is one write (a pipe takes writes up to 4 KiB whole), so lines of two jobs never merge
+    (block-buffered, a job's 8 KiB chunk could end in mid-line)."""
+    import sys
+
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.reconfigure(line_buffering=True)
+        except (AttributeError, ValueError, OSError):  # not a TextIOWrapper (captured, redirected)
+            pass
 
 
 def _stop_requested() -> bool:
@@ -1058,6 +1111,7 @@ def _train_all(jobs_kw: dict[str, dict], jobs: int, collect: Callable[[str, dict
 
     stop = multiprocessing.get_context().Event()
     failed = None
+    _line_buffered()
     with _interrupt_as_flag(on_hit=stop.set) as intr, ProcessPoolExecutor(
             max_workers=min(jobs, len(jobs_kw)), initializer=_worker_init, initargs=(stop,)) as pool:
         futures = {name: pool.submit(_train_job, kw) for name, kw in jobs_kw.items()}
@@ -1108,6 +1162,12 @@ def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/
     with _interrupt_as_flag() as late:  # a Ctrl-C while the figures are drawn: after them, said
         plots.dv_curves({b: [a.trajectory for a in t] for b, t in tests.items()}, outdir / "dv_curves.png")
         plots.fd_curves({b: [a.trajectory for a in t] for b, t in tests.items()}, outdir / "fd_curves.png")
+        done = {k: results[k] for k in buttons if k in results}
+        if done:
+            head = f"{trials} trials per button, seed {seed}"
+            plots.table2_figure(done, PAPER_TABLE2, outdir / "table2.png", title=f"Table 2: {head}")
+            plots.error_distributions(done, outdir / "p_center_errors.png", paper=PAPER_TABLE2,
+                                      title=f"Signed perceptual error of the test presses: {head}")
     table = _write_table(outdir, {k: results[k] for k in buttons if k in results}, trials, seed)
     table["interrupted"] = bool(hit or late["hit"])
     return table

@@ -377,6 +377,7 @@ def test_compare_in_worker_processes_gives_the_same_table(env, tmp_path):
     ("model.finger.c_f=soft", ["model.NAME=NUMBER"]),
     ("model.s_start=0.01", ["model.s_start", "set by the protocol"]),
     ("model.finger.rho=-985", ["model.finger.rho=-985", "below its minimum 0"]),  # the declared range
+    ("model.agonist.v_m=0", ["model.agonist.v_m=0", "below its minimum 0.01"]),  # would train a muscle that never moves
     ("model.x_make=nan", ["model.x_make=nan", "finite number"]),
     ("model.button.f_press=1", ["button.f_press is an array of 24 elements", "model.button.f_press[i]=VALUE"]),
     ("model.button.x_tab[3]=0.0001", ["x_tab", "increase strictly from 0"]),

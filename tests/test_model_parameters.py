@@ -138,6 +138,10 @@ def test_every_parameter_is_described_and_both_paths_declare_the_same_ranges(fmu
             assert (p.min, p.max) == (coupled[name].min, coupled[name].max), name
         for name in ("finger.rho", "finger.c_f", "finger.k0", "agonist.PCSA", "antagonist.sigma_p", "L0"):
             assert fused[name].min == 0.0, name
+        # a value that divides by zero in Eq. 5 (v_m), the pulp law (k_m) or the activation
+        # filter (f_n) is outside the range, not a press that silently never moves or touches
+        for name in ("agonist.v_m", "antagonist.v_m", "finger.k_m", "agonist.f_n"):
+            assert fused[name].min > 0.0, name
 
 
 def test_a_slave_refuses_a_parameter_outside_its_declared_range(fmu_dir):

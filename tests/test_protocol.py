@@ -179,11 +179,45 @@ def test_table2_in_worker_processes_gives_the_same_table(fmu_dir, tmp_path):
     assert (tmp_path / "two" / "midair" / "result.json").is_file()
 
 
+def test_the_error_figure_draws_the_errors_the_table_reports(fmu_dir, tmp_path):
+    """table2 draws table2.png and p_center_errors.png; the signed errors pc_o − pc_e that the
+    second one histograms are those Table 2 summarises: their absolute values' mean and SD are
+    the table's perceptual error and its SD."""
+    from pyneuromech import plots
+    from pyneuromech.protocol import nan_for_null, table2
+
+    table2(trials=3, seed=2, out=tmp_path, buttons=("tactile", "midair"), settings=Settings(test_presses=12),
+           progress=None)
+    for name in ("table2.png", "p_center_errors.png"):
+        assert (tmp_path / name).stat().st_size > 10_000, name
+    for b in ("tactile", "midair"):
+        r = nan_for_null(json.loads((tmp_path / b / "result.json").read_text()))
+        e = plots.signed_errors_ms(r)
+        assert e.size == r["presses_with_p_center"] > 1
+        np.testing.assert_allclose([np.mean(np.abs(e)), np.std(np.abs(e), ddof=1)],
+                                   [r["perceptual_error_ms"], r["perceptual_error_sd_ms"]], rtol=1e-9)
+
+
+def test_parallel_jobs_write_whole_lines():
+    """A worker (and the parent) of a parallel table flush at every newline, so that each
+    progress line is one write and two jobs' lines never merge on a piped stdout, where Python
+    buffers blocks (checked on a pipe, in a fresh interpreter)."""
+    import subprocess
+    import sys
+
+    code = ("import sys; b = sys.stdout.line_buffering; from pyneuromech.protocol import _worker_init; "
+            "_worker_init(None); print(b, sys.stdout.line_buffering, sys.stderr.line_buffering)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["False", "True", "True"]  # piped: block-buffered until the worker sets it
+
+
 def test_table2_over_seeds_summarises_the_per_seed_tables(fmu_dir, tmp_path):
     from pyneuromech.protocol import METRICS, table2_seeds
 
     data = table2_seeds([1, 2], trials=3, out=tmp_path, settings=Settings(test_presses=5), progress=None, jobs=2)
     per = {s: json.loads((tmp_path / f"seed-{s}" / "table2.json").read_text())["buttons"] for s in (1, 2)}
+    per = {s: {b: {m: math.nan if r[m] is None else r[m] for m in METRICS} for b, r in t.items()}
+           for s, t in per.items()}  # table2.json holds a missing measure as null
     for b, row in data["buttons"].items():
         for m in METRICS:
             vals = np.array([per[1][b][m], per[2][b][m]], dtype=float)

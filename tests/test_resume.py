@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from pyneuromech.protocol import Settings, compare, Design, train
+from pyneuromech.protocol import Settings, compare, Design, to_json, train
 
 ST = Settings(test_presses=6)
 VOLATILE = ("seconds", "resumed_trials")
@@ -16,7 +16,7 @@ VOLATILE = ("seconds", "resumed_trials")
 def _same(a: dict, b: dict) -> None:
     a = {k: v for k, v in a.items() if k not in VOLATILE and not k.startswith("_")}
     b = {k: v for k, v in b.items() if k not in VOLATILE and not k.startswith("_")}
-    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+    assert to_json(a, sort_keys=True) == to_json(b, sort_keys=True)  # as result.json holds them
 
 
 @pytest.fixture(scope="module")
@@ -206,3 +206,35 @@ def test_a_finished_run_without_its_figures_gets_them(fresh, tmp_path):
     assert any("drawing the figures the finished run lacks" in ln for ln in lines)
     for f in ("dv.png", "fd.png", "p_centers.png", "convergence.png", "test_press_001.png"):
         assert (tmp_path / f).stat().st_size > 0
+
+
+def _strict(path):
+    """Parse like jq, R's jsonlite or JavaScript: a bare NaN or Infinity is not JSON."""
+    def refuse(token):
+        raise AssertionError(f"{path.name} holds {token}, which is not JSON")
+    return json.loads(path.read_text(), parse_constant=refuse)
+
+
+def test_results_are_standard_json_with_null_for_a_missing_cue(fmu_dir, tmp_path):
+    """Mid-air presses never touch a surface, so both mechanoreceptive p-centers are missing:
+    result.json holds them as null (not NaN, which other JSON readers refuse), and a resumed
+    finished run gives them back as the NaN that train returned."""
+    import math
+
+    st = Settings(test_presses=4)
+    first = train("midair", trials=2, seed=1, out=tmp_path, settings=st, progress=None, figures=False)
+    saved = _strict(tmp_path / "result.json")
+    _strict(tmp_path / "history.json")
+    assert len(saved["p_centers"]) == 4
+    assert all(pc["mech_indent"] is None and pc["mech_retract"] is None for pc in saved["p_centers"])
+    assert all(math.isnan(pc["mech_indent"]) for pc in first["p_centers"])
+    assert all(math.isfinite(pc["proprio"]) for pc in saved["p_centers"])  # the finger always moves
+    lines = []
+    again = train("midair", trials=2, seed=1, out=tmp_path, settings=st, progress=lines.append, figures=False,
+                  resume=True)
+    assert any("is a finished run with these inputs" in ln for ln in lines), lines
+    for a, b in zip(again["p_centers"], first["p_centers"]):
+        assert a.keys() == b.keys()
+        for k in a:
+            assert a[k] == b[k] or (math.isnan(a[k]) and math.isnan(b[k])), k
+    _same(again, first)

@@ -129,8 +129,9 @@ def test_compare_over_seeds_on_the_fmus(fmu_dir, tmp_path):
     saved = json.loads((tmp_path / "seed-5" / "compare.json").read_text())["designs"]
     for n in direct:
         for m in COMPARE_METRICS:
-            assert saved[n][m] == direct[n][m] or (math.isnan(saved[n][m]) and math.isnan(direct[n][m]))
-            assert data["cases"][n][m]["values"][1] == saved[n][m] or math.isnan(saved[n][m])
+            got = math.nan if saved[n][m] is None else saved[n][m]  # JSON holds a missing measure as null
+            assert got == direct[n][m] or (math.isnan(got) and math.isnan(direct[n][m]))
+            assert data["cases"][n][m]["values"][1] == got or math.isnan(got)
     for m in COMPARE_METRICS:
         p = data["paired"]["same"][m]
         assert p["n"] == 0 or p["differences"] == [0.0] * p["n"]

@@ -9,7 +9,7 @@ package FMUs "Causal wrappers exported as the separate co-simulation FMUs (butto
     parameter SI.Length length(min=0) = 0.06 "Bone length";
     parameter SI.Density rho = 985 "Bone density";
     parameter SI.TranslationalSpringConstant k0(min=0) = 300 "Pulp stiffness at zero compression";
-    parameter SI.ReciprocalLength k_m(min=0) = 1200 "Pulp stiffening exponent";
+    parameter SI.ReciprocalLength k_m(min=1) = 1200 "Pulp stiffening exponent (1 1/m: a nearly linear pulp)";
     parameter SI.TranslationalDampingConstant c_f(min=0) = 1.5 "Pulp damping";
     NeuroMechanic.Interfaces.RealInput f_drive(unit="N") "Net external (muscle) force on the bone, positive up";
     NeuroMechanic.Interfaces.RealInput s_cap(unit="m") "Cap top (surface) position";
@@ -39,8 +39,8 @@ package FMUs "Causal wrappers exported as the separate co-simulation FMUs (butto
     parameter Real k_c(unit="1", min=0) = 6 "Passive exponential shape of Eq. 4";
     parameter SI.TranslationalSpringConstant k_max(min=0) = 100 "Slope of the force-length relation";
     parameter SI.Length l_m(min=0) = 0.2 "Length at which the force-length relation vanishes";
-    parameter SI.Velocity v_m(min=0) = 1.5 "Maximum shortening velocity";
-    parameter SI.Frequency f_n(min=0) = 4 "Natural frequency of the activation filter";
+    parameter SI.Velocity v_m(min=0.01) = 1.5 "Maximum shortening velocity";
+    parameter SI.Frequency f_n(min=0.1) = 4 "Natural frequency of the activation filter";
     parameter Real zeta(unit="1", min=0) = 0.5 "Damping ratio of the activation filter";
     NeuroMechanic.Interfaces.RealInput u(unit="1") "Neural excitation";
     NeuroMechanic.Interfaces.RealInput l(unit="m") "Muscle length";
