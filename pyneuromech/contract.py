@@ -8,10 +8,12 @@ Any FMI 2.0 co-simulation FMU with these variables can replace a shipped button:
 | s_finger | input | m | position of the finger's undeformed pulp surface (axis up) |
 | s_cap | output | m | position of the cap top / surface (0 at rest, axis up) |
 | v_cap | output | m/s | velocity of the cap |
-| x_b | output | any | transducer signal |
-| x_make | parameter | as x_b | activation when x_b >= x_make |
-| x_break | parameter | as x_b | release when x_b <= x_break (< x_make) |
+| x_b | output | any | transducer signal: Real, Integer (a count) or Boolean (a switch contact) |
+| x_make | parameter | as x_b | activation when x_b >= x_make (not for a Boolean x_b) |
+| x_break | parameter | as x_b | release when x_b <= x_break (< x_make; not for a Boolean x_b) |
 | s_finger_start | parameter (optional) | m | finger start height, set by the master per press |
+
+A Boolean x_b is a contact: the button is active while it is true (x_make = 1, x_break = 0).
 
 `button_problems(md)` checks a model description, `check_button_file(path)` a candidate
 file (archive, FMI version and interface, fmpy's validation, binary, contract),
@@ -40,6 +42,9 @@ REQUIRED = {
     "x_break": ("parameter", None),
 }
 OPTIONAL = {"s_finger_start": ("parameter", "m")}
+#: FMI types a contract variable may have (else Real): x_b may be a count or a switch contact
+#: (Boolean: the button is active while it is true, and needs no x_make/x_break)
+TYPES = {"x_b": ("Real", "Integer", "Boolean"), "x_make": ("Real", "Integer"), "x_break": ("Real", "Integer")}
 
 _MEANING = {
     "f_contact": "the finger's contact force on the cap, N",
@@ -74,16 +79,18 @@ def button_problems(md) -> list[str]:
     if md.coSimulation is None:
         problems.append("it has no CoSimulation interface: export it as an FMI 2.0 co-simulation FMU")
     variables = {v.name: v for v in md.modelVariables}
+    xb = variables.get("x_b")
+    switch = xb is not None and xb.type == "Boolean"  # a contact: true is made, no thresholds
     for name, (causality, unit) in {**REQUIRED, **OPTIONAL}.items():
         v = variables.get(name)
         if v is None:
-            if name in REQUIRED:
+            if name in REQUIRED and not (switch and name in ("x_make", "x_break")):
                 problems.append(f"it lacks the {causality} '{name}' ({_MEANING[name]}): declare "
                                 f"'{_DECL[causality].format(name)}' in the model and re-export ({_SEE})")
             continue
-        if v.type != "Real":
-            problems.append(f"'{name}' is {v.type}, the contract needs Real: declare it as "
-                            f"'{_DECL[causality].format(name)}' and re-export")
+        if v.type not in TYPES.get(name, ("Real",)):
+            problems.append(f"'{name}' is {v.type}, the contract needs {' or '.join(TYPES.get(name, ('Real',)))}: "
+                            f"declare it as '{_DECL[causality].format(name)}' and re-export")
         if v.causality != causality:
             problems.append(f"'{name}' has causality '{v.causality}', the contract needs '{causality}': "
                             f"declare it as '{_DECL[causality].format(name)}' and re-export")
@@ -93,8 +100,10 @@ def button_problems(md) -> list[str]:
                             f"(unit=\"{unit}\") and re-export")
         if causality == "parameter" and v.causality == "parameter" and _start(v) is None:
             problems.append(f"parameter '{name}' has no finite start value: give it a default and re-export")
-    xb, make, brk = variables.get("x_b"), variables.get("x_make"), variables.get("x_break")
-    if xb is not None and _unit(xb) is not None:
+    make, brk = variables.get("x_make"), variables.get("x_break")
+    if switch:  # true / false are make / break; thresholds it declares would not be used
+        return problems
+    if xb is not None and xb.type == "Real" and _unit(xb) is not None:
         for v in (make, brk):
             if v is not None and _unit(v) not in (None, _unit(xb)):
                 problems.append(f"'{v.name}' is in '{_unit(v)}' but x_b is in '{_unit(xb)}': the thresholds "

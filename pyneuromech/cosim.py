@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .fmi import FMUError, Slave, bound, refusal
+from .fmi import FMUError, Slave, TypedPort, bound, refusal
 
 #: Signals recorded for every press (names as in the composite FMUs and fmus/README.md).
 SIGNALS = ("s_finger", "v_finger", "f_contact", "delta", "s_cap", "v_cap", "x_b",
@@ -194,14 +194,17 @@ class _NativeFMU(ctypes.Structure):
     _fields_ = [("component", ctypes.c_void_p), ("set", ctypes.c_void_p), ("step", ctypes.c_void_p),
                 ("get", ctypes.c_void_p), ("in_vr", ctypes.c_void_p), ("n_in", ctypes.c_size_t),
                 ("in_val", ctypes.c_void_p), ("out_vr", ctypes.c_void_p), ("n_out", ctypes.c_size_t),
-                ("out_val", ctypes.c_void_p)]
+                ("out_val", ctypes.c_void_p), ("get_typed", ctypes.c_void_p), ("typed_vr", ctypes.c_void_p),
+                ("n_typed", ctypes.c_size_t), ("typed_val", ctypes.c_void_p), ("typed_boolean", ctypes.c_int)]
 
     @classmethod
-    def of(cls, slave: Slave, pin, pout) -> "_NativeFMU":
+    def of(cls, slave: Slave, pin, pout, typed: TypedPort | None = None) -> "_NativeFMU":
         comp, set_real, do_step, get_real = slave.raw_calls()
         addr = lambda x: ctypes.cast(x, ctypes.c_void_p).value  # noqa: E731
+        more = ((addr(slave.raw_typed_get(typed)), addr(typed._vr), typed._n, addr(typed._val),
+                 int(typed.type == "Boolean")) if typed is not None else (None, None, 0, None, 0))
         return cls(comp.value if hasattr(comp, "value") else comp, addr(set_real), addr(do_step), addr(get_real),
-                   addr(pin._vr), pin._n, addr(pin._val), addr(pout._vr), pout._n, addr(pout._val))
+                   addr(pin._vr), pin._n, addr(pin._val), addr(pout._vr), pout._n, addr(pout._val), *more)
 
 
 def _load_native(folder: Path):
@@ -252,9 +255,19 @@ class CoupledPress:
         self._m_in = [m.port(["u", "l", "ldot"]) for m in (self.agonist, self.antagonist)]
         self._m_out = [m.port(["f", "a", "f_c"]) for m in (self.agonist, self.antagonist)]
         self._b_in = self.button.port(list(BUTTON_INPUTS))
-        self._b_out = self.button.port(list(BUTTON_OUTPUTS))
-        self.x_make = self.button.start_value("x_make")
-        self.x_break = self.button.start_value("x_break")
+        xb = self.button.variables.get("x_b")
+        #: an Integer or Boolean x_b (a switch contact, a counter): read after the Real outputs with
+        #: fmi2GetInteger/-Boolean into the port's third value (fmus/README.md)
+        self._xb = self.button.typed_port(["x_b"]) if xb is not None and xb.type != "Real" else None
+        if self._xb is None:
+            self._b_out = self.button.port(list(BUTTON_OUTPUTS))
+        else:
+            self._b_out = self.button.port(list(BUTTON_OUTPUTS[:2]), extra=1)
+        if self._xb is not None and self._xb.type == "Boolean":  # true makes, false breaks
+            self.x_make, self.x_break = 1.0, 0.0
+        else:
+            self.x_make = self.button.start_value("x_make")
+            self.x_break = self.button.start_value("x_break")
         self._has_start = self.button.has("s_finger_start")
         # the four instances in the loop's order, with their (input, output) ports
         self._slaves = (self.agonist, self.antagonist, self.finger, self.button)
@@ -306,11 +319,11 @@ class CoupledPress:
         rows = []
         # consistent inputs at t = 0 before the first record (no default-input artefacts)
         self.button.set(self._b_in, (0.0, s_start))
-        bo = self.button.get(self._b_out).copy()
+        bo = self._button_get().copy()
         self.finger.set(self._f_in, (0.0, bo[0], bo[1]))
         fo = self.finger.get(self._f_out).copy()
         self.button.set(self._b_in, (fo[2], fo[0]))
-        bo = self.button.get(self._b_out).copy()
+        bo = self._button_get().copy()
         d0 = s_start - s_rest  # the loop's disp at t = 0: agonist L0 + disp, antagonist L0 - disp
         f_m = []
         for i, m in enumerate((self.agonist, self.antagonist)):
@@ -349,9 +362,17 @@ class CoupledPress:
             raise self._upstream(float(i * h * record_every), ((float(rec[i, j]), src, SIGNALS[j]),))
         out = {name: rec[:, i] for i, name in enumerate(SIGNALS)}
         out["t"] = np.arange(len(rec)) * h * record_every
-        out["x_make"] = float(bparams.get("x_make", self.x_make))
-        out["x_break"] = float(bparams.get("x_break", self.x_break))
+        boolean = self._xb is not None and self._xb.type == "Boolean"
+        out["x_make"] = self.x_make if boolean else float(bparams.get("x_make", self.x_make))
+        out["x_break"] = self.x_break if boolean else float(bparams.get("x_break", self.x_break))
         return out
+
+    def _button_get(self) -> np.ndarray:
+        """The button's s_cap, v_cap, x_b (an Integer or Boolean x_b read with its own call)."""
+        bo = self.button.get(self._b_out)
+        if self._xb is not None:
+            bo[2] = self.button.get_typed(self._xb)[0]
+        return bo
 
     def _python_loop(self, n, h, record_every, ua, un, L0, s_rest, state, n0, row) -> list:
         """The Gauss-Seidel steps k = 0 .. n-1 (see `run`); the recorded rows."""
@@ -363,6 +384,8 @@ class CoupledPress:
         aiv, aov, niv, nov = pai._val, pao._val, pni._val, pno._val
         fiv, fov, biv, bov = pfi._val, pfo._val, pbi._val, pbo._val
         s, v, v_last, f_drive, fc, b0, b1 = state
+        xp = self._xb
+        gx, x_bool = (bu.raw_typed_get(xp), xp.type == "Boolean") if xp is not None else (None, False)
         rows = []
         for k, t in enumerate(_times(n, h)):
             dv = v - v_last
@@ -410,6 +433,10 @@ class CoupledPress:
                 raise self._fail(3, 1, st, n0, t, h, s, v, b0, b1)
             if (st := gb(cb, pbo._vr, pbo._n, bov)) > 1:
                 raise self._fail(3, 2, st, n0, t, h, s, v, b0, b1)
+            if xp is not None:
+                if (st := gx(cb, xp._vr, xp._n, xp._val)) > 1:
+                    raise self._fail(3, 3, st, n0, t, h, s, v, b0, b1)
+                bov[2] = (1.0 if xp._val[0] else 0.0) if x_bool else float(xp._val[0])
             b0 = bov[0]
             b1 = bov[1]
             if (k + 1) % record_every == 0:
@@ -418,7 +445,8 @@ class CoupledPress:
 
     def _native_loop(self, n, h, record_every, ua, un, L0, s_rest, state, n0) -> np.ndarray:
         """The same steps in C (pnm_master.c); the recorded rows."""
-        fmus = [_NativeFMU.of(sl, pin, pout) for sl, (pin, pout) in zip(self._slaves, self._ports)]
+        fmus = [_NativeFMU.of(sl, pin, pout, self._xb if sl is self.button else None)
+                for sl, (pin, pout) in zip(self._slaves, self._ports)]
         times = np.ascontiguousarray(np.arange(n) * h)  # the floats of _times
         ua_a, un_a = np.ascontiguousarray(ua, dtype=float), np.ascontiguousarray(un, dtype=float)
         rec = np.empty((n // record_every, len(SIGNALS)))
@@ -438,6 +466,8 @@ class CoupledPress:
         step, get) at t, worded as its Slave would; a non-finite input it choked on is blamed
         on the FMU that produced it (`_upstream`)."""
         slave, (pin, pout) = self._slaves[who], self._ports[who]
+        if call == 3:  # the button's Integer/Boolean x_b
+            return slave.failed("get", st, n0[who], port=self._xb)
         name = ("set", "step", "get")[call]
         if call == 2:
             return slave.failed("get", st, n0[who], port=pout)

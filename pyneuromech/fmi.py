@@ -201,11 +201,31 @@ class Port:
     _view: np.ndarray
 
     @classmethod
-    def make(cls, names: list[str], vrs: list[int]) -> "Port":
+    def make(cls, names: list[str], vrs: list[int], extra: int = 0) -> "Port":
+        """``extra``: room after the values for as many more, which another call fills in
+        (a button's Integer or Boolean x_b after its Real outputs, `TypedPort`)."""
         n = len(names)
-        val = (fmi2Real * n)()
-        view = np.ctypeslib.as_array(val) if n else np.zeros(0)
+        val = (fmi2Real * (n + extra))()
+        view = np.ctypeslib.as_array(val) if n + extra else np.zeros(0)
         return cls(tuple(names), (fmi2ValueReference * n)(*vrs), val, n, view)
+
+
+@dataclass
+class TypedPort:
+    """Value references and values for a batch of `fmi2GetInteger` or `fmi2GetBoolean`
+    (outputs of one type; both are C ints)."""
+
+    names: tuple[str, ...]
+    type: str  # "Integer" or "Boolean"
+    _vr: ctypes.Array
+    _val: ctypes.Array
+    _n: int
+
+    def values(self) -> list[float]:
+        """The values the last get left, as numbers (a Boolean as 1.0 or 0.0)."""
+        if self.type == "Boolean":
+            return [1.0 if self._val[i] else 0.0 for i in range(self._n)]
+        return [float(self._val[i]) for i in range(self._n)]
 
 
 _STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
@@ -360,7 +380,8 @@ class Slave:
             return self._failure(f"fmi2SetReal of {', '.join(port.names)}", n_before, exc,
                                  "set only inputs, or parameters before start()", status)
         if call == "get":
-            return self._failure(f"fmi2GetReal of {', '.join(port.names)}", n_before, exc,
+            which = f"fmi2Get{port.type}" if isinstance(port, TypedPort) else "fmi2GetReal"
+            return self._failure(f"{which} of {', '.join(port.names)}", n_before, exc,
                                  "call start() before reading values", status)
         return self._failure(f"fmi2DoStep from t = {t:.6g} s (h = {h:.3g} s)", n_before, exc,
                              "lower the inputs or the step, or check the parameters", status)
@@ -381,8 +402,37 @@ class Slave:
         v = self.variables.get(name)
         return None if v is None or v.start is None else float(v.start)
 
-    def port(self, names: list[str]) -> Port:
-        return Port.make(list(names), [self.vr(n) for n in names])
+    def port(self, names: list[str], extra: int = 0) -> Port:
+        return Port.make(list(names), [self.vr(n) for n in names], extra)
+
+    def typed_port(self, names: list[str]) -> TypedPort:
+        """A port for Integer or Boolean variables (all of one type), read with `get_typed`."""
+        vs = [self.variables.get(n) for n in names]
+        types = {v.type for v in vs if v is not None}
+        if any(v is None for v in vs) or len(types) != 1 or not types <= {"Integer", "Boolean"}:
+            raise FMUError(f"{self.name} ({self.path.name}): {list(names)} are not Integer or Boolean variables "
+                           f"of one type; check the names against the FMU's modelDescription.xml")
+        n = len(names)
+        return TypedPort(tuple(names), types.pop(), (fmi2ValueReference * n)(*[v.valueReference for v in vs]),
+                         (ctypes.c_int * n)(), n)
+
+    def raw_typed_get(self, port: TypedPort) -> Callable:
+        """The bare ctypes fmi2GetInteger or fmi2GetBoolean of this instance (see `raw_calls`)."""
+        if self._fmu is None or self._fmu.component is None:
+            raise self._closed("raw_typed_get()")
+        name = f"fmi2Get{port.type}"
+        fns = getattr(self._fmu, "_functions", None) or {}
+        return fns.get(name) or getattr(self._fmu.dll, name)
+
+    def get_typed(self, port: TypedPort) -> list[float]:
+        if self._fmu is None or self._fmu.component is None:
+            raise self._closed(f"fmi2Get{port.type}")
+        n = len(self.records)
+        try:
+            getattr(self._fmu, f"fmi2Get{port.type}")(self._fmu.component, port._vr, port._n, port._val)
+        except Exception as exc:
+            raise self.failed("get", None, n, port=port, exc=exc) from None
+        return port.values()
 
     def set(self, port: Port, values) -> None:
         try:

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from toy_fmus import button_ir, nan_button_ir, nan_ir
+from toy_fmus import button_ir, contact_button_ir, counter_button_ir, nan_button_ir, nan_ir
 
 
 @pytest.fixture(scope="session")
@@ -27,6 +27,10 @@ def toy_fmus(tmp_path_factory):
         "never_active": button_ir("NeverActive", x_b_of=lambda s: s),
         "sticky": button_ir("Sticky", k=0.5, d=20.0),
         "heavy": button_ir("Heavy", k=4000.0, d=20.0),  # 8 N to reach its 2 mm make
+        # an x_b of another FMI type: a switch contact (Boolean) and an encoder count (Integer)
+        "contact": contact_button_ir("ContactButton"),
+        "counter": counter_button_ir("CounterButton"),
+        "counter_no_make": button_ir("CounterNoMake", x_b_type="Integer", drop=("x_make",)),
     }
     paths = build_fmus(list(irs.values()), tmp_path_factory.mktemp("toy_fmus"))
     return dict(zip(irs, paths))

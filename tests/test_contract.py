@@ -311,3 +311,55 @@ def test_a_button_without_the_optional_start_height_is_pressed_as_mid_air_too(to
     assert a.s_finger[0] > 0.01
     assert np.array_equal(a.s_finger, b.s_finger) and np.array_equal(a.x_b, b.x_b)
 
+
+
+def test_an_integer_or_boolean_x_b_meets_the_contract(toy_fmus):
+    """x_b may be an encoder's count (Integer, with thresholds in counts) or a switch contact
+    (Boolean: true is made, and it needs no x_make / x_break); an Integer x_b still needs them."""
+    for key in ("contact", "counter"):
+        assert check_button_file(toy_fmus[key]) == [], key
+    md = describe(toy_fmus["contact"])
+    assert {v.name: v.type for v in md.modelVariables}["x_b"] == "Boolean"
+    assert not {"x_make", "x_break"} & {v.name for v in md.modelVariables}
+    p = only_problem(toy_fmus["counter_no_make"])
+    assert "lacks the parameter 'x_make'" in p
+
+
+def test_a_contact_and_a_count_activate_where_their_travel_says(toy_fmus, fmu_dir):
+    """Three buttons with the same cap and spring, whose x_b differ only in type: the travel
+    itself (Real, make 2 mm, break 1.2 mm), a contact closed from 2 mm of travel (Boolean) and
+    the travel in whole 0.1 mm counts (Integer, make 20, break 12). The presses are the same
+    (x_b feeds nothing back), all three make within the same recorded sample, and they release
+    in the order their break travel says: the contact below 2 mm, the count below 1.3 mm (the
+    count is 12 from 1.2 mm up to 1.3 mm), the travel at 1.2 mm. The loop in C reads the
+    Integer and Boolean x_b as the Python loop does, bit for bit."""
+    from pyneuromech.cosim import CoupledPress
+    from pyneuromech.sensing import ActivationDetector
+
+    u = np.zeros(1000)
+    u[100:400] = 0.5  # the exercise press's pulse, 1 ms samples
+    runs = {}
+    for key in ("button", "contact", "counter"):
+        for native in (None, False):
+            cp = CoupledPress(fmu_dir / "Finger.fmu", fmu_dir / "HillMuscle.fmu", toy_fmus[key], native=native)
+            try:
+                assert (cp.native is not None) == (native is None)
+                runs[key, native] = cp.run(0.0, u, np.zeros(1000), duration=1.0)
+            finally:
+                cp.close()
+        a, b = runs[key, None], runs[key, False]
+        assert all(np.array_equal(a[s], b[s]) for s in a if isinstance(a[s], np.ndarray)), key
+    real, contact, count = (runs[k, None] for k in ("button", "contact", "counter"))
+    for other in (contact, count):
+        assert np.array_equal(other["s_finger"], real["s_finger"])
+    assert set(np.unique(contact["x_b"])) == {0.0, 1.0} and (contact["x_make"], contact["x_break"]) == (1.0, 0.0)
+    assert np.array_equal(count["x_b"], np.floor(-real["s_cap"] / 1e-4 + 1e-9))
+    ev = {k: ActivationDetector(r["x_make"], r["x_break"]).events(r["t"], r["x_b"])
+          for k, r in (("real", real), ("contact", contact), ("count", count))}
+    (t_make, t_real), (c_make, t_contact), (n_make, t_count) = (ev[k][0] for k in ("real", "contact", "count"))
+    dt = float(real["t"][1] - real["t"][0])  # the recorded samples' interval, 1 ms
+    # a Real x_b's crossing is interpolated between samples; a contact is made at the first
+    # sample where it is true, so up to one sample later
+    assert 0 <= c_make - t_make < dt and abs(n_make - t_make) < dt
+    assert t_contact < t_count < t_real + dt and t_real - t_contact > 5 * dt
+    assert -np.interp(t_contact, real["t"], real["s_cap"]) < 2e-3 + 1e-9

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pyneuromech.protocol import simulate_press
+from pyneuromech.protocol import Settings, simulate_press
 
 MY_BUTTONS = Path(__file__).resolve().parent / "data" / "MyButtons.mo"
 MY_PRESS = Path(__file__).resolve().parent / "data" / "MyPress.mo"
@@ -21,7 +21,7 @@ def user_fmus(tmp_path_factory, fmu_dir):
 
     out = tmp_path_factory.mktemp("user_fmus")
     return {key: build_button([MY_BUTTONS], f"MyButtons.{cls}", out, progress=lambda s: None)
-            for key, cls in (("dome", "DomeButton"), ("same", "SameLinear"))}
+            for key, cls in (("dome", "DomeButton"), ("same", "SameLinear"), ("contact", "ContactDome"))}
 
 
 def test_a_users_copy_of_the_linear_switch_presses_exactly_like_the_shipped_one(user_fmus):
@@ -131,6 +131,34 @@ def test_the_runtime_keeps_each_variable_to_its_own_type(user_fmus):
             s2.start({"n_domes": 2.5})
 
 
+def test_a_boolean_output_is_read_as_a_boolean_and_never_set(user_fmus):
+    """ContactDome's x_b: fmi2GetReal of it fails naming the call to use, fmi2GetBoolean gives
+    the contact open at rest and closed once the cap is pushed past 1.5 mm, and
+    fmi2SetBoolean of it (an output) fails."""
+    from pyneuromech.fmi import Slave
+
+    sl = Slave(user_fmus["contact"], "contact")
+    try:
+        fmu = sl._fmu
+        xb, f = sl.variables["x_b"].valueReference, sl.variables["f_contact"].valueReference
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        with pytest.raises(Exception):
+            fmu.getReal([xb])
+        assert any('"x_b" is a Boolean variable; use fmi2GetBoolean' in m for m in sl.log), sl.log[-3:]
+        assert fmu.getBoolean([xb]) == [False]
+        fmu.setReal([f], [1.0])  # 1 N on the 250 N/m dome: 4 mm, against the stop at 3 mm
+        for k in range(2000):
+            fmu.doStep(k * 1e-4, 1e-4)
+        assert fmu.getBoolean([xb]) == [True]
+        with pytest.raises(Exception):
+            fmu.setBoolean([xb], [False])
+        assert any('"x_b" is an output and cannot be set' in m for m in sl.log), sl.log[-3:]
+    finally:
+        sl.close()
+
+
 def test_a_users_press_model_is_the_shipped_press_with_its_modification(tmp_path, fmu_dir):
     """A whole press model of the user's own (MyPress.mo: the linear press with L0 = 0.25 m,
     by an extends modifier) built into one FMU and pressed and trained on the fused path
@@ -157,3 +185,24 @@ def test_a_users_press_model_is_the_shipped_press_with_its_modification(tmp_path
     with pytest.raises(FMUError, match="is not a press model .it looks like a button FMU"):
         check_press(fmu_dir / "LinearButton.fmu")
 
+
+
+def test_a_switch_contact_written_in_modelica_is_a_boolean_x_b(user_fmus):
+    """ContactDome is DomeButton with a Boolean transducer, closed from 1.5 mm of travel: the
+    FMU declares x_b Boolean and no thresholds, and pressed with the same command it moves as
+    DomeButton does and is made within the same recorded sample as DomeButton with its make
+    point moved to 1.5 mm (the Boolean at the first sample past it, the Real interpolated)."""
+    from pyneuromech.fmi import describe
+
+    md = {v.name: v for v in describe(user_fmus["contact"]).modelVariables}
+    assert md["x_b"].type == "Boolean" and md["x_b"].causality == "output" and "x_make" not in md
+    cmd = (0.1, 0.4, 0.15)
+    contact = simulate_press("linear", cmd, seed=2, button_fmu=user_fmus["contact"])
+    dome = simulate_press("linear", cmd, seed=2, button_fmu=user_fmus["dome"],
+                          settings=Settings(model=(("x_make", 0.0015), ("x_break", 0.001))))
+    a, b = contact.trajectory, dome.trajectory
+    np.testing.assert_allclose(a.s_cap, b.s_cap, rtol=0, atol=1e-12)
+    assert set(np.unique(a.x_b)) == {0.0, 1.0} and np.array_equal(a.x_b, (-a.s_cap >= 0.0015).astype(float))
+    assert contact.activated and dome.activated
+    dt = float(a.t[1] - a.t[0])
+    assert 0 <= contact.activation_time - dome.activation_time < dt

@@ -25,13 +25,14 @@ X_MAKE, X_BREAK = 2.0e-3, 1.2e-3
 def button_ir(identifier: str = "ToyButton", *, drop: tuple[str, ...] = (), x_b_as_parameter: bool = False,
               units: dict[str, str] | None = None, x_make: float = X_MAKE, x_break: float = X_BREAK,
               with_start: bool = True, k: float = K, d: float = D, s_cap_of=lambda s: s,
-              x_b_of=lambda s: -s) -> ModelIR:
+              x_b_of=lambda s: -s, x_b_type: str = "Real") -> ModelIR:
     """s_cap_of / x_b_of: the outputs s_cap and x_b as expressions of the cap position s (the
-    contract: s and -s); k, d: the spring rate and damping."""
+    contract: s and -s); k, d: the spring rate and damping; x_b_type: x_b's FMI type."""
     units = {"f_contact": "N", "s_finger": "m", "s_cap": "m", "v_cap": "m/s", "x_b": "m", **(units or {})}
     params = [Variable("m", "cap mass", "kg", M), Variable("k", "spring rate", "N/m", k),
               Variable("d", "damping", "N.s/m", d)]
-    params += [Variable("x_make", "make travel", "m", x_make), Variable("x_break", "break travel", "m", x_break)]
+    tu = "m" if x_b_type == "Real" else ""  # the thresholds are in x_b's unit
+    params += [Variable("x_make", "make travel", tu, x_make), Variable("x_break", "break travel", tu, x_break)]
     if with_start:
         params.append(Variable("s_finger_start", "finger start height", "m", 0.01))
     if x_b_as_parameter:
@@ -44,7 +45,7 @@ def button_ir(identifier: str = "ToyButton", *, drop: tuple[str, ...] = (), x_b_
     outs = [Variable("s_cap", "cap top position", units["s_cap"]), Variable("v_cap", "cap velocity", units["v_cap"])]
     y = [s_cap_of(x[0]), x[1]]
     if not x_b_as_parameter:
-        outs.append(Variable("x_b", "travel", units["x_b"]))
+        outs.append(Variable("x_b", "travel", units["x_b"] if x_b_type == "Real" else "", type=x_b_type))
         y.append(x_b_of(x[0]))
     return ModelIR(
         name="Toy.Button", identifier=identifier, description="mass-spring-damper button",
@@ -56,6 +57,20 @@ def button_ir(identifier: str = "ToyButton", *, drop: tuple[str, ...] = (), x_b_
         f_out=ca.Function("f_out", [x, u, p], [ca.vertcat(*y)]),
         f_init=ca.Function("f_init", [p], [ca.DM([0.0, 0.0])]),
     )
+
+
+def contact_button_ir(identifier: str = "ContactButton") -> ModelIR:
+    """The toy button with a switch contact for x_b: a Boolean, true from X_MAKE of travel
+    on, and no x_make / x_break (the contract's Boolean x_b)."""
+    return button_ir(identifier, drop=("x_make", "x_break"), x_b_type="Boolean",
+                     x_b_of=lambda s: ca.if_else(-s >= X_MAKE, 1, 0))
+
+
+def counter_button_ir(identifier: str = "CounterButton") -> ModelIR:
+    """The toy button with an Integer x_b: its travel in whole 0.1 mm steps (an encoder's
+    count), with x_make = 20 (2 mm) and x_break = 12 (1.2 mm) counts."""
+    return button_ir(identifier, x_b_type="Integer", x_make=20.0, x_break=12.0,
+                     x_b_of=lambda s: ca.floor(-s / 1e-4 + 1e-9))
 
 
 def nan_button_ir(identifier: str = "NanButton") -> ModelIR:

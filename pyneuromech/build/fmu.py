@@ -243,7 +243,7 @@ def _prepare(ir: ModelIR, out_dir: Path, internal_step: float, stage_root: Path)
 #define PNM_NY {ny}
 #define PNM_NL {nl}
 #define PNM_NP {np_}
-#define PNM_N_TYPED {sum(1 for v in ir.parameters if v.type != "Real")} /* Integer and Boolean parameters */
+#define PNM_N_TYPED {sum(1 for v in ir.parameters + ir.outputs if v.type != "Real")} /* Integer and Boolean parameters and outputs */
 #define PNM_INTERNAL_STEP {_c_double(internal_step)}
 /* work array sizes of the CasADi functions (maximum over f_ode, f_out, f_init) */
 #define PNM_SZ_ARG {sz['arg']}
@@ -261,6 +261,7 @@ def _prepare(ir: ModelIR, out_dir: Path, internal_step: float, stage_root: Path)
     model_c.append(_c_array("double", "pnm_p_start", "PNM_NP", [_c_double(v) for v in p0]))
     p_type = {"Real": "PNM_REAL", "Integer": "PNM_INTEGER", "Boolean": "PNM_BOOLEAN"}
     model_c.append(_c_array("int", "pnm_p_type", "PNM_NP", [p_type[v.type] for v in ir.parameters]))
+    model_c.append(_c_array("int", "pnm_y_type", "PNM_NY", [p_type[v.type] for v in ir.outputs]))
     model_c.append("const char *const pnm_variable_names[PNM_NVR] = {\n"
                    + "".join(f"    {_c_string(n)},\n" for n in names) + "};\n\n")
     model_c.append(f"""int pnm_eval_ode(const double *x, const double *u, const double *p, double *dx, PnmWork *w)
@@ -371,6 +372,10 @@ int pnm_eval_init(const double *p, double *x0, PnmWork *w)
         add_var(vr_u + i, v.name, v.description, {"causality": "input", "variability": "continuous"},
                 {"unit": v.unit, "start": _xml_double(u0[i])})
     for i, v in enumerate(ir.outputs):
+        if v.type != "Real":  # an Integer/Boolean output (a switch contact): FMI allows it discrete only
+            add_var(vr_y + i, v.name, v.description, {"causality": "output", "variability": "discrete",
+                                                      "initial": "calculated"}, {}, v.type)
+            continue
         add_var(vr_y + i, v.name, v.description, {"causality": "output", "variability": "continuous",
                                                   "initial": "calculated"}, {"unit": v.unit})
     for i, v in enumerate(ir.locals):

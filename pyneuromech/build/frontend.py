@@ -401,6 +401,10 @@ def _build_ir(class_name: str, model, source_files: list[str], lib: _Library) ->
                         min=lo, max=hi)
 
     outputs = [mkvar(n) for n in out_names]
+    for o in outputs:  # an Integer or Boolean output (a switch contact) keeps its type in the FMU
+        o.type = {bool: "Boolean", int: "Integer"}.get(getattr(var_by_name.get(o.name), "python_type", float), "Real")
+        if o.type != "Real":
+            o.unit = ""
     out_exprs = [value_of[n] for n in out_names]
     local_names = [n for n in z_names if n not in set(out_names)]
     # sub-component inputs are locals too; dependent parameters are reported as locals

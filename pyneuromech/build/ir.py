@@ -21,7 +21,7 @@ class Variable:
     start: float | None = None
     min: float | None = None  # declared bounds (Modelica min/max attributes), None: unbounded
     max: float | None = None
-    type: str = "Real"  # FMI type of a parameter: "Real", "Integer" or "Boolean" (held as a double inside)
+    type: str = "Real"  # FMI type of a parameter or output: "Real", "Integer" or "Boolean" (a double inside)
 
 
 @dataclass

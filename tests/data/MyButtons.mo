@@ -27,6 +27,30 @@ package MyButtons "A user's own buttons, written against the button contract (fm
     x_b = -s;
   end DomeButton;
 
+  model ContactDome "DomeButton's dome and stop with a switch contact for its transducer, closed from 1.5 mm of travel"
+    input Real f_contact(unit="N") "Force of the finger pulp on the cap (>= 0, down)";
+    input Real s_finger(unit="m") "Finger pulp surface position";
+    output Real s_cap(unit="m") "Cap top position (0 at rest)";
+    output Real v_cap(unit="m/s") "Cap velocity";
+    output Boolean x_b "Switch contact: closed (true) from x_contact of travel on";
+    parameter Real x_contact(unit="m", min=0) = 0.0015 "Travel at which the contact closes";
+    parameter Real m(unit="kg", min=0) = 0.001 "Moving mass";
+    parameter Real k(unit="N/m", min=0) = 250 "Dome stiffness";
+    parameter Real c(unit="N.s/m", min=0) = 0.3 "Dome damping";
+    parameter Real x_stop(unit="m", min=0) = 0.003 "Travel at the hard stop";
+    parameter Real k_stop(unit="N/m", min=0) = 1e5 "Stop stiffness";
+    Real s(unit="m", start=0, fixed=true) "Cap position";
+    Real v(unit="m/s", start=0, fixed=true) "Cap velocity";
+    Real f_stop(unit="N") "Stop force (>= 0, up)";
+  equation
+    der(s) = v;
+    f_stop = noEvent(if -s > x_stop then k_stop*(-s - x_stop) else 0);
+    m*der(v) = -f_contact - k*s - c*v + f_stop;
+    s_cap = s;
+    v_cap = v;
+    x_b = noEvent(-s >= x_contact);
+  end ContactDome;
+
   model SameLinear "The shipped linear switch's wrapper, written again by a user"
     extends NeuroMechanic.FMUs.BaseClasses.PartialButton(x_b(unit="m"));
     parameter Real x_make(unit="m") = 0.002 "Activation when x_b >= x_make";

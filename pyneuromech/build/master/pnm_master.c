@@ -19,8 +19,11 @@
 typedef int (*pnm_set_fn)(void *, const unsigned int *, size_t, const double *);
 typedef int (*pnm_step_fn)(void *, double, double, int);
 typedef int (*pnm_get_fn)(void *, const unsigned int *, size_t, double *);
+typedef int (*pnm_get_int_fn)(void *, const unsigned int *, size_t, int *);
 
-/* One FMU instance with its input and output ports. */
+/* One FMU instance with its input and output ports; n_typed > 0: also that many Integer or
+ * Boolean outputs (a button's x_b), read after the Real ones with get_typed and stored as
+ * doubles after them in out_val (a Boolean as 1.0 or 0.0). */
 typedef struct {
     void *component;
     pnm_set_fn set;
@@ -32,11 +35,16 @@ typedef struct {
     const unsigned int *out_vr;
     size_t n_out;
     double *out_val;
+    pnm_get_int_fn get_typed;
+    const unsigned int *typed_vr;
+    size_t n_typed;
+    int *typed_val;
+    int typed_boolean;
 } pnm_fmu;
 
 /* Which FMU and which call failed (fail[1], fail[2]). */
 enum { PNM_AGONIST = 0, PNM_ANTAGONIST = 1, PNM_FINGER = 2, PNM_BUTTON = 3 };
-enum { PNM_SET = 0, PNM_STEP = 1, PNM_GET = 2 };
+enum { PNM_SET = 0, PNM_STEP = 1, PNM_GET = 2, PNM_GET_TYPED = 3 };
 
 /* The loop's state between steps, as the Python loop names it. */
 enum { S_S, S_V, S_V_LAST, S_F_DRIVE, S_FC, S_B0, S_B1, S_N };
@@ -49,6 +57,14 @@ static int pnm_call(pnm_fmu *f, double t, double h, int *call)
     if (st > 1) { *call = PNM_STEP; return st; }
     st = f->get(f->component, f->out_vr, f->n_out, f->out_val);
     if (st > 1) { *call = PNM_GET; return st; }
+    if (f->n_typed > 0) {
+        size_t i;
+        st = f->get_typed(f->component, f->typed_vr, f->n_typed, f->typed_val);
+        if (st > 1) { *call = PNM_GET_TYPED; return st; }
+        for (i = 0; i < f->n_typed; i++) {
+            f->out_val[f->n_out + i] = f->typed_boolean ? (f->typed_val[i] ? 1.0 : 0.0) : (double)f->typed_val[i];
+        }
+    }
     return 0;
 }
 

@@ -365,14 +365,16 @@ static fmi2Status check_vrs(PnmInstance *inst, const char *function, const fmi2V
     return fmi2OK;
 }
 
-/* The FMI type of a valid value reference: an Integer or Boolean parameter, else Real. */
+/* The FMI type of a valid value reference: an Integer or Boolean parameter or output, else Real. */
 static int vr_type(fmi2ValueReference r)
 {
 #if PNM_NP > 0
     if (r >= PNM_VR_P && r < PNM_VR_HINT) return pnm_p_type[r - PNM_VR_P];
-#else
-    (void)r;
 #endif
+#if PNM_NY > 0
+    if (r >= PNM_VR_Y && r < PNM_VR_L) return pnm_y_type[r - PNM_VR_Y];
+#endif
+    (void)r;
     return PNM_REAL;
 }
 
@@ -490,14 +492,39 @@ static fmi2Status no_such_variables(PnmInstance *inst, const char *function, con
     return fmi2Error;
 }
 
-/* Integer and Boolean variables are parameters only, held as doubles in PnmState.p. */
+/* Integer and Boolean variables are parameters (held as doubles in PnmState.p) and outputs
+ * (computed as doubles in PnmState.y: an Integer output is rounded, a Boolean one is true
+ * when not 0). Outputs are brought up to date first, as fmi2GetReal does. */
+static fmi2Status typed_values(PnmInstance *inst, const fmi2ValueReference vr[], size_t nvr, double *out)
+{
+    size_t i;
+    int need_out = 0;
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] >= PNM_VR_Y && vr[i] < PNM_VR_P) need_out = 1;
+    }
+    if (need_out) {
+        if (inst->s.phase == PNM_INIT_MODE && pnm_update_initial(inst) != fmi2OK) return fmi2Error;
+        if (pnm_update_outputs(inst) != fmi2OK) return fmi2Error;
+    }
+    for (i = 0; i < nvr; i++) {
+        out[i] = *real_slot(&inst->s, vr[i]);
+    }
+    return fmi2OK;
+}
+
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
 {
     size_t i;
+    double v[PNM_NVR];
     CHECK_CALL("fmi2GetInteger", GET_PHASES);
     if (check_typed_vrs(inst, "fmi2GetInteger", vr, nvr, value, PNM_INTEGER) != fmi2OK) return fmi2Error;
+    if (nvr > PNM_NVR) {
+        pnm_log_error(inst, "fmi2GetInteger: %u values for at most %u variables.", (unsigned)nvr, (unsigned)PNM_NVR);
+        return fmi2Error;
+    }
+    if (typed_values(inst, vr, nvr, v) != fmi2OK) return fmi2Error;
     for (i = 0; i < nvr; i++) {
-        value[i] = (fmi2Integer)inst->s.p[vr[i] - PNM_VR_P];
+        value[i] = (fmi2Integer)floor(v[i] + 0.5);
     }
     return fmi2OK;
 }
@@ -505,10 +532,16 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
 {
     size_t i;
+    double v[PNM_NVR];
     CHECK_CALL("fmi2GetBoolean", GET_PHASES);
     if (check_typed_vrs(inst, "fmi2GetBoolean", vr, nvr, value, PNM_BOOLEAN) != fmi2OK) return fmi2Error;
+    if (nvr > PNM_NVR) {
+        pnm_log_error(inst, "fmi2GetBoolean: %u values for at most %u variables.", (unsigned)nvr, (unsigned)PNM_NVR);
+        return fmi2Error;
+    }
+    if (typed_values(inst, vr, nvr, v) != fmi2OK) return fmi2Error;
     for (i = 0; i < nvr; i++) {
-        value[i] = inst->s.p[vr[i] - PNM_VR_P] != 0.0 ? fmi2True : fmi2False;
+        value[i] = v[i] != 0.0 ? fmi2True : fmi2False;
     }
     return fmi2OK;
 }
@@ -518,6 +551,12 @@ static fmi2Status set_typed(PnmInstance *inst, const char *function, const fmi2V
                             const double value[])
 {
     size_t i;
+    for (i = 0; i < nvr; i++) { /* an Integer/Boolean output is computed, never set */
+        if (vr[i] < PNM_VR_P || vr[i] >= PNM_VR_HINT) {
+            pnm_log_error(inst, "%s: \"%s\" is an output and cannot be set.", function, pnm_variable_names[vr[i]]);
+            return fmi2Error;
+        }
+    }
     if (nvr > 0 && !(inst->s.phase == PNM_INSTANTIATED || inst->s.phase == PNM_INIT_MODE)) {
         pnm_log_error(inst, "%s: the fixed parameter \"%s\" cannot be set after initialization.", function,
                       pnm_variable_names[vr[0]]);

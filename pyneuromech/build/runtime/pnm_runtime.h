@@ -112,6 +112,7 @@ extern const double pnm_p_start[PNM_ARR(PNM_NP)];
 #define PNM_INTEGER 1
 #define PNM_BOOLEAN 2
 extern const int pnm_p_type[PNM_ARR(PNM_NP)];
+extern const int pnm_y_type[PNM_ARR(PNM_NY)]; /* FMI type of each output */
 extern const char *const pnm_variable_names[PNM_NVR];
 
 /* ---- generated model functions (model_<id>.c); return 0 on success ---- */
