@@ -308,6 +308,7 @@ def exercise_button(path, *, fmu_dir=None, push: float | None = None) -> PressCh
     sim = None
     try:
         sim = CoupledPress(d / "Finger.fmu", d / "HillMuscle.fmu", path)
+        switch = sim.x_b_type == "Boolean"  # a contact: say closed / open, not thresholds
         # the master sets a button's s_finger_start to the start height, here 0 (on the cap)
         out = sim.run(0.0, u_ag, np.zeros(n), duration=EXERCISE_WINDOW, dt_neural=1e-3, h=1e-4, record_every=10)
         try:
@@ -343,7 +344,9 @@ def exercise_button(path, *, fmu_dir=None, push: float | None = None) -> PressCh
         problems.append(f"at rest s_cap = {cap0 * 1e3:.2f} mm: the contract puts the cap top at 0 at rest "
                         f"(or below {-_NO_SURFACE * 100:.0f} cm for a button without a surface); shift s_cap")
     if x_b[0] >= x_make:
-        problems.append(f"at rest x_b = {x_b[0]:.4g} already reaches x_make = {x_make:.4g}: it would be active "
+        problems.append("at rest the contact x_b is already closed (true): it would be active before any press; "
+                        "check the contact's condition" if switch else
+                        f"at rest x_b = {x_b[0]:.4g} already reaches x_make = {x_make:.4g}: it would be active "
                         f"before any press; check the sign and offset of x_b")
         return PressCheck(problems, **check, blocking=list(problems))
     if rise > _REST_TOL:
@@ -354,15 +357,21 @@ def exercise_button(path, *, fmu_dir=None, push: float | None = None) -> PressCh
         problems.append(f"fmi2Reset fails ({reset_failure}); FMI 2.0 requires it, so the master "
                         f"creates the button's instance again before every press instead (slower): fix the "
                         f"exporter's reset if you can")
-    if act is None:
-        problems.append(f"pushed by the shipped finger (agonist up to {check['peak_muscle_force']:.1f} N, contact "
-                        f"force up to {check['peak_contact_force']:.1f} N), x_b reaches only {x_b.max():.4g}, "
+    pushed = (f"pushed by the shipped finger (agonist up to {check['peak_muscle_force']:.1f} N, contact "
+              f"force up to {check['peak_contact_force']:.1f} N, cap travel {travel * 1e3:.2f} mm)")
+    if act is None and switch:
+        problems.append(f"{pushed}, the contact x_b never closes: check the travel at which it closes and the "
+                        f"sign of the travel it tests (or, for a heavier button, press harder with --push up to 1)")
+    elif act is None:
+        problems.append(f"{pushed}, x_b reaches only {x_b.max():.4g}, "
                         f"below x_make = {x_make:.4g}: check x_make and the sign and unit of x_b (or, for a "
                         f"heavier button, press harder with --push up to 1)")
     elif rel is None:
-        problems.append(f"x_b is still {x_b[-1]:.4g} at {t[-1]:.1f} s, above x_break = {x_break:.4g}, although "
-                        f"the finger stopped pushing at {onset + duration:.1f} s: the button never releases; "
-                        f"check x_break and the release branch")
+        problems.append(f"the contact x_b is still closed at {t[-1]:.1f} s" if switch else
+                        f"x_b is still {x_b[-1]:.4g} at {t[-1]:.1f} s, above x_break = {x_break:.4g}")
+        problems[-1] += (f", although the finger stopped pushing at {onset + duration:.1f} s: the button never "
+                         f"releases; " + ("check the contact's condition" if switch else
+                                          "check x_break and the release branch"))
     return PressCheck(problems, **check, blocking=blocking)
 
 

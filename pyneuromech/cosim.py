@@ -259,6 +259,7 @@ class CoupledPress:
         #: an Integer or Boolean x_b (a switch contact, a counter): read after the Real outputs with
         #: fmi2GetInteger/-Boolean into the port's third value (fmus/README.md)
         self._xb = self.button.typed_port(["x_b"]) if xb is not None and xb.type != "Real" else None
+        self.x_b_type = "Real" if self._xb is None else self._xb.type
         if self._xb is None:
             self._b_out = self.button.port(list(BUTTON_OUTPUTS))
         else:

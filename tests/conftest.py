@@ -31,6 +31,8 @@ def toy_fmus(tmp_path_factory):
         "contact": contact_button_ir("ContactButton"),
         "counter": counter_button_ir("CounterButton"),
         "counter_no_make": button_ir("CounterNoMake", x_b_type="Integer", drop=("x_make",)),
+        "contact_closed": contact_button_ir("ContactClosed", closes_at=-1.0),  # closed from any travel
+        "contact_never": contact_button_ir("ContactNever", closes_at=0.05),  # at 5 cm, past any press
     }
     paths = build_fmus(list(irs.values()), tmp_path_factory.mktemp("toy_fmus"))
     return dict(zip(irs, paths))

@@ -173,6 +173,8 @@ def test_exercise_press_of_the_shipped_buttons(fmu_dir, kind):
     ("active_at_rest", ["at rest x_b = 0.003", "x_make = 0.002", "sign and offset"]),
     ("never_active", ["x_b reaches only", "below x_make = 0.002", "sign and unit"]),
     ("sticky", ["never releases", "x_break = 0.0012"]),
+    ("contact_closed", ["at rest the contact x_b is already closed", "contact's condition"]),
+    ("contact_never", ["the contact x_b never closes", "cap travel 10.", "--push"]),
 ])
 def test_exercise_press_names_what_a_conforming_table_hides(toy_fmus, fmu_dir, key, words):
     """Declarations that meet the contract, behaviour that does not: one problem line each."""

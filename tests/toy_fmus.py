@@ -59,11 +59,11 @@ def button_ir(identifier: str = "ToyButton", *, drop: tuple[str, ...] = (), x_b_
     )
 
 
-def contact_button_ir(identifier: str = "ContactButton") -> ModelIR:
-    """The toy button with a switch contact for x_b: a Boolean, true from X_MAKE of travel
-    on, and no x_make / x_break (the contract's Boolean x_b)."""
+def contact_button_ir(identifier: str = "ContactButton", closes_at: float = X_MAKE) -> ModelIR:
+    """The toy button with a switch contact for x_b: a Boolean, true from `closes_at` of
+    travel on (m), and no x_make / x_break (the contract's Boolean x_b)."""
     return button_ir(identifier, drop=("x_make", "x_break"), x_b_type="Boolean",
-                     x_b_of=lambda s: ca.if_else(-s >= X_MAKE, 1, 0))
+                     x_b_of=lambda s: ca.if_else(-s >= closes_at, 1, 0))
 
 
 def counter_button_ir(identifier: str = "CounterButton") -> ModelIR:
