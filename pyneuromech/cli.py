@@ -298,6 +298,7 @@ def cmd_train(args) -> int:
         kept = _trials_kept(out, t0)
         raise _Stop(f"{exc}" + (f" ({kept})" if kept else "")) from None
     r.pop("_tests", None)
+    late = r.pop("_late_interrupt", False)
     keys = ("perceptual_error_ms", "perceptual_error_sd_ms", "activation_time_sd_ms",
             "activation_success", "peak_muscle_force_n", "command")
     print(to_json({k: r[k] for k in keys}, indent=2))
@@ -315,6 +316,10 @@ def cmd_train(args) -> int:
               + (f"goes on from trial {r['trials'] + 1})" if r["trials"] < r["trials_requested"]
                  else "tests its command again)"),
               file=sys.stderr)
+        return EXIT_INTERRUPT
+    if late:
+        print(f"pyneuromech: interrupted while the figures were drawn; they were finished, and "
+              f"{out / 'result.json'} is the finished run", file=sys.stderr)
         return EXIT_INTERRUPT
     return 0
 

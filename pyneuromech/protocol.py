@@ -914,7 +914,7 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
         presser.close()
         if figures and not all((outdir / f).is_file() for f in FIGURES):  # e.g. a Ctrl-C while they were drawn
             say(f"[{kind}] drawing the figures the finished run lacks")
-            _figures(outdir, kind, done, done["_tests"])
+            _figures_keeping_interrupt(outdir, kind, done, done["_tests"])
         return done
     learner = MotorLearner(command_space(antagonist=antagonist, mu_min=st.mu_min), seed)
     t0 = time.perf_counter()
@@ -1014,9 +1014,19 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
         _save_trajectories(outdir, tests)
         _write_json(outdir / "result.json", result)
         if figures:
-            _figures(outdir, kind, result, tests)
+            _figures_keeping_interrupt(outdir, kind, result, tests)
     result["_tests"] = tests
     return result
+
+
+def _figures_keeping_interrupt(outdir: Path, kind: str, result: dict, tests: list) -> None:
+    """`_figures`, with a first Ctrl-C while they are drawn taken after them: the result then
+    says so (``_late_interrupt``), so that a table or a comparison stops after this case with
+    it written, and the command exits 130. A second Ctrl-C stops at once, as elsewhere."""
+    with _interrupt_as_flag() as late:
+        _figures(outdir, kind, result, tests)
+    if late["hit"]:
+        result["_late_interrupt"] = True
 
 
 def _save_trajectories(outdir: Path, tests: list[Attempt]) -> None:
@@ -1102,8 +1112,9 @@ def _train_all(jobs_kw: dict[str, dict], jobs: int, collect: Callable[[str, dict
     if jobs == 1:
         for name, kw in jobs_kw.items():
             r = train(**kw)
+            late = r.pop("_late_interrupt", False)  # a Ctrl-C while its figures were drawn
             collect(name, r)
-            if r["interrupted"]:
+            if r["interrupted"] or late:
                 return True
         return False
     import multiprocessing
@@ -1124,6 +1135,7 @@ def _train_all(jobs_kw: dict[str, dict], jobs: int, collect: Callable[[str, dict
                     for f in futures.values():
                         f.cancel()
                 continue
+            r.pop("_late_interrupt", None)  # the parent took that Ctrl-C too (same process group)
             collect(name, r)
     if failed is not None:
         raise failed

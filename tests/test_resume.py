@@ -238,3 +238,28 @@ def test_results_are_standard_json_with_null_for_a_missing_cue(fmu_dir, tmp_path
         for k in a:
             assert a[k] == b[k] or (math.isnan(a[k]) and math.isnan(b[k])), k
     _same(again, first)
+
+
+def test_a_ctrl_c_while_the_figures_are_drawn_finishes_them_and_stops_the_table(fmu_dir, tmp_path, monkeypatch):
+    """A first Ctrl-C while a button's figures are drawn is taken after them: that button's
+    result and figures are whole and in the table, the next button never starts, and the
+    table says it was interrupted (exit 130 on the command line)."""
+    import os
+    import signal
+
+    from pyneuromech import protocol
+
+    draw = protocol._figures
+
+    def interrupted_drawing(outdir, kind, result, tests):
+        os.kill(os.getpid(), signal.SIGINT)  # as a Ctrl-C lands here
+        draw(outdir, kind, result, tests)
+
+    monkeypatch.setattr(protocol, "_figures", interrupted_drawing)
+    t = protocol.table2(trials=2, seed=1, out=tmp_path, buttons=("linear", "tactile"), settings=ST, progress=None)
+    assert t["interrupted"] is True and list(t["buttons"]) == ["linear"]
+    assert t["buttons"]["linear"]["interrupted"] is False and t["buttons"]["linear"]["trials"] == 2
+    assert all((tmp_path / "linear" / f).is_file() for f in protocol.FIGURES)
+    assert not (tmp_path / "tactile").exists()
+    saved = json.loads((tmp_path / "table2.json").read_text())["buttons"]
+    assert list(saved) == ["linear"]
