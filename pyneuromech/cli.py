@@ -533,6 +533,16 @@ def cmd_check(args) -> int:
             raise
     problems = check_button_file(args.fmu)
     pressed = None
+    if not problems:  # what the master converts, by the FMU's UnitDefinitions
+        from .contract import REQUIRED, OPTIONAL, unit_conversions
+        from .fmi import describe
+
+        md = describe(args.fmu)
+        units = {v.name: v.unit or (v.declaredType.unit if v.declaredType else None) for v in md.modelVariables}
+        for name, (f, o) in unit_conversions(md).items():
+            want = {**REQUIRED, **OPTIONAL}[name][1]
+            print(f"{args.fmu}: note: {name} is in {units[name]}, converted to {want} as {f:g} {want} per "
+                  f"{units[name]}" + (f" + {o:g}" if o else "") + " (its UnitDefinitions)")
     if not problems and not args.no_press:  # a conforming table: press it (contract.exercise_button)
         print(f"{args.fmu}: meets the contract's table; pressing it with the shipped finger and muscles "
               f"(one {EXERCISE_WINDOW:g} s press window)", flush=True)

@@ -14,6 +14,8 @@ Any FMI 2.0 co-simulation FMU with these variables can replace a shipped button:
 | s_finger_start | parameter (optional) | m | finger start height, set by the master per press |
 
 A Boolean x_b is a contact: the button is active while it is true (x_make = 1, x_break = 0).
+Another unit of a variable's quantity (mm for m) is converted by the FMU's UnitDefinitions
+(`unit_conversions`).
 
 `button_problems(md)` checks a model description, `check_button_file(path)` a candidate
 file (archive, FMI version and interface, fmpy's validation, binary, contract),
@@ -29,6 +31,7 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .build.units import DIMENSIONS, base_unit, conversion
 from .cosim import SIGNALS
 from .fmi import FMUError, describe
 
@@ -65,6 +68,41 @@ def _unit(v) -> str | None:
     return u or None
 
 
+def _base_unit(md, unit: str) -> dict | None:
+    """The BaseUnit an FMU declares for ``unit`` (its UnitDefinitions), as units.base_unit gives it."""
+    for u in getattr(md, "unitDefinitions", None) or []:
+        if u.name == unit and u.baseUnit is not None:
+            b = u.baseUnit
+            return {**{k: getattr(b, k) for k in DIMENSIONS}, "factor": b.factor, "offset": b.offset}
+    return None
+
+
+def _unconvertible(md, unit: str, required: str) -> str | None:
+    """Why a value in ``unit`` cannot be converted to ``required``, or None if it can."""
+    theirs = _base_unit(md, unit)
+    if theirs is None:
+        return f"and its UnitDefinitions give '{unit}' no BaseUnit to convert it by"
+    if conversion(theirs, base_unit(required)) is None:
+        return f"'{unit}' is not of the same quantity"
+    return None
+
+
+def unit_conversions(md) -> dict[str, tuple[float, float]]:
+    """The contract variables an FMU declares in another unit of the same quantity, by its
+    UnitDefinitions (e.g. s_cap in mm with BaseUnit m=1 factor=0.001): name -> (factor,
+    offset) with value_contract = factor * value_fmu + offset. Empty for an FMU in the
+    contract's units; the master converts the others (FMI 2.0 section 2.2.2)."""
+    variables = {v.name: v for v in md.modelVariables}
+    out = {}
+    for name, (_, unit) in {**REQUIRED, **OPTIONAL}.items():
+        v = variables.get(name)
+        vunit = _unit(v) if v is not None else None
+        if unit is None or vunit in (None, unit) or v.type != "Real" or _unconvertible(md, vunit, unit):
+            continue
+        out[name] = conversion(_base_unit(md, vunit), base_unit(unit))
+    return out
+
+
 def _start(v) -> float | None:
     try:
         x = float(v.start)
@@ -95,9 +133,12 @@ def button_problems(md) -> list[str]:
             problems.append(f"'{name}' has causality '{v.causality}', the contract needs '{causality}': "
                             f"declare it as '{_DECL[causality].format(name)}' and re-export")
         vunit = _unit(v)
-        if unit is not None and vunit not in (None, unit):
-            problems.append(f"'{name}' is in '{vunit}', the contract needs '{unit}': convert it in the model "
-                            f"(unit=\"{unit}\") and re-export")
+        if unit is not None and vunit not in (None, unit) and v.type == "Real":
+            why = _unconvertible(md, vunit, unit)
+            if why:
+                problems.append(f"'{name}' is in '{vunit}', the contract needs '{unit}' ({why}): convert it in "
+                                f"the model (unit=\"{unit}\") and re-export, or declare {vunit}'s BaseUnit in "
+                                f"the FMU's UnitDefinitions")
         if causality == "parameter" and v.causality == "parameter" and _start(v) is None:
             problems.append(f"parameter '{name}' has no finite start value: give it a default and re-export")
     make, brk = variables.get("x_make"), variables.get("x_break")

@@ -195,16 +195,20 @@ class _NativeFMU(ctypes.Structure):
                 ("get", ctypes.c_void_p), ("in_vr", ctypes.c_void_p), ("n_in", ctypes.c_size_t),
                 ("in_val", ctypes.c_void_p), ("out_vr", ctypes.c_void_p), ("n_out", ctypes.c_size_t),
                 ("out_val", ctypes.c_void_p), ("get_typed", ctypes.c_void_p), ("typed_vr", ctypes.c_void_p),
-                ("n_typed", ctypes.c_size_t), ("typed_val", ctypes.c_void_p), ("typed_boolean", ctypes.c_int)]
+                ("n_typed", ctypes.c_size_t), ("typed_val", ctypes.c_void_p), ("typed_boolean", ctypes.c_int),
+                ("in_a", ctypes.c_void_p), ("in_b", ctypes.c_void_p), ("out_a", ctypes.c_void_p),
+                ("out_b", ctypes.c_void_p)]
 
     @classmethod
-    def of(cls, slave: Slave, pin, pout, typed: TypedPort | None = None) -> "_NativeFMU":
+    def of(cls, slave: Slave, pin, pout, typed: TypedPort | None = None, units=None) -> "_NativeFMU":
         comp, set_real, do_step, get_real = slave.raw_calls()
         addr = lambda x: ctypes.cast(x, ctypes.c_void_p).value  # noqa: E731
         more = ((addr(slave.raw_typed_get(typed)), addr(typed._vr), typed._n, addr(typed._val),
                  int(typed.type == "Boolean")) if typed is not None else (None, None, 0, None, 0))
+        scale = tuple(addr(a) for a in units) if units is not None else (None,) * 4
         return cls(comp.value if hasattr(comp, "value") else comp, addr(set_real), addr(do_step), addr(get_real),
-                   addr(pin._vr), pin._n, addr(pin._val), addr(pout._vr), pout._n, addr(pout._val), *more)
+                   addr(pin._vr), pin._n, addr(pin._val), addr(pout._vr), pout._n, addr(pout._val), *more,
+                   *scale)
 
 
 def _load_native(folder: Path):
@@ -264,6 +268,7 @@ class CoupledPress:
             self._b_out = self.button.port(list(BUTTON_OUTPUTS))
         else:
             self._b_out = self.button.port(list(BUTTON_OUTPUTS[:2]), extra=1)
+        self._units = self._unit_scales()
         if self._xb is not None and self._xb.type == "Boolean":  # true makes, false breaks
             self.x_make, self.x_break = 1.0, 0.0
         else:
@@ -300,7 +305,8 @@ class CoupledPress:
         given: dict[str, dict] = {role: {} for role in ("finger", "agonist", "antagonist", "button")}
         start_ref = p.pop("s_finger_start", s_start)  # the optional contract parameter, if the button has it
         if self._has_start:
-            given["button"]["s_finger_start"] = start_ref
+            f, o = self._start_conv or (1.0, 0.0)
+            given["button"]["s_finger_start"] = start_ref if self._start_conv is None else (start_ref - o) / f
         for name, value in p.items():
             par = self._params.get(name)
             if par is None:
@@ -319,11 +325,11 @@ class CoupledPress:
         self.button.start(bparams)
         rows = []
         # consistent inputs at t = 0 before the first record (no default-input artefacts)
-        self.button.set(self._b_in, (0.0, s_start))
+        self._button_set(0.0, s_start)
         bo = self._button_get().copy()
         self.finger.set(self._f_in, (0.0, bo[0], bo[1]))
         fo = self.finger.get(self._f_out).copy()
-        self.button.set(self._b_in, (fo[2], fo[0]))
+        self._button_set(fo[2], fo[0])
         bo = self._button_get().copy()
         d0 = s_start - s_rest  # the loop's disp at t = 0: agonist L0 + disp, antagonist L0 - disp
         f_m = []
@@ -369,11 +375,40 @@ class CoupledPress:
         return out
 
     def _button_get(self) -> np.ndarray:
-        """The button's s_cap, v_cap, x_b (an Integer or Boolean x_b read with its own call)."""
+        """The button's s_cap, v_cap, x_b (an Integer or Boolean x_b read with its own call),
+        s_cap and v_cap in m and m/s."""
         bo = self.button.get(self._b_out)
+        if self._units is not None:  # before the typed x_b, as the loops do
+            _, _, oa, ob = self._units
+            for i in range(self._b_out._n):
+                bo[i] = bo[i] * oa[i] + ob[i]
         if self._xb is not None:
             bo[2] = self.button.get_typed(self._xb)[0]
         return bo
+
+    def _button_set(self, f_contact: float, s_finger: float) -> None:
+        if self._units is not None:
+            ia, ib, _, _ = self._units
+            f_contact, s_finger = f_contact * ia[0] + ib[0], s_finger * ia[1] + ib[1]
+        self.button.set(self._b_in, (f_contact, s_finger))
+
+    def _unit_scales(self):
+        """(in_a, in_b, out_a, out_b) as ctypes arrays when the button declares a contract
+        variable in another unit of its quantity (contract.unit_conversions: s_cap in mm, ...):
+        the inputs f_contact, s_finger go to it as in_a * value + in_b, its outputs s_cap, v_cap
+        come back as out_a * value + out_b; None for a button in the contract's units (then
+        nothing is computed, so its presses stay bit for bit what they were)."""
+        from .contract import unit_conversions
+
+        conv = unit_conversions(self.button.md)
+        self._start_conv = conv.get("s_finger_start")
+        if not any(n in conv for n in (*BUTTON_INPUTS, *BUTTON_OUTPUTS[:2])):
+            return None
+        inv = [conv.get(n, (1.0, 0.0)) for n in BUTTON_INPUTS]  # contract -> FMU: (v - o) / f
+        out = [conv.get(n, (1.0, 0.0)) for n in self._b_out.names]  # the Real outputs read (x_b: as it is)
+        arr = lambda vals: (ctypes.c_double * len(vals))(*vals)  # noqa: E731
+        return (arr([1.0 / f for f, _ in inv]), arr([-o / f for f, o in inv]),
+                arr([f for f, _ in out]), arr([o for _, o in out]))
 
     def _python_loop(self, n, h, record_every, ua, un, L0, s_rest, state, n0, row) -> list:
         """The Gauss-Seidel steps k = 0 .. n-1 (see `run`); the recorded rows."""
@@ -387,6 +422,7 @@ class CoupledPress:
         s, v, v_last, f_drive, fc, b0, b1 = state
         xp = self._xb
         gx, x_bool = (bu.raw_typed_get(xp), xp.type == "Boolean") if xp is not None else (None, False)
+        ia, ib, oa, ob = self._units if self._units is not None else (None,) * 4
         rows = []
         for k, t in enumerate(_times(n, h)):
             dv = v - v_last
@@ -428,12 +464,18 @@ class CoupledPress:
             biv[0] = 0.5 * (fc + fov[2])
             fc = fov[2]
             biv[1] = s
+            if ia is not None:  # to the button's own units, as pnm_master.c does
+                biv[0] = biv[0] * ia[0] + ib[0]
+                biv[1] = biv[1] * ia[1] + ib[1]
             if (st := sb(cb, pbi._vr, pbi._n, biv)) > 1:
                 raise self._fail(3, 0, st, n0, t, h, s, v, b0, b1)
             if (st := db(cb, t, h, 1)) > 1:
                 raise self._fail(3, 1, st, n0, t, h, s, v, b0, b1)
             if (st := gb(cb, pbo._vr, pbo._n, bov)) > 1:
                 raise self._fail(3, 2, st, n0, t, h, s, v, b0, b1)
+            if oa is not None:  # from the button's own units, as pnm_master.c does
+                for j in range(pbo._n):
+                    bov[j] = bov[j] * oa[j] + ob[j]
             if xp is not None:
                 if (st := gx(cb, xp._vr, xp._n, xp._val)) > 1:
                     raise self._fail(3, 3, st, n0, t, h, s, v, b0, b1)
@@ -446,7 +488,7 @@ class CoupledPress:
 
     def _native_loop(self, n, h, record_every, ua, un, L0, s_rest, state, n0) -> np.ndarray:
         """The same steps in C (pnm_master.c); the recorded rows."""
-        fmus = [_NativeFMU.of(sl, pin, pout, self._xb if sl is self.button else None)
+        fmus = [_NativeFMU.of(sl, pin, pout, *((self._xb, self._units) if sl is self.button else (None, None)))
                 for sl, (pin, pout) in zip(self._slaves, self._ports)]
         times = np.ascontiguousarray(np.arange(n) * h)  # the floats of _times
         ua_a, un_a = np.ascontiguousarray(ua, dtype=float), np.ascontiguousarray(un, dtype=float)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from toy_fmus import button_ir, contact_button_ir, counter_button_ir, nan_button_ir, nan_ir
+from toy_fmus import button_ir, contact_button_ir, counter_button_ir, mm_button_ir, nan_button_ir, nan_ir
 
 
 @pytest.fixture(scope="session")
@@ -16,7 +16,10 @@ def toy_fmus(tmp_path_factory):
         "no_start": button_ir("NoStartHeight", with_start=False),  # the optional s_finger_start left out
         "no_make": button_ir("NoMake", drop=("x_make",)),
         "x_b_param": button_ir("XbParameter", x_b_as_parameter=True),
-        "mm": button_ir("CapInMm", units={"s_cap": "mm"}),
+        "mm": button_ir("CapInFurlong", units={"s_cap": "furlong"}),  # a unit without a BaseUnit
+        "cap_in_s": button_ir("CapInSeconds", units={"s_cap": "s"}),  # a BaseUnit of another quantity
+        # the conforming toy in millimetres (its UnitDefinitions say mm = 0.001 m), which the master converts
+        "in_mm": mm_button_ir("ToyInMm"),
         "hysteresis": button_ir("BadHysteresis", x_make=1.0e-3, x_break=1.5e-3),
         "nan": nan_ir("NanTank"),
         "nan_button": nan_button_ir("NanButton"),

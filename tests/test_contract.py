@@ -51,9 +51,43 @@ def test_x_b_as_parameter(toy_fmus):
     assert "'x_b' has causality 'parameter'" in p and "needs 'output'" in p and "output Real x_b" in p
 
 
-def test_s_cap_in_millimetres(toy_fmus):
+def test_s_cap_in_a_unit_without_a_base_unit(toy_fmus):
     p = only_problem(toy_fmus["mm"])
-    assert "'s_cap' is in 'mm'" in p and "needs 'm'" in p
+    assert "'s_cap' is in 'furlong'" in p and "needs 'm'" in p and "no BaseUnit" in p
+
+
+def test_s_cap_in_a_unit_of_another_quantity(toy_fmus):
+    p = only_problem(toy_fmus["cap_in_s"])
+    assert "'s_cap' is in 's'" in p and "not of the same quantity" in p
+
+
+def test_a_button_in_millimetres_presses_as_the_same_button_in_metres(toy_fmus, fmu_dir):
+    """The toy button with positions in mm and velocity in mm/s, its UnitDefinitions saying
+    mm = 0.001 m (as our build and OpenModelica write them): it meets the contract, the master
+    converts f_contact / s_finger to it and s_cap / v_cap from it, and the press is the one of
+    the toy in metres (to rounding), in the C loop as in the Python one, with x_b in mm."""
+    from pyneuromech.contract import unit_conversions
+    from pyneuromech.cosim import CoupledPress
+
+    assert check_button_file(toy_fmus["in_mm"]) == []
+    conv = unit_conversions(describe(toy_fmus["in_mm"]))
+    assert conv == {n: (pytest.approx(1e-3), 0.0) for n in ("s_finger", "s_cap", "v_cap", "s_finger_start")}
+    assert unit_conversions(describe(toy_fmus["button"])) == {}
+    u = np.zeros(1000)
+    u[100:400] = 0.5
+    runs = {}
+    for key, native in (("button", None), ("in_mm", None), ("in_mm", False)):
+        cp = CoupledPress(fmu_dir / "Finger.fmu", fmu_dir / "HillMuscle.fmu", toy_fmus[key], native=native)
+        try:
+            runs[key, native] = cp.run(0.002, u, np.zeros(1000), duration=1.0)  # starting 2 mm above the cap
+        finally:
+            cp.close()
+    m, mm, py = runs["button", None], runs["in_mm", None], runs["in_mm", False]
+    assert all(np.array_equal(mm[k], py[k]) for k in mm if isinstance(mm[k], np.ndarray))
+    for k in ("s_finger", "s_cap", "v_cap", "f_contact"):
+        np.testing.assert_allclose(mm[k], m[k], rtol=1e-9, atol=1e-12 * np.max(np.abs(m[k])), err_msg=k)
+    np.testing.assert_allclose(mm["x_b"], 1e3 * m["x_b"], rtol=1e-9, atol=1e-12)
+    assert np.max(-m["s_cap"]) > 5e-3  # pressed well past the make point
 
 
 def test_x_break_not_below_x_make(toy_fmus):
@@ -131,9 +165,9 @@ def test_several_problems_at_once(toy_fmus, tmp_path):
 def test_check_button_raises_one_line(toy_fmus):
     md = describe(toy_fmus["mm"])
     with pytest.raises(FMUError) as e:
-        check_button(md, "CapInMm.fmu")
+        check_button(md, "CapInFurlong.fmu")
     msg = str(e.value)
-    assert msg.startswith("CapInMm.fmu does not meet the button contract: ") and "'s_cap' is in 'mm'" in msg
+    assert msg.startswith("CapInFurlong.fmu does not meet the button contract: ") and "'s_cap' is in 'furlong'" in msg
     assert "\n" not in msg
 
 

@@ -25,16 +25,16 @@ X_MAKE, X_BREAK = 2.0e-3, 1.2e-3
 def button_ir(identifier: str = "ToyButton", *, drop: tuple[str, ...] = (), x_b_as_parameter: bool = False,
               units: dict[str, str] | None = None, x_make: float = X_MAKE, x_break: float = X_BREAK,
               with_start: bool = True, k: float = K, d: float = D, s_cap_of=lambda s: s,
-              x_b_of=lambda s: -s, x_b_type: str = "Real") -> ModelIR:
+              x_b_of=lambda s: -s, x_b_type: str = "Real", v_cap_of=lambda v: v) -> ModelIR:
     """s_cap_of / x_b_of: the outputs s_cap and x_b as expressions of the cap position s (the
     contract: s and -s); k, d: the spring rate and damping; x_b_type: x_b's FMI type."""
     units = {"f_contact": "N", "s_finger": "m", "s_cap": "m", "v_cap": "m/s", "x_b": "m", **(units or {})}
     params = [Variable("m", "cap mass", "kg", M), Variable("k", "spring rate", "N/m", k),
               Variable("d", "damping", "N.s/m", d)]
-    tu = "m" if x_b_type == "Real" else ""  # the thresholds are in x_b's unit
+    tu = units["x_b"] if x_b_type == "Real" else ""  # the thresholds are in x_b's unit
     params += [Variable("x_make", "make travel", tu, x_make), Variable("x_break", "break travel", tu, x_break)]
     if with_start:
-        params.append(Variable("s_finger_start", "finger start height", "m", 0.01))
+        params.append(Variable("s_finger_start", "finger start height", units.get("s_finger_start", "m"), 0.01))
     if x_b_as_parameter:
         params.append(Variable("x_b", "transducer (wrongly a parameter)", units["x_b"], 0.0))
     params = [p for p in params if p.name not in drop]
@@ -43,7 +43,7 @@ def button_ir(identifier: str = "ToyButton", *, drop: tuple[str, ...] = (), x_b_
     m, k, d = p[pi["m"]], p[pi["k"]], p[pi["d"]]
     force = -u[0] - k * x[0] - d * x[1]
     outs = [Variable("s_cap", "cap top position", units["s_cap"]), Variable("v_cap", "cap velocity", units["v_cap"])]
-    y = [s_cap_of(x[0]), x[1]]
+    y = [s_cap_of(x[0]), v_cap_of(x[1])]
     if not x_b_as_parameter:
         outs.append(Variable("x_b", "travel", units["x_b"] if x_b_type == "Real" else "", type=x_b_type))
         y.append(x_b_of(x[0]))
@@ -57,6 +57,14 @@ def button_ir(identifier: str = "ToyButton", *, drop: tuple[str, ...] = (), x_b_
         f_out=ca.Function("f_out", [x, u, p], [ca.vertcat(*y)]),
         f_init=ca.Function("f_init", [p], [ca.DM([0.0, 0.0])]),
     )
+
+
+def mm_button_ir(identifier: str = "ToyInMm") -> ModelIR:
+    """The conforming toy button with its positions in mm and its cap velocity in mm/s (the
+    dynamics unchanged, in SI inside): the same button in other units of the same quantities."""
+    return button_ir(identifier, units={"s_cap": "mm", "v_cap": "mm/s", "s_finger": "mm", "s_finger_start": "mm",
+                                        "x_b": "mm"}, s_cap_of=lambda s: 1e3 * s, v_cap_of=lambda v: 1e3 * v,
+                     x_b_of=lambda s: -1e3 * s, x_make=X_MAKE * 1e3, x_break=X_BREAK * 1e3)
 
 
 def contact_button_ir(identifier: str = "ContactButton", closes_at: float = X_MAKE) -> ModelIR:

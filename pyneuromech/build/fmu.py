@@ -43,6 +43,7 @@ import numpy as np
 
 from .errors import BuildError
 from .ir import ModelIR, Variable
+from .units import base_unit
 
 RUNTIME_DIR = Path(__file__).parent / "runtime"
 RUNTIME_FILES = ("pnm_runtime.h", "pnm_fmi2.c", "pnm_solver.c")
@@ -338,7 +339,11 @@ int pnm_eval_init(const double *p, double *x0, PnmWork *w)
                                 + ["s"]) if u})
     ud = ET.SubElement(root, "UnitDefinitions")
     for u in units:
-        ET.SubElement(ud, "Unit", {"name": u})
+        unit = ET.SubElement(ud, "Unit", {"name": u})
+        bu = base_unit(u)  # its SI exponents and factor, as OpenModelica writes them (units.py)
+        if bu is not None:
+            ET.SubElement(unit, "BaseUnit", {k: (_xml_double(v) if k in ("factor", "offset") else str(v))
+                                             for k, v in bu.items()})
     lc = ET.SubElement(root, "LogCategories")
     for name, desc in LOG_CATEGORIES:
         ET.SubElement(lc, "Category", {"name": name, "description": desc})

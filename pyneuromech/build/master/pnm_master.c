@@ -40,6 +40,9 @@ typedef struct {
     size_t n_typed;
     int *typed_val;
     int typed_boolean;
+    /* in_a != NULL: the inputs go to the FMU as in_a[i] * value + in_b[i] (a button in other
+     * units, e.g. mm); out_a != NULL: the Real outputs come back as out_a[i] * value + out_b[i] */
+    const double *in_a, *in_b, *out_a, *out_b;
 } pnm_fmu;
 
 /* Which FMU and which call failed (fail[1], fail[2]). */
@@ -51,12 +54,20 @@ enum { S_S, S_V, S_V_LAST, S_F_DRIVE, S_FC, S_B0, S_B1, S_N };
 
 static int pnm_call(pnm_fmu *f, double t, double h, int *call)
 {
-    int st = f->set(f->component, f->in_vr, f->n_in, f->in_val);
+    int st;
+    size_t j;
+    if (f->in_a != NULL) {
+        for (j = 0; j < f->n_in; j++) f->in_val[j] = f->in_val[j] * f->in_a[j] + f->in_b[j];
+    }
+    st = f->set(f->component, f->in_vr, f->n_in, f->in_val);
     if (st > 1) { *call = PNM_SET; return st; }
     st = f->step(f->component, t, h, 1);
     if (st > 1) { *call = PNM_STEP; return st; }
     st = f->get(f->component, f->out_vr, f->n_out, f->out_val);
     if (st > 1) { *call = PNM_GET; return st; }
+    if (f->out_a != NULL) {
+        for (j = 0; j < f->n_out; j++) f->out_val[j] = f->out_val[j] * f->out_a[j] + f->out_b[j];
+    }
     if (f->n_typed > 0) {
         size_t i;
         st = f->get_typed(f->component, f->typed_vr, f->n_typed, f->typed_val);
