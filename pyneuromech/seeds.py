@@ -77,28 +77,35 @@ def paired(per_seed: Mapping[int, Mapping[str, Mapping]], case: str, reference: 
     BETTER; None for a measure with no better direction)."""
     from scipy import stats
 
-    d = []
+    d, scale = [], []
     for sd in per_seed:
         if case in per_seed[sd] and reference in per_seed[sd]:
             a, b = float(per_seed[sd][case][metric]), float(per_seed[sd][reference][metric])
             if math.isfinite(a) and math.isfinite(b):
                 d.append(a - b)
+                scale.append(max(abs(a), abs(b)))
     d = np.array(d)
+    # a difference within rounding of the values (two designs that differ in float noise
+    # only) is no difference: it is not "better", and it does not make a CI exclude 0
+    tol = 1e-9 * np.array(scale) if scale else np.zeros(0)
     n = d.size
     mean = float(d.mean()) if n else math.nan
     se = float(d.std(ddof=1) / math.sqrt(n)) if n > 1 else math.nan
     half = float(stats.t.ppf(0.975, n - 1) * se) if n > 1 else math.nan
     sign = BETTER.get(metric, 0)
     return {"n": int(n), "differences": d.tolist(), "mean": mean, "se": se,
-            "ci95": [mean - half, mean + half],
-            "better_in": int(np.sum(sign * d > 0)) if sign else None}
+            "ci95": [mean - half, mean + half], "tolerance": float(tol.max()) if n else 0.0,
+            "better_in": int(np.sum(sign * d > tol)) if sign else None}
 
 
 def _fmt(m: str, v: float, signed: bool = False) -> str:
     k, u, digits = SHOWN[m]
     if not math.isfinite(v):
         return "n/a"
-    return f"{v * k:+.{digits}f}{u}" if signed else f"{v * k:.{digits}f}{u}"
+    v = v * k + 0.0  # no "-0"
+    if round(v, digits) == 0:
+        v = 0.0
+    return f"{v:+.{digits}f}{u}" if signed else f"{v:.{digits}f}{u}"
 
 
 def _cell(m: str, s: Mapping) -> str:
@@ -118,7 +125,9 @@ def _paired_cell(m: str, p: Mapping) -> str:
     text = _fmt(m, p["mean"], signed=True)
     lo, hi = p["ci95"]
     if math.isfinite(lo):
-        text += f" [{lo * k:+.{digits}f}, {hi * k:+.{digits}f}]" + ("*" if lo > 0 or hi < 0 else "")
+        tol = p.get("tolerance", 0.0)
+        text += (f" [{_fmt(m, lo, True).removesuffix(u)}, {_fmt(m, hi, True).removesuffix(u)}]"
+                 + ("*" if lo > tol or hi < -tol else ""))
     if p["better_in"] is not None:
         text += f" ({p['better_in']}/{p['n']})"
     return text

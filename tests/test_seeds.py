@@ -149,3 +149,23 @@ def test_sweep_over_seeds_pairs_values_with_the_first(fmu_dir, tmp_path):
     d = data["paired"]["noise.sigma_a=0.005"]["test_score"]["differences"]
     assert d[1] == pytest.approx(row["test_score"] - ref["test_score"], abs=1e-15)
     assert "| 0.005 |" in (tmp_path / "sweep_seeds.md").read_text()
+
+
+def test_a_difference_in_float_noise_only_is_no_difference():
+    """Two designs whose measures differ by rounding only (1e-13 ms of error, the same in
+    every seed): the paired difference is not 'better' in any seed, its CI excludes 0 in
+    floating point but is not starred, and it prints as +0, not -0."""
+    from pyneuromech.seeds import _paired_cell, paired
+
+    per_seed = {sd: {"ref": {"perceptual_error_ms": 50.0 + sd}, "same": {"perceptual_error_ms": 50.0 + sd - 1e-13}}
+                for sd in (1, 2, 3)}
+    p = paired(per_seed, "same", "ref", "perceptual_error_ms")
+    assert p["n"] == 3 and all(-2e-13 < x < 0 for x in p["differences"])
+    assert p["better_in"] == 0
+    cell = _paired_cell("perceptual_error_ms", p)
+    assert "*" not in cell and "-0" not in cell and cell.startswith("+0 ms"), cell
+    # a real difference still counts: 1 ms better in every seed
+    per_seed = {sd: {"ref": {"perceptual_error_ms": 50.0 + sd}, "better": {"perceptual_error_ms": 49.0 + sd + 0.1 * sd}}
+                for sd in (1, 2, 3)}
+    p = paired(per_seed, "better", "ref", "perceptual_error_ms")
+    assert p["better_in"] == 3 and _paired_cell("perceptual_error_ms", p).endswith("* (3/3)")
