@@ -542,7 +542,13 @@ def cmd_check(args) -> int:
         for name, (f, o) in unit_conversions(md).items():
             want = {**REQUIRED, **OPTIONAL}[name][1]
             print(f"{args.fmu}: note: {name} is in {units[name]}, converted to {want} as {f:g} {want} per "
-                  f"{units[name]}" + (f" + {o:g}" if o else "") + " (its UnitDefinitions)")
+                  f"{units[name]}" + (f" + {o:g} {want}" if o else "") + " (its UnitDefinitions)")
+        types = {v.name: v.type for v in md.modelVariables}
+        own = [n for n in ("x_make", "x_break") if n in types]
+        if types.get("x_b") == "Boolean" and own:
+            print(f"{args.fmu}: note: x_b is a contact (Boolean), made while true; its {' and '.join(own)} "
+                  f"{'are' if len(own) > 1 else 'is'} no threshold of the display, and act only if the model "
+                  f"itself uses {'them' if len(own) > 1 else 'it'}")
     if not problems and not args.no_press:  # a conforming table: press it (contract.exercise_button)
         print(f"{args.fmu}: meets the contract's table; pressing it with the shipped finger and muscles "
               f"(one {EXERCISE_WINDOW:g} s press window)", flush=True)

@@ -84,6 +84,11 @@ def _unconvertible(md, unit: str, required: str) -> str | None:
         return f"and its UnitDefinitions give '{unit}' no BaseUnit to convert it by"
     if conversion(theirs, base_unit(required)) is None:
         return f"'{unit}' is not of the same quantity"
+    f, o = theirs["factor"], theirs["offset"]
+    if not (isinstance(f, (int, float)) and math.isfinite(f) and 1e-12 <= f <= 1e12):
+        return f"its BaseUnit's factor {f!r} is not a positive number between 1e-12 and 1e12"
+    if not (isinstance(o, (int, float)) and math.isfinite(o)):
+        return f"its BaseUnit's offset {o!r} is not a finite number"
     return None
 
 
@@ -120,9 +125,13 @@ def button_problems(md) -> list[str]:
     xb = variables.get("x_b")
     switch = xb is not None and xb.type == "Boolean"  # a contact: true is made, no thresholds
     for name, (causality, unit) in {**REQUIRED, **OPTIONAL}.items():
+        if switch and name in ("x_make", "x_break"):  # a contact's own parameters, if it has them
+            continue
         v = variables.get(name)
+        decl = _DECL[causality].format(name).replace("Real", v.type) if (
+            name == "x_b" and v is not None and v.type in TYPES["x_b"]) else _DECL[causality].format(name)
         if v is None:
-            if name in REQUIRED and not (switch and name in ("x_make", "x_break")):
+            if name in REQUIRED:
                 problems.append(f"it lacks the {causality} '{name}' ({_MEANING[name]}): declare "
                                 f"'{_DECL[causality].format(name)}' in the model and re-export ({_SEE})")
             continue
@@ -131,7 +140,7 @@ def button_problems(md) -> list[str]:
                             f"declare it as '{_DECL[causality].format(name)}' and re-export")
         if v.causality != causality:
             problems.append(f"'{name}' has causality '{v.causality}', the contract needs '{causality}': "
-                            f"declare it as '{_DECL[causality].format(name)}' and re-export")
+                            f"declare it as '{decl}' and re-export")
         vunit = _unit(v)
         if unit is not None and vunit not in (None, unit) and v.type == "Real":
             why = _unconvertible(md, vunit, unit)

@@ -24,10 +24,11 @@ def _g(tr, key):
     return tr[key] if isinstance(tr, Mapping) else getattr(tr, key)
 
 
-def _save(fig, path: Path) -> Path:
+def _save(fig, path: Path, rect=None) -> Path:
+    """``rect``: the part of the figure tight_layout fills (room left for a figure legend)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
+    fig.tight_layout(rect=rect)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
@@ -288,10 +289,14 @@ def table2_figure(results: Mapping[str, Mapping], paper: Mapping[str, Mapping], 
     x = np.arange(len(names))
     fig, axes = plt.subplots(1, len(TABLE2_PANELS), figsize=(14.0, 3.4))
     for ax, (label, key, k) in zip(axes, TABLE2_PANELS):
-        ours = np.array([results[n][key] for n in names], dtype=float) * k
+        ours = np.array([np.nan if results[n][key] is None else results[n][key] for n in names], dtype=float) * k
         theirs = np.array([paper.get(n, {}).get(key, np.nan) for n in names], dtype=float) * k
-        ax.bar(x - 0.2, np.nan_to_num(ours), 0.4, color="C0", label="pyneuromech")
-        ax.bar(x + 0.2, np.nan_to_num(theirs), 0.4, color="0.75", hatch="//", edgecolor="0.4", label="paper")
+        for xs, vals, style in ((x - 0.2, ours, dict(color="C0", label="pyneuromech")),
+                                (x + 0.2, theirs, dict(color="0.75", hatch="//", edgecolor="0.4", label="paper"))):
+            ok = np.isfinite(vals)
+            ax.bar(xs[ok], vals[ok], 0.4, **style)
+            for xi in xs[~ok]:  # a measure there is none of (an SD of fewer than two presses): no bar
+                ax.text(xi, 0, "n/a", rotation=90, ha="center", va="bottom", fontsize=7)
         ax.set_xticks(x, names, fontsize=8)
         ax.set_title(label, fontsize=9)
         ax.grid(axis="y", alpha=0.3)
@@ -326,23 +331,29 @@ def error_distributions(results: Mapping[str, Mapping], path: Path,
     for i, (ax, n) in enumerate(zip(axes[0], names)):
         e = errs[n]
         ax.hist(e, bins=bins, color=f"C{i % 10}", alpha=0.6)
-        ax.axvline(0, color="k", lw=1.2, label="pc_e")
+        ax.axvline(0, color="k", lw=1.2)
         if e.size:
-            ax.axvline(float(np.mean(e)), color="k", ls=":", lw=1.2, label="mean pc_o")
+            ax.axvline(float(np.mean(e)), color="k", ls=":", lw=1.2)
         text = (f"|e| {np.mean(np.abs(e)):.0f} ± {np.std(np.abs(e), ddof=1):.0f} ms\nSD of pc_o {np.std(e, ddof=1):.0f} ms"
-                if e.size > 1 else "fewer than 2 p-centers")
+                if e.size > 1 else f"|e| {abs(e[0]):.0f} ms (one press)" if e.size else "no p-center")
         p = (paper or {}).get(n, {})
         if "perceptual_error_ms" in p:
             for sgn in (-1, 1):
-                ax.axvline(sgn * p["perceptual_error_ms"], color="0.5", ls="--", lw=1,
-                           label="± paper's mean error" if sgn > 0 else None)
+                ax.axvline(sgn * p["perceptual_error_ms"], color="0.5", ls="--", lw=1)
             text += f"\npaper |e| {p['perceptual_error_ms']:.0f} ± {p['perceptual_error_sd_ms']:.0f} ms"
         ax.text(0.02, 0.97, text, transform=ax.transAxes, va="top", fontsize=7)
         ax.set_title(f"{n} (n={e.size})", fontsize=9)
         ax.set_xlabel("pc_o − pc_e (ms)")
         if i == 0:
             ax.set_ylabel("test presses")
-    axes[0][-1].legend(fontsize=6, loc="upper right")
+    from matplotlib.lines import Line2D
+
+    keys = [Line2D([], [], color="k", lw=1.2), Line2D([], [], color="k", ls=":", lw=1.2)]
+    labels = ["pc_e (the learned expected p-center)", "mean pc_o"]
+    if paper:
+        keys.append(Line2D([], [], color="0.5", ls="--", lw=1))
+        labels.append("± the paper's mean error")
+    fig.legend(keys, labels, loc="lower center", ncol=len(keys), fontsize=7, frameon=False)
     if title:
         fig.suptitle(title, fontsize=9)
-    return _save(fig, path)
+    return _save(fig, path, rect=(0, 0.07, 1, 1))

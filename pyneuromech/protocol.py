@@ -357,13 +357,14 @@ class Presser:
                 if clash:
                     raise ProtocolError(f"--set model.{clash[0]} is also set by the force curve (its table, or "
                                         f"--make/--break); set it in one place")
-                _check_consistent(model, known)
+                _check_consistent(model, known, switch=getattr(self.sim, "x_b_type", "Real") == "Boolean")
             except BaseException:
                 self.sim.close()
                 raise
             self.parameters.update(model)
-        mk = self.parameters.get("x_make", self.sim.x_make)
-        bk = self.parameters.get("x_break", self.sim.x_break)
+        switch = getattr(self.sim, "x_b_type", "Real") == "Boolean"  # a contact: made while true
+        mk = self.sim.x_make if switch else self.parameters.get("x_make", self.sim.x_make)
+        bk = self.sim.x_break if switch else self.parameters.get("x_break", self.sim.x_break)
         if mk is None or bk is None or not bk < mk:
             self.sim.close()
             raise ProtocolError(f"the button's make/break thresholds ({mk}, {bk}) need x_break < x_make; "
@@ -466,16 +467,24 @@ def check_model_parameters(button: str, settings: Settings | None, *, path: str 
         _check_model(model, known, button, path, button_fmu, press_fmu)
         fmu = button_fmu if button_fmu is not None else press_fmu
         label = Path(fmu).stem if fmu is not None else button
-        _check_consistent(model, known, f"{label}: ")
+        switch = False
+        if button_fmu is not None:
+            from .fmi import describe
+
+            xb = {v.name: v for v in describe(button_fmu).modelVariables}.get("x_b")
+            switch = xb is not None and xb.type == "Boolean"
+        _check_consistent(model, known, f"{label}: ", switch=switch)
 
 
-def _check_consistent(model: dict, known: dict, who: str = "") -> None:
+def _check_consistent(model: dict, known: dict, who: str = "", switch: bool = False) -> None:
     """ProtocolError if the model parameters leave x_break >= x_make, or an FD table
     (button.x_tab / f_press / f_release) not strictly increasing from 0 or with its release
-    branch above its press branch (the table button's declared rules)."""
+    branch above its press branch (the table button's declared rules). ``switch``: the button's
+    x_b is a Boolean contact, so x_make / x_break are no thresholds (only its model's own)."""
     value = lambda k: model.get(k, known[k].value if k in known else None)  # noqa: E731
     mk, bk = value("x_make"), value("x_break")
-    if ("x_make" in model or "x_break" in model) and mk is not None and bk is not None and not bk < mk:
+    if (not switch and ("x_make" in model or "x_break" in model) and mk is not None and bk is not None
+            and not bk < mk):
         raise ProtocolError(f"{who}--set model.x_make / x_break: the make/break thresholds ({mk:g}, {bk:g}) need "
                             f"x_break < x_make; set both so that release lies below activation")
     if not any(re.fullmatch(r"button\.(x_tab|f_press|f_release)\[\d+\]", k) for k in model):
@@ -831,6 +840,16 @@ def _result_problem(r: dict, kind: str) -> str | None:
             return f"has no '{key}' as train writes it"
     if not (len(r["p_centers"]) == len(r["pc_o"]) == r["presses"] and len(r["history"]) == r["trials"]):
         return "does not hold as many test presses or trials as it says"
+    number = lambda v: _is_number(v) or (isinstance(v, float) and math.isnan(v))  # noqa: E731 - NaN: a null read back
+    if not all(isinstance(pc, dict) and all(number(v) for v in pc.values()) for pc in r["p_centers"]):
+        return "has p-centers that are not numbers"
+    if not all(number(v) for v in r["pc_o"]):
+        return "has integrated p-centers that are not numbers"
+    if not all(isinstance(h, dict) and _is_number(h.get("score"))
+               and (h.get("hindsight_score") is None or _is_number(h["hindsight_score"])) for h in r["history"]):
+        return "has a learning history that is not trials with scores"
+    if r.get("credit") is not None and not isinstance(r["credit"], str):
+        return "has a credit that is not text"
     return None
 
 

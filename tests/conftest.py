@@ -1,6 +1,7 @@
 """Shared fixtures: the toy FMUs of tests/toy_fmus.py, built once per test session."""
 from __future__ import annotations
 
+import casadi as ca
 import pytest
 
 from toy_fmus import button_ir, contact_button_ir, counter_button_ir, mm_button_ir, nan_button_ir, nan_ir
@@ -35,6 +36,10 @@ def toy_fmus(tmp_path_factory):
         "counter": counter_button_ir("CounterButton"),
         "counter_no_make": button_ir("CounterNoMake", x_b_type="Integer", drop=("x_make",)),
         "contact_closed": contact_button_ir("ContactClosed", closes_at=-1.0),  # closed from any travel
+        "contact_own_thresholds": button_ir("ContactOwnThresholds", x_b_type="Boolean",
+                                            x_b_of=lambda s: ca.if_else(-s >= 2e-3, 1, 0)),
+        "counter_overflow": button_ir("CounterOverflow", x_b_type="Integer", x_make=1e9, x_break=5e8,
+                                      x_b_of=lambda s: -s * 1e12),
         "contact_never": contact_button_ir("ContactNever", closes_at=0.05),  # at 5 cm, past any press
     }
     paths = build_fmus(list(irs.values()), tmp_path_factory.mktemp("toy_fmus"))

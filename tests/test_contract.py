@@ -399,3 +399,38 @@ def test_a_contact_and_a_count_activate_where_their_travel_says(toy_fmus, fmu_di
     assert 0 <= c_make - t_make < dt and abs(n_make - t_make) < dt
     assert t_contact < t_count < t_real + dt and t_real - t_contact > 5 * dt
     assert -np.interp(t_contact, real["t"], real["s_cap"]) < 2e-3 + 1e-9
+
+
+@pytest.mark.parametrize("factor", ["0", "-0.001", "nan", "1e300"])
+def test_a_base_unit_with_an_impossible_factor_is_a_problem(toy_fmus, tmp_path, factor):
+    """The toy in mm with its mm BaseUnit's factor edited: no factor that is not a positive
+    number of a plausible size converts anything; one problem line per variable in mm that
+    names the factor (not a crash, a silent zero velocity, or a finger blamed for it)."""
+    fmu = edited_copy(toy_fmus["in_mm"], tmp_path / "Edited.fmu",
+                      lambda t: t.replace('<BaseUnit m="1" factor="0.001" />', f'<BaseUnit m="1" factor="{factor}" />'))
+    problems = check_button_file(fmu)
+    assert problems and all("factor" in p for p in problems), problems  # a NaN fails fmpy's schema first
+    assert all("'mm'" in p for p in problems if "BaseUnit's factor" in p)
+    assert "mm/s" not in " ".join(problems)  # its own BaseUnit is sound
+
+
+def test_a_contact_that_declares_thresholds_of_its_own_takes_any_values(toy_fmus, fmu_dir, tmp_path):
+    """A Boolean x_b with x_make / x_break parameters as well: they are no thresholds of the
+    display (the contact is), so no make/break order is imposed on them, and the press is the
+    contact's."""
+    from pyneuromech.protocol import Settings, check_model_parameters, simulate_press
+
+    fmu = toy_fmus["contact_own_thresholds"]
+    assert check_button_file(fmu) == []
+    st = Settings(model=(("x_make", 0.0008),))  # below its x_break of 1.2 mm
+    check_model_parameters("linear", st, button_fmu=fmu)  # does not raise
+    a = simulate_press("linear", (0.1, 0.4, 0.15), seed=3, button_fmu=fmu, settings=st)
+    b = simulate_press("linear", (0.1, 0.4, 0.15), seed=3, button_fmu=toy_fmus["contact"])
+    assert a.activated and a.activation_time == b.activation_time
+
+
+def test_an_integer_x_b_beyond_the_integer_range_fails_by_name(toy_fmus, fmu_dir):
+    """A count of the travel in picometres passes 2^31 at 2.1 mm: fmi2GetInteger refuses it
+    naming the variable, instead of handing the master a wrapped number."""
+    r = exercise_button(toy_fmus["counter_overflow"], fmu_dir=fmu_dir)
+    assert len(r.problems) == 1 and "outside the range of an Integer" in r.problems[0] and '"x_b"' in r.problems[0]

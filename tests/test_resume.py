@@ -158,6 +158,10 @@ def _copy(src, dst):
     ("no command", "has no learned command; not used"),
     ("infinite measure", "has no measure 'activation_success'"),
     ("NaN hindsight score", None),
+    ("a p-center that is not a record", "has p-centers that are not numbers"),
+    ("text for an integrated p-center", "has integrated p-centers that are not numbers"),
+    ("a history of nulls", "has a learning history that is not trials with scores"),
+    ("a number for the credit", "has a credit that is not text"),
 ])
 def test_a_damaged_finished_run_is_named_and_redone_to_the_same_result(fresh, tmp_path, damage, words):
     """Whatever is damaged is named in a line and not used; what is left (the trials of
@@ -180,6 +184,14 @@ def test_a_damaged_finished_run_is_named_and_redone_to_the_same_result(fresh, tm
         del r["command"]
     elif damage == "infinite measure":
         r["activation_success"] = float("inf")
+    elif damage == "a p-center that is not a record":
+        r["p_centers"][0] = None
+    elif damage == "text for an integrated p-center":
+        r["pc_o"][0] = "x"
+    elif damage == "a history of nulls":
+        r["history"] = [None] * len(r["history"])
+    elif damage == "a number for the credit":
+        r["credit"] = 5
     elif damage == "NaN hindsight score":
         res.unlink()
         i = next(i for i, e in enumerate(h["trials"]) if e.get("hindsight_x") is not None)

@@ -325,12 +325,17 @@ int pnm_eval_init(const double *p, double *x0, PnmWork *w)
         ET.SubElement(sf, "File", {"name": s})
 
     def unit_of(v: Variable, der: bool = False) -> str:
+        """A state's unit, or its time derivative's in Modelica's unit syntax (m/s2 -> m/s3)."""
         u = v.unit or ""
         if der and u:
             if u == "1":
                 return "1/s"
-            if u.endswith("/s"):
-                return u + "2"
+            m = re.fullmatch(r"(.*)/s(\d*)", u)
+            if m:  # one more power of s in the denominator
+                return f"{m.group(1)}/s{int(m.group(2) or 1) + 1}"
+            if "/" in u:
+                num, den = u.split("/", 1)
+                return f"{num}/({den.strip('()')}.s)"
             return u + "/s"
         return u
 

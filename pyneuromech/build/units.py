@@ -75,12 +75,14 @@ def base_unit(unit: str | None) -> dict | None:
     ``factor`` / ``offset`` where they differ from 1 / 0; None if it cannot be read."""
     if not unit:
         return None
-    num, _, den = unit.partition("/")
-    if "/" in den:
+    num, slash, den = unit.partition("/")
+    if den.startswith("(") and den.endswith(")"):  # "kg/(m.s2)"
+        den = den[1:-1]
+    if "/" in den or "(" in den or (slash and not den) or not num:
         return None
     dims, factor, offset, n_factors = [0] * 8, 1.0, 0.0, 0
     for part, sign in ((num, 1), (den, -1)):
-        if not part and sign == -1:
+        if not part:  # no denominator
             continue
         for text in part.split("."):
             op = _operand(text)

@@ -524,6 +524,14 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     }
     if (typed_values(inst, vr, nvr, v) != fmi2OK) return fmi2Error;
     for (i = 0; i < nvr; i++) {
+        double r = floor(v[i] + 0.5);
+        if (!(r >= -2147483648.0 && r <= 2147483647.0)) { /* also NaN */
+            pnm_log_error(inst, "fmi2GetInteger: \"%s\" = %g lies outside the range of an Integer.",
+                          pnm_variable_names[vr[i]], v[i]);
+            return fmi2Error;
+        }
+    }
+    for (i = 0; i < nvr; i++) {
         value[i] = (fmi2Integer)floor(v[i] + 0.5);
     }
     return fmi2OK;
