@@ -250,7 +250,8 @@ class Settings:
                 else:
                     value = text
             except ValueError:
-                raise ProtocolError(f"--set {item!r}: {key} takes a {typ} value") from None
+                kind = {"float": "finite number", "int": "whole number", "bool": "true or false"}.get(typ, f"{typ} value")
+                raise ProtocolError(f"--set {item!r}: {key} takes a {kind}") from None
             (sub[group] if group else kw)[key] = value
         st = base or cls()
         for group, values in sub.items():

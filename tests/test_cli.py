@@ -370,7 +370,8 @@ def test_compare_in_worker_processes_gives_the_same_table(env, tmp_path):
 @pytest.mark.parametrize("setting, words", [
     ("midair_plane=floating", ["Settings.midair_plane", "'floating'", "fixed, start"]),
     ("omega=0.1", ["--set 'omega=0.1'", "use --omega"]),
-    ("test_presses=many", ["test_presses takes a int value"]),
+    ("test_presses=many", ["test_presses takes a whole number"]),
+    ("noise.sigma_a=nan", ["sigma_a takes a finite number"]),
     ("noise.sigma_a=-1", ["SensoryNoise.sigma_a", ">= 0"]),
     ("colour=blue", ["--set 'colour=blue'", "known:", "midair_plane", "noise.sigma_a", "model.<parameter>"]),
     ("model.finger.cf=3", ["model.finger.cf", "no parameter", "finger.c_f", "pyneuromech parameters --button linear"]),
