@@ -1265,10 +1265,7 @@ def _write_table(outdir: Path, results: dict, trials: int, seed: int) -> dict:
              "trials": trials, "seed": seed, "paper": PAPER_TABLE2}
     _write_json(outdir / "table2.json", table)
     cols = list(results)
-    lines = ["metric," + ",".join(cols)]
-    for m in METRICS:
-        lines.append(m + "," + ",".join(f"{results[b][m]:.6g}" for b in cols))
-    (outdir / "table2.csv").write_text("\n".join(lines) + "\n")
+    _write_csv(outdir / "table2.csv", ["metric", *cols], [[m, *(results[b][m] for b in cols)] for m in METRICS])
     fmt = {"perceptual_error_ms": "{:.0f} ms", "perceptual_error_sd_ms": "{:.0f} ms",
            "activation_time_sd_ms": "{:.0f} ms", "activation_success": "{:.0%}",
            "peak_muscle_force_n": "{:.2f} N"}
@@ -1285,8 +1282,15 @@ def _write_table(outdir: Path, results: dict, trials: int, seed: int) -> dict:
             ours = "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else fmt[m].format(v)
             cells.append(f"{ours} ({fmt[m].format(PAPER_TABLE2[b][m])})")
         md.append(f"| {label[m]} | " + " | ".join(cells) + " |")
+    md += ["", _figure_links(["table2.png", "p_center_errors.png", "dv_curves.png", "fd_curves.png"],
+                             "each button's folder has its own")]
     (outdir / "table2.md").write_text("\n".join(md) + "\n")
     return table
+
+
+def _figure_links(names: list[str], more: str) -> str:
+    """A line of links to a table's figures (they open from the .md in a Markdown viewer)."""
+    return "Figures: " + ", ".join(f"[{n}]({n})" for n in names) + f"; {more}."
 
 
 #: The measures of a design comparison (Table 2's, plus the realised objective and kinematics).
@@ -1443,10 +1447,8 @@ def _write_cases(outdir: Path, stem: str, column: str, rows: dict[str, dict], ca
                  tail: list[str] | None = None) -> None:
     """<stem>.csv and <stem>.md: one line per case (its label in ``column``), COMPARE_METRICS;
     ``tail``: lines after the table (e.g. the data credits)."""
-    lines = [f"{column}," + ",".join(COMPARE_METRICS)]
-    for n, r in rows.items():
-        lines.append(n + "," + ",".join(f"{r[m]:.6g}" for m in COMPARE_METRICS))
-    (outdir / f"{stem}.csv").write_text("\n".join(lines) + "\n")
+    _write_csv(outdir / f"{stem}.csv", [column, *COMPARE_METRICS],
+               [[n, *(r[m] for m in COMPARE_METRICS)] for n, r in rows.items()])
     md = [caption, "",
           f"| {column} | perceptual error | SD | SD of activation time | success | peak force | peak velocity "
           "| test score |", "|---|---|---|---|---|---|---|---|"]
@@ -1459,6 +1461,24 @@ def _write_cases(outdir: Path, stem: str, column: str, rows: dict[str, dict], ca
     (outdir / f"{stem}.md").write_text("\n".join(md) + "\n")
 
 
+def _write_csv(path: Path, header: list, rows: list[list]) -> None:
+    """A CSV table (quoted where a name needs it); a number to 6 significant digits, a measure
+    there is none of (NaN) as an empty cell, which spreadsheets, R and pandas read as missing."""
+    import csv
+    import io
+
+    def cell(v):
+        if isinstance(v, (float, np.floating)):
+            return f"{v:.6g}" if math.isfinite(v) else ""
+        return v
+
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    w.writerows([cell(v) for v in row] for row in rows)
+    path.write_text(buf.getvalue())
+
+
 def _ms(v: float) -> str:
     return f"{v:.0f} ms" if math.isfinite(v) else "n/a"
 
@@ -1469,7 +1489,8 @@ def _write_comparison(outdir: Path, results: dict, trials: int, seed: int, credi
     attempts, presses = _protocol_sizes(results)
     _write_cases(outdir, "compare", "design", results,
                  f"Button designs compared: {trials} trials x {attempts} attempts each, {presses} test presses, "
-                 f"seed {seed}.", tail=credits)
+                 f"seed {seed}.", tail=[*credits, _figure_links(["compare.png", "dv_curves.png", "fd_curves.png"],
+                                                                "each design's folder has its own")])
     return data
 
 
@@ -1558,7 +1579,8 @@ def _write_sweep(outdir: Path, button: str, name: str, results: dict, trials: in
     attempts, presses = _protocol_sizes(results)
     _write_cases(outdir, "sweep", name, {n.partition("=")[2]: r for n, r in results.items()},
                  f"{button} for each value of {name}: {trials} trials x {attempts} attempts, {presses} test presses, "
-                 f"seed {seed}.")
+                 f"seed {seed}.", tail=[_figure_links(["sweep.png", "dv_curves.png", "fd_curves.png"],
+                                                      "each value's folder has its own")])
     return data
 
 

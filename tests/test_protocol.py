@@ -190,6 +190,11 @@ def test_the_error_figure_draws_the_errors_the_table_reports(fmu_dir, tmp_path):
            progress=None)
     for name in ("table2.png", "p_center_errors.png"):
         assert (tmp_path / name).stat().st_size > 10_000, name
+    md = (tmp_path / "table2.md").read_text()  # its links open the figures it names
+    links = [line for line in md.splitlines() if line.startswith("Figures: ")]
+    assert len(links) == 1 and "[p_center_errors.png](p_center_errors.png)" in links[0]
+    for name in ("table2.png", "p_center_errors.png", "dv_curves.png", "fd_curves.png"):
+        assert f"({name})" in links[0] and (tmp_path / name).is_file()
     for b in ("tactile", "midair"):
         r = nan_for_null(json.loads((tmp_path / b / "result.json").read_text()))
         e = plots.signed_errors_ms(r)
@@ -490,3 +495,17 @@ def test_hindsight_scores_the_trial_at_the_median_p_center(fmu_dir):
             assert sh <= score + 1e-12
     finally:
         p.close()
+
+
+def test_csv_tables_leave_a_missing_measure_empty_and_quote_names(tmp_path):
+    """A measure there is none of is an empty cell (read as missing by csv readers, R and
+    pandas; 'nan' is text to most), and a case name with a comma stays one cell."""
+    import csv
+
+    from pyneuromech.protocol import _write_csv
+
+    _write_csv(tmp_path / "t.csv", ["design", "perceptual_error_ms", "activation_time_sd_ms"],
+               [["switch, heavy", 51.23456789, math.nan], ["linear", 49.0, 61.5]])
+    rows = list(csv.reader((tmp_path / "t.csv").open()))
+    assert rows == [["design", "perceptual_error_ms", "activation_time_sd_ms"],
+                    ["switch, heavy", "51.2346", ""], ["linear", "49", "61.5"]]
