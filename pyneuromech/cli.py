@@ -45,6 +45,18 @@ class _Stop(Exception):
         self.code = code
 
 
+def _button_list(text: str) -> tuple[str, ...]:
+    """--buttons touch,midair: shipped buttons, each once, in Table 2's order."""
+    from .protocol import BUTTONS
+
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    bad = [n for n in names if n not in BUTTONS]
+    if not names or bad:
+        raise argparse.ArgumentTypeError(f"{text!r}: give shipped buttons separated by commas, of "
+                                         f"{', '.join(BUTTONS)}" + (f" ({bad[0]!r} is none)" if bad else ""))
+    return tuple(b for b in BUTTONS if b in names)
+
+
 def _command(text: str):
     from .neural import COMMAND_BOUNDS
 
@@ -330,13 +342,13 @@ def cmd_table2(args) -> int:
     if args.seeds:
         from .protocol import table2_seeds
 
-        t = table2_seeds(args.seeds, trials=args.trials, out=args.out, omega=args.omega, jobs=args.jobs,
-                         settings=_settings(args), resume=args.resume)
+        t = table2_seeds(args.seeds, trials=args.trials, out=args.out, omega=args.omega, buttons=args.buttons,
+                         jobs=args.jobs, settings=_settings(args), resume=args.resume)
         print((Path(args.out) / "table2_seeds.md").read_text())
         print(f"per-seed tables and figures: {Path(args.out).resolve()}/seed-*")
         return _seeds_interrupted(t, Path(args.out) / "table2_seeds.json")
-    t = table2(trials=args.trials, seed=args.seed, out=args.out, omega=args.omega, jobs=args.jobs,
-               settings=_settings(args), resume=args.resume)
+    t = table2(trials=args.trials, seed=args.seed, out=args.out, omega=args.omega, buttons=args.buttons,
+               jobs=args.jobs, settings=_settings(args), resume=args.resume)
     print((Path(args.out) / "table2.md").read_text())
     print(f"table and figures: {Path(args.out).resolve()}")
     return _table_interrupted(t, Path(args.out))
@@ -661,6 +673,8 @@ def parser() -> argparse.ArgumentParser:
                     help="buttons trained at once in worker processes (same results; 2 on 2 cores)")
     t2.add_argument("--seeds", type=_seed_list, default=None,
                     help="several seeds, e.g. 1,2,3: one table each and their mean ± SD")
+    t2.add_argument("--buttons", type=_button_list, default=BUTTONS,
+                    help=f"the buttons of the table, e.g. touch,midair (default: all, {','.join(BUTTONS)})")
     common(t2)
     t2.set_defaults(fn=cmd_table2)
 

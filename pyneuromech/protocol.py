@@ -1206,8 +1206,8 @@ def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/
 
 
 def table2_seeds(seeds, trials: int = DEFAULT_TRIALS, out: str | Path = "runs/table2", *,
-                 omega: float = OMEGA, settings: Settings | None = None, jobs: int = 1, resume: bool = False,
-                 progress: Callable[[str], None] | None = print) -> dict:
+                 omega: float = OMEGA, buttons=BUTTONS, settings: Settings | None = None, jobs: int = 1,
+                 resume: bool = False, progress: Callable[[str], None] | None = print) -> dict:
     """Table 2 for several seeds (out/seed-S/...) and their mean ± SD: how much of a cell is
     the learner's luck. Writes out/table2_seeds.json and out/table2_seeds.md."""
     from .seeds import _run, check_seeds
@@ -1216,36 +1216,37 @@ def table2_seeds(seeds, trials: int = DEFAULT_TRIALS, out: str | Path = "runs/ta
     outdir = Path(out)
 
     def one(sd):
-        t = table2(trials, sd, outdir / f"seed-{sd}", omega=omega, settings=settings, jobs=jobs, resume=resume,
-                   progress=progress)
+        t = table2(trials, sd, outdir / f"seed-{sd}", omega=omega, buttons=buttons, settings=settings, jobs=jobs,
+                   resume=resume, progress=progress)
         rows = t["buttons"]
         return rows, not t["interrupted"] and not any(r.get("interrupted") for r in rows.values())
 
-    return _run(seeds, one, lambda per_seed, complete: _write_table_seeds(outdir, per_seed, complete, trials),
-                progress)
+    return _run(seeds, one, lambda per_seed, complete: _write_table_seeds(outdir, per_seed, complete, trials,
+                                                                           buttons), progress)
 
 
-def _write_table_seeds(outdir: Path, per_seed: dict, complete: bool, trials: int) -> dict:
+def _write_table_seeds(outdir: Path, per_seed: dict, complete: bool, trials: int, buttons=BUTTONS) -> dict:
     from . import plots
     from .seeds import SHOWN, _cell, _paired_cell, paired, summarise
 
-    full = summarise(per_seed, BUTTONS, COMPARE_METRICS)  # the table's measures, and the figure's
-    ran = [b for b in BUTTONS if any(b in per_seed[sd] for sd in per_seed)]
+    cols = tuple(buttons)
+    full = summarise(per_seed, cols, COMPARE_METRICS)  # the table's measures, and the figure's
+    ran = [b for b in cols if any(b in per_seed[sd] for sd in per_seed)]
     # Table 2's criteria compare buttons: each against linear, paired by seed (pyneuromech.seeds)
     pairs = {b: {m: paired(per_seed, b, "linear", m) for m in COMPARE_METRICS} for b in ran if b != "linear"} \
         if "linear" in ran else {}
     paper_diff = {b: {m: PAPER_TABLE2[b][m] - PAPER_TABLE2["linear"][m] for m in METRICS} for b in pairs}
     data = {"seeds": list(per_seed), "trials": trials,
-            "buttons": {b: {m: full[b][m] for m in METRICS} for b in BUTTONS},
+            "buttons": {b: {m: full[b][m] for m in METRICS} for b in cols},
             "paired_vs_linear": {b: {m: pairs[b][m] for m in METRICS} for b in pairs},
             "paper": PAPER_TABLE2, "complete": complete}
     _write_json(outdir / "table2_seeds.json", data)
     md = [f"Table 2 over seeds {list(per_seed)}: {trials} trials per button; mean ± SD (paper).", "",
-          "| | " + " | ".join(BUTTONS) + " |", "|---|" + "---|" * len(BUTTONS)]
+          "| | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
     for m in METRICS:  # an SD needs two seeds with the measure: without, the mean alone
         k, _, digits = SHOWN[m]
         md.append(f"| {METRIC_LABELS[m]} | " + " | ".join(
-            f"{_cell(m, full[b][m])} ({PAPER_TABLE2[b][m] * k:.{digits}f})" for b in BUTTONS) + " |")
+            f"{_cell(m, full[b][m])} ({PAPER_TABLE2[b][m] * k:.{digits}f})" for b in cols) + " |")
     if pairs and len(per_seed) > 1:  # one seed gives no interval: the table above says it all
         md += ["", "Against linear, paired by seed: mean difference [95 % CI, Student's t; * where it excludes 0] "
                    "(seeds in which it is better):", "",

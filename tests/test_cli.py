@@ -880,3 +880,18 @@ def test_sigterm_stops_the_supervised_run_in_one_line_and_keeps_the_history(env,
     assert err.strip() == "pyneuromech: stopped by SIGTERM; results written so far are kept", err
     hist = json.loads((out / "history.json").read_text())["trials"]
     assert [h["trial"] for h in hist] == list(range(1, len(hist) + 1)) and len(hist) >= 3
+
+
+def test_table2_of_some_buttons(env, tmp_path):
+    """`table2 --buttons midair,touch`: those two, in Table 2's order, each the train result of
+    that button; the others never train; a name that is no shipped button is one line."""
+    r = cli(env, "table2", "--buttons", "midair,touch", "--trials", 2, "--set", "test_presses=3", "--out", "t",
+            cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    table = json.loads((tmp_path / "t" / "table2.json").read_text())["buttons"]
+    assert list(table) == ["touch", "midair"]
+    assert "| | touch | midair |" in (tmp_path / "t" / "table2.md").read_text()
+    assert not (tmp_path / "t" / "linear").exists() and (tmp_path / "t" / "p_center_errors.png").is_file()
+    one_line_error(cli(env, "table2", "--buttons", "linear,clicky", "--out", "u", cwd=tmp_path),
+                   "--buttons", "'clicky' is none", "linear, tactile, touch, midair")
+    assert not (tmp_path / "u").exists()
