@@ -235,12 +235,17 @@ def press_problems(md) -> list[str]:
     if md.coSimulation is None:
         problems.append("it has no CoSimulation interface: export it as an FMI 2.0 co-simulation FMU")
     variables = {v.name: v for v in md.modelVariables}
+    xb = variables.get("x_b")
+    switch = xb is not None and xb.type == "Boolean"  # a contact, as a button's x_b may be
     for name, causality in PRESS_REQUIRED.items():
+        if switch and name in ("x_make", "x_break"):
+            continue
         v = variables.get(name)
+        types = TYPES.get(name, ("Real",))
         if v is None:
             problems.append(f"it has no {causality} '{name}'")
-        elif v.type != "Real" or v.causality != causality:
-            problems.append(f"'{name}' is a {v.type} {v.causality}, not a Real {causality}")
+        elif v.type not in types or v.causality != causality:
+            problems.append(f"'{name}' is a {v.type} {v.causality}, not a {' or '.join(types)} {causality}")
     return problems
 
 

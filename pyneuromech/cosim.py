@@ -135,9 +135,23 @@ class FusedPress:
     def __init__(self, fmu: str | Path):
         self.slave = Slave(fmu, "press")
         self._in = self.slave.port(["u_ag", "u_an"])
-        self._out = self.slave.port(list(SIGNALS))
-        self.x_make = self.slave.start_value("x_make")
-        self.x_break = self.slave.start_value("x_break")
+        xb = self.slave.variables.get("x_b")
+        #: an Integer or Boolean x_b (a press model with a contact, as a button's): read with its
+        #: own call into the port's last value, and put back in SIGNALS' order per record
+        self._xb = self.slave.typed_port(["x_b"]) if xb is not None and xb.type != "Real" else None
+        self.x_b_type = "Real" if self._xb is None else self._xb.type
+        if self._xb is None:
+            self._out = self.slave.port(list(SIGNALS))
+            self._order = None
+        else:
+            reals = [n for n in SIGNALS if n != "x_b"]
+            self._out = self.slave.port(reals, extra=1)
+            self._order = np.array([(reals + ["x_b"]).index(n) for n in SIGNALS])
+        if self.x_b_type == "Boolean":  # true makes, false breaks
+            self.x_make, self.x_break = 1.0, 0.0
+        else:
+            self.x_make = self.slave.start_value("x_make")
+            self.x_break = self.slave.start_value("x_break")
 
     def model_parameters(self) -> dict[str, ModelParameter]:
         """The parameters `run(parameters=...)` takes, by name (`fused_parameters`)."""
@@ -151,7 +165,14 @@ class FusedPress:
         sl.start(params)
         sl.set(pin, (float(u_ag[0]), float(u_an[0])))
         rec = np.empty((n + 1, len(SIGNALS)))
-        rec[0] = sl.get(pout)
+        xp, order = self._xb, self._order
+        if xp is not None:
+            gx, x_bool, nr = sl.raw_typed_get(xp), xp.type == "Boolean", pout._n
+            sl.get(pout)
+            pout._val[nr] = sl.get_typed(xp)[0]
+            rec[0] = pout._view[order]
+        else:
+            rec[0] = sl.get(pout)
         # the inner loop makes the calls of sl.set / do_step / get through the bare ctypes
         # functions (Slave.raw_calls): same calls, same results, less Python per step
         comp, f_set, f_step, f_get = sl.raw_calls()
@@ -170,14 +191,22 @@ class FusedPress:
             st = f_get(comp, ovr, no, oval)
             if st > 1:
                 raise sl.failed("get", st, n0, port=pout)
-            rec[k + 1] = oview
+            if xp is None:
+                rec[k + 1] = oview
+                continue
+            st = gx(comp, xp._vr, xp._n, xp._val)
+            if st > 1:
+                raise sl.failed("get", st, n0, port=xp)
+            oval[nr] = (1.0 if xp._val[0] else 0.0) if x_bool else float(xp._val[0])
+            rec[k + 1] = oview[order]
         if not np.all(np.isfinite(rec)):
             raise FMUError(f"{self.slave.path.name}: the simulation produced non-finite values; "
                            f"lower the command amplitude or the step")
         out = {name: rec[:, i].copy() for i, name in enumerate(SIGNALS)}
         out["t"] = np.arange(n + 1) * h
-        out["x_make"] = float(params.get("x_make", self.x_make))
-        out["x_break"] = float(params.get("x_break", self.x_break))
+        boolean = self.x_b_type == "Boolean"
+        out["x_make"] = self.x_make if boolean else float(params.get("x_make", self.x_make))
+        out["x_break"] = self.x_break if boolean else float(params.get("x_break", self.x_break))
         return out
 
     def close(self) -> None:

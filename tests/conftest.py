@@ -4,7 +4,8 @@ from __future__ import annotations
 import casadi as ca
 import pytest
 
-from toy_fmus import button_ir, contact_button_ir, counter_button_ir, mm_button_ir, nan_button_ir, nan_ir
+from toy_fmus import (button_ir, contact_button_ir, counter_button_ir, mm_button_ir, nan_button_ir, nan_ir,
+                      press_ir)
 
 
 @pytest.fixture(scope="session")
@@ -38,6 +39,8 @@ def toy_fmus(tmp_path_factory):
         "contact_closed": contact_button_ir("ContactClosed", closes_at=-1.0),  # closed from any travel
         "contact_own_thresholds": button_ir("ContactOwnThresholds", x_b_type="Boolean",
                                             x_b_of=lambda s: ca.if_else(-s >= 2e-3, 1, 0)),
+        "press": press_ir("ToyPress"),
+        "contact_press": press_ir("ToyContactPress", x_b_type="Boolean"),
         "counter_overflow": button_ir("CounterOverflow", x_b_type="Integer", x_make=1e9, x_break=5e8,
                                       x_b_of=lambda s: -s * 1e12),
         "contact_never": contact_button_ir("ContactNever", closes_at=0.05),  # at 5 cm, past any press

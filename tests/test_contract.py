@@ -434,3 +434,27 @@ def test_an_integer_x_b_beyond_the_integer_range_fails_by_name(toy_fmus, fmu_dir
     naming the variable, instead of handing the master a wrapped number."""
     r = exercise_button(toy_fmus["counter_overflow"], fmu_dir=fmu_dir)
     assert len(r.problems) == 1 and "outside the range of an Integer" in r.problems[0] and '"x_b"' in r.problems[0]
+
+
+def test_a_press_model_with_a_contact_presses_as_its_real_twin(toy_fmus):
+    """A press model (the fused path's contract) may have a Boolean x_b too: it meets the press
+    contract without thresholds, and its press is its Real twin's, with x_b = travel >= 2 mm
+    in every record and make / break at 1 / 0."""
+    from pyneuromech.contract import check_press, press_problems
+    from pyneuromech.cosim import FusedPress
+
+    assert press_problems(describe(toy_fmus["contact_press"])) == []
+    check_press(toy_fmus["contact_press"])  # does not raise
+    u = np.zeros(1000)
+    u[100:400] = 0.5  # 1 N against 50 N/m: 20 mm of travel
+    out = {}
+    for key in ("press", "contact_press"):
+        fp = FusedPress(toy_fmus[key])
+        try:
+            out[key] = fp.run(0.0, u, np.zeros(1000), duration=1.0, h=1e-3)
+        finally:
+            fp.close()
+    real, contact = out["press"], out["contact_press"]
+    assert np.array_equal(real["s_finger"], contact["s_finger"]) and real["x_b"].max() > 0.015
+    assert np.array_equal(contact["x_b"], (real["x_b"] >= 2e-3).astype(float))
+    assert (contact["x_make"], contact["x_break"]) == (1.0, 0.0) and (real["x_make"], real["x_break"]) == (2e-3, 1.5e-3)

@@ -81,6 +81,41 @@ def counter_button_ir(identifier: str = "CounterButton") -> ModelIR:
                      x_b_of=lambda s: ca.floor(-s / 1e-4 + 1e-9))
 
 
+def press_ir(identifier: str = "ToyPress", x_b_type: str = "Real") -> ModelIR:
+    """A toy press model with the fused path's variables (fmus/README.md): a 10 g finger
+    pushed down by 2 N per unit of agonist excitation against a 50 N/m spring to its start
+    height and 1 N.s/m of damping, no button. x_b is the travel below the start height (Real,
+    make 2 mm, break 1.5 mm) or, with x_b_type="Boolean", a contact closed from 2 mm of travel
+    (no thresholds)."""
+    from pyneuromech.cosim import SIGNALS
+
+    params = [Variable("s_start", "start height", "m", 0.0)]
+    if x_b_type != "Boolean":
+        params += [Variable("x_make", "make travel", "m", 2e-3), Variable("x_break", "break travel", "m", 1.5e-3)]
+    x, u, p = ca.SX.sym("x", 2), ca.SX.sym("u", 2), ca.SX.sym("p", len(params))
+    travel = p[0] - x[0]
+    f_ag, f_an = 2.0 * u[0], 2.0 * u[1]
+    acc = (-f_ag + f_an + 50.0 * travel - 1.0 * x[1]) / 0.01
+    xb = ca.if_else(travel >= 2e-3, 1, 0) if x_b_type == "Boolean" else travel
+    zero = ca.SX(0)
+    values = {"s_finger": x[0], "v_finger": x[1], "f_contact": zero, "delta": zero, "s_cap": ca.SX(-1.0),
+              "v_cap": zero, "x_b": xb, "f_ag": f_ag, "f_an": f_an, "a_ag": u[0], "a_an": u[1], "fc_ag": f_ag,
+              "fc_an": f_an}
+    units = {"s_finger": "m", "v_finger": "m/s", "f_contact": "N", "delta": "m", "s_cap": "m", "v_cap": "m/s",
+             "x_b": "m" if x_b_type == "Real" else "", "f_ag": "N", "f_an": "N", "a_ag": "1", "a_an": "1",
+             "fc_ag": "N", "fc_an": "N"}
+    return ModelIR(
+        name="Toy.Press", identifier=identifier, description="finger on a spring, no button",
+        states=[Variable("finger.s", "finger position", "m"), Variable("finger.v", "finger velocity", "m/s")],
+        inputs=[Variable("u_ag", "agonist excitation", "1", 0.0), Variable("u_an", "antagonist excitation", "1", 0.0)],
+        outputs=[Variable(n, n, units[n], type=x_b_type if n == "x_b" else "Real") for n in SIGNALS],
+        parameters=params,
+        f_ode=ca.Function("f_ode", [x, u, p], [ca.vertcat(x[1], acc)]),
+        f_out=ca.Function("f_out", [x, u, p], [ca.vertcat(*[values[n] for n in SIGNALS])]),
+        f_init=ca.Function("f_init", [p], [ca.vertcat(p[0], 0.0)]),
+    )
+
+
 def nan_button_ir(identifier: str = "NanButton") -> ModelIR:
     """The toy button with a term sqrt(s_cap + 0.5 mm) in its cap acceleration: it meets the
     contract, and its state becomes NaN once the cap is pressed down 0.5 mm."""
