@@ -124,8 +124,11 @@ def button_problems(md) -> list[str]:
     variables = {v.name: v for v in md.modelVariables}
     xb = variables.get("x_b")
     switch = xb is not None and xb.type == "Boolean"  # a contact: true is made, no thresholds
+    # thresholds belong to a Real or Integer x_b: of an x_b of another type, only its type is said
+    # (a contact, the likely fix, needs none)
+    no_thresholds = switch or (xb is not None and xb.type not in TYPES["x_b"])
     for name, (causality, unit) in {**REQUIRED, **OPTIONAL}.items():
-        if switch and name in ("x_make", "x_break"):  # a contact's own parameters, if it has them
+        if no_thresholds and name in ("x_make", "x_break"):  # a contact's own parameters, if it has them
             continue
         v = variables.get(name)
         decl = _DECL[causality].format(name).replace("Real", v.type) if (
@@ -137,7 +140,8 @@ def button_problems(md) -> list[str]:
             continue
         if v.type not in TYPES.get(name, ("Real",)):
             problems.append(f"'{name}' is {v.type}, the contract needs {' or '.join(TYPES.get(name, ('Real',)))}: "
-                            f"declare it as '{_DECL[causality].format(name)}' and re-export")
+                            f"declare it as '{_DECL[causality].format(name)}' and re-export"
+                            + (" (or as 'output Boolean x_b', a contact that needs no thresholds)" if name == "x_b" else ""))
         if v.causality != causality:
             problems.append(f"'{name}' has causality '{v.causality}', the contract needs '{causality}': "
                             f"declare it as '{decl}' and re-export")
@@ -151,7 +155,7 @@ def button_problems(md) -> list[str]:
         if causality == "parameter" and v.causality == "parameter" and _start(v) is None:
             problems.append(f"parameter '{name}' has no finite start value: give it a default and re-export")
     make, brk = variables.get("x_make"), variables.get("x_break")
-    if switch:  # true / false are make / break; thresholds it declares would not be used
+    if no_thresholds:  # true / false are make / break; thresholds it declares would not be used
         return problems
     if xb is not None and xb.type == "Real" and _unit(xb) is not None:
         for v in (make, brk):

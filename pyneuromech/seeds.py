@@ -187,10 +187,8 @@ def _run(seeds: list[int], one: Callable[[int], tuple[dict, bool]], write: Calla
         per_seed[sd] = rows
         with _interrupt_as_flag() as late:  # a Ctrl-C while the summary is drawn ends the run after it
             data = write(per_seed, complete and i == len(seeds) - 1)
-        if late["hit"] and complete:
-            data = write(per_seed, False)
-        if not complete or late["hit"]:
-            break
+        if not complete or late["hit"]:  # (after the last seed's summary there is nothing left to stop:
+            break                        # that summary is complete, as written)
     return data
 
 

@@ -458,3 +458,16 @@ def test_a_press_model_with_a_contact_presses_as_its_real_twin(toy_fmus):
     assert np.array_equal(real["s_finger"], contact["s_finger"]) and real["x_b"].max() > 0.015
     assert np.array_equal(contact["x_b"], (real["x_b"] >= 2e-3).astype(float))
     assert (contact["x_make"], contact["x_break"]) == (1.0, 0.0) and (real["x_make"], real["x_break"]) == (2e-3, 1.5e-3)
+
+
+def test_an_x_b_of_another_type_is_one_line(toy_fmus, tmp_path):
+    """A String x_b: one problem, its type, with both ways out (a Real transducer or a Boolean
+    contact); no lines about the thresholds that only a Real or Integer x_b would need."""
+    import re
+
+    def to_string(text):
+        return re.sub(r'(<ScalarVariable name="x_b"[^>]*variability=")continuous(" initial="calculated">\s*)'
+                      r'<Real unit="m" />', r'\1discrete\2<String />', text)
+
+    p = only_problem(edited_copy(toy_fmus["button"], tmp_path / "StringXb.fmu", to_string))
+    assert "'x_b' is String" in p and "output Real x_b" in p and "output Boolean x_b" in p

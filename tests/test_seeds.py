@@ -169,3 +169,29 @@ def test_a_difference_in_float_noise_only_is_no_difference():
                 for sd in (1, 2, 3)}
     p = paired(per_seed, "better", "ref", "perceptual_error_ms")
     assert p["better_in"] == 3 and _paired_cell("perceptual_error_ms", p).endswith("* (3/3)")
+
+
+def test_a_ctrl_c_while_the_last_summary_is_drawn_leaves_it_complete():
+    """Every seed has run when the last summary is drawn: a Ctrl-C there is taken after it and
+    changes nothing (the summary said complete=false before); one earlier stops the next seed."""
+    import os
+    import signal
+
+    from pyneuromech.seeds import _run
+
+    def run(interrupt_at):
+        written = []
+
+        def write(per_seed, complete):
+            if len(per_seed) == interrupt_at:
+                os.kill(os.getpid(), signal.SIGINT)  # lands while this summary is written
+            written.append((sorted(per_seed), complete))
+            return {"seeds": sorted(per_seed), "complete": complete}
+
+        data = _run([1, 2, 3], lambda sd: ({"a": {"x": sd}}, True), write, None)
+        return data, written
+
+    data, written = run(interrupt_at=3)
+    assert data == {"seeds": [1, 2, 3], "complete": True} and len(written) == 3
+    data, written = run(interrupt_at=2)
+    assert data == {"seeds": [1, 2], "complete": False} and len(written) == 2
