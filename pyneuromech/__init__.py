@@ -9,6 +9,19 @@ One-call functions: `simulate_press`, `train`, `table2`, `compare`, `sweep`, and
 __version__ = "0.1.0"
 
 
+def _line_buffered() -> None:
+    """Flush stdout and stderr at every newline (the command line, and each worker of a
+    parallel table): progress shows at once through a pipe or in a log file, and each line is
+    one write, so the lines of two jobs never merge (a pipe takes writes up to 4 KiB whole)."""
+    import sys
+
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.reconfigure(line_buffering=True)
+        except (AttributeError, ValueError, OSError):  # replaced streams (pytest capture, ...)
+            pass
+
+
 def __getattr__(name):  # lazy: importing the package must not load fmpy/skopt
     if name in {"simulate_press", "train", "table2", "compare", "sweep", "model_parameters", "Settings"}:
         from . import protocol

@@ -11,6 +11,8 @@ import sys
 import time
 from pathlib import Path
 
+from . import _line_buffered
+
 EXIT_USER = 2
 #: The simulation process died in native code (a segfault inside an FMU's binary, say).
 EXIT_CRASH = 3
@@ -545,22 +547,12 @@ def cmd_check(args) -> int:
             raise
     problems = check_button_file(args.fmu)
     pressed = None
-    if not problems:  # what the master converts, by the FMU's UnitDefinitions
-        from .contract import REQUIRED, OPTIONAL, unit_conversions
+    if not problems:  # what it is taken as: unit conversions, a contact's own thresholds
+        from .contract import button_notes
         from .fmi import describe
 
-        md = describe(args.fmu)
-        units = {v.name: v.unit or (v.declaredType.unit if v.declaredType else None) for v in md.modelVariables}
-        for name, (f, o) in unit_conversions(md).items():
-            want = {**REQUIRED, **OPTIONAL}[name][1]
-            print(f"{args.fmu}: note: {name} is in {units[name]}, converted to {want} as {f:g} {want} per "
-                  f"{units[name]}" + (f" + {o:g} {want}" if o else "") + " (its UnitDefinitions)")
-        types = {v.name: v.type for v in md.modelVariables}
-        own = [n for n in ("x_make", "x_break") if n in types]
-        if types.get("x_b") == "Boolean" and own:
-            print(f"{args.fmu}: note: x_b is a contact (Boolean), made while true; its {' and '.join(own)} "
-                  f"{'are' if len(own) > 1 else 'is'} no threshold of the display, and act only if the model "
-                  f"itself uses {'them' if len(own) > 1 else 'it'}")
+        for note in button_notes(describe(args.fmu)):
+            print(f"{args.fmu}: note: {note}")
     if not problems and not args.no_press:  # a conforming table: press it (contract.exercise_button)
         print(f"{args.fmu}: meets the contract's table; pressing it with the shipped finger and muscles "
               f"(one {EXERCISE_WINDOW:g} s press window)", flush=True)
@@ -794,11 +786,7 @@ def _oserror(exc: OSError) -> str:
 
 
 def main(argv=None) -> int:
-    for stream in (sys.stdout, sys.stderr):  # progress shows at once through a pipe or into a log file
-        try:
-            stream.reconfigure(line_buffering=True)
-        except (AttributeError, ValueError, OSError):  # replaced streams (pytest capture, ...)
-            pass
+    _line_buffered()  # progress shows at once through a pipe or into a log file
     try:
         return _main(argv)
     except KeyboardInterrupt:  # outside a command (e.g. while importing): nothing computed yet

@@ -116,17 +116,39 @@ def _start(v) -> float | None:
     return x if math.isfinite(x) else None
 
 
+def x_b_type(md) -> str | None:
+    """The FMI type of an FMU's transducer x_b (a Boolean one is a switch contact), or None."""
+    xb = next((v for v in md.modelVariables if v.name == "x_b"), None)
+    return None if xb is None else xb.type
+
+
+def button_notes(md) -> list[str]:
+    """What a conforming button FMU is taken as, beyond the contract's table, one line each:
+    the variables converted by its UnitDefinitions, a contact's own x_make / x_break."""
+    declared = {v.name: v for v in md.modelVariables}
+    notes = []
+    for name, (f, o) in unit_conversions(md).items():
+        unit, want = _unit(declared[name]), {**REQUIRED, **OPTIONAL}[name][1]
+        notes.append(f"{name} is in {unit}, converted to {want} as {f:g} {want} per {unit}"
+                     + (f" + {o:g} {want}" if o else "") + " (its UnitDefinitions)")
+    own = [n for n in ("x_make", "x_break") if n in declared]
+    if x_b_type(md) == "Boolean" and own:
+        notes.append(f"x_b is a contact (Boolean), made while true; its {' and '.join(own)} "
+                     f"{'are' if len(own) > 1 else 'is'} no threshold of the display, and act only if the model "
+                     f"itself uses {'them' if len(own) > 1 else 'it'}")
+    return notes
+
+
 def button_problems(md) -> list[str]:
     """Everything that keeps an FMU (its model description) from being a button, one line each."""
     problems: list[str] = []
     if md.coSimulation is None:
         problems.append("it has no CoSimulation interface: export it as an FMI 2.0 co-simulation FMU")
     variables = {v.name: v for v in md.modelVariables}
-    xb = variables.get("x_b")
-    switch = xb is not None and xb.type == "Boolean"  # a contact: true is made, no thresholds
-    # thresholds belong to a Real or Integer x_b: of an x_b of another type, only its type is said
-    # (a contact, the likely fix, needs none)
-    no_thresholds = switch or (xb is not None and xb.type not in TYPES["x_b"])
+    xb, xb_type = variables.get("x_b"), x_b_type(md)
+    # thresholds belong to a Real or Integer x_b: a contact (Boolean) has none, and of an x_b of
+    # another type only its type is said (a contact, the likely fix, needs none)
+    no_thresholds = xb_type is not None and xb_type not in ("Real", "Integer")
     for name, (causality, unit) in {**REQUIRED, **OPTIONAL}.items():
         if no_thresholds and name in ("x_make", "x_break"):  # a contact's own parameters, if it has them
             continue
@@ -239,8 +261,7 @@ def press_problems(md) -> list[str]:
     if md.coSimulation is None:
         problems.append("it has no CoSimulation interface: export it as an FMI 2.0 co-simulation FMU")
     variables = {v.name: v for v in md.modelVariables}
-    xb = variables.get("x_b")
-    switch = xb is not None and xb.type == "Boolean"  # a contact, as a button's x_b may be
+    switch = x_b_type(md) == "Boolean"  # a contact, as a button's x_b may be
     for name, causality in PRESS_REQUIRED.items():
         if switch and name in ("x_make", "x_break"):
             continue
@@ -434,5 +455,5 @@ def exercise_button(path, *, fmu_dir=None, push: float | None = None) -> PressCh
     return PressCheck(problems, **check, blocking=blocking)
 
 
-__all__ = ["REQUIRED", "OPTIONAL", "PRESS_REQUIRED", "PressCheck", "button_problems", "check_button",
-           "check_button_file", "check_press", "exercise_button", "press_problems"]
+__all__ = ["REQUIRED", "OPTIONAL", "PRESS_REQUIRED", "PressCheck", "button_notes", "button_problems", "check_button",
+           "check_button_file", "check_press", "exercise_button", "press_problems", "unit_conversions", "x_b_type"]

@@ -129,17 +129,39 @@ def _times(n: int, h: float) -> list[float]:
     return (np.arange(n) * h).tolist()
 
 
+class _Transducer:
+    """The x_b of a button or press FMU (fmus/README.md): an Integer or Boolean one (a count, a
+    switch contact) is read with its own call after the Real outputs (`typed`, else None); a
+    contact is made while true (x_make = 1, x_break = 0), any other x_b at the FMU's thresholds,
+    or at the ones a press sets (`thresholds`)."""
+
+    def __init__(self, slave: Slave):
+        xb = slave.variables.get("x_b")
+        self.typed = slave.typed_port(["x_b"]) if xb is not None and xb.type != "Real" else None
+        self.x_b_type = "Real" if self.typed is None else self.typed.type
+        if self.x_b_type == "Boolean":  # true makes, false breaks
+            self.x_make, self.x_break = 1.0, 0.0
+        else:
+            self.x_make = slave.start_value("x_make")
+            self.x_break = slave.start_value("x_break")
+
+    def thresholds(self, params: dict) -> tuple[float, float]:
+        """(x_make, x_break) of a press run with the FMU parameters ``params``."""
+        if self.x_b_type == "Boolean":  # a contact's own x_make / x_break are no thresholds
+            return self.x_make, self.x_break
+        return float(params.get("x_make", self.x_make)), float(params.get("x_break", self.x_break))
+
+
 class FusedPress:
     """The composite press system as one FMU (the fast path)."""
 
     def __init__(self, fmu: str | Path):
         self.slave = Slave(fmu, "press")
         self._in = self.slave.port(["u_ag", "u_an"])
-        xb = self.slave.variables.get("x_b")
         #: an Integer or Boolean x_b (a press model with a contact, as a button's): read with its
         #: own call into the port's last value, and put back in SIGNALS' order per record
-        self._xb = self.slave.typed_port(["x_b"]) if xb is not None and xb.type != "Real" else None
-        self.x_b_type = "Real" if self._xb is None else self._xb.type
+        self._transducer = tr = _Transducer(self.slave)
+        self._xb, self.x_b_type, self.x_make, self.x_break = tr.typed, tr.x_b_type, tr.x_make, tr.x_break
         if self._xb is None:
             self._out = self.slave.port(list(SIGNALS))
             self._order = None
@@ -147,11 +169,6 @@ class FusedPress:
             reals = [n for n in SIGNALS if n != "x_b"]
             self._out = self.slave.port(reals, extra=1)
             self._order = np.array([(reals + ["x_b"]).index(n) for n in SIGNALS])
-        if self.x_b_type == "Boolean":  # true makes, false breaks
-            self.x_make, self.x_break = 1.0, 0.0
-        else:
-            self.x_make = self.slave.start_value("x_make")
-            self.x_break = self.slave.start_value("x_break")
 
     def model_parameters(self) -> dict[str, ModelParameter]:
         """The parameters `run(parameters=...)` takes, by name (`fused_parameters`)."""
@@ -204,9 +221,7 @@ class FusedPress:
                            f"lower the command amplitude or the step")
         out = {name: rec[:, i].copy() for i, name in enumerate(SIGNALS)}
         out["t"] = np.arange(n + 1) * h
-        boolean = self.x_b_type == "Boolean"
-        out["x_make"] = self.x_make if boolean else float(params.get("x_make", self.x_make))
-        out["x_break"] = self.x_break if boolean else float(params.get("x_break", self.x_break))
+        out["x_make"], out["x_break"] = self._transducer.thresholds(params)
         return out
 
     def close(self) -> None:
@@ -288,21 +303,15 @@ class CoupledPress:
         self._m_in = [m.port(["u", "l", "ldot"]) for m in (self.agonist, self.antagonist)]
         self._m_out = [m.port(["f", "a", "f_c"]) for m in (self.agonist, self.antagonist)]
         self._b_in = self.button.port(list(BUTTON_INPUTS))
-        xb = self.button.variables.get("x_b")
         #: an Integer or Boolean x_b (a switch contact, a counter): read after the Real outputs with
         #: fmi2GetInteger/-Boolean into the port's third value (fmus/README.md)
-        self._xb = self.button.typed_port(["x_b"]) if xb is not None and xb.type != "Real" else None
-        self.x_b_type = "Real" if self._xb is None else self._xb.type
+        self._transducer = tr = _Transducer(self.button)
+        self._xb, self.x_b_type, self.x_make, self.x_break = tr.typed, tr.x_b_type, tr.x_make, tr.x_break
         if self._xb is None:
             self._b_out = self.button.port(list(BUTTON_OUTPUTS))
         else:
             self._b_out = self.button.port(list(BUTTON_OUTPUTS[:2]), extra=1)
         self._units = self._unit_scales()
-        if self._xb is not None and self._xb.type == "Boolean":  # true makes, false breaks
-            self.x_make, self.x_break = 1.0, 0.0
-        else:
-            self.x_make = self.button.start_value("x_make")
-            self.x_break = self.button.start_value("x_break")
         self._has_start = self.button.has("s_finger_start")
         # the four instances in the loop's order, with their (input, output) ports
         self._slaves = (self.agonist, self.antagonist, self.finger, self.button)
@@ -398,9 +407,7 @@ class CoupledPress:
             raise self._upstream(float(i * h * record_every), ((float(rec[i, j]), src, SIGNALS[j]),))
         out = {name: rec[:, i] for i, name in enumerate(SIGNALS)}
         out["t"] = np.arange(len(rec)) * h * record_every
-        boolean = self._xb is not None and self._xb.type == "Boolean"
-        out["x_make"] = self.x_make if boolean else float(bparams.get("x_make", self.x_make))
-        out["x_break"] = self.x_break if boolean else float(bparams.get("x_break", self.x_break))
+        out["x_make"], out["x_break"] = self._transducer.thresholds(bparams)
         return out
 
     def _button_get(self) -> np.ndarray:

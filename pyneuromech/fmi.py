@@ -364,11 +364,13 @@ class Slave:
         """
         if self._fmu is None or self._fmu.component is None:
             raise self._closed("raw_calls()")
-        fmu = self._fmu
-        fns = getattr(fmu, "_functions", None) or {}
-        def fn(name):  # the ctypes function fmpy loaded, with its argtypes and restype
-            return fns.get(name) or getattr(fmu.dll, name)
-        return RawCalls(fmu.component, fn("fmi2SetReal"), fn("fmi2DoStep"), fn("fmi2GetReal"))
+        return RawCalls(self._fmu.component, self._raw("fmi2SetReal"), self._raw("fmi2DoStep"),
+                        self._raw("fmi2GetReal"))
+
+    def _raw(self, name: str) -> Callable:
+        """The ctypes function fmpy loaded for ``name``, with its argtypes and restype."""
+        fns = getattr(self._fmu, "_functions", None) or {}
+        return fns.get(name) or getattr(self._fmu.dll, name)
 
     def failed(self, call: str, status: int | None, n_before: int, *, port: Port | None = None,
                t: float = 0.0, h: float = 0.0, exc: BaseException | None = None) -> FMUError:
@@ -420,9 +422,7 @@ class Slave:
         """The bare ctypes fmi2GetInteger or fmi2GetBoolean of this instance (see `raw_calls`)."""
         if self._fmu is None or self._fmu.component is None:
             raise self._closed("raw_typed_get()")
-        name = f"fmi2Get{port.type}"
-        fns = getattr(self._fmu, "_functions", None) or {}
-        return fns.get(name) or getattr(self._fmu.dll, name)
+        return self._raw(f"fmi2Get{port.type}")
 
     def get_typed(self, port: TypedPort) -> list[float]:
         if self._fmu is None or self._fmu.component is None:

@@ -28,7 +28,7 @@ from typing import Callable
 
 import numpy as np
 
-from . import neural, sensing
+from . import _line_buffered, neural, sensing
 from .cosim import PROTOCOL_PARAMETERS, CoupledPress, FusedPress, ModelParameter
 from .fmi import FMUError
 from .cues import Percept, perceive
@@ -358,12 +358,12 @@ class Presser:
                 if clash:
                     raise ProtocolError(f"--set model.{clash[0]} is also set by the force curve (its table, or "
                                         f"--make/--break); set it in one place")
-                _check_consistent(model, known, switch=getattr(self.sim, "x_b_type", "Real") == "Boolean")
+                _check_consistent(model, known, switch=self.sim.x_b_type == "Boolean")
             except BaseException:
                 self.sim.close()
                 raise
             self.parameters.update(model)
-        switch = getattr(self.sim, "x_b_type", "Real") == "Boolean"  # a contact: made while true
+        switch = self.sim.x_b_type == "Boolean"  # a contact: made while true
         mk = self.sim.x_make if switch else self.parameters.get("x_make", self.sim.x_make)
         bk = self.sim.x_break if switch else self.parameters.get("x_break", self.sim.x_break)
         if mk is None or bk is None or not bk < mk:
@@ -468,12 +468,13 @@ def check_model_parameters(button: str, settings: Settings | None, *, path: str 
         _check_model(model, known, button, path, button_fmu, press_fmu)
         fmu = button_fmu if button_fmu is not None else press_fmu
         label = Path(fmu).stem if fmu is not None else button
-        switch = False
         if button_fmu is not None:
+            from .contract import x_b_type
             from .fmi import describe
 
-            xb = {v.name: v for v in describe(button_fmu).modelVariables}.get("x_b")
-            switch = xb is not None and xb.type == "Boolean"
+            switch = x_b_type(describe(button_fmu)) == "Boolean"
+        else:
+            switch = False
         _check_consistent(model, known, f"{label}: ", switch=switch)
 
 
@@ -617,14 +618,6 @@ def _interrupt_as_flag(on_hit: Callable[[], None] | None = None):
     finally:
         if old is not None:
             signal.signal(signal.SIGINT, old)
-
-
-def _json_default(o):
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(type(o).__name__)
 
 
 def jsonable(data):
@@ -1101,19 +1094,6 @@ def _worker_init(event) -> None:
     _line_buffered()
 
 
-def _line_buffered() -> None:
-    """Flush stdout and stderr at every newline: then each progress line of the parallel jobs
-    is one write (a pipe takes writes up to 4 KiB whole), so lines of two jobs never merge
-    (block-buffered, a job's 8 KiB chunk could end in mid-line)."""
-    import sys
-
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.reconfigure(line_buffering=True)
-        except (AttributeError, ValueError, OSError):  # not a TextIOWrapper (captured, redirected)
-            pass
-
-
 def _stop_requested() -> bool:
     """True in a worker once the parent was interrupted (a job queued behind the running ones
     starts after the Ctrl-C that the running ones received, so it is told this way)."""
@@ -1200,7 +1180,7 @@ def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/
             plots.table2_figure(done, PAPER_TABLE2, outdir / "table2.png", title=f"Table 2: {head}")
             plots.error_distributions(done, outdir / "p_center_errors.png", paper=PAPER_TABLE2,
                                       title=f"Signed perceptual error of the test presses: {head}")
-    table = _write_table(outdir, {k: results[k] for k in buttons if k in results}, trials, seed)
+    table = _write_table(outdir, done, trials, seed)
     table["interrupted"] = bool(hit or late["hit"])
     return table
 

@@ -212,6 +212,11 @@ def _meta(var, attr, default=""):
     return v if isinstance(v, str) else default
 
 
+def _fmi_type(var) -> str:
+    """The FMI type a Modelica Integer or Boolean variable keeps (CasADi sees a double), else Real."""
+    return {bool: "Boolean", int: "Integer"}.get(getattr(var, "python_type", float), "Real")
+
+
 def _bound(var, attr) -> float | None:
     """A literal, finite min/max attribute of a pymoca symbol, else None."""
     v = getattr(var, attr, None)
@@ -402,7 +407,7 @@ def _build_ir(class_name: str, model, source_files: list[str], lib: _Library) ->
 
     outputs = [mkvar(n) for n in out_names]
     for o in outputs:  # an Integer or Boolean output (a switch contact) keeps its type in the FMU
-        o.type = {bool: "Boolean", int: "Integer"}.get(getattr(var_by_name.get(o.name), "python_type", float), "Real")
+        o.type = _fmi_type(var_by_name.get(o.name))
         if o.type != "Real":
             o.unit = ""
     out_exprs = [value_of[n] for n in out_names]
@@ -464,7 +469,7 @@ def _build_ir(class_name: str, model, source_files: list[str], lib: _Library) ->
     par_vars = []
     for v, arr in free_vars:
         # a Modelica Integer or Boolean parameter keeps its type in the FMU (CasADi sees a double)
-        typ = {bool: "Boolean", int: "Integer"}.get(getattr(v, "python_type", float), "Real")
+        typ = _fmi_type(v)
         for i, nm in enumerate(_scalar_names(v.symbol)):
             par_vars.append(mkvar(nm, float(arr[i]) if arr is not None else None))
             par_vars[-1].type = typ
