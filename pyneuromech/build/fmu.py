@@ -47,9 +47,12 @@ from .units import base_unit
 
 RUNTIME_DIR = Path(__file__).parent / "runtime"
 RUNTIME_FILES = ("pnm_runtime.h", "pnm_fmi2.c", "pnm_solver.c")
+RUNTIME_FILES_FMI3 = ("pnm_fmi3.c",)  # added for FMI 3.0 (it includes pnm_fmi2.c)
+FMI_VERSIONS = ("2.0", "3.0")
 INTERNAL_STEP_NAME = "_internalStep"
 GENERATION_TOOL = "pyneuromech"
-PLATFORM = "linux64"
+PLATFORM = "linux64"  # FMI 2.0 binaries/ folder
+PLATFORM_FMI3 = "x86_64-linux"  # FMI 3.0 platform tuple
 CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-fPIC", "-shared", "-fvisibility=hidden"]
 # CasADi's generated C has unused parameters (iw, w, mem) in every function; this pragma is
 # written at the top of <id>_casadi.c only, so the runtime and model glue keep -Wextra.
@@ -146,6 +149,188 @@ def _deps(sp: ca.Sparsity, row: int) -> list[int]:
     return sorted(c for r, c in zip(rows, cols) if r == row)
 
 
+# ------------------------------------------------------------ model description
+
+
+@dataclass
+class _Var:
+    """One scalar variable, as both FMI versions declare it."""
+    vr: int
+    name: str
+    description: str
+    causality: str
+    variability: str
+    initial: str | None
+    type: str  # "Real", "Integer" or "Boolean" (FMI 2.0 names)
+    attrs: dict  # type attributes in XML order; "derivative" is the value reference of the state
+
+
+@dataclass
+class _Structure:
+    outputs: list[tuple[int, list[int]]]  # (value reference, value references it depends on)
+    derivatives: list[tuple[int, list[int]]]
+    initial: list[int]  # value references of the initial unknowns, sorted
+
+
+FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
+
+
+def _unit_of(v: Variable, der: bool = False) -> str:
+    """A state's unit, or its time derivative's in Modelica's unit syntax (m/s2 -> m/s3)."""
+    u = v.unit or ""
+    if der and u:
+        if u == "1":
+            return "1/s"
+        m = re.fullmatch(r"(.*)/s(\d*)", u)
+        if m:  # one more power of s in the denominator
+            return f"{m.group(1)}/s{int(m.group(2) or 1) + 1}"
+        if "/" in u:
+            num, den = u.split("/", 1)
+            return f"{num}/({den.strip('()')}.s)"
+        return u + "/s"
+    return u
+
+
+def _common_elements(root: ET.Element, units: list[str]) -> None:
+    """UnitDefinitions, LogCategories and DefaultExperiment: the same in FMI 2.0 and 3.0."""
+    ud = ET.SubElement(root, "UnitDefinitions")
+    for u in units:
+        unit = ET.SubElement(ud, "Unit", {"name": u})
+        bu = base_unit(u)  # its SI exponents and factor, as OpenModelica writes them (units.py)
+        if bu is not None:
+            ET.SubElement(unit, "BaseUnit", {k: (_xml_double(v) if k in ("factor", "offset") else str(v))
+                                             for k, v in bu.items()})
+    lc = ET.SubElement(root, "LogCategories")
+    for name, desc in LOG_CATEGORIES:
+        ET.SubElement(lc, "Category", {"name": name, "description": desc})
+    ET.SubElement(root, "DefaultExperiment", {"startTime": "0.0"})
+
+
+def _variable_attrs(v: _Var) -> dict:
+    a = {"name": v.name, "valueReference": str(v.vr)}
+    if v.description:
+        a["description"] = v.description
+    a["causality"], a["variability"] = v.causality, v.variability
+    if v.initial:
+        a["initial"] = v.initial
+    return a
+
+
+def _model_description_2(ir: ModelIR, units: list[str], variables: list[_Var], structure: _Structure,
+                         sources: list[str]) -> ET.Element:
+    """FMI 2.0: ScalarVariable elements; the ModelStructure refers to variables by index (vr + 1)."""
+    root = ET.Element("fmiModelDescription", {
+        "fmiVersion": "2.0",
+        "modelName": ir.name,
+        "guid": "@GUID@",
+        "description": ir.description or "",
+        "generationTool": GENERATION_TOOL,
+        "variableNamingConvention": "structured",
+        "numberOfEventIndicators": "0",
+    })
+    cs = ET.SubElement(root, "CoSimulation", {
+        "modelIdentifier": ir.identifier,
+        "needsExecutionTool": "false",
+        "canHandleVariableCommunicationStepSize": "true",
+        "canInterpolateInputs": "false",
+        "maxOutputDerivativeOrder": "0",
+        "canRunAsynchronuously": "false",
+        "canBeInstantiatedOnlyOncePerProcess": "false",
+        "canNotUseMemoryManagementFunctions": "false",
+        "canGetAndSetFMUstate": "true",
+        "canSerializeFMUstate": "true",
+        "providesDirectionalDerivative": "false",
+    })
+    sf = ET.SubElement(cs, "SourceFiles")
+    for s in sources:
+        ET.SubElement(sf, "File", {"name": s})
+    _common_elements(root, units)
+    mv = ET.SubElement(root, "ModelVariables")
+    for v in variables:
+        sv = ET.SubElement(mv, "ScalarVariable", _variable_attrs(v))
+        attrs = {k: (str(a + 1) if k == "derivative" else a) for k, a in v.attrs.items() if a not in (None, "")}
+        ET.SubElement(sv, v.type, attrs)
+
+    def index_list(vrs: list[int]) -> str:
+        return " ".join(str(k + 1) for k in vrs)
+
+    ms = ET.SubElement(root, "ModelStructure")
+    outs = ET.SubElement(ms, "Outputs")
+    for vr, dep in structure.outputs:
+        ET.SubElement(outs, "Unknown", {"index": str(vr + 1), "dependencies": index_list(dep)})
+    if structure.derivatives:
+        ders = ET.SubElement(ms, "Derivatives")
+        for vr, dep in structure.derivatives:
+            ET.SubElement(ders, "Unknown", {"index": str(vr + 1), "dependencies": index_list(dep)})
+    if structure.initial:
+        iu = ET.SubElement(ms, "InitialUnknowns")
+        for vr in structure.initial:
+            ET.SubElement(iu, "Unknown", {"index": str(vr + 1)})
+    return root
+
+
+def _model_description_3(ir: ModelIR, units: list[str], variables: list[_Var], structure: _Structure) -> ET.Element:
+    """FMI 3.0: one element per variable named by its type (Float64, Int32, Boolean); derivative
+    and dependencies refer to value references."""
+    root = ET.Element("fmiModelDescription", {
+        "fmiVersion": "3.0",
+        "modelName": ir.name,
+        "instantiationToken": "@GUID@",
+        "description": ir.description or "",
+        "generationTool": GENERATION_TOOL,
+        "variableNamingConvention": "structured",
+    })
+    ET.SubElement(root, "CoSimulation", {
+        "modelIdentifier": ir.identifier,
+        "needsExecutionTool": "false",
+        "canBeInstantiatedOnlyOncePerProcess": "false",
+        "canGetAndSetFMUState": "true",
+        "canSerializeFMUState": "true",
+        "providesDirectionalDerivatives": "false",
+        "providesAdjointDerivatives": "false",
+        "canHandleVariableCommunicationStepSize": "true",
+        "maxOutputDerivativeOrder": "0",
+        "providesIntermediateUpdate": "false",
+        "mightReturnEarlyFromDoStep": "false",
+        "canReturnEarlyAfterIntermediateUpdate": "false",
+        "hasEventMode": "false",
+    })
+    _common_elements(root, units)
+    mv = ET.SubElement(root, "ModelVariables")
+    for v in variables:
+        attrs = _variable_attrs(v)
+        attrs.update({k: str(a) for k, a in v.attrs.items() if a not in (None, "")})
+        ET.SubElement(mv, FMI3_TYPES[v.type], attrs)
+
+    def vr_list(vrs: list[int]) -> str:
+        return " ".join(str(k) for k in vrs)
+
+    ms = ET.SubElement(root, "ModelStructure")
+    for vr, dep in structure.outputs:
+        ET.SubElement(ms, "Output", {"valueReference": str(vr), "dependencies": vr_list(dep)})
+    for vr, dep in structure.derivatives:
+        ET.SubElement(ms, "ContinuousStateDerivative", {"valueReference": str(vr), "dependencies": vr_list(dep)})
+    for vr in structure.initial:
+        ET.SubElement(ms, "InitialUnknown", {"valueReference": str(vr)})
+    return root
+
+
+def _build_description_3(mid: str, sources: list[str]) -> str:
+    """sources/buildDescription.xml of an FMI 3.0 FMU (what ``fmpy compile`` builds from)."""
+    root = ET.Element("fmiBuildDescription", {"fmiVersion": "3.0"})
+    bc = ET.SubElement(root, "BuildConfiguration", {
+        "modelIdentifier": mid,
+        "description": "pnm_fmi3.c includes pnm_fmi2.c (its fmi2 functions renamed and internal): do not "
+                       "compile pnm_fmi2.c separately",
+    })
+    sfs = ET.SubElement(bc, "SourceFileSet", {"language": "C99"})
+    for s in sources:
+        ET.SubElement(sfs, "SourceFile", {"name": s})
+    ET.SubElement(bc, "Library", {"name": "m", "external": "true", "description": "libm (math.h)"})
+    ET.indent(root, space="  ")
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
 # --------------------------------------------------------------------- preparation
 
 
@@ -155,6 +340,7 @@ class _Job:
     stage: Path  # the unzipped FMU tree
     sources: list[str]
     out_fmu: Path
+    platform: str  # the binaries/ folder
 
 
 def _check_ir(ir: ModelIR) -> None:
@@ -177,8 +363,10 @@ def _check_ir(ir: ModelIR) -> None:
             raise BuildError(f"{ir.identifier}: parameter {v.name!r} has the non-finite start {v.start}")
 
 
-def _prepare(ir: ModelIR, out_dir: Path, internal_step: float, stage_root: Path) -> _Job:
+def _prepare(ir: ModelIR, out_dir: Path, internal_step: float, stage_root: Path, fmi_version: str = "2.0") -> _Job:
     _check_ir(ir)
+    if fmi_version not in FMI_VERSIONS:
+        raise BuildError(f"fmi_version must be one of {', '.join(FMI_VERSIONS)}, not {fmi_version!r}")
     if not (internal_step > 0 and math.isfinite(internal_step)):
         raise BuildError(f"internal_step must be positive, not {internal_step}")
     mid = ir.identifier
@@ -293,145 +481,83 @@ int pnm_eval_init(const double *p, double *x0, PnmWork *w)
     model_c_text = "".join(model_c)
     (src / f"model_{mid}.c").write_text(model_c_text)
     (src / "pnm_model.h").write_text(f'/* Generated by pyneuromech. */\n#include "model_{mid}.h"\n')
-    for fname in RUNTIME_FILES:
+    for fname in RUNTIME_FILES + (RUNTIME_FILES_FMI3 if fmi_version == "3.0" else ()):
         shutil.copyfile(RUNTIME_DIR / fname, src / fname)
-    sources = ["pnm_fmi2.c", "pnm_solver.c", f"model_{mid}.c", f"{casadi_name}.c"]
 
-    # ---- modelDescription.xml
-    root = ET.Element("fmiModelDescription", {
-        "fmiVersion": "2.0",
-        "modelName": ir.name,
-        "guid": "@GUID@",
-        "description": ir.description or "",
-        "generationTool": GENERATION_TOOL,
-        "variableNamingConvention": "structured",
-        "numberOfEventIndicators": "0",
-    })
-    cs = ET.SubElement(root, "CoSimulation", {
-        "modelIdentifier": mid,
-        "needsExecutionTool": "false",
-        "canHandleVariableCommunicationStepSize": "true",
-        "canInterpolateInputs": "false",
-        "maxOutputDerivativeOrder": "0",
-        "canRunAsynchronuously": "false",
-        "canBeInstantiatedOnlyOncePerProcess": "false",
-        "canNotUseMemoryManagementFunctions": "false",
-        "canGetAndSetFMUstate": "true",
-        "canSerializeFMUstate": "true",
-        "providesDirectionalDerivative": "false",
-    })
-    sf = ET.SubElement(cs, "SourceFiles")
-    for s in sources:
-        ET.SubElement(sf, "File", {"name": s})
-
-    def unit_of(v: Variable, der: bool = False) -> str:
-        """A state's unit, or its time derivative's in Modelica's unit syntax (m/s2 -> m/s3)."""
-        u = v.unit or ""
-        if der and u:
-            if u == "1":
-                return "1/s"
-            m = re.fullmatch(r"(.*)/s(\d*)", u)
-            if m:  # one more power of s in the denominator
-                return f"{m.group(1)}/s{int(m.group(2) or 1) + 1}"
-            if "/" in u:
-                num, den = u.split("/", 1)
-                return f"{num}/({den.strip('()')}.s)"
-            return u + "/s"
-        return u
-
-    units = sorted({u for u in ([unit_of(v) for v in ir.states] + [unit_of(v, True) for v in ir.states]
-                                + [v.unit or "" for v in ir.inputs + ir.outputs + ir.locals + ir.parameters]
-                                + ["s"]) if u})
-    ud = ET.SubElement(root, "UnitDefinitions")
-    for u in units:
-        unit = ET.SubElement(ud, "Unit", {"name": u})
-        bu = base_unit(u)  # its SI exponents and factor, as OpenModelica writes them (units.py)
-        if bu is not None:
-            ET.SubElement(unit, "BaseUnit", {k: (_xml_double(v) if k in ("factor", "offset") else str(v))
-                                             for k, v in bu.items()})
-    lc = ET.SubElement(root, "LogCategories")
-    for name, desc in LOG_CATEGORIES:
-        ET.SubElement(lc, "Category", {"name": name, "description": desc})
-    ET.SubElement(root, "DefaultExperiment", {"startTime": "0.0"})
-
-    mv = ET.SubElement(root, "ModelVariables")
-
-    def add_var(vr: int, name: str, desc: str, attrs: dict, real: dict, typ: str = "Real"):
-        assert names[vr] == name
-        a = {"name": name, "valueReference": str(vr)}
-        if desc:
-            a["description"] = desc
-        a.update(attrs)
-        sv = ET.SubElement(mv, "ScalarVariable", a)
-        ET.SubElement(sv, typ, {k: v for k, v in real.items() if v not in (None, "")})
-
-    add_var(0, "time", "Simulation time", {"causality": "independent", "variability": "continuous"}, {"unit": "s"})
+    # ---- the variables, in value-reference order (one list for both FMI versions)
+    variables: list[_Var] = [_Var(0, "time", "Simulation time", "independent", "continuous", None, "Real",
+                                  {"unit": "s"})]
     for i, v in enumerate(ir.states):
         if x_exact[i]:
-            add_var(vr_x + i, v.name, v.description, {"causality": "local", "variability": "continuous",
-                                                      "initial": "exact"},
-                    {"unit": unit_of(v), "start": _xml_double(x0[i])})
+            variables.append(_Var(vr_x + i, v.name, v.description, "local", "continuous", "exact", "Real",
+                                  {"unit": _unit_of(v), "start": _xml_double(x0[i])}))
         else:
-            add_var(vr_x + i, v.name, v.description, {"causality": "local", "variability": "continuous",
-                                                      "initial": "calculated"}, {"unit": unit_of(v)})
+            variables.append(_Var(vr_x + i, v.name, v.description, "local", "continuous", "calculated", "Real",
+                                  {"unit": _unit_of(v)}))
     for i, v in enumerate(ir.states):
-        add_var(vr_dx + i, f"der({v.name})", f"der({v.description})" if v.description else "",
-                {"causality": "local", "variability": "continuous", "initial": "calculated"},
-                {"unit": unit_of(v, True), "derivative": str(vr_x + i + 1)})
+        variables.append(_Var(vr_dx + i, f"der({v.name})", f"der({v.description})" if v.description else "",
+                              "local", "continuous", "calculated", "Real",
+                              {"unit": _unit_of(v, True), "derivative": vr_x + i}))
     for i, v in enumerate(ir.inputs):
-        add_var(vr_u + i, v.name, v.description, {"causality": "input", "variability": "continuous"},
-                {"unit": v.unit, "start": _xml_double(u0[i])})
+        variables.append(_Var(vr_u + i, v.name, v.description, "input", "continuous", None, "Real",
+                              {"unit": v.unit, "start": _xml_double(u0[i])}))
     for i, v in enumerate(ir.outputs):
         if v.type != "Real":  # an Integer/Boolean output (a switch contact): FMI allows it discrete only
-            add_var(vr_y + i, v.name, v.description, {"causality": "output", "variability": "discrete",
-                                                      "initial": "calculated"}, {}, v.type)
+            variables.append(_Var(vr_y + i, v.name, v.description, "output", "discrete", "calculated", v.type, {}))
             continue
-        add_var(vr_y + i, v.name, v.description, {"causality": "output", "variability": "continuous",
-                                                  "initial": "calculated"}, {"unit": v.unit})
+        variables.append(_Var(vr_y + i, v.name, v.description, "output", "continuous", "calculated", "Real",
+                              {"unit": v.unit}))
     for i, v in enumerate(ir.locals):
-        add_var(vr_l + i, v.name, v.description, {"causality": "local", "variability": "continuous",
-                                                  "initial": "calculated"}, {"unit": v.unit})
+        variables.append(_Var(vr_l + i, v.name, v.description, "local", "continuous", "calculated", "Real",
+                              {"unit": v.unit}))
     for i, v in enumerate(ir.parameters):
-        attrs = {"causality": "parameter", "variability": "fixed", "initial": "exact"}
         if v.type == "Boolean":
-            add_var(vr_p + i, v.name, v.description, attrs, {"start": "true" if p0[i] else "false"}, "Boolean")
+            variables.append(_Var(vr_p + i, v.name, v.description, "parameter", "fixed", "exact", "Boolean",
+                                  {"start": "true" if p0[i] else "false"}))
             continue
         if v.type == "Integer":
             bounds = {k: str(int(b)) for k, b in (("min", v.min), ("max", v.max)) if b is not None}
-            add_var(vr_p + i, v.name, v.description, attrs, {**bounds, "start": str(int(p0[i]))}, "Integer")
+            variables.append(_Var(vr_p + i, v.name, v.description, "parameter", "fixed", "exact", "Integer",
+                                  {**bounds, "start": str(int(p0[i]))}))
             continue
         bounds = {k: _xml_double(b) for k, b in (("min", v.min), ("max", v.max)) if b is not None}
-        add_var(vr_p + i, v.name, v.description, attrs, {"unit": v.unit, **bounds, "start": _xml_double(p0[i])})
-    add_var(vr_h, INTERNAL_STEP_NAME, "Fixed RK4 step inside fmi2DoStep (a step h uses ceil(h/_internalStep) "
-            "sub-steps)", {"causality": "parameter", "variability": "fixed", "initial": "exact"},
-            {"unit": "s", "start": _xml_double(internal_step), "min": "0.0"})
+        variables.append(_Var(vr_p + i, v.name, v.description, "parameter", "fixed", "exact", "Real",
+                              {"unit": v.unit, **bounds, "start": _xml_double(p0[i])}))
+    do_step = "fmi3DoStep" if fmi_version == "3.0" else "fmi2DoStep"
+    variables.append(_Var(vr_h, INTERNAL_STEP_NAME, f"Fixed RK4 step inside {do_step} (a step h uses "
+                          "ceil(h/_internalStep) sub-steps)", "parameter", "fixed", "exact", "Real",
+                          {"unit": "s", "start": _xml_double(internal_step), "min": "0.0"}))
+    assert [v.name for v in variables] == names and [v.vr for v in variables] == list(range(len(names)))
 
-    def dep_attr(sp_x: ca.Sparsity, sp_u: ca.Sparsity, row: int) -> str:
-        idx = [vr_x + j + 1 for j in _deps(sp_x, row)] + [vr_u + j + 1 for j in _deps(sp_u, row)]
-        return " ".join(str(k) for k in sorted(idx))
+    def deps(sp_x: ca.Sparsity, sp_u: ca.Sparsity, row: int) -> list[int]:
+        """The value references of the states and inputs an output or a derivative depends on."""
+        return sorted([vr_x + j for j in _deps(sp_x, row)] + [vr_u + j for j in _deps(sp_u, row)])
 
-    ms = ET.SubElement(root, "ModelStructure")
-    outs = ET.SubElement(ms, "Outputs")
-    for i in range(ny):
-        ET.SubElement(outs, "Unknown", {"index": str(vr_y + i + 1), "dependencies": dep_attr(sp_out_x, sp_out_u, i)})
-    if nx:
-        ders = ET.SubElement(ms, "Derivatives")
-        for i in range(nx):
-            ET.SubElement(ders, "Unknown", {"index": str(vr_dx + i + 1),
-                                            "dependencies": dep_attr(sp_ode_x, sp_ode_u, i)})
-    # initial unknowns: outputs, der(x) and calculated states; no dependencies attribute
-    # (= may depend on all knowns), sorted by index
-    initial = sorted([vr_y + i + 1 for i in range(ny)] + [vr_dx + i + 1 for i in range(nx)]
-                     + [vr_x + i + 1 for i in range(nx) if not x_exact[i]])
-    if initial:
-        iu = ET.SubElement(ms, "InitialUnknowns")
-        for k in initial:
-            ET.SubElement(iu, "Unknown", {"index": str(k)})
+    structure = _Structure(
+        outputs=[(vr_y + i, deps(sp_out_x, sp_out_u, i)) for i in range(ny)],
+        derivatives=[(vr_dx + i, deps(sp_ode_x, sp_ode_u, i)) for i in range(nx)],
+        # outputs, der(x) and calculated states; no dependencies attribute (= may depend on all knowns)
+        initial=sorted([vr_y + i for i in range(ny)] + [vr_dx + i for i in range(nx)]
+                       + [vr_x + i for i in range(nx) if not x_exact[i]]),
+    )
+    units = sorted({u for u in ([_unit_of(v) for v in ir.states] + [_unit_of(v, True) for v in ir.states]
+                                + [v.unit or "" for v in ir.inputs + ir.outputs + ir.locals + ir.parameters]
+                                + ["s"]) if u})
 
+    # ---- modelDescription.xml (and, for FMI 3.0, sources/buildDescription.xml)
+    if fmi_version == "3.0":
+        sources = ["pnm_fmi3.c", "pnm_solver.c", f"model_{mid}.c", f"{casadi_name}.c"]  # pnm_fmi3.c includes pnm_fmi2.c
+        root = _model_description_3(ir, units, variables, structure)
+        (src / "buildDescription.xml").write_text(_build_description_3(mid, sources))
+        token_attr = "instantiationToken"
+    else:
+        sources = ["pnm_fmi2.c", "pnm_solver.c", f"model_{mid}.c", f"{casadi_name}.c"]
+        root = _model_description_2(ir, units, variables, structure, sources)
+        token_attr = "guid"
     ET.indent(root, space="  ")
     xml_text = '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
-    # ---- GUID: hash of everything that goes into the binary and the XML
+    # ---- GUID / instantiation token: hash of everything that goes into the binary and the XML
     h = hashlib.sha256()
     h.update(xml_text.encode())
     h.update(header.encode())
@@ -440,12 +566,13 @@ int pnm_eval_init(const double *p, double *x0, PnmWork *w)
         h.update((src / fname).read_bytes())
     guid = "{" + str(uuid.UUID(bytes=h.digest()[:16], version=4)) + "}"
     (src / f"model_{mid}.h").write_text(header.replace("@GUID@", guid))
-    (stage / "modelDescription.xml").write_text(xml_text.replace('guid="@GUID@"', f'guid="{guid}"'))
-    return _Job(identifier=mid, stage=stage, sources=sources, out_fmu=Path(out_dir) / f"{mid}.fmu")
+    (stage / "modelDescription.xml").write_text(xml_text.replace(f'{token_attr}="@GUID@"', f'{token_attr}="{guid}"'))
+    return _Job(identifier=mid, stage=stage, sources=sources, out_fmu=Path(out_dir) / f"{mid}.fmu",
+                platform=PLATFORM_FMI3 if fmi_version == "3.0" else PLATFORM)
 
 
 def _compile(job: _Job) -> None:
-    bindir = job.stage / "binaries" / PLATFORM
+    bindir = job.stage / "binaries" / job.platform
     bindir.mkdir(parents=True, exist_ok=True)
     src = job.stage / "sources"
     run_gcc(job.identifier, CFLAGS + ["-I", str(src), "-I", str(fmi_headers_dir()), "-o",
@@ -476,28 +603,34 @@ def _package(job: _Job) -> Path:
     return job.out_fmu
 
 
-def build_fmu(ir: ModelIR, out_dir: Path, *, internal_step: float = 1e-4) -> Path:
-    """Build ``out_dir/<ir.identifier>.fmu`` (FMI 2.0 co-simulation, linux64) and return its path.
+def build_fmu(ir: ModelIR, out_dir: Path, *, internal_step: float = 1e-4, fmi_version: str = "2.0") -> Path:
+    """Build ``out_dir/<ir.identifier>.fmu`` and return its path: an FMI 2.0 co-simulation FMU
+    (binaries/linux64) or, with ``fmi_version="3.0"``, an FMI 3.0 one (binaries/x86_64-linux) of
+    the same model with the same numerics.
 
     Raises BuildError for an inconsistent ModelIR or a failed gcc (with gcc's first errors).
     Thread-safe: CasADi code generation is serialised, gcc runs concurrently.
     """
     if sys.platform != "linux":
         raise BuildError("only linux64 binaries are built")
+    if fmi_version not in FMI_VERSIONS:
+        raise BuildError(f"fmi_version must be one of {', '.join(FMI_VERSIONS)}, not {fmi_version!r}")
     with tempfile.TemporaryDirectory(prefix=f"pnm_{ir.identifier}_") as tmp:
-        job = _prepare(ir, Path(out_dir), internal_step, Path(tmp))
+        job = _prepare(ir, Path(out_dir), internal_step, Path(tmp), fmi_version)
         _compile(job)
         return _package(job)
 
 
 def build_fmus(irs: list[ModelIR], out_dir: Path, *, internal_step: float = 1e-4,
-               jobs: int | None = None) -> list[Path]:
-    """Build several FMUs; gcc runs in ``jobs`` parallel processes (default: CPU count)."""
+               jobs: int | None = None, fmi_version: str = "2.0") -> list[Path]:
+    """Build several FMUs (all of one FMI version); gcc runs in ``jobs`` parallel processes
+    (default: CPU count)."""
     import os
 
     jobs = jobs or max(1, os.cpu_count() or 1)
     with ThreadPoolExecutor(max_workers=jobs) as pool:
-        return list(pool.map(lambda ir: build_fmu(ir, out_dir, internal_step=internal_step), irs))
+        return list(pool.map(lambda ir: build_fmu(ir, out_dir, internal_step=internal_step,
+                                                  fmi_version=fmi_version), irs))
 
 
-__all__ = ["build_fmu", "build_fmus", "BuildError", "fmi_headers_dir", "INTERNAL_STEP_NAME"]
+__all__ = ["build_fmu", "build_fmus", "BuildError", "fmi_headers_dir", "INTERNAL_STEP_NAME", "FMI_VERSIONS"]
