@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import ctypes
 import re
+import shutil
 import subprocess
 import zipfile
 
@@ -203,6 +204,28 @@ def test_fmi3_fmu_validates_and_exports_only_fmi3(built, tmp_path, key):
     lib = ctypes.CDLL(f"{unzip}/{so}")
     assert not hasattr(lib, "fmi2DoStep") and not hasattr(lib, "fmi2Instantiate")
     assert lib.fmi3DoStep is not None
+
+
+@pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake is not installed")
+def test_rebuild_from_build_description_with_fmpy(built, tmp_path):
+    """fmpy compile builds from sources/buildDescription.xml (pnm_fmi3.c includes pnm_fmi2.c):
+    the rebuilt binary exports no fmi2 function and gives the same numbers."""
+    from fmpy.build import build_platform_binary
+
+    d = tmp_path / "unzipped"
+    with zipfile.ZipFile(built[("contact", "3.0")]) as zf:
+        zf.extractall(d)
+    so = d / "binaries" / "x86_64-linux" / "ContactButton.so"
+    so.unlink()
+    (tmp_path / "build").mkdir()
+    build_platform_binary(d, build_dir=tmp_path / "build")
+    assert so.is_file()
+    assert not [s for s in exported_symbols(so) if s.startswith("fmi2")]
+    sig = press_signal()
+    r_new = simulate_fmu(str(d), stop_time=0.3, output_interval=1e-3, input=sig)
+    r_old = simulate_fmu(str(built[("contact", "3.0")]), stop_time=0.3, output_interval=1e-3, input=sig)
+    assert np.allclose(r_new["s_cap"], r_old["s_cap"], rtol=0, atol=1e-13)
+    assert np.array_equal(r_new["x_b"], r_old["x_b"]) and r_new["x_b"].any()
 
 
 def test_fmi_version_is_checked(tmp_path):

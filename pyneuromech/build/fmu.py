@@ -1,25 +1,36 @@
-"""ModelIR -> FMI 2.0 co-simulation FMU (CasADi C code + the project's generic C runtime + gcc).
+"""ModelIR -> FMI 2.0 (default) or FMI 3.0 co-simulation FMU (CasADi C code + the project's
+generic C runtime + gcc).
 
 Layout of a built FMU::
 
     modelDescription.xml
-    binaries/linux64/<id>.so
+    binaries/linux64/<id>.so                            FMI 2.0 (binaries/x86_64-linux/<id>.so for FMI 3.0)
     sources/pnm_runtime.h pnm_fmi2.c pnm_solver.c     generic runtime (runtime/ in this package)
+    sources/pnm_fmi3.c                                  FMI 3.0 only: the FMI 3.0 API over pnm_fmi2.c
+    sources/buildDescription.xml                        FMI 3.0 only: the source files to compile
     sources/pnm_model.h                                 one line: #include "model_<id>.h"
     sources/model_<id>.h model_<id>.c                   generated variable table and glue
     sources/<id>_casadi.h <id>_casadi.c                 CasADi Function.generate output
 
-Value references (all variables are Real; the ModelVariables list is in value-reference
-order, so a variable's ModelVariables index is its value reference + 1)::
+Value references (the ModelVariables list is in value-reference order, so a variable's
+ModelVariables index is its value reference + 1; all variables are Real/Float64 except
+Integer/Boolean parameters and outputs)::
 
     0                     time (causality="independent")
     1 .. nx               states, in ModelIR.states order
     nx+1 .. 2nx           der(<state>)
     then                  inputs, outputs, locals, parameters (each in ModelIR order)
-    last                  _internalStep (parameter: RK4 step inside fmi2DoStep, s)
+    last                  _internalStep (parameter: RK4 step inside DoStep, s)
 
-The source files are listed in the CoSimulation/SourceFiles element, so ``fmpy compile``
+FMI 2.0: the source files are listed in the CoSimulation/SourceFiles element, so ``fmpy compile``
 (fmpy.build.build_platform_binary, CMake) rebuilds the binary from ``sources/``.
+
+FMI 3.0 (``fmi_version="3.0"``): the same variables and value references as Float64/Int32/Boolean
+elements (``derivative`` and ModelStructure ``dependencies`` are value references in FMI 3.0,
+indices in FMI 2.0), ``instantiationToken`` computed as the FMI 2.0 GUID (so the two builds of one
+model have different tokens), sources listed in sources/buildDescription.xml. The binary is the
+FMI 2.0 runtime behind runtime/pnm_fmi3.c (same numbers; only fmi3* symbols exported); see
+runtime/README.md.
 """
 from __future__ import annotations
 
