@@ -162,7 +162,8 @@ def cmd_build_button(args) -> int:
 
     from .build.all import build_button
 
-    path = build_button(args.files, args.cls, args.out, progress=lambda m: print(m, flush=True))
+    path = build_button(args.files, args.cls, args.out, fmi_version=args.fmi_version,
+                        progress=lambda m: print(m, flush=True))
     return cmd_check(types.SimpleNamespace(fmu=str(path), no_press=args.no_press, push=args.push))
 
 
@@ -172,7 +173,8 @@ def cmd_build_press(args) -> int:
     from .contract import check_press
     from .protocol import simulate_press
 
-    path = build_model(args.files, args.cls, args.out, progress=lambda m: print(m, flush=True))
+    path = build_model(args.files, args.cls, args.out, fmi_version=args.fmi_version,
+                       progress=lambda m: print(m, flush=True))
     check_press(path, args.button)
     a = simulate_press(args.button, seed=1, press_fmu=path)
     act = "not activated" if a.activation_time is None else f"activates at {a.activation_time:.3f} s"
@@ -554,8 +556,9 @@ def cmd_check(args) -> int:
         for note in button_notes(describe(args.fmu)):
             print(f"{args.fmu}: note: {note}")
     if not problems and not args.no_press:  # a conforming table: press it (contract.exercise_button)
-        print(f"{args.fmu}: meets the contract's table; pressing it with the shipped finger and muscles "
-              f"(one {EXERCISE_WINDOW:g} s press window)", flush=True)
+        version = describe(args.fmu).fmiVersion
+        print(f"{args.fmu}: meets the contract's table (FMI {version} co-simulation); pressing it with the shipped "
+              f"finger and muscles (one {EXERCISE_WINDOW:g} s press window)", flush=True)
         pressed = exercise_button(args.fmu, push=args.push)
         problems = pressed.problems
     if problems:
@@ -719,6 +722,8 @@ def parser() -> argparse.ArgumentParser:
     bb.add_argument("--no-press", action="store_true", help="check the declarations only, no exercise press")
     bb.add_argument("--push", type=_excitation, default=None, metavar="LEVEL",
                     help="agonist excitation of the exercise press (default 0.5)")
+    bb.add_argument("--fmi-version", choices=("2.0", "3.0"), default="2.0",
+                    help="the FMI version of the co-simulation FMU (default 2.0; 3.0 for tools that want it)")
     bb.set_defaults(fn=cmd_build_button)
 
     bp = sub.add_parser("build-press", help="build a whole press model of your own (finger, muscles and button, "
@@ -729,6 +734,8 @@ def parser() -> argparse.ArgumentParser:
     bp.add_argument("--out", type=_folder, default=None, help="folder for the FMU (default: the first file's folder)")
     bp.add_argument("--button", choices=BUTTONS, default="linear",
                     help="whose start heights its check press uses (default linear)")
+    bp.add_argument("--fmi-version", choices=("2.0", "3.0"), default="2.0",
+                    help="the FMI version of the co-simulation FMU (default 2.0)")
     bp.set_defaults(fn=cmd_build_press)
 
     pa = sub.add_parser("parameters", help="the press model's parameters that --set model.NAME=VALUE sets")
@@ -1038,7 +1045,7 @@ def entry(argv: list[str] | None = None) -> int:
         return EXIT_CRASH
     if argv[:1] == ["check-button"]:
         print(f"pyneuromech: error: the FMU crashed ({sig_name}) in its native code while being checked: it "
-              "does not run as an FMI 2.0 co-simulation FMU; see its exporter's log or rebuild it", file=sys.stderr)
+              "does not run as an FMI co-simulation FMU; see its exporter's log or rebuild it", file=sys.stderr)
         return EXIT_CRASH
     hint = ("check the button FMU with 'pyneuromech check-button FILE' and its exporter's log"
             if any(a == "--button-fmu" or a.startswith("--button-fmu=") or a.endswith(".fmu") for a in argv)

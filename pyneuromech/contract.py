@@ -1,6 +1,7 @@
 """The button FMU contract (fmus/README.md) and its checker.
 
-Any FMI 2.0 co-simulation FMU with these variables can replace a shipped button:
+Any FMI 2.0 or 3.0 co-simulation FMU with these variables can replace a shipped button
+(FMI 3.0: Real is Float64, Integer is Int32; every variable a scalar):
 
 | name | causality | unit | meaning |
 |---|---|---|---|
@@ -33,7 +34,16 @@ from pathlib import Path
 
 from .build.units import DIMENSIONS, base_unit, conversion
 from .cosim import SIGNALS
-from .fmi import FMUError, describe
+from .fmi import FMUError, describe, fmi2_names, fmi_type
+
+_EXPORT = "export it as an FMI 2.0 or 3.0 co-simulation FMU"
+
+
+def _types(md, names) -> str:
+    """'Real or Integer' in the FMU's own FMI version's words (FMI 3.0: 'Float64 or Int32')."""
+    if str(getattr(md, "fmiVersion", "")).startswith("3"):
+        names = [{"Real": "Float64", "Integer": "Int32"}.get(n, n) for n in names]
+    return " or ".join(names)
 
 REQUIRED = {
     "f_contact": ("input", "N"),
@@ -143,7 +153,7 @@ def button_problems(md) -> list[str]:
     """Everything that keeps an FMU (its model description) from being a button, one line each."""
     problems: list[str] = []
     if md.coSimulation is None:
-        problems.append("it has no CoSimulation interface: export it as an FMI 2.0 co-simulation FMU")
+        problems.append(f"it has no CoSimulation interface: {_EXPORT}")
     variables = {v.name: v for v in md.modelVariables}
     xb, xb_type = variables.get("x_b"), x_b_type(md)
     # thresholds belong to a Real or Integer x_b: a contact (Boolean) has none, and of an x_b of
@@ -160,8 +170,11 @@ def button_problems(md) -> list[str]:
                 problems.append(f"it lacks the {causality} '{name}' ({_MEANING[name]}): declare "
                                 f"'{_DECL[causality].format(name)}' in the model and re-export ({_SEE})")
             continue
+        if getattr(v, "dimensions", None):  # an FMI 3.0 array
+            problems.append(f"'{name}' is an array ({' x '.join(str(d.start or '?') for d in v.dimensions)}), "
+                            f"the contract needs a scalar: declare it as '{_DECL[causality].format(name)}' and re-export")
         if v.type not in TYPES.get(name, ("Real",)):
-            problems.append(f"'{name}' is {v.type}, the contract needs {' or '.join(TYPES.get(name, ('Real',)))}: "
+            problems.append(f"'{name}' is {fmi_type(md, v)}, the contract needs {_types(md, TYPES.get(name, ('Real',)))}: "
                             f"declare it as '{_DECL[causality].format(name)}' and re-export"
                             + (" (or as 'output Boolean x_b', a contact that needs no thresholds)" if name == "x_b" else ""))
         if v.causality != causality:
@@ -192,8 +205,10 @@ def button_problems(md) -> list[str]:
 
 
 def _binary_problem(path: Path, md) -> str | None:
-    from fmpy import platform, sharedLibraryExtension
+    from fmpy import platform, platform_tuple, sharedLibraryExtension
 
+    if str(md.fmiVersion).startswith("3"):
+        platform = platform_tuple  # FMI 3.0 names binaries/<arch>-<os>
     if md.coSimulation is None:
         return None
     lib = f"binaries/{platform}/{md.coSimulation.modelIdentifier}{sharedLibraryExtension}"
@@ -210,7 +225,7 @@ def check_button_file(path) -> list[str]:
     """Every problem of a candidate button FMU file, one line each, each saying what to do.
 
     An empty list means the file can be passed as ``--button-fmu``. A file that cannot be
-    read as an FMI 2.0 FMU at all (missing, not a zip, no modelDescription.xml, another FMI
+    read as an FMI 2.0 or 3.0 FMU at all (missing, not a zip, no modelDescription.xml, another FMI
     version, invalid XML) gives only the problems that stop the reading.
     """
     from fmpy.validation import validate_fmu
@@ -227,7 +242,7 @@ def check_button_file(path) -> list[str]:
         # schema problems: report each one, and the contract problems if the XML can be read unchecked
         found = exc.problems
         try:
-            md = read_model_description(str(path), validate=False)
+            md = fmi2_names(read_model_description(str(path), validate=False))
         except Exception:
             md = None
     if found is None:
@@ -241,7 +256,7 @@ def check_button_file(path) -> list[str]:
         return problems
     if md.coSimulation is None:
         kinds = "model exchange only" if md.modelExchange is not None else "no interface"
-        problems.append(f"it has no CoSimulation interface ({kinds}): export it as an FMI 2.0 co-simulation FMU")
+        problems.append(f"it has no CoSimulation interface ({kinds}): {_EXPORT}")
     binary = _binary_problem(path, md)
     if binary:
         problems.append(binary)
@@ -259,7 +274,7 @@ def press_problems(md) -> list[str]:
     """Everything that keeps an FMU (its model description) from being a press model, one line each."""
     problems = []
     if md.coSimulation is None:
-        problems.append("it has no CoSimulation interface: export it as an FMI 2.0 co-simulation FMU")
+        problems.append(f"it has no CoSimulation interface: {_EXPORT}")
     variables = {v.name: v for v in md.modelVariables}
     switch = x_b_type(md) == "Boolean"  # a contact, as a button's x_b may be
     for name, causality in PRESS_REQUIRED.items():
@@ -269,8 +284,9 @@ def press_problems(md) -> list[str]:
         types = TYPES.get(name, ("Real",))
         if v is None:
             problems.append(f"it has no {causality} '{name}'")
-        elif v.type not in types or v.causality != causality:
-            problems.append(f"'{name}' is a {v.type} {v.causality}, not a {' or '.join(types)} {causality}")
+        elif v.type not in types or v.causality != causality or getattr(v, "dimensions", None):
+            problems.append(f"'{name}' is a{'n array of' if getattr(v, 'dimensions', None) else ''} {fmi_type(md, v)} "
+                            f"{v.causality}, not a {_types(md, types)} {causality}")
     return problems
 
 
@@ -399,6 +415,7 @@ def exercise_button(path, *, fmu_dir=None, push: float | None = None) -> PressCh
         except FMUError:  # unstable at the longer step: not a contract problem
             coarse_error = math.inf
         reset_failure = sim.button.reset_failure  # the second press above reset the instance
+        reset_call, fmi_version = sim.button.FN["reset"], sim.button.md.fmiVersion
     except FMUError as exc:
         text = str(exc)
         failed = [f"pressing it failed: {text} (fix the model: it must run a whole press)"]
@@ -433,8 +450,8 @@ def exercise_button(path, *, fmu_dir=None, push: float | None = None) -> PressCh
         problems.append(f"s_cap rises {rise * 1e3:.2f} mm while the finger pushes it: the axis is up, so a "
                         f"pressed cap must move to negative s_cap")
     blocking = list(problems)
-    if reset_failure:  # FMI 2.0 requires fmi2Reset; the master copes, at the cost of an instantiation a press
-        problems.append(f"fmi2Reset fails ({reset_failure}); FMI 2.0 requires it, so the master "
+    if reset_failure:  # FMI requires fmi2Reset / fmi3Reset; the master copes, at an instantiation a press
+        problems.append(f"{reset_call} fails ({reset_failure}); FMI {fmi_version} requires it, so the master "
                         f"creates the button's instance again before every press instead (slower): fix the "
                         f"exporter's reset if you can")
     pushed = (f"pushed by the shipped finger (agonist up to {check['peak_muscle_force']:.1f} N, contact "

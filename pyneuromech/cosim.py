@@ -14,7 +14,8 @@ Two paths give the same press (DESIGN.md §6):
 
 Both take the excitation of each muscle as samples on a neural grid (`dt_neural`, held
 constant between samples) and return a dict of equally spaced arrays on the recording grid.
-Instances are created once and re-initialised with `fmi2Reset` between presses.
+Instances are created once and re-initialised with `fmi2Reset` (`fmi3Reset`) between presses;
+a button FMU may be FMI 2.0 or 3.0 (`fmi.Slave3`).
 """
 from __future__ import annotations
 
@@ -256,22 +257,25 @@ class _NativeFMU(ctypes.Structure):
 
 
 def _load_native(folder: Path):
-    """pnm_coupled_loop of folder/pnm_master.so (loaded once per process), or None."""
+    """(pnm_coupled_loop, the library) of folder/pnm_master.so (loaded once per process), or
+    (None, None)."""
     path = Path(folder) / _MASTER
     key = str(path)
     if key not in _MASTERS:
-        fn = None
+        fn = lib = None
         if path.is_file():
             try:
-                fn = ctypes.CDLL(key).pnm_coupled_loop
+                lib = ctypes.CDLL(key)
+                fn = lib.pnm_coupled_loop
+                lib.pnm3_do_step  # noqa: B018 (an older build without the FMI 3.0 adapters is not used)
             except (OSError, AttributeError):
-                fn = None
+                fn = lib = None
         if fn is not None:
             p, d, L = ctypes.POINTER(_NativeFMU), ctypes.POINTER(ctypes.c_double), ctypes.c_long
             fn.argtypes = [p, p, p, p, d, d, d, L, ctypes.c_double, ctypes.c_double, ctypes.c_double, L,
                            d, d, ctypes.POINTER(L)]
             fn.restype = ctypes.c_int
-        _MASTERS[key] = fn
+        _MASTERS[key] = (fn, lib)
     return _MASTERS[key]
 
 
@@ -304,7 +308,7 @@ class CoupledPress:
         self._m_out = [m.port(["f", "a", "f_c"]) for m in (self.agonist, self.antagonist)]
         self._b_in = self.button.port(list(BUTTON_INPUTS))
         #: an Integer or Boolean x_b (a switch contact, a counter): read after the Real outputs with
-        #: fmi2GetInteger/-Boolean into the port's third value (fmus/README.md)
+        #: fmi2GetInteger/-Boolean (fmi3GetInt32/-Boolean) into the port's third value (fmus/README.md)
         self._transducer = tr = _Transducer(self.button)
         self._xb, self.x_b_type, self.x_make, self.x_break = tr.typed, tr.x_b_type, tr.x_make, tr.x_break
         if self._xb is None:
@@ -318,7 +322,9 @@ class CoupledPress:
         self._ports = ((self._m_in[0], self._m_out[0]), (self._m_in[1], self._m_out[1]),
                        (self._f_in, self._f_out), (self._b_in, self._b_out))
         self._params = coupled_parameters(self.finger.md, self.agonist.md, self.button.md)
-        self.native = _load_native(Path(finger).parent) if native is not False else None
+        self.native, lib = _load_native(Path(finger).parent) if native is not False else (None, None)
+        # an FMI 3.0 button is called through pnm_master.so's adapters in the C loop (fmi.Slave3)
+        self.button.use_adapters(lib)
         if native and self.native is None:
             self.close()
             raise FMUError(f"no {_MASTER} beside {finger}: build the FMUs with 'pyneuromech build-fmus' "

@@ -1,10 +1,16 @@
-"""A thin, typed layer over fmpy's FMI 2.0 co-simulation calls.
+"""A thin, typed layer over fmpy's FMI 2.0 and FMI 3.0 co-simulation calls.
 
-`Slave` opens one FMU instance (any FMI 2.0 CS FMU, ours or a third party's), maps
+`Slave` opens one FMU instance (any FMI 2.0 or 3.0 CS FMU, ours or a third party's; an FMI
+3.0 one is a `Slave3`, which `Slave(path)` returns by the FMU's fmiVersion), maps
 variable names to value references, and offers `Port`s: preallocated ctypes arrays for the
 set/get batches of a co-simulation loop (about 4 us per call instead of 7 us through fmpy's
 list-based helpers). Every failure is raised as `FMUError` with a one-line message naming
 the FMU and what to do; the FMU's own log lines are kept in `Slave.log`.
+
+FMI 3.0's types are read under their FMI 2.0 names (`describe`): Float64 is Real and Int32 is
+Integer, so the contract and the parameter tables speak one language; the other FMI 3.0
+types (Float32, Int8 .. UInt64, Binary, Clock) keep their names and are refused where a
+value has to pass (`fmi_type` gives a variable's name as its FMU declares it).
 """
 from __future__ import annotations
 
@@ -37,7 +43,12 @@ from fmpy import calloc, free
 
 from .paths import TMP_ENV
 
-__all__ = ["FMUError", "Slave", "Port", "describe"]
+#: FMI 3.0 types read under their FMI 2.0 names (describe)
+_AS_FMI2 = {"Float64": "Real", "Int32": "Integer"}
+_AS_FMI3 = {v: k for k, v in _AS_FMI2.items()}
+_EXPORT = "re-export it as FMI 2.0 or 3.0 co-simulation"
+
+__all__ = ["FMUError", "Slave", "Slave3", "Port", "describe", "fmi2_names", "fmi_version", "fmi_type"]
 
 
 class FMUError(RuntimeError):
@@ -112,12 +123,13 @@ def _raw_root(path: Path) -> ET.Element:
     if not path.is_file():
         raise FMUError(f"{path}: no such FMU file; run 'pyneuromech build-fmus' or check the path")
     if not zipfile.is_zipfile(path):
-        raise FMUError(f"{path}: not an FMU (not a zip archive); pass a .fmu exported as FMI 2.0 co-simulation")
+        raise FMUError(f"{path}: not an FMU (not a zip archive); pass a .fmu exported as FMI 2.0 or 3.0 "
+                       f"co-simulation")
     try:
         with zipfile.ZipFile(path) as zf:
             if "modelDescription.xml" not in zf.namelist():
                 raise FMUError(f"{path}: not an FMU (the archive has no modelDescription.xml at its top level); "
-                               f"re-export it as FMI 2.0 co-simulation")
+                               f"{_EXPORT}")
             data = zf.read("modelDescription.xml")
     except (zipfile.BadZipFile, OSError, RuntimeError) as exc:
         if isinstance(exc, FMUError):
@@ -131,10 +143,21 @@ def _raw_root(path: Path) -> ET.Element:
         raise FMUError(f"{path}: modelDescription.xml has the root element <{root.tag}>, not "
                        f"<fmiModelDescription>; re-export the FMU")
     version = root.get("fmiVersion")
-    if version != "2.0":
-        raise FMUError(f"{path}: FMI version {version or '(none)'}, pyneuromech needs FMI 2.0; "
-                       f"re-export it as FMI 2.0 co-simulation")
+    if version not in ("2.0", "3.0"):
+        raise FMUError(f"{path}: FMI version {version or '(none)'}, pyneuromech takes FMI 2.0 and 3.0; {_EXPORT}")
     return root
+
+
+def fmi_version(path: str | os.PathLike) -> str:
+    """'2.0' or '3.0', from the FMU's modelDescription.xml (FMUError if it is neither)."""
+    return _raw_root(Path(path)).get("fmiVersion")
+
+
+def fmi_type(md, v) -> str:
+    """A variable's type as its FMU declares it (Float64 for an FMI 3.0 Real, see `describe`)."""
+    if str(getattr(md, "fmiVersion", "")).startswith("3"):
+        return _AS_FMI3.get(v.type, v.type)
+    return v.type
 
 
 def describe(path: str | os.PathLike, *, need_cosimulation: bool = True):
@@ -148,7 +171,7 @@ def describe(path: str | os.PathLike, *, need_cosimulation: bool = True):
     if need_cosimulation and root.find("CoSimulation") is None:
         kinds = " and ".join(k for k in ("ModelExchange",) if root.find(k) is not None) or "no"
         raise FMUError(f"{path}: no CoSimulation interface ({kinds} interface only); "
-                       f"export it as an FMI 2.0 co-simulation FMU")
+                       f"export it as an FMI {root.get('fmiVersion')} co-simulation FMU")
     try:
         md = read_model_description(str(path))
     except ValidationError as exc:
@@ -160,6 +183,15 @@ def describe(path: str | os.PathLike, *, need_cosimulation: bool = True):
         first = _one_line(exc) or type(exc).__name__
         raise FMUError(f"{path}: invalid modelDescription.xml ({first}); re-export the FMU",
                        problems=[first]) from None
+    return fmi2_names(md)
+
+
+def fmi2_names(md):
+    """``md`` (an fmpy ModelDescription) with FMI 3.0's Float64 and Int32 variables typed
+    Real and Integer, as `describe` reads them; an FMI 2.0 one as it is."""
+    if str(md.fmiVersion).startswith("3"):
+        for v in md.modelVariables:
+            v.type = _AS_FMI2.get(v.type, v.type)
     return md
 
 
@@ -243,12 +275,24 @@ class RawCalls(NamedTuple):
 class Slave:
     """One instance of an FMI 2.0 co-simulation FMU, reused across runs: call `start()` again.
 
+    ``Slave(path)`` of an FMI 3.0 FMU is a `Slave3`: the same methods over the FMI 3.0 calls.
     Each Slave owns its callbacks (logger, memory functions) and keeps them alive for the
     life of the instance; fmpy's logger proxy is not used because it keeps one logger per
     process (every instance would log into the last one created, and into freed memory once
     that one is gone). Messages are the ones the FMU passes to the logger: FMUs that send
     printf-style templates with arguments are logged as templates.
     """
+
+    #: the FMI functions by role, as errors name them
+    FN = {"instantiate": "fmi2Instantiate", "set": "fmi2SetReal", "get": "fmi2GetReal", "step": "fmi2DoStep",
+          "reset": "fmi2Reset", "Integer": "fmi2GetInteger", "Boolean": "fmi2GetBoolean",
+          "enter": "fmi2EnterInitializationMode", "exit": "fmi2ExitInitializationMode"}
+    REAL = "Real"
+
+    def __new__(cls, path: str | os.PathLike, *args, **kwargs):
+        if cls is Slave and fmi_version(path) == "3.0":
+            cls = Slave3
+        return super().__new__(cls)
 
     def __init__(self, path: str | os.PathLike, instance_name: str | None = None, *, logging_on: bool = False):
         self.path = Path(path)
@@ -273,43 +317,83 @@ class Slave:
         unzipdir = _unzipped(self.path, private=once)
         self._private_dir = unzipdir if once else None
         try:
-            self._fmu = FMU2Slave(
-                guid=self.md.guid,
-                unzipDirectory=unzipdir,
-                modelIdentifier=self.md.coSimulation.modelIdentifier,
-                instanceName=self.name,
-            )
+            self._fmu = self._load(unzipdir)
         except Exception as exc:
             self._free_library()  # its private extraction, if any
-            raise FMUError(f"{self.path}: cannot load its binary for {fmpy_platform} ({_one_line(exc)}); rebuild it "
-                           f"for this platform ('fmpy compile {self.path.name}' if it ships sources)") from None
+            raise FMUError(f"{self.path}: cannot load its binary for {self._platform()} ({_one_line(exc)}); rebuild "
+                           f"it for this platform ('fmpy compile {self.path.name}' if it ships sources)") from None
         self._callbacks = self._make_callbacks()
         try:
-            self._call("fmi2Instantiate", lambda: self._fmu.instantiate(callbacks=self._callbacks,
-                                                                         loggingOn=logging_on),
+            self._call(self.FN["instantiate"], self._instantiate,
                        hint="check that the FMU is intact (GUID) and re-export it")
         except FMUError:
             self._free_library()
             raise
+
+    # -- what differs between FMI 2.0 and 3.0 (Slave3 overrides these) ----------------------
+    def _platform(self) -> str:
+        return fmpy_platform
+
+    def _load(self, unzipdir: str):
+        return FMU2Slave(guid=self.md.guid, unzipDirectory=unzipdir,
+                         modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+
+    def _instantiate(self) -> None:
+        self._fmu.instantiate(callbacks=self._callbacks, loggingOn=self._logging_on)
+
+    def _free_instance(self) -> None:
+        self._fmu.fmi2FreeInstance(self._fmu.component)
+
+    def _terminate(self) -> None:
+        self._fmu.fmi2Terminate(self._fmu.component)
+
+    def _setup(self, start_time: float) -> None:
+        """Up to initialization mode: fmi2SetupExperiment (parameters are set after it)."""
+        self._call("fmi2SetupExperiment", lambda: self._fmu.setupExperiment(startTime=start_time))
+
+    def _enter(self, start_time: float) -> None:  # noqa: ARG002 (FMI 3.0 takes it here)
+        self._call(self.FN["enter"], self._fmu.enterInitializationMode, hint="check the parameter values")
+
+    def _set_typed(self, typ: str, vrs: list[int], values: list[int]) -> None:
+        if typ in ("Integer", "Enumeration"):
+            self._fmu.setInteger(vrs, values)
+        else:
+            self._fmu.setBoolean(vrs, [bool(x) for x in values])
+
+    def _set_real(self, port: "Port") -> int:
+        return self._fmu.fmi2SetReal(self._fmu.component, port._vr, port._n, port._val)
+
+    def _get_real(self, port: "Port") -> int:
+        return self._fmu.fmi2GetReal(self._fmu.component, port._vr, port._n, port._val)
+
+    def _get_typed(self, port: "TypedPort") -> int:
+        return getattr(self._fmu, f"fmi2Get{port.type}")(self._fmu.component, port._vr, port._n, port._val)
+
+    def _step(self, t: float, h: float) -> None:
+        self._fmu.fmi2DoStep(self._fmu.component, t, h, 1)
 
     @property
     def log(self) -> list[str]:
         """The FMU's log messages, oldest first (the last few hundred)."""
         return [m for _, _, m in self.records]
 
+    def _record(self, status, category, message) -> None:
+        """Keep one message the FMU logged; never raises into C (not even a second Ctrl-C)."""
+        try:
+            text = message.decode("utf-8", "replace") if message else ""
+            # FMI 2.0 messages reach the logger as format strings: our runtime escapes '%'
+            self.records.append((int(status), category.decode("utf-8", "replace") if category else "",
+                                 _one_line(text.replace("%%", "%"))))
+            if len(self.records) > 400:
+                del self.records[:200]
+        except BaseException:
+            pass
+
     def _make_callbacks(self) -> fmi2CallbackFunctions:
-        records = self.records
+        record = self._record
 
         def logger(env, instance, status, category, message):  # noqa: ARG001
-            try:
-                text = message.decode("utf-8", "replace") if message else ""
-                # messages reach the logger as format strings: our runtime escapes '%'
-                records.append((int(status), category.decode("utf-8", "replace") if category else "",
-                                _one_line(text.replace("%%", "%"))))
-                if len(records) > 400:
-                    del records[:200]
-            except BaseException:  # never raise into C (not even a second Ctrl-C)
-                pass
+            record(status, category, message)
 
         # every ctypes object the FMU may call back into is kept on the instance
         self._logger_fn = fmi2CallbackLoggerTYPE(logger)
@@ -342,7 +426,7 @@ class Slave:
         return FMUError(f"{self.name} ({self.path.name}): {what} on a closed instance; create a new Slave")
 
     def _call(self, what: str, fn, hint: str = "check the inputs and parameters, then start() again"):
-        if self._fmu is None or (self._fmu.component is None and what != "fmi2Instantiate"):
+        if self._fmu is None or (self._fmu.component is None and what != self.FN["instantiate"]):
             raise self._closed(what)
         n = len(self.records)
         try:
@@ -367,6 +451,9 @@ class Slave:
         return RawCalls(self._fmu.component, self._raw("fmi2SetReal"), self._raw("fmi2DoStep"),
                         self._raw("fmi2GetReal"))
 
+    def use_adapters(self, lib) -> None:
+        """FMI 3.0 only (`Slave3.use_adapters`): nothing to adapt for FMI 2.0."""
+
     def _raw(self, name: str) -> Callable:
         """The ctypes function fmpy loaded for ``name``, with its argtypes and restype."""
         fns = getattr(self._fmu, "_functions", None) or {}
@@ -379,13 +466,13 @@ class Slave:
         returned `status`); n_before = len(records) before the call or loop (the FMU's
         messages since then are searched)."""
         if call == "set":
-            return self._failure(f"fmi2SetReal of {', '.join(port.names)}", n_before, exc,
+            return self._failure(f"{self.FN['set']} of {', '.join(port.names)}", n_before, exc,
                                  "set only inputs, or parameters before start()", status)
         if call == "get":
-            which = f"fmi2Get{port.type}" if isinstance(port, TypedPort) else "fmi2GetReal"
+            which = self.FN[port.type] if isinstance(port, TypedPort) else self.FN["get"]
             return self._failure(f"{which} of {', '.join(port.names)}", n_before, exc,
                                  "call start() before reading values", status)
-        return self._failure(f"fmi2DoStep from t = {t:.6g} s (h = {h:.3g} s)", n_before, exc,
+        return self._failure(f"{self.FN['step']} from t = {t:.6g} s (h = {h:.3g} s)", n_before, exc,
                              "lower the inputs or the step, or check the parameters", status)
 
     # -- variables -------------------------------------------------------------------------
@@ -396,9 +483,8 @@ class Slave:
         try:
             return self._vr[name]
         except KeyError:
-            raise FMUError(f"{self.name} ({self.path.name}): has no Real variable '{name}'; "
-                           f"check the name against the FMU's modelDescription.xml "
-                           f"(buttons: the contract in fmus/README.md)") from None
+            raise FMUError(f"{self.name} ({self.path.name}): has no {self.REAL} variable '{name}'; check the name "
+                           f"against the FMU's modelDescription.xml (buttons: the contract in fmus/README.md)") from None
 
     def start_value(self, name: str) -> float | None:
         v = self.variables.get(name)
@@ -426,10 +512,10 @@ class Slave:
 
     def get_typed(self, port: TypedPort) -> list[float]:
         if self._fmu is None or self._fmu.component is None:
-            raise self._closed(f"fmi2Get{port.type}")
+            raise self._closed(self.FN[port.type])
         n = len(self.records)
         try:
-            getattr(self._fmu, f"fmi2Get{port.type}")(self._fmu.component, port._vr, port._n, port._val)
+            self._get_typed(port)
         except Exception as exc:
             raise self.failed("get", None, n, port=port, exc=exc) from None
         return port.values()
@@ -441,19 +527,19 @@ class Slave:
             raise FMUError(f"{self.name} ({self.path.name}): cannot set {list(port.names)} to {values!r} "
                            f"({_one_line(exc)}); pass {port._n} numbers") from None
         if self._fmu is None or self._fmu.component is None:
-            raise self._closed("fmi2SetReal")
+            raise self._closed(self.FN["set"])
         n = len(self.records)
         try:
-            self._fmu.fmi2SetReal(self._fmu.component, port._vr, port._n, port._val)
+            self._set_real(port)
         except Exception as exc:
             raise self.failed("set", None, n, port=port, exc=exc) from None
 
     def get(self, port: Port) -> np.ndarray:
         if self._fmu is None or self._fmu.component is None:
-            raise self._closed("fmi2GetReal")
+            raise self._closed(self.FN["get"])
         n = len(self.records)
         try:
-            self._fmu.fmi2GetReal(self._fmu.component, port._vr, port._n, port._val)
+            self._get_real(port)
         except Exception as exc:
             raise self.failed("get", None, n, port=port, exc=exc) from None
         return port._view
@@ -469,7 +555,7 @@ class Slave:
         if self._fmu is None or self._fmu.component is None:
             raise self._closed("start()")
         parameters = dict(parameters or {})
-        typed: dict[str, list] = {"Integer": [], "Boolean": []}  # (vr, value) of the non-Real ones
+        typed: dict[str, list] = {}  # FMI type -> (vr, value) of the non-Real parameters
         for name, value in list(parameters.items()):
             typ, vr = self._typed.get(name, ("Real", None))
             if vr is None:
@@ -485,39 +571,36 @@ class Slave:
             why = refusal(v, typ, bound(var, "min"), bound(var, "max"))
             if why:
                 raise FMUError(f"{self.name} ({self.path.name}): parameter '{name}' = {value!r} {why} "
-                               f"('{name}' is {typ}, as declared in its modelDescription.xml); pass a value it takes")
+                               f"('{name}' is {fmi_type(self.md, var)}, as declared in its modelDescription.xml); "
+                               f"pass a value it takes")
             if vr is not None:
-                typed["Boolean" if typ == "Boolean" else "Integer"].append((vr, int(v)))
+                typed.setdefault(typ, []).append((vr, int(v)))
                 del parameters[name]
         if self._dirty:
             self._reset()
         self._dirty = True
-        self._call("fmi2SetupExperiment", lambda: self._fmu.setupExperiment(startTime=start_time))
+        self._setup(start_time)
         if parameters:
             p = self.port(list(parameters))
             p._view[:] = [float(v) for v in parameters.values()]
-            self._call(f"setting the parameters {', '.join(parameters)}",
-                       lambda: self._fmu.fmi2SetReal(self._fmu.component, p._vr, p._n, p._val),
+            self._call(f"setting the parameters {', '.join(parameters)}", lambda: self._set_real(p),
                        hint="pass only parameters and inputs of this FMU, with valid values")
         for typ, pairs in typed.items():
-            if pairs:
-                vrs, vals = [v for v, _ in pairs], [x for _, x in pairs]
-                setter = self._fmu.setInteger if typ == "Integer" else self._fmu.setBoolean
-                values = vals if typ == "Integer" else [bool(x) for x in vals]
-                self._call(f"setting the {typ} parameters", lambda: setter(vrs, values),
-                           hint="pass only parameters of this FMU, with valid values")
-        self._call("fmi2EnterInitializationMode", self._fmu.enterInitializationMode,
-                   hint="check the parameter values")
-        self._call("fmi2ExitInitializationMode", self._fmu.exitInitializationMode,
-                   hint="check the parameter values")
+            vrs, vals = [v for v, _ in pairs], [x for _, x in pairs]
+            self._call(f"setting the {typ} parameters", lambda: self._set_typed(typ, vrs, vals),
+                       hint="pass only parameters of this FMU, with valid values")
+        self._enter(start_time)
+        self._call(self.FN["exit"], self._fmu.exitInitializationMode, hint="check the parameter values")
 
     def do_step(self, t: float, h: float) -> None:
         fmu = self._fmu
         if fmu is None or fmu.component is None:
-            raise self._closed("fmi2DoStep")
+            raise self._closed(self.FN["step"])
         n = len(self.records)
         try:
-            fmu.fmi2DoStep(fmu.component, t, h, 1)
+            self._step(t, h)
+        except FMUError:
+            raise
         except Exception as exc:
             raise self.failed("step", None, n, t=t, h=h, exc=exc) from None
 
@@ -534,12 +617,17 @@ class Slave:
             except Exception as exc:
                 self.reset_failure = f"it returns{self._why(n, exc)}"
         try:
-            fmu.fmi2FreeInstance(fmu.component)
+            self._free_instance()
         except Exception:
             pass
         fmu.component = None
-        self._call("fmi2Instantiate", lambda: fmu.instantiate(callbacks=self._callbacks, loggingOn=self._logging_on),
-                   hint="its fmi2Reset failed and a new instance could not be created; check that the FMU is intact")
+        self._call(self.FN["instantiate"], self._instantiate,
+                   hint=f"its {self.FN['reset']} failed and a new instance could not be created; check that the "
+                        f"FMU is intact")
+        self._instance_changed()
+
+    def _instance_changed(self) -> None:
+        """After a new instance replaced the old one (`Slave3` re-points its adapter)."""
 
     def _free_library(self) -> None:
         if self._fmu is not None:
@@ -559,11 +647,11 @@ class Slave:
             return
         if fmu.component is not None:
             try:
-                fmu.fmi2Terminate(fmu.component)
+                self._terminate()
             except Exception:
                 pass
             try:
-                fmu.fmi2FreeInstance(fmu.component)
+                self._free_instance()
             except Exception:
                 pass
             fmu.component = None
@@ -574,3 +662,201 @@ class Slave:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+class _Adapter(ctypes.Structure):
+    """pnm_master.c's pnm_fmi3: an FMI 3.0 instance and its functions behind the FMI 2.0
+    signatures of the master's loop (the pnm3_* adapters)."""
+
+    _fields_ = [("instance", ctypes.c_void_p), ("set", ctypes.c_void_p), ("step", ctypes.c_void_p),
+                ("get", ctypes.c_void_p), ("get_int", ctypes.c_void_p), ("get_bool", ctypes.c_void_p),
+                ("terminated", ctypes.c_int), ("last_time", ctypes.c_double)]
+
+
+def adapters(lib):
+    """``lib`` (pnm_master.so, a ctypes.CDLL) with the argtypes of its pnm3_* adapters set."""
+    for name, args in (("pnm3_set_real", [ctypes.POINTER(ctypes.c_double)]),
+                       ("pnm3_get_real", [ctypes.POINTER(ctypes.c_double)]),
+                       ("pnm3_get_integer", [ctypes.POINTER(ctypes.c_int)]),
+                       ("pnm3_get_boolean", [ctypes.POINTER(ctypes.c_int)])):
+        fn = getattr(lib, name)
+        fn.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t, *args]
+        fn.restype = ctypes.c_int
+    lib.pnm3_do_step.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
+    lib.pnm3_do_step.restype = ctypes.c_int
+    return lib
+
+
+class Slave3(Slave):
+    """One instance of an FMI 3.0 co-simulation FMU (fmpy's FMU3Slave), with `Slave`'s methods.
+
+    Instantiated without event mode and without early return, so fmi3DoStep is a plain step;
+    an FMU that still asks to end the simulation (terminateSimulation) fails that step.
+    `raw_calls` gives functions with the FMI 2.0 signatures of the masters' loops: the
+    pnm3_* adapters of pnm_master.so after `use_adapters` (what the C loop calls), else
+    Python wrappers around the bare fmi3 calls (same values, slower).
+    """
+
+    FN = {"instantiate": "fmi3InstantiateCoSimulation", "set": "fmi3SetFloat64", "get": "fmi3GetFloat64",
+          "step": "fmi3DoStep", "reset": "fmi3Reset", "Integer": "fmi3GetInt32", "Boolean": "fmi3GetBoolean",
+          "enter": "fmi3EnterInitializationMode", "exit": "fmi3ExitInitializationMode"}
+    REAL = "Float64"
+
+    def __init__(self, *args, **kwargs):
+        self._adapter: _Adapter | None = None
+        self._lib = None
+        self._ended = ctypes.c_int(0)  # the Python wrappers' terminateSimulation / earlyReturn
+        super().__init__(*args, **kwargs)
+
+    def _platform(self) -> str:
+        from fmpy import platform_tuple
+
+        return platform_tuple
+
+    def _load(self, unzipdir: str):
+        from fmpy.fmi3 import FMU3Slave
+
+        return FMU3Slave(guid=self.md.guid, unzipDirectory=unzipdir,
+                         modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+
+    def _make_callbacks(self):
+        record = self._record
+
+        def log_message(env, status, category, message):  # noqa: ARG001
+            record(status, category, (message or b"").replace(b"%", b"%%"))  # plain text, not a template
+
+        return log_message
+
+    def _instantiate(self) -> None:
+        # fmpy keeps the ctypes callback on the FMU3Slave, one per instance
+        self._fmu.instantiate(loggingOn=self._logging_on, logMessage=self._callbacks)
+
+    def _free_instance(self) -> None:
+        self._fmu.fmi3FreeInstance(self._fmu.component)
+
+    def _terminate(self) -> None:
+        self._fmu.fmi3Terminate(self._fmu.component)
+
+    def _setup(self, start_time: float) -> None:
+        """FMI 3.0 takes the experiment with fmi3EnterInitializationMode (`_enter`)."""
+
+    def _enter(self, start_time: float) -> None:
+        self._call(self.FN["enter"], lambda: self._fmu.enterInitializationMode(startTime=start_time),
+                   hint="check the parameter values")
+
+    def _set_typed(self, typ: str, vrs: list[int], values: list[int]) -> None:
+        if typ == "Integer":
+            self._fmu.setInt32(vrs, values)
+        elif typ == "Enumeration":
+            self._fmu.setInt64(vrs, values)
+        else:
+            self._fmu.setBoolean(vrs, [bool(x) for x in values])
+
+    def _set_real(self, port: Port) -> int:
+        return self._fmu.fmi3SetFloat64(self._fmu.component, port._vr, port._n, port._val, port._n)
+
+    def _get_real(self, port: Port) -> int:
+        return self._fmu.fmi3GetFloat64(self._fmu.component, port._vr, port._n, port._val, port._n)
+
+    def _get_typed(self, port: TypedPort) -> int:
+        if port.type == "Integer":
+            return self._fmu.fmi3GetInt32(self._fmu.component, port._vr, port._n, port._val, port._n)
+        b = (ctypes.c_bool * port._n)()
+        st = self._fmu.fmi3GetBoolean(self._fmu.component, port._vr, port._n, b, port._n)
+        for i in range(port._n):
+            port._val[i] = 1 if b[i] else 0
+        return st
+
+    def _step(self, t: float, h: float) -> None:
+        ev, term, early, last = ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double(t)
+        n = len(self.records)
+        self._fmu.fmi3DoStep(self._fmu.component, t, h, True, ctypes.byref(ev), ctypes.byref(term),
+                             ctypes.byref(early), ctypes.byref(last))
+        if term.value or early.value:
+            self._ended.value = 1 if term.value else 2
+            raise self.failed("step", 3, n, t=t, h=h)
+
+    def failed(self, call: str, status: int | None, n_before: int, *, port: Port | None = None,
+               t: float = 0.0, h: float = 0.0, exc: BaseException | None = None) -> FMUError:
+        ended = self._ended.value or (self._adapter.terminated if self._adapter is not None else 0)
+        if call == "step" and ended:
+            self._ended.value = 0
+            if self._adapter is not None:
+                self._adapter.terminated = 0
+            what = ("asked to end the simulation (terminateSimulation)" if ended == 1 else
+                    "returned early (earlyReturn), which the master did not allow")
+            new = self.records[n_before:] if n_before <= len(self.records) else self.records
+            said = [m for _, _, m in new if m]
+            return FMUError(f"{self.name} ({self.path.name}): {self.FN['step']} from t = {t:.6g} s (h = {h:.3g} s) "
+                            f"{what}" + (f": {said[-1].rstrip('.')}" if said else "")
+                            + "; the master needs every step of the press window: check the FMU's parameters or "
+                              "its model's terminate() conditions")
+        return super().failed(call, status, n_before, port=port, t=t, h=h, exc=exc)
+
+    # -- the masters' calls, with FMI 2.0 signatures ---------------------------------------------
+    def use_adapters(self, lib) -> None:
+        """Give `raw_calls` / `raw_typed_get` the pnm3_* adapters of ``lib`` (pnm_master.so)."""
+        if lib is None:
+            return
+        self._lib = adapters(lib)
+        self._instance_changed()
+
+    def _instance_changed(self) -> None:
+        if self._lib is None or self._fmu is None or self._fmu.component is None:
+            self._adapter = None
+            return
+        addr = lambda f: ctypes.cast(f, ctypes.c_void_p).value  # noqa: E731
+        comp = self._fmu.component
+        self._adapter = _Adapter(comp.value if hasattr(comp, "value") else comp,
+                                 addr(self._raw("fmi3SetFloat64")), addr(self._raw("fmi3DoStep")),
+                                 addr(self._raw("fmi3GetFloat64")), addr(self._raw("fmi3GetInt32")),
+                                 addr(self._raw("fmi3GetBoolean")), 0, 0.0)
+
+    def raw_calls(self) -> RawCalls:
+        """fmi3SetFloat64, fmi3DoStep and fmi3GetFloat64 with the signatures of fmi2SetReal,
+        fmi2DoStep and fmi2GetReal (see `Slave.raw_calls`)."""
+        if self._fmu is None or self._fmu.component is None:
+            raise self._closed("raw_calls()")
+        if self._adapter is not None:
+            lib = self._lib
+            return RawCalls(ctypes.c_void_p(ctypes.addressof(self._adapter)), lib.pnm3_set_real,
+                            lib.pnm3_do_step, lib.pnm3_get_real)
+        set3, step3, get3 = self._raw("fmi3SetFloat64"), self._raw("fmi3DoStep"), self._raw("fmi3GetFloat64")
+        ev, term, early, last = ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double()
+        refs = tuple(ctypes.byref(x) for x in (ev, term, early, last))
+        ended = self._ended
+
+        def set_real(comp, vr, n, val):
+            return set3(comp, vr, n, val, n)
+
+        def do_step(comp, t, h, no_set_prior):
+            st = step3(comp, t, h, bool(no_set_prior), *refs)
+            if st <= 1 and (term.value or early.value):
+                ended.value = 1 if term.value else 2
+                return 3
+            return st
+
+        def get_real(comp, vr, n, val):
+            return get3(comp, vr, n, val, n)
+
+        return RawCalls(self._fmu.component, set_real, do_step, get_real)
+
+    def raw_typed_get(self, port: TypedPort) -> Callable:
+        """fmi3GetInt32 or fmi3GetBoolean with the signature of fmi2GetInteger / -Boolean (an
+        FMI 3.0 Boolean is one byte: widened to the port's int)."""
+        if self._fmu is None or self._fmu.component is None:
+            raise self._closed("raw_typed_get()")
+        if self._adapter is not None:
+            return self._lib.pnm3_get_integer if port.type == "Integer" else self._lib.pnm3_get_boolean
+        if port.type == "Integer":
+            get3 = self._raw("fmi3GetInt32")
+            return lambda comp, vr, n, val: get3(comp, vr, n, val, n)
+        getb, b = self._raw("fmi3GetBoolean"), (ctypes.c_bool * port._n)()
+
+        def get_boolean(comp, vr, n, val):
+            st = getb(comp, vr, n, b, n)
+            for i in range(n):
+                val[i] = 1 if b[i] else 0
+            return st
+
+        return get_boolean

@@ -113,13 +113,26 @@ def test_zip_without_model_description(toy_fmus, tmp_path):
     assert "no modelDescription.xml" in p
 
 
-def test_fmi3_description(toy_fmus, tmp_path):
+def test_fmi1_description(toy_fmus, tmp_path):
+    f = edited_copy(toy_fmus["button"], tmp_path / "Fmi1.fmu",
+                    lambda t: t.replace('fmiVersion="2.0"', 'fmiVersion="1.0"'))
+    p = only_problem(f)
+    assert "FMI version 1.0" in p and "takes FMI 2.0 and 3.0" in p
+    with pytest.raises(FMUError, match="FMI version 1.0"):
+        Slave(f)
+
+
+def test_fmi2_description_labelled_3_is_invalid_not_a_crash(toy_fmus, tmp_path):
+    """An FMI 2.0 modelDescription that claims 3.0 is read by the FMI 3.0 schema: each
+    violation is a problem line, and opening it is one FMUError."""
     f = edited_copy(toy_fmus["button"], tmp_path / "Fmi3.fmu",
                     lambda t: t.replace('fmiVersion="2.0"', 'fmiVersion="3.0"'))
-    p = only_problem(f)
-    assert "FMI version 3.0" in p and "needs FMI 2.0" in p
-    with pytest.raises(FMUError, match="FMI version 3.0"):
+    problems = check_button_file(f)
+    assert problems and all(p.startswith("fmpy validation:") and "re-export" in p for p in problems)
+    assert any("guid" in p for p in problems)  # FMI 3.0 calls it instantiationToken
+    with pytest.raises(FMUError, match="invalid modelDescription.xml") as e:
         Slave(f)
+    assert "\n" not in str(e.value)
 
 
 def test_model_exchange_only(toy_fmus, tmp_path):

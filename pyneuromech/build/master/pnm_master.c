@@ -10,7 +10,8 @@
  * The four FMUs are instances fmpy created; their fmi2SetReal / fmi2DoStep / fmi2GetReal
  * and value-reference and value buffers come from the caller (pyneuromech.fmi.Port). On a
  * failed call the loop stops and reports the step, the FMU and the call; the caller words
- * the error from the buffers, which hold the values of that moment.
+ * the error from the buffers, which hold the values of that moment. An FMI 3.0 button comes
+ * in through the pnm3_* adapters below, with the same signatures.
  */
 #include <stddef.h>
 
@@ -44,6 +45,86 @@ typedef struct {
      * units, e.g. mm); out_a != NULL: the Real outputs come back as out_a[i] * value + out_b[i] */
     const double *in_a, *in_b, *out_a, *out_b;
 } pnm_fmu;
+
+/* ---- FMI 3.0 instances behind the FMI 2.0 signatures above ------------------------------
+ *
+ * A button exported as FMI 3.0 (fmi3SetFloat64 / fmi3DoStep / fmi3GetFloat64, and
+ * fmi3GetInt32 / fmi3GetBoolean for a typed x_b) enters the loop through these adapters:
+ * their `component` is a pnm_fmi3 holding the instance and its functions, so the loop,
+ * and the Python loop that calls the same adapters through ctypes, make one kind of call.
+ * The adapters pass every value through unchanged (bit-identical to calling FMI 3 directly).
+ * fmi3Boolean is C99's bool (one byte): pnm3_get_boolean widens it to the loop's int.
+ */
+typedef int (*pnm3_set_fn)(void *, const unsigned int *, size_t, const double *, size_t);
+typedef int (*pnm3_get_fn)(void *, const unsigned int *, size_t, double *, size_t);
+typedef int (*pnm3_get_int_fn)(void *, const unsigned int *, size_t, int *, size_t);
+typedef int (*pnm3_get_bool_fn)(void *, const unsigned int *, size_t, _Bool *, size_t);
+typedef int (*pnm3_step_fn)(void *, double, double, _Bool, _Bool *, _Bool *, _Bool *, double *);
+
+typedef struct {
+    void *instance;
+    pnm3_set_fn set;
+    pnm3_step_fn step;
+    pnm3_get_fn get;
+    pnm3_get_int_fn get_int;
+    pnm3_get_bool_fn get_bool;
+    /* set by pnm3_do_step: the FMU asked to end the simulation (terminateSimulation), or
+     * returned early; last_time is its lastSuccessfulTime */
+    int terminated;
+    double last_time;
+} pnm_fmi3;
+
+#define PNM3_BOOL_CHUNK 16
+
+PNM_EXPORT int pnm3_set_real(void *c, const unsigned int *vr, size_t n, const double *v)
+{
+    pnm_fmi3 *f = (pnm_fmi3 *)c;
+    return f->set(f->instance, vr, n, v, n);
+}
+
+PNM_EXPORT int pnm3_get_real(void *c, const unsigned int *vr, size_t n, double *v)
+{
+    pnm_fmi3 *f = (pnm_fmi3 *)c;
+    return f->get(f->instance, vr, n, v, n);
+}
+
+PNM_EXPORT int pnm3_get_integer(void *c, const unsigned int *vr, size_t n, int *v)
+{
+    pnm_fmi3 *f = (pnm_fmi3 *)c;
+    return f->get_int(f->instance, vr, n, v, n);
+}
+
+PNM_EXPORT int pnm3_get_boolean(void *c, const unsigned int *vr, size_t n, int *v)
+{
+    pnm_fmi3 *f = (pnm_fmi3 *)c;
+    _Bool b[PNM3_BOOL_CHUNK];
+    size_t i, j, m;
+    int st, worst = 0;
+    for (i = 0; i < n; i += m) {
+        m = n - i < PNM3_BOOL_CHUNK ? n - i : PNM3_BOOL_CHUNK;
+        st = f->get_bool(f->instance, vr + i, m, b, m);
+        if (st > worst) worst = st;
+        if (st > 1) return st;
+        for (j = 0; j < m; j++) v[i + j] = b[j] ? 1 : 0;
+    }
+    return worst;
+}
+
+/* fmi3DoStep without event mode or early return (the master instantiates with both off);
+ * an FMU that still asks to terminate, or returns early, fails the step (status 3). */
+PNM_EXPORT int pnm3_do_step(void *c, double t, double h, int no_set_prior)
+{
+    pnm_fmi3 *f = (pnm_fmi3 *)c;
+    _Bool event = 0, terminate = 0, early = 0;
+    double last = t;
+    int st = f->step(f->instance, t, h, no_set_prior != 0, &event, &terminate, &early, &last);
+    f->last_time = last;
+    if (st <= 1 && (terminate || early)) {
+        f->terminated = terminate ? 1 : 2;
+        return 3;
+    }
+    return st;
+}
 
 /* Which FMU and which call failed (fail[1], fail[2]). */
 enum { PNM_AGONIST = 0, PNM_ANTAGONIST = 1, PNM_FINGER = 2, PNM_BUTTON = 3 };
