@@ -36,6 +36,10 @@ SHOWN = {"perceptual_error_ms": (1.0, " ms", 0), "perceptual_error_sd_ms": (1.0,
          "peak_muscle_force_n": (1.0, " N", 2), "peak_velocity_m_s": (1.0, " m/s", 2),
          "test_score": (1.0, "", 3)}
 
+#: Measures confined to a range (a fraction): their difference lies within ±(hi - lo), so a
+#: t-interval wider than that is cut at it (`paired`'s "clipped")
+BOUNDED = {"activation_success": (0.0, 1.0)}
+
 #: The measures of the paired table (Δ against the reference)
 PAIRED_METRICS = ("perceptual_error_ms", "perceptual_error_sd_ms", "activation_success", "peak_muscle_force_n",
                   "test_score")
@@ -74,7 +78,9 @@ def paired(per_seed: Mapping[int, Mapping[str, Mapping]], case: str, reference: 
     """``case`` minus ``reference`` in ``metric``, paired by seed (the seeds where both have
     the measure): n, the per-seed differences, their mean, SE, 95 % CI (Student's t, n - 1
     degrees of freedom; NaN below two seeds) and the seeds in which ``case`` is better (by
-    BETTER; None for a measure with no better direction)."""
+    BETTER; None for a measure with no better direction). For a measure of BOUNDED range the CI
+    is cut at the largest possible difference (few seeds can give a t-interval past ±100 %
+    for a success rate) and "clipped" says so."""
     from scipy import stats
 
     d, scale = [], []
@@ -93,8 +99,14 @@ def paired(per_seed: Mapping[int, Mapping[str, Mapping]], case: str, reference: 
     se = float(d.std(ddof=1) / math.sqrt(n)) if n > 1 else math.nan
     half = float(stats.t.ppf(0.975, n - 1) * se) if n > 1 else math.nan
     sign = BETTER.get(metric, 0)
+    lo, hi = mean - half, mean + half
+    clipped = False
+    if metric in BOUNDED and math.isfinite(half):
+        span = BOUNDED[metric][1] - BOUNDED[metric][0]
+        clipped = lo < -span or hi > span
+        lo, hi = max(lo, -span), min(hi, span)
     return {"n": int(n), "differences": d.tolist(), "mean": mean, "se": se,
-            "ci95": [mean - half, mean + half], "tolerance": float(tol.max()) if n else 0.0,
+            "ci95": [lo, hi], "clipped": clipped, "tolerance": float(tol.max()) if n else 0.0,
             "better_in": int(np.sum(sign * d > tol)) if sign else None}
 
 

@@ -31,6 +31,22 @@ def test_paired_difference_is_students_paired_t_interval():
     assert p["better_in"] == 4  # a lower score is better: 4 of the 5 seeds (0.71 > 0.70)
 
 
+def test_a_success_interval_is_cut_at_the_largest_possible_difference():
+    """Two seeds, success 0.9 / 0.1 against 0.2 / 0.5: the t-interval (12.7 SE) runs past
+    ±100 points; a difference of two fractions cannot, so the CI is cut there and says so.
+    The mean and SE stay Student's; an interval within the bounds is left as it is."""
+    p = paired(_rows(ref=[0.2, 0.5], case=[0.9, 0.1]), "case", "ref", "activation_success")
+    want = stats.ttest_rel([0.9, 0.1], [0.2, 0.5]).confidence_interval(0.95)
+    assert want.low < -1 and want.high > 1  # the premise
+    assert p["ci95"] == [-1.0, 1.0] and p["clipped"] is True
+    np.testing.assert_allclose(p["mean"], 0.15, rtol=1e-12)
+    inside = paired(_rows(ref=[0.80, 0.85, 0.90], case=[0.70, 0.80, 0.82]), "case", "ref", "activation_success")
+    want = stats.ttest_rel([0.70, 0.80, 0.82], [0.80, 0.85, 0.90]).confidence_interval(0.95)
+    np.testing.assert_allclose(inside["ci95"], [want.low, want.high], rtol=1e-12)
+    assert inside["clipped"] is False
+    assert paired(_rows(ref=[0.2, 0.5], case=[0.9, 0.1]), "case", "ref", "test_score")["clipped"] is False
+
+
 def test_pairing_by_seed_removes_the_shared_seed_effect():
     """Common random numbers: when most of a measure's spread is the seed's (the learner's
     path, shared by both designs), the paired CI of a difference is far narrower than the
