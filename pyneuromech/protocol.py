@@ -123,6 +123,10 @@ class Settings:
     # at the window's start, which narrows its spread near μ = 0, and the learner exploits it;
     # 0.15 s (3 σ_n) leaves the noise whole in 99.9 % of presses (DESIGN.md §7; 0: the full range)
     mu_min: float = 0.15
+    # how the learner searches pc_e: "lag", after the commanded onset (pc_e = μ + lag, the E_P
+    # valley axis-aligned for the ARD kernel; neural.PC_LAG_BOUNDS), or "absolute", pc_e itself
+    # in neural.PC_E_BOUNDS, as the paper's Eq. 2 writes it (DESIGN.md §7)
+    pc_e_search: str = "lag"
     # parameters of the press model set before every press, (name, value) pairs named as in the
     # composite Modelica model (Examples.<Kind>Press): finger.c_f, agonist.PCSA, L0,
     # button.m_cap, x_make, ...; on the separate FMUs the same names reach the finger, both
@@ -136,7 +140,8 @@ class Settings:
 
         choices = {"noise_model": NOISE_MODELS, "midair_plane": ("fixed", "start"),
                    "rest_pose": ("start", "nominal"),
-                   "cue_variances": ("sensor", "table1"), "best": BEST_CRITERIA}
+                   "cue_variances": ("sensor", "table1"), "best": BEST_CRITERIA,
+                   "pc_e_search": ("lag", "absolute")}
         for name, allowed in choices.items():
             if getattr(self, name) not in allowed:
                 raise ProtocolError(f"Settings.{name} = {getattr(self, name)!r}; use one of {', '.join(allowed)}")
@@ -929,7 +934,8 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
             say(f"[{kind}] drawing the figures the finished run lacks")
             _figures_keeping_interrupt(outdir, kind, done, done["_tests"])
         return done
-    learner = MotorLearner(command_space(antagonist=antagonist, mu_min=st.mu_min), seed)
+    learner = MotorLearner(command_space(antagonist=antagonist, pc_e_as_lag=st.pc_e_search == "lag",
+                                         mu_min=st.mu_min), seed)
     t0 = time.perf_counter()
     history = []
     replayed = 0

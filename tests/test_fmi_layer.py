@@ -147,6 +147,24 @@ def test_bare_calls_fail_at_the_same_step_with_the_same_message(toy_fmus):
     assert msg_slow is not None and str(err) == msg_slow
 
 
+_FMPY_DEFAULT_LOGGER = []  # the logger _restore_fmpy_logger_proxy points fmpy's proxy at, kept alive
+
+
+def _restore_fmpy_logger_proxy() -> None:
+    """Point fmpy's process-wide logger proxy at a live logger again: fmpy's defaultCallbacks
+    (what FMU2Slave.instantiate() and simulate_fmu() without a logger use) log through it, so
+    after simulate_fmu(logger=...) any FMU that logs through them calls a freed callback."""
+    from ctypes import byref
+
+    from fmpy import fmi2
+    from fmpy.fmi1 import printLogMessage
+    from fmpy.logging import addLoggerProxy
+
+    _FMPY_DEFAULT_LOGGER[:] = [fmi2.fmi2CallbackLoggerTYPE(printLogMessage)]
+    fmi2.defaultCallbacks.logger = _FMPY_DEFAULT_LOGGER[0]
+    addLoggerProxy(byref(fmi2.defaultCallbacks))
+
+
 def test_log_goes_to_its_own_instance_even_after_simulate_fmu_with_a_logger(toy_fmus):
     # fmpy's logger proxy keeps one logger per process: simulate_fmu(logger=...) leaves it
     # pointing at a dead callback. A Slave's own callbacks must not depend on it.
@@ -154,8 +172,11 @@ def test_log_goes_to_its_own_instance_even_after_simulate_fmu_with_a_logger(toy_
         pass
 
     quiet, failing = Slave(toy_fmus["nan"], "quiet"), Slave(toy_fmus["nan"], "failing")
-    simulate_fmu(str(toy_fmus["button"]), fmi_type="CoSimulation", stop_time=0.01, logger=noisy,
-                 debug_logging=True)
+    try:
+        simulate_fmu(str(toy_fmus["button"]), fmi_type="CoSimulation", stop_time=0.01, logger=noisy,
+                     debug_logging=True)
+    finally:  # the later tests' fmpy calls with its default callbacks must not reach the dead one
+        _restore_fmpy_logger_proxy()
     del noisy
     gc.collect()
     quiet.start()

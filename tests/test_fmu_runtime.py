@@ -365,8 +365,18 @@ def test_guid_mismatch_refused(fmus, tmp_path):
     d = extract(str(fmus["filter"]), unzipdir=str(tmp_path / "g"))
     fmu = FMU2Slave(guid="{00000000-0000-0000-0000-000000000000}", unzipDirectory=d,
                     modelIdentifier=md.coSimulation.modelIdentifier)
+    from fmpy import calloc, free
+
+    said = []
+    # its own callbacks: fmpy's default ones log through a process-wide proxy that an earlier
+    # simulate_fmu(logger=...) may have left pointing at a freed callback
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, cat, msg: said.append((status, msg.decode())))
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
     with pytest.raises(Exception, match="Failed to instantiate"):
-        fmu.instantiate()
+        fmu.instantiate(callbacks=cb)
+    assert said == [(3, "fmi2Instantiate: the GUID does not match the GUID of this binary.")]
     fmu.freeLibrary()
 
 

@@ -304,6 +304,7 @@ def test_midair_basins_not_pressing_twitching_and_pressing_half_the_time(fmu_dir
     (dict(noise_model="pink"), ["Settings.noise_model", "command"]),
     (dict(cue_variances="guess"), ["Settings.cue_variances", "sensor, table1"]),
     (dict(rest_pose="relaxed"), ["Settings.rest_pose", "start, nominal"]),
+    (dict(pc_e_search="relative"), ["Settings.pc_e_search", "lag, absolute"]),
     (dict(h=0.0), ["Settings.h", "positive"]),
     (dict(h_coupled=2.0), ["Settings.h_coupled", "press window", "smaller step"]),
     (dict(test_presses=0), ["Settings.test_presses", "in 1..1,000,000"]),
