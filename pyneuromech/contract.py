@@ -34,7 +34,7 @@ from pathlib import Path
 
 from .build.units import DIMENSIONS, base_unit, conversion
 from .cosim import SIGNALS
-from .fmi import FMUError, describe, fmi2_names, fmi_type
+from .fmi import FMUError, binary_problem, describe, fmi2_names, fmi_type
 
 _EXPORT = "export it as an FMI 2.0 or 3.0 co-simulation FMU"
 
@@ -204,23 +204,6 @@ def button_problems(md) -> list[str]:
     return problems
 
 
-def _binary_problem(path: Path, md) -> str | None:
-    from fmpy import platform, platform_tuple, sharedLibraryExtension
-
-    if str(md.fmiVersion).startswith("3"):
-        platform = platform_tuple  # FMI 3.0 names binaries/<arch>-<os>
-    if md.coSimulation is None:
-        return None
-    lib = f"binaries/{platform}/{md.coSimulation.modelIdentifier}{sharedLibraryExtension}"
-    with zipfile.ZipFile(path) as zf:
-        names = zf.namelist()
-    if lib in names:
-        return None
-    if any(n.startswith("sources/") and n.endswith(".c") for n in names):
-        return f"it has no binary for {platform} ({lib}): build it with 'fmpy compile {path.name}'"
-    return f"it has no binary for {platform} ({lib}) and no C sources: re-export it for {platform}"
-
-
 def check_button_file(path) -> list[str]:
     """Every problem of a candidate button FMU file, one line each, each saying what to do.
 
@@ -255,9 +238,15 @@ def check_button_file(path) -> list[str]:
     if md is None:
         return problems
     if md.coSimulation is None:
-        kinds = "model exchange only" if md.modelExchange is not None else "no interface"
+        kinds = " and ".join(k for k, i in (("model exchange", md.modelExchange),
+                                             ("scheduled execution", getattr(md, "scheduledExecution", None)))
+                             if i is not None)
+        kinds = f"{kinds} only" if kinds else "no interface"
         problems.append(f"it has no CoSimulation interface ({kinds}): {_EXPORT}")
-    binary = _binary_problem(path, md)
+    try:
+        binary = binary_problem(path, md)
+    except FMUError as exc:
+        binary = str(exc)
     if binary:
         problems.append(binary)
     problems += [p for p in button_problems(md) if not p.startswith("it has no CoSimulation")]

@@ -48,7 +48,7 @@ _AS_FMI2 = {"Float64": "Real", "Int32": "Integer"}
 _AS_FMI3 = {v: k for k, v in _AS_FMI2.items()}
 _EXPORT = "re-export it as FMI 2.0 or 3.0 co-simulation"
 
-__all__ = ["FMUError", "Slave", "Slave3", "Port", "describe", "fmi2_names", "fmi_version", "fmi_type"]
+__all__ = ["FMUError", "Slave", "Slave3", "Port", "binary_problem", "describe", "fmi2_names", "fmi_version", "fmi_type"]
 
 
 class FMUError(RuntimeError):
@@ -195,6 +195,72 @@ def fmi2_names(md):
     return md
 
 
+def _library(version: str, identifier: str) -> tuple[str, str]:
+    """(the archive member of an FMI ``version`` binary for this platform, the platform name)."""
+    from fmpy import platform, platform_tuple, sharedLibraryExtension
+
+    plat = platform_tuple if str(version).startswith("3") else platform  # FMI 3.0: <arch>-<os>
+    return f"binaries/{plat}/{identifier}{sharedLibraryExtension}", plat
+
+
+def _functions(version: str) -> list[str]:
+    """The fmi2* / fmi3* functions fmpy binds when it loads a binary (every one must be there)."""
+    from fmpy.fmi3 import FMU3Slave
+
+    cls, prefix = (FMU3Slave, "fmi3") if str(version).startswith("3") else (FMU2Slave, "fmi2")
+    return sorted(n for n in dir(cls) if n.startswith(prefix))
+
+
+def binary_problem(path: str | os.PathLike, md, unzipdir: str | None = None) -> str | None:
+    """Why the co-simulation binary of the FMU ``path`` (its model description ``md``) cannot
+    be loaded here, one line that says what to do, or None: absent for this platform (FMI 3.0's
+    folder is binaries/x86_64-linux, FMI 2.0's binaries/linux64), not loadable, a binary of the
+    other FMI version, or lacking a function of its version (fmpy binds them all at load)."""
+    path = Path(path)
+    if md.coSimulation is None:
+        return None
+    version = "3" if str(md.fmiVersion).startswith("3") else "2"
+    member, plat = _library(version, md.coSimulation.modelIdentifier)
+    with zipfile.ZipFile(path) as zf:
+        names = zf.namelist()
+    sources = any(n.startswith("sources/") and n.endswith(".c") for n in names)
+    rebuild = f"'fmpy compile {path.name}' rebuilds it from its sources" if sources else f"re-export it for {plat}"
+    if member not in names:
+        other_member, _ = _library(str(5 - int(version)), md.coSimulation.modelIdentifier)
+        there = (f"; {other_member} is there, in FMI {5 - int(version)}.0's folder: an FMI {version}.0 FMU "
+                 f"keeps its binary in binaries/{plat}/" if other_member in names else "")
+        if sources:
+            return f"it has no binary for {plat} ({member}{there}): build it with 'fmpy compile {path.name}'"
+        return f"it has no binary for {plat} ({member}{there}) and no C sources: re-export it for {plat}"
+    lib_file = os.path.join(unzipdir if unzipdir is not None else _unzipped(path), *member.split("/"))
+    try:
+        lib = ctypes.CDLL(lib_file)
+    except OSError as exc:
+        why = _one_line(exc).replace(lib_file + ": ", "").replace(lib_file, member)
+        return f"its binary {member} cannot be loaded here ({why}): {rebuild}"
+    try:
+        missing = [n for n in _functions(version) if not hasattr(lib, n)]
+        own, other = f"fmi{version}GetVersion", f"fmi{5 - int(version)}GetVersion"
+        if own in missing and hasattr(lib, other):
+            return (f"its binary {member} is an FMI {5 - int(version)}.0 binary (it exports {other}, not {own}), but "
+                    f"its modelDescription.xml says fmiVersion=\"{version}.0\": re-export the FMU so that the two "
+                    f"agree (as FMI 2.0 or 3.0 co-simulation)")
+        if missing:
+            more = f" and {len(missing) - 3} more" if len(missing) > 3 else ""
+            return (f"its binary {member} does not export {', '.join(missing[:3])}{more}: an FMI {version}.0 binary "
+                    f"must export every fmi{version} function of the standard, even one it does not support (which "
+                    f"may just return fmi{version}Error); re-export it with all of them"
+                    + (f", or {rebuild}" if sources else ""))
+    finally:
+        try:
+            from fmpy import freeLibrary
+
+            freeLibrary(lib._handle)
+        except Exception:
+            pass
+    return None
+
+
 def bound(var, attr: str) -> float | None:
     """A variable's declared min or max (fmpy keeps them as text), None if absent or not a number."""
     v = getattr(var, attr, None)
@@ -288,6 +354,7 @@ class Slave:
           "reset": "fmi2Reset", "Integer": "fmi2GetInteger", "Boolean": "fmi2GetBoolean",
           "enter": "fmi2EnterInitializationMode", "exit": "fmi2ExitInitializationMode"}
     REAL = "Real"
+    TOKEN = "GUID"  # the modelDescription attribute the binary checks at instantiation
 
     def __new__(cls, path: str | os.PathLike, *args, **kwargs):
         if cls is Slave and fmi_version(path) == "3.0":
@@ -316,16 +383,25 @@ class Slave:
         once = bool(getattr(self.md.coSimulation, "canBeInstantiatedOnlyOncePerProcess", False))
         unzipdir = _unzipped(self.path, private=once)
         self._private_dir = unzipdir if once else None
+        cwd = os.getcwd()
         try:
             self._fmu = self._load(unzipdir)
         except Exception as exc:
+            os.chdir(cwd)  # fmpy changes into the binary's folder and stays there if loading fails
+            try:
+                why = binary_problem(self.path, self.md, unzipdir)
+            except Exception:
+                why = None
             self._free_library()  # its private extraction, if any
-            raise FMUError(f"{self.path}: cannot load its binary for {self._platform()} ({_one_line(exc)}); rebuild "
-                           f"it for this platform ('fmpy compile {self.path.name}' if it ships sources)") from None
+            if why:
+                raise FMUError(f"{self.path}: {why}") from None
+            raise FMUError(f"{self.path}: cannot load its binary for {self._platform()} "
+                           f"({_one_line(str(exc).replace(unzipdir + os.sep, ''))}); rebuild it for this platform "
+                           f"('fmpy compile {self.path.name}' if it ships sources)") from None
         self._callbacks = self._make_callbacks()
         try:
             self._call(self.FN["instantiate"], self._instantiate,
-                       hint="check that the FMU is intact (GUID) and re-export it")
+                       hint=f"check that the FMU is intact (its {self.TOKEN} must match its binary's) and re-export it")
         except FMUError:
             self._free_library()
             raise
@@ -701,6 +777,7 @@ class Slave3(Slave):
           "step": "fmi3DoStep", "reset": "fmi3Reset", "Integer": "fmi3GetInt32", "Boolean": "fmi3GetBoolean",
           "enter": "fmi3EnterInitializationMode", "exit": "fmi3ExitInitializationMode"}
     REAL = "Float64"
+    TOKEN = "instantiationToken"
 
     def __init__(self, *args, **kwargs):
         self._adapter: _Adapter | None = None

@@ -148,8 +148,8 @@ def test_missing_binary_with_sources(toy_fmus, tmp_path):
     f = without_member(toy_fmus["button"], tmp_path / "NoBin.fmu", "binaries/linux64/ToyButton.so")
     p = only_problem(f)
     assert "no binary for linux64" in p and "fmpy compile NoBin.fmu" in p
-    with pytest.raises(FMUError, match="cannot load its binary"):
-        Slave(f)
+    with pytest.raises(FMUError, match=r"NoBin.fmu: it has no binary for linux64 .*fmpy compile NoBin.fmu"):
+        Slave(f)  # the checker's words, not fmpy's (and no extraction folder)
 
 
 def test_schema_problems_are_each_reported(toy_fmus, tmp_path):

@@ -227,14 +227,27 @@ def once_per_process_copy(src: Path, dst: Path) -> Path:
                                                                    'canBeInstantiatedOnlyOncePerProcess="true"'))
 
 
-def _patched_copy(src: Path, dst: Path, anchor: str, code: str, after: bool = False, more=()) -> Path:
+def without_function_copy(src: Path, dst: Path, function: str) -> Path:
+    """A copy of the FMU ``src`` rebuilt from its sources/ with ``function`` (e.g. fmi3GetClock)
+    hidden from its binary's exported symbols: an exporter's binary that lacks one function of
+    the standard (fmpy binds every one when it loads a binary)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        script = Path(tmp) / "hide.map"
+        script.write_text(f"{{ local: {function}; }};\n")
+        return _patched_copy(src, dst, "", "", link=(f"-Wl,--version-script={script}",))
+
+
+def _patched_copy(src: Path, dst: Path, anchor: str, code: str, after: bool = False, more=(), link=()) -> Path:
     """``src`` rebuilt from its sources/ with ``code`` inserted before (after) ``anchor`` of the
-    runtime's pnm_fmi2.c, which must occur once; ``more``: further (anchor, code) insertions
-    before their anchors."""
+    runtime's pnm_fmi2.c (an FMI 3.0 FMU's pnm_fmi3.c includes it), which must occur once (an
+    empty ``anchor``: no change); ``more``: further (anchor, code) insertions before their
+    anchors; ``link``: more gcc options for the link."""
     import subprocess
     import tempfile
 
-    from pyneuromech.build.fmu import CFLAGS, PLATFORM, fmi_headers_dir
+    from pyneuromech.build.fmu import CFLAGS, fmi_headers_dir
 
     Path(dst).parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
@@ -243,8 +256,10 @@ def _patched_copy(src: Path, dst: Path, anchor: str, code: str, after: bool = Fa
             z.extractall(stage)
         fmi2 = stage / "sources" / "pnm_fmi2.c"
         text = fmi2.read_text()
-        assert text.count(anchor) == 1, "the FMI runtime changed where a test patches it: update toy_fmus.py"
-        if after:  # just before the anchor's last line (its return)
+        assert not anchor or text.count(anchor) == 1, "the FMI runtime changed where a test patches it: update toy_fmus.py"
+        if not anchor:
+            pass
+        elif after:  # just before the anchor's last line (its return)
             head, _, last = anchor.rstrip("\n").rpartition("\n")
             text = text.replace(anchor, head + "\n" + code + last + "\n")
         else:
@@ -253,10 +268,16 @@ def _patched_copy(src: Path, dst: Path, anchor: str, code: str, after: bool = Fa
             assert text.count(a) == 1, "the FMI runtime changed where a test patches it: update toy_fmus.py"
             text = text.replace(a, c + a)
         fmi2.write_text(text)
-        (lib,) = (stage / "binaries" / PLATFORM).glob("*.so")
-        srcs = sorted(str(p) for p in (stage / "sources").glob("*.c"))
+        (lib,) = (stage / "binaries").glob("*/*.so")  # linux64 (FMI 2.0) or x86_64-linux (FMI 3.0)
+        build = stage / "sources" / "buildDescription.xml"  # FMI 3.0: pnm_fmi3.c includes pnm_fmi2.c
+        if build.is_file():
+            import xml.etree.ElementTree as ET
+
+            srcs = [str(stage / "sources" / f.get("name")) for f in ET.parse(build).iter("SourceFile")]
+        else:
+            srcs = sorted(str(p) for p in (stage / "sources").glob("*.c"))
         subprocess.run(["gcc", *CFLAGS, "-I", str(stage / "sources"), "-I", str(fmi_headers_dir()),
-                        "-o", str(lib), *srcs, "-lm"], check=True, capture_output=True, text=True)
+                        "-o", str(lib), *srcs, "-lm", *link], check=True, capture_output=True, text=True)
         with zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as z:
             for p in sorted(stage.rglob("*")):
                 if p.is_file():

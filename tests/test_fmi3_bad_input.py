@@ -1,0 +1,135 @@
+"""Broken FMI 3.0 button FMUs through the CLI: each a one-line error that names the problem
+and what to do (check-button: its problem lines on stdout and exit 1; the other commands:
+`pyneuromech: error: ...` on stderr and exit 2, 3 for a native crash), never a traceback.
+
+Each broken FMU is the FMI 3.0 toy button (tests/toy_fmus.py) with its archive, its
+modelDescription.xml or its binary edited.
+"""
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from toy_fmus import button_ir, crashing_copy, edited_copy, without_function_copy
+
+ROOT = Path(__file__).resolve().parents[1]
+SO3, SO2 = "binaries/x86_64-linux/ToyButton.so", "binaries/linux64/ToyButton.so"
+
+
+@pytest.fixture(scope="module")
+def toys(tmp_path_factory):
+    """The toy button built as FMI 3.0 and as FMI 2.0."""
+    from pyneuromech.build.fmu import build_fmus
+
+    d = tmp_path_factory.mktemp("fmi3_bad")
+    (f3,) = build_fmus([button_ir("ToyButton")], d / "v3", fmi_version="3.0")
+    (f2,) = build_fmus([button_ir("ToyButton")], d / "v2")
+    return {"3": f3, "2": f2}
+
+
+@pytest.fixture(scope="module")
+def env(fmu_dir):
+    e = dict(os.environ, PYTHONPATH=str(ROOT), PYNEUROMECH_FMU_DIR=str(fmu_dir), PYNEUROMECH_NO_BUILD="1")
+    e.pop("MPLBACKEND", None)
+    return e
+
+
+def cli(env, cwd, *args):
+    return subprocess.run([sys.executable, "-m", "pyneuromech.cli", *map(str, args)], env=env, cwd=cwd,
+                          capture_output=True, text=True, timeout=300)
+
+
+def error_line(r, code: int = 2) -> str:
+    """The single `pyneuromech: error:` line of a failed command (asserting the exit code)."""
+    assert r.returncode == code, (r.returncode, r.stdout, r.stderr)
+    lines = [x for x in r.stderr.splitlines() if x.strip()]
+    assert len(lines) == 1 and lines[0].startswith("pyneuromech: error: "), r.stderr
+    assert "Traceback" not in r.stdout + r.stderr
+    return lines[0]
+
+
+def problem_lines(r, fmu: Path) -> list[str]:
+    """check-button's problem lines (exit 1, its closing error line on stderr)."""
+    assert r.returncode == 1, (r.returncode, r.stdout, r.stderr)
+    assert "Traceback" not in r.stdout + r.stderr
+    assert "does not meet the button contract" in error_line(r, 1)
+    return [x for x in r.stdout.splitlines() if x.startswith(f"{fmu}:") and "meets the contract's table" not in x]
+
+
+def repacked(src: Path, dst: Path, drop=(), add=None) -> Path:
+    """``src`` without the members ``drop`` (a name, or a prefix ending in /) and with ``add``."""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            if not any(item.filename == d or (d.endswith("/") and item.filename.startswith(d)) for d in drop):
+                zout.writestr(item, zin.read(item.filename))
+        for name, data in (add or {}).items():
+            zout.writestr(name, data)
+    return dst
+
+
+def test_missing_fmi3_function_is_named_before_any_press(toys, env, tmp_path):
+    """fmpy binds every fmi3 function at load: a binary without fmi3GetClock is named as such."""
+    f = without_function_copy(toys["3"], tmp_path / "NoClock.fmu", "fmi3GetClock")
+    lines = problem_lines(cli(env, tmp_path, "check-button", f), f)
+    assert len(lines) == 1, lines
+    assert "does not export fmi3GetClock" in lines[0] and "must export every fmi3 function" in lines[0], lines
+    assert "fmpy compile NoClock.fmu" in lines[0] and "pressing it failed" not in lines[0]
+    msg = error_line(cli(env, tmp_path, "press", "--button-fmu", f, "--out", tmp_path / "o"))
+    assert "NoClock.fmu: its binary binaries/x86_64-linux/ToyButton.so does not export fmi3GetClock" in msg
+    assert "/tmp" not in msg.split("NoClock.fmu", 1)[1]  # no extraction folder in the message
+
+
+@pytest.mark.parametrize("sources", [True, False])
+def test_missing_fmi3_binary(toys, env, tmp_path, sources):
+    f = repacked(toys["3"], tmp_path / "NoBinary.fmu", drop=(SO3,) + (() if sources else ("sources/",)))
+    way = "build it with 'fmpy compile NoBinary.fmu'" if sources else "and no C sources: re-export it for x86_64-linux"
+    (line,) = problem_lines(cli(env, tmp_path, "check-button", f), f)
+    assert f"it has no binary for x86_64-linux ({SO3})" in line and way in line, line
+    msg = error_line(cli(env, tmp_path, "train", "--button-fmu", f, "--trials", "3", "--out", tmp_path / "o"))
+    assert f"it has no binary for x86_64-linux ({SO3})" in msg and way in msg, msg
+    assert "Cannot find shared library" not in msg
+
+
+def test_fmi3_model_description_with_an_fmi2_binary(toys, env, tmp_path):
+    so2 = zipfile.ZipFile(toys["2"]).read(SO2)
+    f = repacked(toys["3"], tmp_path / "Mixed.fmu", drop=(SO3,), add={SO3: so2})
+    (line,) = problem_lines(cli(env, tmp_path, "check-button", f), f)
+    assert "is an FMI 2.0 binary (it exports fmi2GetVersion, not fmi3GetVersion)" in line, line
+    assert 'modelDescription.xml says fmiVersion="3.0"' in line and "re-export" in line
+    msg = error_line(cli(env, tmp_path, "train", "--button-fmu", f, "--trials", "3", "--out", tmp_path / "o"))
+    assert "Mixed.fmu: its binary binaries/x86_64-linux/ToyButton.so is an FMI 2.0 binary" in msg, msg
+
+
+def test_fmi2_model_description_with_an_fmi3_binary(toys, env, tmp_path):
+    so3 = zipfile.ZipFile(toys["3"]).read(SO3)
+    f = repacked(toys["2"], tmp_path / "Mixed2.fmu", drop=(SO2,), add={SO2: so3})
+    msg = error_line(cli(env, tmp_path, "press", "--button-fmu", f, "--out", tmp_path / "o"))
+    assert "is an FMI 3.0 binary (it exports fmi3GetVersion, not fmi2GetVersion)" in msg, msg
+    assert 'says fmiVersion="2.0"' in msg
+
+
+def test_fmi3_fmu_with_its_binary_in_the_fmi2_folder(toys, env, tmp_path):
+    so2 = zipfile.ZipFile(toys["2"]).read(SO2)
+    f = repacked(toys["3"], tmp_path / "OldFolder.fmu", drop=(SO3, "sources/"), add={SO2: so2})
+    (line,) = problem_lines(cli(env, tmp_path, "check-button", f), f)
+    assert f"{SO2} is there, in FMI 2.0's folder: an FMI 3.0 FMU keeps its binary in binaries/x86_64-linux/" in line
+
+
+def test_a_binary_that_is_no_shared_library(toys, env, tmp_path):
+    f = repacked(toys["3"], tmp_path / "Garbage.fmu", drop=(SO3,), add={SO3: b"not an ELF file" * 20})
+    msg = error_line(cli(env, tmp_path, "press", "--button-fmu", f, "--out", "o"))
+    assert f"its binary {SO3} cannot be loaded here (invalid ELF header)" in msg, msg
+    assert "fmpy compile Garbage.fmu" in msg
+    # fmpy changes into the binary's folder and stays there when loading fails: not the master
+    from pyneuromech.fmi import FMUError, Slave
+
+    cwd = os.getcwd()
+    with pytest.raises(FMUError):
+        Slave(f)
+    assert os.getcwd() == cwd
