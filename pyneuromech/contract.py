@@ -407,7 +407,8 @@ def exercise_button(path, *, fmu_dir=None, push: float | None = None) -> PressCh
         reset_call, fmi_version = sim.button.FN["reset"], sim.button.md.fmiVersion
     except FMUError as exc:
         text = str(exc)
-        failed = [f"pressing it failed: {text} (fix the model: it must run a whole press)"]
+        # before the press (the contract, the binary, the instantiation): the error says what to do
+        failed = [text if sim is None else f"pressing it failed: {text} (fix the model: it must run a whole press)"]
         return PressCheck(failed, None, None, math.nan, math.nan, math.nan, math.nan, math.nan, math.nan,
                           blocking=failed)
     finally:

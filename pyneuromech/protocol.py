@@ -679,7 +679,9 @@ def _preflight(button_fmu, say: Callable[[str], None], kind: str, h_coupled: flo
     check = exercise_button(button_fmu)
     if check.blocking:
         more = f" (and {len(check.problems) - 1} more)" if len(check.problems) > 1 else ""
-        raise ProtocolError(f"{name}: {check.blocking[0]}{more}; 'pyneuromech check-button {button_fmu}' "
+        first = check.blocking[0]
+        named = name in first.split(": ", 1)[0]  # an FMUError that names the file already
+        raise ProtocolError(f"{'' if named else name + ': '}{first}{more}; 'pyneuromech check-button {button_fmu}' "
                             f"lists every problem")
     for p in check.problems:
         say(f"[{kind}] warning: {name}: {p}")

@@ -133,3 +133,13 @@ def test_a_binary_that_is_no_shared_library(toys, env, tmp_path):
     with pytest.raises(FMUError):
         Slave(f)
     assert os.getcwd() == cwd
+
+
+def test_wrong_instantiation_token_names_the_fmi3_attribute(toys, env, tmp_path):
+    f = edited_copy(toys["3"], tmp_path / "BadToken.fmu", lambda t: re.sub(
+        r'instantiationToken="[^"]*"', 'instantiationToken="{00000000-0000-4000-8000-000000000000}"', t))
+    lines = problem_lines(cli(env, tmp_path, "check-button", f), f)
+    assert len(lines) == 1 and "instantiationToken must match its binary's" in lines[0], lines
+    assert "GUID" not in lines[0] and "pressing it failed" not in lines[0]
+    msg = error_line(cli(env, tmp_path, "compare", "linear", f, "--trials", "3", "--out", tmp_path / "o"))
+    assert "fmi3InstantiateCoSimulation failed" in msg and "fix the model" not in msg, msg
