@@ -126,6 +126,14 @@ def _start(v) -> float | None:
     return x if math.isfinite(x) else None
 
 
+def _size(d) -> str:
+    """An FMI 3.0 array dimension: its fixed size, or the structural parameter that holds it."""
+    if d.start is not None:
+        return str(d.start)
+    var = getattr(d, "variable", None)
+    return f"'{var.name}' = {var.start}" if var is not None else f"value reference {d.valueReference}"
+
+
 def x_b_type(md) -> str | None:
     """The FMI type of an FMU's transducer x_b (a Boolean one is a switch contact), or None."""
     xb = next((v for v in md.modelVariables if v.name == "x_b"), None)
@@ -171,7 +179,7 @@ def button_problems(md) -> list[str]:
                                 f"'{_DECL[causality].format(name)}' in the model and re-export ({_SEE})")
             continue
         if getattr(v, "dimensions", None):  # an FMI 3.0 array
-            problems.append(f"'{name}' is an array ({' x '.join(str(d.start or '?') for d in v.dimensions)}), "
+            problems.append(f"'{name}' is an array ({' x '.join(_size(d) for d in v.dimensions)}), "
                             f"the contract needs a scalar: declare it as '{_DECL[causality].format(name)}' and re-export")
         if v.type not in TYPES.get(name, ("Real",)):
             problems.append(f"'{name}' is {fmi_type(md, v)}, the contract needs {_types(md, TYPES.get(name, ('Real',)))}: "

@@ -160,6 +160,34 @@ def fmi_type(md, v) -> str:
     return v.type
 
 
+def _check_dimensions(path: Path, root: ET.Element) -> None:
+    """An FMI 3.0 array whose <Dimension valueReference=...> names no variable, or one without a
+    whole-number start (which fmpy reads as the array's size), in one line (fmpy fails on it
+    with a bare KeyError or TypeError)."""
+    variables = root.find("ModelVariables")
+    if root.get("fmiVersion") != "3.0" or variables is None:
+        return
+    by_vr = {(v.get("valueReference") or "").strip(): v for v in variables}
+    for v in variables:
+        for d in v.findall("Dimension"):
+            ref = d.get("valueReference")
+            if d.get("start") is not None or ref is None:
+                continue
+            target = by_vr.get(ref.strip())
+            start = None if target is None else (target.get("start") or "").strip()
+            if target is None:
+                why, fix = "which names no variable of the FMU", "declare the structural parameter it refers to"
+            elif not start.isdigit():
+                why = (f"but '{target.get('name')}' has " + (f"the start value '{start}', not a whole number"
+                                                             if start else "no start value"))
+                fix = f"give '{target.get('name')}' a whole-number start value"
+            else:
+                continue
+            raise FMUError(f"{path}: invalid modelDescription.xml: the array '{v.get('name')}' takes its size from "
+                           f"<Dimension valueReference=\"{ref}\">, {why}; {fix} (or give the Dimension a start) "
+                           f"and re-export the FMU")
+
+
 def describe(path: str | os.PathLike, *, need_cosimulation: bool = True):
     """Read and check an FMU's modelDescription; raise `FMUError` if it is unusable.
 
@@ -168,9 +196,10 @@ def describe(path: str | os.PathLike, *, need_cosimulation: bool = True):
     """
     path = Path(path)
     root = _raw_root(path)
+    _check_dimensions(path, root)
     if need_cosimulation and root.find("CoSimulation") is None:
-        kinds = " and ".join(k for k in ("ModelExchange",) if root.find(k) is not None) or "no"
-        raise FMUError(f"{path}: no CoSimulation interface ({kinds} interface only); "
+        kinds = " and ".join(k for k in ("ModelExchange", "ScheduledExecution") if root.find(k) is not None)
+        raise FMUError(f"{path}: no CoSimulation interface ({f'{kinds} interface only' if kinds else 'no interface'}); "
                        f"export it as an FMI {root.get('fmiVersion')} co-simulation FMU")
     try:
         md = read_model_description(str(path))

@@ -143,3 +143,32 @@ def test_wrong_instantiation_token_names_the_fmi3_attribute(toys, env, tmp_path)
     assert "GUID" not in lines[0] and "pressing it failed" not in lines[0]
     msg = error_line(cli(env, tmp_path, "compare", "linear", f, "--trials", "3", "--out", tmp_path / "o"))
     assert "fmi3InstantiateCoSimulation failed" in msg and "fix the model" not in msg, msg
+
+
+def test_scheduled_execution_only(toys, env, tmp_path):
+    f = edited_copy(toys["3"], tmp_path / "Scheduled.fmu", lambda t: re.sub(
+        r'<CoSimulation modelIdentifier="ToyButton"[^>]*/>', '<ScheduledExecution modelIdentifier="ToyButton"/>', t))
+    (line,) = problem_lines(cli(env, tmp_path, "check-button", f), f)
+    assert "no CoSimulation interface (scheduled execution only)" in line, line
+    msg = error_line(cli(env, tmp_path, "parameters", "--button-fmu", f))
+    assert "no CoSimulation interface (ScheduledExecution interface only); export it as an FMI 3.0 co-simulation" in msg
+
+
+def test_array_size_from_a_structural_parameter(toys, env, tmp_path):
+    def sized(ref, declare):
+        def edit(t):
+            t = re.sub(r'(<Float64 name="x_b"[^>]*?)\s*/>', rf'\1><Dimension valueReference="{ref}" /></Float64>', t)
+            return t.replace("</ModelVariables>", f"{declare}\n  </ModelVariables>")
+        return edit
+
+    n = '<UInt64 name="n_x" valueReference="18" causality="structuralParameter" variability="fixed"{} />'
+    f = edited_copy(toys["3"], tmp_path / "Sized.fmu", sized(18, n.format(' start="1"')))
+    (line,) = problem_lines(cli(env, tmp_path, "check-button", f), f)
+    assert "'x_b' is an array ('n_x' = 1), the contract needs a scalar" in line, line
+    for ref, declare, words in ((99, "", "which names no variable of the FMU"),
+                                (18, n.format(""), "but 'n_x' has no start value")):
+        f = edited_copy(toys["3"], tmp_path / f"Sized{ref}.fmu", sized(ref, declare))
+        for args in (("check-button", f), ("press", "--button-fmu", f, "--out", tmp_path / "o")):
+            msg = error_line(cli(env, tmp_path, *args))
+            assert f"the array 'x_b' takes its size from <Dimension valueReference=\"{ref}\">, {words}" in msg, msg
+            assert "re-export the FMU" in msg
