@@ -273,6 +273,19 @@ def cmd_parameters(args) -> int:
         print("  (an array's elements are set one by one: --set model.NAME[3]=VALUE)")
     if not shown:
         print(f"  (none matches '{args.grep}')")
+    if own:  # parameters it declares that --set cannot reach (an FMI 3.0 Int64 or array, ...)
+        from .cosim import unsettable
+        from .fmi import describe, fmi_type
+
+        md = describe(own)
+        def kind(v):
+            return ("structural" if v.causality == "structuralParameter" else
+                    "array" if getattr(v, "dimensions", None) else fmi_type(md, v))
+
+        skipped = [f"{v.name} ({kind(v)})" for v in md.modelVariables if v.name not in params
+                   and unsettable(md, v.name) and (args.grep is None or args.grep in v.name)]
+        if skipped:
+            print(f"  (not settable with --set, the master passes no such parameter: {', '.join(skipped)})")
     return 0
 
 

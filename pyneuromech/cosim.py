@@ -64,9 +64,36 @@ class ModelParameter:
         return refusal(value, self.type, self.min, self.max)
 
 
+#: the FMI types of the parameters the master sets (FMI 3.0: Float64, Int32, Enumeration, Boolean)
+SETTABLE = ("Real", "Integer", "Enumeration", "Boolean")
+
+
 def _parameters(md) -> list:
-    return [v for v in md.modelVariables if v.type in ("Real", "Integer", "Enumeration", "Boolean")
+    return [v for v in md.modelVariables if v.type in SETTABLE and not getattr(v, "dimensions", None)
             and v.causality == "parameter" and v.name not in PROTOCOL_PARAMETERS]
+
+
+def unsettable(md, name: str) -> str:
+    """Why the FMU (model description ``md``) declares a parameter ``name`` that the master does
+    not set (a type it does not pass, an FMI 3.0 array, a structural parameter), or ''."""
+    from .fmi import fmi_type
+
+    v = next((v for v in md.modelVariables if v.name == name), None)
+    if v is None or v.causality not in ("parameter", "structuralParameter") or name in PROTOCOL_PARAMETERS:
+        return ""
+    three = str(md.fmiVersion).startswith("3")
+    types = "Float64, Int32, Boolean and Enumeration" if three else "Real, Integer, Boolean and Enumeration"
+    if v.causality == "structuralParameter":
+        return (f"'{name}' is a structural parameter (it fixes the FMU's structure, e.g. an array size), which "
+                f"the master does not set; change it in the model and re-export")
+    if v.type not in SETTABLE:
+        typ = fmi_type(md, v)
+        return (f"'{name}' is {'an' if typ[0] in 'AEIOU' else 'a'} {typ} parameter, and the master sets only {types} parameters; "
+                f"declare it as one of these in the model and re-export to set it")
+    if getattr(v, "dimensions", None):
+        return (f"'{name}' is an array parameter (FMI 3.0), which the master does not set; declare its elements "
+                f"as scalar parameters in the model and re-export to set them")
+    return ""
 
 
 def _param(name: str, v, targets) -> ModelParameter:

@@ -444,6 +444,14 @@ def _check_model(model: dict, known: dict, kind: str, path: str, button_fmu, pre
                 raise ProtocolError(f"--set model.{name}={value:g} {out} (the press model declares {name} "
                                     f"{known[name].type}); give a value it takes")
             continue
+        own = button_fmu if button_fmu is not None else press_fmu
+        if own is not None:  # a parameter the FMU declares but the master does not set: say why
+            from .cosim import unsettable
+            from .fmi import describe
+
+            why = unsettable(describe(own), name)
+            if why:
+                raise ProtocolError(f"--set model.{name}: {Path(own).name}: {why}")
         where = (f"the button FMU {Path(button_fmu).name} and the separate finger and muscle FMUs have"
                  if button_fmu else f"the press FMU {Path(press_fmu).name} has" if press_fmu
                  else f"the {kind} press model ({path} path) has")

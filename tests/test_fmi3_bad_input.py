@@ -172,3 +172,22 @@ def test_array_size_from_a_structural_parameter(toys, env, tmp_path):
             msg = error_line(cli(env, tmp_path, *args))
             assert f"the array 'x_b' takes its size from <Dimension valueReference=\"{ref}\">, {words}" in msg, msg
             assert "re-export the FMU" in msg
+
+
+@pytest.mark.parametrize("edit,words", [
+    (lambda t: re.sub(r'<Float64 name="k"([^>]*?) unit="N/m"([^>]*?)start="400.0"', r'<Int64 name="k"\1\2start="400"', t),
+     "'k' is an Int64 parameter, and the master sets only Float64, Int32, Boolean and Enumeration parameters"),
+    (lambda t: t.replace('<Float64 name="k"', '<Float32 name="k"'), "'k' is a Float32 parameter"),
+    (lambda t: re.sub(r'(<Float64 name="k"[^>]*?)\s*/>', r'\1><Dimension start="2" /></Float64>', t),
+     "'k' is an array parameter (FMI 3.0), which the master does not set"),
+    (lambda t: re.sub(r'(<Float64 name="k"[^>]*?)causality="parameter"', r'\1causality="structuralParameter"', t),
+     "'k' is a structural parameter"),
+], ids=["Int64", "Float32", "array", "structural"])
+def test_a_parameter_the_master_cannot_set(toys, env, tmp_path, edit, words):
+    f = edited_copy(toys["3"], tmp_path / "Odd.fmu", edit)
+    msg = error_line(cli(env, tmp_path, "press", "--button-fmu", f, "--set", "model.k=500", "--out", tmp_path / "o"))
+    assert msg.startswith("pyneuromech: error: --set model.k: Odd.fmu: ") and words in msg, msg
+    assert "no parameter 'k'" not in msg
+    r = cli(env, tmp_path, "parameters", "--button-fmu", f)
+    assert r.returncode == 0, r.stderr
+    assert "not settable with --set" in r.stdout and "k (" in r.stdout, r.stdout
