@@ -191,3 +191,13 @@ def test_a_parameter_the_master_cannot_set(toys, env, tmp_path, edit, words):
     r = cli(env, tmp_path, "parameters", "--button-fmu", f)
     assert r.returncode == 0, r.stderr
     assert "not settable with --set" in r.stdout and "k (" in r.stdout, r.stdout
+
+
+def test_crash_inside_an_fmi3_binary_mid_press(toys, env, tmp_path):
+    """crashing_copy patches the FMI 2.0 runtime's do-step, which pnm_fmi3.c compiles in."""
+    f = crashing_copy(toys["3"], tmp_path / "Crash.fmu", after_steps=2000)
+    out = tmp_path / "o"
+    msg = error_line(cli(env, tmp_path, "press", "--button-fmu", f, "--out", out), code=3)
+    assert "crashed (SIGSEGV)" in msg and "check-button" in msg, msg
+    r = cli(env, tmp_path, "check-button", f)
+    assert "crashed (SIGSEGV)" in error_line(r, code=3)
