@@ -261,7 +261,7 @@ def cmd_parameters(args) -> int:
             continue
         rng = (f"{p.min:g}..{p.max:g}" if p.min is not None and p.max is not None else
                f">= {p.min:g}" if p.min is not None else f"<= {p.max:g}" if p.max is not None else "")
-        unit = p.unit if p.type == "Real" else p.type
+        unit = p.unit if p.type == "Real" else p.type_name
         rows.append((m.group(1) if m else p.name, [value], f"{unit:<7} {rng:<6}", p.description, bool(m),
                      [int(m.group(2))] if m else [0]))
     width = max([len(r[0]) + (8 if r[4] else 0) for r in rows] + [4])

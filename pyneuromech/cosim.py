@@ -58,6 +58,12 @@ class ModelParameter:
     min: float | None = None  # the declared range (modelDescription min/max), None: unbounded
     max: float | None = None
     type: str = "Real"  # its FMI type: Real, Integer, Enumeration or Boolean (0 / 1 here)
+    declared: str = ""  # the type as its FMU declares it (FMI 3.0: Float64, Int32), '' if as `type`
+
+    @property
+    def type_name(self) -> str:
+        """Its type in its FMU's own words (Int32 for an FMI 3.0 Integer)."""
+        return self.declared or self.type
 
     def refuses(self, value: float) -> str:
         """Why ``value`` will not do ('lies below its minimum 0', 'is not a whole number'), or ''."""
@@ -96,20 +102,23 @@ def unsettable(md, name: str) -> str:
     return ""
 
 
-def _param(name: str, v, targets) -> ModelParameter:
+def _param(name: str, v, targets, md=None) -> ModelParameter:
     if v.start is None:
         start = None
     elif v.type == "Boolean":
         start = 1.0 if str(v.start).strip().lower() in ("true", "1") else 0.0
     else:
         start = float(v.start)
+    from .fmi import fmi_type
+
+    declared = fmi_type(md, v) if md is not None else v.type
     return ModelParameter(name, start, v.unit or "", v.description or "", tuple(targets),
-                          bound(v, "min"), bound(v, "max"), v.type)
+                          bound(v, "min"), bound(v, "max"), v.type, "" if declared == v.type else declared)
 
 
 def fused_parameters(md) -> dict[str, ModelParameter]:
     """The settable parameters of a composite press FMU (its modelDescription ``md``)."""
-    return {v.name: _param(v.name, v, [("press", v.name)]) for v in _parameters(md)}
+    return {v.name: _param(v.name, v, [("press", v.name)], md) for v in _parameters(md)}
 
 
 def coupled_parameters(finger_md, muscle_md, button_md) -> dict[str, ModelParameter]:
@@ -129,7 +138,7 @@ def coupled_parameters(finger_md, muscle_md, button_md) -> dict[str, ModelParame
         for role in ("agonist", "antagonist"):
             out.setdefault(f"{role}.{key}", _param(f"{role}.{key}", v, [(role, v.name)]))
     for v in _parameters(button_md):
-        out.setdefault(v.name, _param(v.name, v, [("button", v.name)]))
+        out.setdefault(v.name, _param(v.name, v, [("button", v.name)], button_md))
     return out
 
 

@@ -442,7 +442,7 @@ def _check_model(model: dict, known: dict, kind: str, path: str, button_fmu, pre
             out = known[name].refuses(value)
             if out:
                 raise ProtocolError(f"--set model.{name}={value:g} {out} (the press model declares {name} "
-                                    f"{known[name].type}); give a value it takes")
+                                    f"{known[name].type_name}); give a value it takes")
             continue
         own = button_fmu if button_fmu is not None else press_fmu
         if own is not None:  # a parameter the FMU declares but the master does not set: say why

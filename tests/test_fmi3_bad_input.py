@@ -201,3 +201,18 @@ def test_crash_inside_an_fmi3_binary_mid_press(toys, env, tmp_path):
     assert "crashed (SIGSEGV)" in msg and "check-button" in msg, msg
     r = cli(env, tmp_path, "check-button", f)
     assert "crashed (SIGSEGV)" in error_line(r, code=3)
+
+
+def test_an_int32_threshold_is_named_int32(toys, env, tmp_path):
+    """x_make / x_break may be Int32 (a count's thresholds): a value that is no whole number is
+    refused in FMI 3.0's word for the type, and `parameters` shows that word."""
+    def to_int32(t):
+        for name, start in (("x_make", "2"), ("x_break", "1")):
+            t = re.sub(rf'<Float64 name="{name}"([^>]*?) unit="m"([^>]*?)start="[^"]*"', rf'<Int32 name="{name}"\1\2start="{start}"', t)
+        return t
+
+    f = edited_copy(toys["3"], tmp_path / "IntMake.fmu", to_int32)
+    msg = error_line(cli(env, tmp_path, "press", "--button-fmu", f, "--set", "model.x_make=2.5", "--out", tmp_path / "o"))
+    assert "--set model.x_make=2.5 is not a whole number (the press model declares x_make Int32)" in msg, msg
+    r = cli(env, tmp_path, "parameters", "--button-fmu", f, "--grep", "x_")
+    assert r.returncode == 0 and re.search(r"x_make\s+2 Int32", r.stdout), r.stdout + r.stderr
