@@ -145,7 +145,28 @@ def _raw_root(path: Path) -> ET.Element:
     version = root.get("fmiVersion")
     if version not in ("2.0", "3.0"):
         raise FMUError(f"{path}: FMI version {version or '(none)'}, pyneuromech takes FMI 2.0 and 3.0; {_EXPORT}")
+    written = _written_as(root)
+    if written not in (None, version):  # else the other version's schema gives a dozen lines for one mistake
+        raise FMUError(f"{path}: modelDescription.xml says fmiVersion=\"{version}\" but is written in FMI "
+                       f"{written}'s form ({_FORMS[written]}); re-export the FMU as FMI 2.0 or as FMI 3.0 co-simulation, "
+                       f"not a mix of the two")
     return root
+
+
+#: What an FMI 2.0 and an FMI 3.0 modelDescription.xml are told apart by
+_FORMS = {"2.0": "a guid, ScalarVariable elements", "3.0": "an instantiationToken, Float64/Int32/... elements"}
+_FMI3_VARIABLES = {"Float32", "Float64", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64",
+                   "Boolean", "String", "Binary", "Enumeration", "Clock"}
+
+
+def _written_as(root: ET.Element) -> str | None:
+    """'2.0' or '3.0' by the form of the description (its GUID attribute and variable
+    elements), whatever its fmiVersion says; None if it shows neither."""
+    mv = root.find("ModelVariables")
+    tags = {c.tag for c in mv} if mv is not None else set()
+    two = root.get("guid") is not None or "ScalarVariable" in tags
+    three = root.get("instantiationToken") is not None or bool(tags & _FMI3_VARIABLES)
+    return "2.0" if two and not three else "3.0" if three and not two else None
 
 
 def fmi_version(path: str | os.PathLike) -> str:

@@ -122,17 +122,19 @@ def test_fmi1_description(toy_fmus, tmp_path):
         Slave(f)
 
 
-def test_fmi2_description_labelled_3_is_invalid_not_a_crash(toy_fmus, tmp_path):
-    """An FMI 2.0 modelDescription that claims 3.0 is read by the FMI 3.0 schema: each
-    violation is a problem line, and opening it is one FMUError."""
+def test_fmi2_description_labelled_3_is_one_problem_not_a_schema_dump(toy_fmus, tmp_path):
+    """An FMI 2.0 modelDescription that claims 3.0 (the FMI 3.0 schema gives it a dozen
+    violations) is one line that says what it is; a mixed description falls to the schema."""
     f = edited_copy(toy_fmus["button"], tmp_path / "Fmi3.fmu",
                     lambda t: t.replace('fmiVersion="2.0"', 'fmiVersion="3.0"'))
-    problems = check_button_file(f)
-    assert problems and all(p.startswith("fmpy validation:") and "re-export" in p for p in problems)
-    assert any("guid" in p for p in problems)  # FMI 3.0 calls it instantiationToken
-    with pytest.raises(FMUError, match="invalid modelDescription.xml") as e:
+    p = only_problem(f)
+    assert 'says fmiVersion="3.0" but is written in FMI 2.0\'s form' in p and "guid" in p
+    with pytest.raises(FMUError, match="written in FMI 2.0's form"):
         Slave(f)
-    assert "\n" not in str(e.value)
+    mixed = edited_copy(toy_fmus["button"], tmp_path / "Mixed.fmu",
+                        lambda t: t.replace('fmiVersion="2.0"', 'fmiVersion="3.0"').replace(' guid=', ' instantiationToken='))
+    problems = check_button_file(mixed)
+    assert problems and all(p.startswith("fmpy validation:") for p in problems)
 
 
 def test_model_exchange_only(toy_fmus, tmp_path):

@@ -98,6 +98,14 @@ def test_fmi3_array_variable_is_refused_as_not_a_scalar(fmi3_toys, tmp_path):
     assert "'s_cap' is an array (2)" in problems[0] and "scalar" in problems[0]
 
 
+def test_fmi3_description_labelled_2_is_one_problem(fmi3_toys, tmp_path):
+    f = edited_copy(fmi3_toys["button"], tmp_path / "Labelled2.fmu",
+                    lambda t: t.replace('fmiVersion="3.0"', 'fmiVersion="2.0"'))
+    (p,) = check_button_file(f)
+    assert 'says fmiVersion="2.0" but is written in FMI 3.0\'s form' in p and "instantiationToken" in p
+    assert "re-export" in p
+
+
 def test_fmi3_names_its_own_calls_and_variables_in_errors(fmi3_toys, fmu_dir):
     with Slave(fmi3_toys["button"]) as sl:
         with pytest.raises(FMUError, match="has no Float64 variable 'nope'"):
