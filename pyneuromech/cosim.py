@@ -359,8 +359,10 @@ class CoupledPress:
                        (self._f_in, self._f_out), (self._b_in, self._b_out))
         self._params = coupled_parameters(self.finger.md, self.agonist.md, self.button.md)
         self.native, lib = _load_native(Path(finger).parent) if native is not False else (None, None)
-        # an FMI 3.0 button is called through pnm_master.so's adapters in the C loop (fmi.Slave3)
-        self.button.use_adapters(lib)
+        # an FMI 3.0 FMU (a button, or a finger or muscle built so) is called through pnm_master.so's
+        # adapters in the C loop (fmi.Slave3); an FMI 2.0 one directly
+        for sl in self._slaves:
+            sl.use_adapters(lib)
         if native and self.native is None:
             self.close()
             raise FMUError(f"no {_MASTER} beside {finger}: build the FMUs with 'pyneuromech build-fmus' "

@@ -217,3 +217,29 @@ def test_build_button_cli_writes_fmi3_on_request(fmu_dir, tmp_path):
     fmu = tmp_path / "ContactDome.fmu"
     assert describe(fmu).fmiVersion == "3.0", list(tmp_path.iterdir())
     assert "FMI 3.0 co-simulation" in r.stdout and "activates at" in r.stdout
+
+
+def test_every_fmu_of_the_coupled_press_may_be_fmi3(fmu_dir, tmp_path):
+    """The finger, the muscle and the button all built as FMI 3.0 (with the C loop beside
+    them): the coupled press is the shipped FMI 2.0 one bit for bit, in C and in Python."""
+    from pyneuromech.build.all import build_all
+
+    names = ["Finger", "HillMuscle", "TactileButton"]
+    build_all(tmp_path, [f"NeuroMechanic.FMUs.{n}" for n in names], fmi_version="3.0", progress=lambda s: None)
+    assert all(describe(tmp_path / f"{n}.fmu").fmiVersion == "3.0" for n in names)
+    assert (tmp_path / "pnm_master.so").is_file()
+    n = 500
+    t = np.arange(n) * 1e-3
+    u_ag = np.where((t >= 0.05) & (t < 0.3), 0.4, 0.0)
+    outs = {}
+    for key, d, native in (("2.0", fmu_dir, True), ("3.0 C", tmp_path, True), ("3.0 Python", tmp_path, False)):
+        sim = CoupledPress(d / "Finger.fmu", d / "HillMuscle.fmu", d / "TactileButton.fmu", native=native)
+        try:
+            assert all(isinstance(s, Slave3) for s in sim._slaves) == key.startswith("3.0")
+            outs[key] = sim.run(0.0, u_ag, np.zeros(n), duration=0.5, h=1e-4)
+        finally:
+            sim.close()
+    assert outs["2.0"]["x_b"].max() > outs["2.0"]["x_make"]  # the tactile switch is pressed through its make
+    for key in ("3.0 C", "3.0 Python"):
+        for name in SIGNALS:
+            np.testing.assert_array_equal(outs[key][name], outs["2.0"][name], err_msg=f"{key}: {name}")
