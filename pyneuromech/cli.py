@@ -148,9 +148,13 @@ def _finite_float(text: str) -> float:
 def cmd_build(args) -> int:
     from .build.all import build_all
     from .paths import fmu_dir, sources_digest
+    from .protocol import ProtocolError
 
+    if args.fmi_version != "2.0" and not args.out:
+        raise ProtocolError(f"--fmi-version {args.fmi_version} builds the set beside the project's: give --out DIR "
+                            f"(fmus/ keeps the FMI 2.0 set the commands use; PYNEUROMECH_FMU_DIR=DIR runs on yours)")
     out = Path(args.out) if args.out else fmu_dir()
-    build_all(out, args.only or None)
+    build_all(out, args.only or None, fmi_version=args.fmi_version)
     if not args.only and not args.out:
         (out / ".stamp").write_text(sources_digest() + "\n")
     return 0
@@ -623,6 +627,8 @@ def parser() -> argparse.ArgumentParser:
     b = sub.add_parser("build-fmus", help="build the FMUs from the Modelica sources")
     b.add_argument("--out", type=_folder, help="output folder (default: fmus/)")
     b.add_argument("--only", nargs="*", help="Modelica class names to build")
+    b.add_argument("--fmi-version", choices=("2.0", "3.0"), default="2.0",
+                   help="the FMI version of the co-simulation FMUs (default 2.0; 3.0 needs --out)")
     b.set_defaults(fn=cmd_build)
 
     def curve_options(sp):

@@ -243,3 +243,19 @@ def test_every_fmu_of_the_coupled_press_may_be_fmi3(fmu_dir, tmp_path):
     for key in ("3.0 C", "3.0 Python"):
         for name in SIGNALS:
             np.testing.assert_array_equal(outs[key][name], outs["2.0"][name], err_msg=f"{key}: {name}")
+
+
+def test_build_fmus_cli_writes_an_fmi3_set_only_beside_the_projects(fmu_dir, tmp_path):
+    env = dict(os.environ, PYTHONPATH=str(ROOT), PYNEUROMECH_FMU_DIR=str(fmu_dir), PYNEUROMECH_NO_BUILD="1")
+
+    def cli(*args):
+        return subprocess.run([sys.executable, "-m", "pyneuromech.cli", *args], env=env, cwd=tmp_path,
+                              capture_output=True, text=True, timeout=600)
+
+    r = cli("build-fmus", "--fmi-version", "3.0")  # would replace the set every command uses
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    (line,) = r.stderr.splitlines()
+    assert line.startswith("pyneuromech: error: --fmi-version 3.0") and "--out DIR" in line
+    r = cli("build-fmus", "--fmi-version", "3.0", "--out", str(tmp_path / "v3"), "--only", "NeuroMechanic.FMUs.Finger")
+    assert r.returncode == 0, r.stderr
+    assert describe(tmp_path / "v3" / "Finger.fmu").fmiVersion == "3.0"
