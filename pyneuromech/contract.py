@@ -34,16 +34,14 @@ from pathlib import Path
 
 from .build.units import DIMENSIONS, base_unit, conversion
 from .cosim import SIGNALS
-from .fmi import FMUError, binary_problem, describe, fmi2_names, fmi_type
+from .fmi import FMUError, binary_problem, describe, fmi2_names, fmi_type, fmi_type_names
 
 _EXPORT = "export it as an FMI 2.0 or 3.0 co-simulation FMU"
 
 
 def _types(md, names) -> str:
     """'Real or Integer' in the FMU's own FMI version's words (FMI 3.0: 'Float64 or Int32')."""
-    if str(getattr(md, "fmiVersion", "")).startswith("3"):
-        names = [{"Real": "Float64", "Integer": "Int32"}.get(n, n) for n in names]
-    return " or ".join(names)
+    return " or ".join(fmi_type_names(md, names))
 
 REQUIRED = {
     "f_contact": ("input", "N"),

@@ -82,13 +82,13 @@ def _parameters(md) -> list:
 def unsettable(md, name: str) -> str:
     """Why the FMU (model description ``md``) declares a parameter ``name`` that the master does
     not set (a type it does not pass, an FMI 3.0 array, a structural parameter), or ''."""
-    from .fmi import fmi_type
+    from .fmi import fmi_type, fmi_type_names
 
     v = next((v for v in md.modelVariables if v.name == name), None)
     if v is None or v.causality not in ("parameter", "structuralParameter") or name in PROTOCOL_PARAMETERS:
         return ""
-    three = str(md.fmiVersion).startswith("3")
-    types = "Float64, Int32, Boolean and Enumeration" if three else "Real, Integer, Boolean and Enumeration"
+    *first, last = fmi_type_names(md, ("Real", "Integer", "Boolean", "Enumeration"))
+    types = f"{', '.join(first)} and {last}"
     if v.causality == "structuralParameter":
         return (f"'{name}' is a structural parameter (it fixes the FMU's structure, e.g. an array size), which "
                 f"the master does not set; change it in the model and re-export")

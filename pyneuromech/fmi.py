@@ -27,7 +27,6 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 from fmpy import extract, read_model_description
-from fmpy import platform as fmpy_platform
 from fmpy.fmi1 import FMICallException
 from fmpy.model_description import ValidationError
 from fmpy.fmi2 import (
@@ -48,7 +47,8 @@ _AS_FMI2 = {"Float64": "Real", "Int32": "Integer"}
 _AS_FMI3 = {v: k for k, v in _AS_FMI2.items()}
 _EXPORT = "re-export it as FMI 2.0 or 3.0 co-simulation"
 
-__all__ = ["FMUError", "Slave", "Slave3", "Port", "binary_problem", "describe", "fmi2_names", "fmi_version", "fmi_type"]
+__all__ = ["FMUError", "Slave", "Slave3", "Port", "binary_problem", "describe", "fmi2_names", "fmi_version", "fmi_type",
+           "fmi_type_names"]
 
 
 class FMUError(RuntimeError):
@@ -176,9 +176,15 @@ def fmi_version(path: str | os.PathLike) -> str:
 
 def fmi_type(md, v) -> str:
     """A variable's type as its FMU declares it (Float64 for an FMI 3.0 Real, see `describe`)."""
+    return fmi_type_names(md, [v.type])[0]
+
+
+def fmi_type_names(md, types) -> list[str]:
+    """FMI type names as `describe` reads them ('Real', 'Integer', ...) in the words of ``md``'s
+    FMI version (FMI 3.0: 'Float64', 'Int32')."""
     if str(getattr(md, "fmiVersion", "")).startswith("3"):
-        return _AS_FMI3.get(v.type, v.type)
-    return v.type
+        return [_AS_FMI3.get(t, t) for t in types]
+    return list(types)
 
 
 def _check_dimensions(path: Path, root: ET.Element) -> None:
@@ -458,7 +464,8 @@ class Slave:
 
     # -- what differs between FMI 2.0 and 3.0 (Slave3 overrides these) ----------------------
     def _platform(self) -> str:
-        return fmpy_platform
+        """The platform folder of this FMU's FMI version (binaries/<it>/)."""
+        return _library(self.md.fmiVersion, "")[1]
 
     def _load(self, unzipdir: str):
         return FMU2Slave(guid=self.md.guid, unzipDirectory=unzipdir,
@@ -834,11 +841,6 @@ class Slave3(Slave):
         self._lib = None
         self._ended = ctypes.c_int(0)  # the Python wrappers' terminateSimulation / earlyReturn
         super().__init__(*args, **kwargs)
-
-    def _platform(self) -> str:
-        from fmpy import platform_tuple
-
-        return platform_tuple
 
     def _load(self, unzipdir: str):
         from fmpy.fmi3 import FMU3Slave

@@ -174,10 +174,15 @@ def test_adapter_widens_fmi3_booleans_in_chunks(fmu_dir):
     assert calls == [(16, 16), (16, 16), (5, 5)]
 
 
-def test_check_button_cli_on_an_fmi3_fmu(fmi3_toys, fmu_dir, tmp_path):
+def _cli(fmu_dir, cwd, *args) -> subprocess.CompletedProcess:
+    """`pyneuromech ARGS` in a child process on the fixture's FMUs (never rebuilt)."""
     env = dict(os.environ, PYTHONPATH=str(ROOT), PYNEUROMECH_FMU_DIR=str(fmu_dir), PYNEUROMECH_NO_BUILD="1")
-    r = subprocess.run([sys.executable, "-m", "pyneuromech.cli", "check-button", str(fmi3_toys["counter"])],
-                       env=env, cwd=tmp_path, capture_output=True, text=True, timeout=180)
+    return subprocess.run([sys.executable, "-m", "pyneuromech.cli", *map(str, args)], env=env, cwd=cwd,
+                          capture_output=True, text=True, timeout=600)
+
+
+def test_check_button_cli_on_an_fmi3_fmu(fmi3_toys, fmu_dir, tmp_path):
+    r = _cli(fmu_dir, tmp_path, "check-button", fmi3_toys["counter"])
     assert r.returncode == 0, r.stdout + r.stderr
     assert "FMI 3.0 co-simulation" in r.stdout and "activates at 0.1" in r.stdout
 
@@ -209,10 +214,8 @@ def test_fmi3_press_model_runs_the_fused_path_bit_for_bit_like_fmi2(toy_fmus, tm
 
 
 def test_build_button_cli_writes_fmi3_on_request(fmu_dir, tmp_path):
-    env = dict(os.environ, PYTHONPATH=str(ROOT), PYNEUROMECH_FMU_DIR=str(fmu_dir), PYNEUROMECH_NO_BUILD="1")
-    r = subprocess.run([sys.executable, "-m", "pyneuromech.cli", "build-button", str(ROOT / "tests/data/MyButtons.mo"),
-                        "--class", "MyButtons.ContactDome", "--out", str(tmp_path), "--fmi-version", "3.0"],
-                       env=env, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    r = _cli(fmu_dir, tmp_path, "build-button", ROOT / "tests/data/MyButtons.mo", "--class", "MyButtons.ContactDome",
+             "--out", tmp_path, "--fmi-version", "3.0")
     assert r.returncode == 0, r.stdout + r.stderr
     fmu = tmp_path / "ContactDome.fmu"
     assert describe(fmu).fmiVersion == "3.0", list(tmp_path.iterdir())
@@ -246,16 +249,11 @@ def test_every_fmu_of_the_coupled_press_may_be_fmi3(fmu_dir, tmp_path):
 
 
 def test_build_fmus_cli_writes_an_fmi3_set_only_beside_the_projects(fmu_dir, tmp_path):
-    env = dict(os.environ, PYTHONPATH=str(ROOT), PYNEUROMECH_FMU_DIR=str(fmu_dir), PYNEUROMECH_NO_BUILD="1")
-
-    def cli(*args):
-        return subprocess.run([sys.executable, "-m", "pyneuromech.cli", *args], env=env, cwd=tmp_path,
-                              capture_output=True, text=True, timeout=600)
-
-    r = cli("build-fmus", "--fmi-version", "3.0")  # would replace the set every command uses
+    r = _cli(fmu_dir, tmp_path, "build-fmus", "--fmi-version", "3.0")  # would replace the set every command uses
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
     (line,) = r.stderr.splitlines()
     assert line.startswith("pyneuromech: error: --fmi-version 3.0") and "--out DIR" in line
-    r = cli("build-fmus", "--fmi-version", "3.0", "--out", str(tmp_path / "v3"), "--only", "NeuroMechanic.FMUs.Finger")
+    r = _cli(fmu_dir, tmp_path, "build-fmus", "--fmi-version", "3.0", "--out", tmp_path / "v3", "--only",
+             "NeuroMechanic.FMUs.Finger")
     assert r.returncode == 0, r.stderr
     assert describe(tmp_path / "v3" / "Finger.fmu").fmiVersion == "3.0"
