@@ -247,6 +247,13 @@ def cmd_parameters(args) -> int:
         from .contract import check_press
 
         check_press(args.press_fmu, args.button)
+    for own in (args.button_fmu, args.press_fmu):  # a listing of an FMU that cannot run helps nobody
+        if own:
+            from .fmi import FMUError, binary_problem, describe
+
+            why = binary_problem(own, describe(own))
+            if why:
+                raise FMUError(f"{Path(own).name}: {why}")
     path = "coupled" if args.button_fmu else args.path
     params = model_parameters(args.button, path=path, button_fmu=args.button_fmu, press_fmu=args.press_fmu)
     shown = [p for p in params.values() if args.grep is None or args.grep in p.name]

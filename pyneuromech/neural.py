@@ -13,6 +13,11 @@ Choices (one line each):
   θ, and σ_n = 0.05 s on the onset gives activation-time SDs of ~50 ms, the size of Table 2's
   (43-52 ms physical, 51 ms mid-air); white noise per sample would be averaged away by the
   4 Hz activation filter and leave no visible timing variability.
+- Noise model "amplitude": only the pulse's amplitude is corrupted, one N(0, σ_n) draw per
+  press on τ (and τ of A-), clipped to >= 0; onset and duration are sent as commanded, so
+  the onset's imprecision is the pacemaker's alone. Reason: the paper's noise corrupts "the
+  signal" whose onset the pacemaker then gates, and is not signal-dependent "since the forces
+  ... are relatively small", i.e. it is a noise on force; measured in DESIGN.md §7.
 - Noise model "signal": one independent N(0, σ_n) sample per neural sample of `t` added to
   the excitation before the muscle's activation filter (kept for comparison).
 - The result is NOT clamped here; the muscle clamps its excitation to [0, 1] (DESIGN.md §3).
@@ -134,7 +139,7 @@ class Excitation(NamedTuple):
     sent: "Command | None" = None
 
 
-NOISE_MODELS = ("command", "signal")
+NOISE_MODELS = ("command", "amplitude", "signal")
 
 
 def pulse(t: np.ndarray, onset: float, amplitude: float, duration: float) -> np.ndarray:
@@ -161,14 +166,20 @@ def excitation(
     pm = pacemaker or Pacemaker()
     t = np.asarray(t, dtype=float)
     phase = pm.draw_phase(rng)
-    if noise_model == "command":
+    if noise_model in ("command", "amplitude"):
         def noisy(v: float) -> float:
             return max(0.0, float(v) + float(rng.normal(0.0, sigma_n)))
 
-        sent = Command(noisy(command.mu), noisy(command.tau), noisy(command.sigma))
-        if command.has_antagonist:
-            sent = Command(sent.mu, sent.tau, sent.sigma, noisy(command.mu_an),
-                           noisy(command.tau_an), noisy(command.sigma_an))
+        if noise_model == "command":
+            sent = Command(noisy(command.mu), noisy(command.tau), noisy(command.sigma))
+            if command.has_antagonist:
+                sent = Command(sent.mu, sent.tau, sent.sigma, noisy(command.mu_an),
+                               noisy(command.tau_an), noisy(command.sigma_an))
+        else:
+            sent = Command(command.mu, noisy(command.tau), command.sigma)
+            if command.has_antagonist:
+                sent = Command(sent.mu, sent.tau, sent.sigma, command.mu_an,
+                               noisy(command.tau_an), command.sigma_an)
         onset = pm.gate(sent.mu, phase)
         u_ag = pulse(t, onset, sent.tau, sent.sigma)
         if sent.has_antagonist:

@@ -98,7 +98,7 @@ class Settings:
     noise: SensoryNoise = field(default_factory=SensoryNoise)
     # the input pipeline's scan rate, latency and reading noise (sensing.InputDevice); ideal by default
     device: InputDevice = field(default_factory=InputDevice)
-    noise_model: str = "command"  # neural noise on the sent command θ, or "signal" (neural.py)
+    noise_model: str = "command"  # neural noise on the sent command θ, "amplitude" (τ only) or "signal" (neural.py)
     pacemaker_period: float = neural.PACEMAKER_PERIOD
     pacemaker_random_phase: bool = False
     # mid-air activation plane: "fixed" in space 3 cm below the mean start height (a tracked

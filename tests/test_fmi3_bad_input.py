@@ -145,6 +145,22 @@ def test_wrong_instantiation_token_names_the_fmi3_attribute(toys, env, tmp_path)
     assert "fmi3InstantiateCoSimulation failed" in msg and "fix the model" not in msg, msg
 
 
+@pytest.mark.parametrize("version", ["3", "2"])
+def test_parameters_refuses_a_button_whose_binary_cannot_run(toys, env, tmp_path, version):
+    """`parameters` lists what --set reaches, so an FMU that no command can press is refused
+    there as check-button and press refuse it, in one line that says what to do."""
+    so = SO3 if version == "3" else SO2
+    f = repacked(toys[version], tmp_path / "NoBinary.fmu", drop=[so])
+    msg = error_line(cli(env, tmp_path, "parameters", "--button-fmu", f))
+    assert f"NoBinary.fmu: it has no binary for {so.split('/')[1]} ({so})" in msg, msg
+    assert "fmpy compile NoBinary.fmu" in msg or "re-export it" in msg, msg
+    fn = "fmi3GetFMUState" if version == "3" else "fmi2GetFMUstate"
+    g = without_function_copy(toys[version], tmp_path / "NoFn.fmu", fn)
+    msg = error_line(cli(env, tmp_path, "parameters", "--button-fmu", g))
+    assert fn in msg, msg
+    assert cli(env, tmp_path, "parameters", "--button-fmu", toys[version]).returncode == 0
+
+
 def test_scheduled_execution_only(toys, env, tmp_path):
     f = edited_copy(toys["3"], tmp_path / "Scheduled.fmu", lambda t: re.sub(
         r'<CoSimulation modelIdentifier="ToyButton"[^>]*/>', '<ScheduledExecution modelIdentifier="ToyButton"/>', t))

@@ -43,6 +43,28 @@ def test_command_noise_moves_the_pulse_it_sends():
     assert Pacemaker().gate(ex.sent.mu, 0.0) == ex.onset
 
 
+def test_amplitude_noise_corrupts_tau_only_and_leaves_timing_to_the_pacemaker():
+    """noise_model="amplitude": τ + N(0, sigma_n) per press; μ and σ sent as commanded, so
+    every onset is the pacemaker pulse at or after μ (the same one each press)."""
+    sigma_n = 5e-2
+    cmd = Command(mu=0.2, tau=0.5, sigma=0.2, mu_an=0.25, tau_an=0.3, sigma_an=0.1)
+    rng = np.random.default_rng(12)
+    exs = [excitation(cmd, T, rng, sigma_n=sigma_n, noise_model="amplitude") for _ in range(4000)]
+    taus = np.array([[e.sent.tau, e.sent.tau_an] for e in exs])
+    n = taus.shape[0]
+    for col, want in zip(taus.T, (cmd.tau, cmd.tau_an)):
+        assert abs(col.mean() - want) < 4 * sigma_n / math.sqrt(n)
+        assert abs(col.std(ddof=1) - sigma_n) < 4 * sigma_n / math.sqrt(2 * n)
+    assert abs(np.corrcoef(taus.T)[0, 1]) < 4 / math.sqrt(n)
+    gate = Pacemaker().gate
+    assert {(e.sent.mu, e.sent.sigma, e.sent.mu_an, e.sent.sigma_an) for e in exs} == {
+        (cmd.mu, cmd.sigma, cmd.mu_an, cmd.sigma_an)}
+    assert {(e.onset, e.onset_an) for e in exs} == {(gate(cmd.mu, 0.0), gate(cmd.mu_an, 0.0))}
+    e = exs[0]
+    on = (T >= e.onset) & (T < e.onset + cmd.sigma)
+    np.testing.assert_array_equal(e.u_ag, np.where(on, e.sent.tau, 0.0))
+
+
 def test_signal_noise_statistics_match_sigma_n():
     sigma_n = 5e-2
     t = np.arange(0.0, 20.0, 1e-3)  # 20 000 samples
