@@ -216,7 +216,7 @@ def _curve_parameters(args) -> tuple[dict | None, str | None]:
 
 
 def cmd_press(args) -> int:
-    from . import plots
+    from . import animation, plots
     from .protocol import simulate_press
 
     params, credit = _curve_parameters(args)
@@ -229,10 +229,13 @@ def cmd_press(args) -> int:
     theta = tuple(round(v, 3) for v in (a.command.mu, a.command.tau, a.command.sigma))
     title = f"{args.button}: θ={theta}" + (f"\n{credit}" if credit else "")
     plots.press_timeseries(a.trajectory, out / f"{stem}.png", title=title)
+    animation.press_animation(a.trajectory, out / f"{stem}.gif", args.button, animation.Events.of(a),
+                              title=f"{args.button}: θ={theta}")
     act = "not activated" if a.activation_time is None else f"activated at {a.activation_time * 1e3:.1f} ms"
     print(f"{args.button}: onset {a.onset * 1e3:.0f} ms, {act}, peak agonist active force "
           f"{a.trajectory.muscle_force.max():.2f} N, pc_o {a.percept.pc_o * 1e3:.1f} ms")
-    print(f"trajectory: {out / (stem + '.csv')}  plot: {out / (stem + '.png')}")
+    print(f"trajectory: {out / (stem + '.csv')}  plot: {out / (stem + '.png')}  "
+          f"animation: {out / (stem + '.gif')}")
     return 0
 
 
@@ -600,7 +603,7 @@ def cmd_check(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from . import plots
+    from . import animation, plots
     from .paths import ensure_fmus
     from .protocol import BUTTONS, DEFAULT_TRIALS, simulate_press, table2
 
@@ -613,8 +616,10 @@ def cmd_run(args) -> int:
         csv = out / "press" / f"{b}.csv"
         a.trajectory.to_csv(csv)
         plots.press_timeseries(a.trajectory, csv.with_suffix(".png"), title=f"{b}: one press")
+        animation.press_animation(a.trajectory, csv.with_suffix(".gif"), b, animation.Events.of(a),
+                                  title=f"{b}: one press")
         act = "not activated" if a.activation_time is None else f"activated at {a.activation_time * 1e3:.0f} ms"
-        print(f"one press, {b}: {act}; trajectory written to {csv}")
+        print(f"one press, {b}: {act}; trajectory, plot and animation: {csv.with_suffix('.*')}")
     t = table2(trials=args.trials, seed=args.seed, out=out / "table2", jobs=min(2, os.cpu_count() or 1))
     print((out / "table2" / "table2.md").read_text())
     print(f"table and figures: {(out / 'table2').resolve()}")

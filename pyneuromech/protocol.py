@@ -1073,11 +1073,11 @@ def _save_trajectories(outdir: Path, tests: list[Attempt]) -> None:
 
 
 #: The figures `train` writes into its folder
-FIGURES = ("dv.png", "fd.png", "p_centers.png", "convergence.png", "test_press_001.png")
+FIGURES = ("dv.png", "fd.png", "p_centers.png", "convergence.png", "test_press_001.png", "test_press_001.gif")
 
 
 def _figures(outdir: Path, kind: str, result: dict, tests: list[Attempt]) -> None:
-    from . import plots
+    from . import animation, plots
 
     trajs = [a.trajectory for a in tests]
     credit = result.get("credit")  # measured force curves: the credit goes on every figure
@@ -1089,6 +1089,13 @@ def _figures(outdir: Path, kind: str, result: dict, tests: list[Attempt]) -> Non
     plots.convergence([h["score"] for h in result["history"]], outdir / "convergence.png", title=kind + sub,
                       hindsight=[h.get("hindsight_score") for h in result["history"]])
     plots.press_timeseries(trajs[0], outdir / "test_press_001.png", title=f"{kind}: test press 1{sub}")
+    if isinstance(tests[0], Attempt):
+        events = animation.Events.of(tests[0])
+    else:  # a resumed run's test press: its trajectory, and its percept from result.json
+        events = animation.Events.of_record(trajs[0], result["p_centers"][0], result["pc_o"][0],
+                                            result["command"]["pc_e"])
+    animation.press_animation(trajs[0], outdir / "test_press_001.gif", kind, events,
+                              title=f"{kind}: test press 1")
 
 
 def _public(result: dict) -> dict:

@@ -525,9 +525,9 @@ def test_press_writes_the_trajectory_and_the_plot(env, tmp_path):
     r = cli(env, "press", "--button", "tactile", "--out", out, cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert "Traceback" not in r.stderr
-    csv_path, png = out / "press_tactile.csv", out / "press_tactile.png"
-    assert str(csv_path) in r.stdout and str(png) in r.stdout
-    assert png.stat().st_size > 1000
+    csv_path, png, gif = out / "press_tactile.csv", out / "press_tactile.png", out / "press_tactile.gif"
+    assert str(csv_path) in r.stdout and str(png) in r.stdout and str(gif) in r.stdout
+    assert png.stat().st_size > 1000 and gif.read_bytes()[:6] == b"GIF89a"
     with csv_path.open() as fh:
         assert fh.readline().startswith("# x_make=")
         rows = list(csv.reader(fh))
@@ -649,7 +649,7 @@ def test_train_shows_progress_and_writes_results_and_figures(env, tmp_path):
     assert str((out / "result.json").resolve()) in r.stdout
     assert str(out.resolve()) in r.stdout
     for name in ("result.json", "history.json", "test_trajectories.npz", "dv.png", "fd.png", "p_centers.png",
-                 "convergence.png"):
+                 "convergence.png", "test_press_001.gif"):
         assert (out / name).stat().st_size > 0, name
     res = json.loads((out / "result.json").read_text())
     for key in ("perceptual_error_ms", "perceptual_error_sd_ms", "activation_time_sd_ms", "activation_success",

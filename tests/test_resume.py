@@ -216,7 +216,7 @@ def test_a_finished_run_without_its_figures_gets_them(fresh, tmp_path):
     lines = []
     train("tactile", trials=12, seed=4, out=tmp_path, settings=ST, progress=lines.append, resume=True)
     assert any("drawing the figures the finished run lacks" in ln for ln in lines)
-    for f in ("dv.png", "fd.png", "p_centers.png", "convergence.png", "test_press_001.png"):
+    for f in ("dv.png", "fd.png", "p_centers.png", "convergence.png", "test_press_001.png", "test_press_001.gif"):
         assert (tmp_path / f).stat().st_size > 0
 
 
