@@ -21,7 +21,8 @@ def user_fmus(tmp_path_factory, fmu_dir):
 
     out = tmp_path_factory.mktemp("user_fmus")
     return {key: build_button([MY_BUTTONS], f"MyButtons.{cls}", out, progress=lambda s: None)
-            for key, cls in (("dome", "DomeButton"), ("same", "SameLinear"), ("contact", "ContactDome"))}
+            for key, cls in (("dome", "DomeButton"), ("same", "SameLinear"), ("contact", "ContactDome"),
+                             ("count", "CountingDome"))}
 
 
 def test_a_users_copy_of_the_linear_switch_presses_exactly_like_the_shipped_one(user_fmus):
@@ -206,3 +207,52 @@ def test_a_switch_contact_written_in_modelica_is_a_boolean_x_b(user_fmus):
     assert contact.activated and dome.activated
     dt = float(a.t[1] - a.t[0])
     assert 0 <= contact.activation_time - dome.activation_time < dt
+
+
+def test_an_integer_transducer_counts_whole_steps_with_integer(user_fmus):
+    """CountingDome's x_b = integer(travel / 0.5 mm) (Modelica's builtin, which the build
+    takes as floor): the FMU declares x_b Integer, and over a press each sample's count is
+    the whole steps of its cap travel; the cap moves as DomeButton's, and the count makes
+    at 3 steps within the sample where DomeButton, made at 1.5 mm, is made."""
+    from pyneuromech.fmi import describe
+
+    md = {v.name: v for v in describe(user_fmus["count"]).modelVariables}
+    assert md["x_b"].type == "Integer" and md["x_make"].type == "Integer"
+    cmd = (0.1, 0.4, 0.15)
+    count = simulate_press("linear", cmd, seed=2, button_fmu=user_fmus["count"])
+    dome = simulate_press("linear", cmd, seed=2, button_fmu=user_fmus["dome"],
+                          settings=Settings(model=(("x_make", 0.0015), ("x_break", 0.001))))
+    a, b = count.trajectory, dome.trajectory
+    np.testing.assert_allclose(a.s_cap, b.s_cap, rtol=0, atol=1e-12)
+    assert np.array_equal(a.x_b, np.floor(-a.s_cap / 0.0005 + 1e-9))
+    assert a.x_b.max() >= 6  # the count went past the hard stop's 3 mm
+    dt = float(a.t[1] - a.t[0])
+    assert count.activated and 0 <= count.activation_time - dome.activation_time < dt
+
+
+@pytest.mark.parametrize("typ,expr,words", [
+    ("Integer", "-s / 0.0005", "the Integer output 'x_b' is given a Real expression"),
+    ("Boolean", "noEvent(if -s > 0.001 then -s / 0.001 else 0)", "the Boolean output 'x_b' is given a Real expression"),
+])
+def test_a_real_expression_for_an_integer_or_boolean_output_is_refused(tmp_path, typ, expr, words):
+    """Modelica refuses `Integer x_b = -s / 0.0005`; CasADi sees doubles, so without the
+    build's check the runtime would round it (or read any non-zero as true) in silence. The
+    build names the equation's line and the fixes; the corrected equation builds."""
+    from pyneuromech import build_button
+    from pyneuromech.build.errors import BuildError
+
+    text = MY_BUTTONS.read_text()
+    start = text.index("  model CountingDome")
+    body = text[start:text.index("end CountingDome;", start)] + "end CountingDome;\n"
+    body = body.replace("output Integer x_b", f"output {typ} x_b")
+    if typ == "Boolean":
+        body = "".join(ln for ln in body.splitlines(True) if "parameter Integer x_" not in ln)
+    wrong = body.replace("x_b = integer(-s / x_step + 1e-9);", f"x_b = {expr};")
+    src = tmp_path / "Wrong.mo"
+    src.write_text(f"within;\npackage Wrong \"Wrong types\"\n{wrong}end Wrong;\n")
+    line = 1 + src.read_text()[:src.read_text().index("    x_b = ")].count("\n")
+    with pytest.raises(BuildError) as err:
+        build_button([src], "Wrong.CountingDome", tmp_path / "o", progress=lambda s: None)
+    msg = str(err.value)
+    assert msg.startswith(f"{src}:{line}: {words}") and f"or declare 'x_b' Real" in msg, msg
+    assert "\n" not in msg

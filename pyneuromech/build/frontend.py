@@ -123,7 +123,7 @@ def _library(modelica_dir: Path, extra: tuple[Path, ...] = ()) -> _Library:
         texts[shown] = text
     for shown, text in texts.items():
         try:
-            parsed = parser.parse(adapter.strip_noevent(text))
+            parsed = parser.parse(adapter.rewrite_builtins(text))
         except Exception as exc:  # pymoca raises bare Exceptions / NotImplementedError
             raise BuildError(f"{shown}: pymoca cannot parse this file: {exc}") from exc
         if parsed is None:
@@ -483,6 +483,8 @@ def _build_ir(class_name: str, model, source_files: list[str], lib: _Library) ->
     if not np.all(np.isfinite(xdot0)):
         raise BuildError(f"{where}: right-hand side not finite at the start point")
 
+    _check_discrete_outputs(outputs, f_out, np.asarray(x0_num, dtype=float), u0, p0, where, source_files)
+
     cls_span = lib.classes.get(class_name)
     return ModelIR(
         name=class_name,
@@ -498,6 +500,58 @@ def _build_ir(class_name: str, model, source_files: list[str], lib: _Library) ->
         locals=locals_,
         source_files=source_files if cls_span else [],
     )
+
+
+def _locate_equation(name: str, files: list[str]) -> str:
+    """Best-effort 'file:line' of the equation ``<last component of name> = ...`` in ``files``."""
+    last = name.rsplit(".", 1)[-1]
+    pat = re.compile(r"(?m)^\s*" + re.escape(last) + r"\s*=(?!=)")
+    for f in files:
+        try:
+            masked = adapter.mask_comments_and_strings(Path(f).read_text(encoding="utf-8"))
+        except OSError:
+            continue
+        m = pat.search(masked)
+        if m:
+            return f"{f}:{masked.count(chr(10), 0, m.start()) + 1}"
+    return files[0] if files else "?"
+
+
+#: Points at which an Integer or Boolean output's expression is evaluated: its start point and
+#: states and inputs drawn over the scales of a press (0.1 mm .. 1 m, N, m/s, either sign).
+DISCRETE_CHECK_POINTS = 64
+
+
+def _check_discrete_outputs(outputs, f_out, x0, u0, p0, where: str, files: list[str]) -> None:
+    """An Integer (Boolean) output must be given an Integer (Boolean) expression: Modelica
+    refuses ``Integer n = x / 0.0015``, and CasADi, which sees doubles, would otherwise let the
+    runtime round it (or read any non-zero as true) without a word. Every value of such an
+    expression is a whole number (0 or 1) by construction, so one that is not, at the start
+    point or at any of `DISCRETE_CHECK_POINTS` random states and inputs, proves a Real one."""
+    typed = [(i, o) for i, o in enumerate(outputs) if o.type != "Real"]
+    if not typed:
+        return
+    rng = np.random.default_rng(0)
+    points = [(x0, u0)]
+    for _ in range(DISCRETE_CHECK_POINTS):
+        def draw(n):
+            return rng.choice([-1.0, 1.0], n) * 10.0 ** rng.uniform(-4, 0, n)
+        points.append((x0 + draw(x0.size), u0 + draw(u0.size)))
+    for x, u in points:
+        y = np.array(f_out(x, u, p0), dtype=float).ravel()
+        for i, o in typed:
+            v = y[i]
+            if not np.isfinite(v):
+                continue
+            bad = (v not in (0.0, 1.0)) if o.type == "Boolean" else abs(v - round(v)) > 1e-9 * max(1.0, abs(v))
+            if bad:
+                kind, fix = (("Boolean", "a comparison or a Boolean expression, e.g. x_b = -s >= x_contact")
+                             if o.type == "Boolean" else
+                             ("Integer", "integer(...), or an if-expression of Integers, e.g. "
+                                         "x_b = if -s >= 0.0015 then 1 else 0"))
+                raise BuildError(f"{_locate_equation(o.name, files)}: the {kind} output '{o.name}' is given a Real "
+                                 f"expression (it takes the value {v:.6g}), which Modelica refuses; give it "
+                                 f"{fix}, or declare '{o.name}' Real ({where})")
 
 
 def _solve_explicit(res: ca.SX, W: ca.SX, where: str, files: list[str],

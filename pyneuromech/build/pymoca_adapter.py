@@ -5,8 +5,8 @@ read them as written); none changes what a model means.
 
 1. ``noEvent(expr)``: pymoca does not know the builtin and fails with "Unknown function
    noEvent". The FMUs have no event handling anyway, so ``noEvent(e)`` means ``e`` here:
-   :func:`strip_noevent` rewrites ``noEvent(`` to ``(`` in the source text (outside comments
-   and strings) before parsing.
+   :func:`rewrite_builtins` rewrites ``noEvent(`` to ``(`` in the source text (outside
+   comments and strings) before parsing.
 2. ``connector RealInput = input Real``: pymoca's parser drops the ``input``/``output`` base
    prefix of a short class definition, and it does not flatten a short *connector* of
    ``Real`` at all (components of that type vanish). :func:`fix_short_causal_connectors`
@@ -33,6 +33,11 @@ read them as written); none changes what a model means.
    silently ignores them, and its tree carries no line numbers. :func:`scan_source` finds
    them lexically (outside comments and strings) with their line and enclosing class, so the
    front end can fail with ``file:line`` in the message.
+7. ``integer(x)`` (the largest Integer not greater than x, the way to give an Integer output,
+   such as a contact count, a value computed from Reals): pymoca fails with "Unknown function
+   integer". Its value is ``floor(x)``, which pymoca knows, and the FMUs have no events, so
+   :func:`rewrite_builtins` rewrites ``integer(`` to ``floor(``; the output keeps its
+   Modelica type Integer (the front end checks that only whole numbers reach it).
 """
 from __future__ import annotations
 
@@ -95,13 +100,18 @@ def mask_comments_and_strings(text: str) -> str:
     return "".join(out)
 
 
-def strip_noevent(text: str) -> str:
-    """Rewrite ``noEvent(`` to ``(`` outside comments and strings (workaround 1)."""
+#: Builtin calls pymoca does not know, and what they are rewritten to (workarounds 1 and 7).
+_BUILTINS = {"noEvent": "(", "integer": "floor("}
+
+
+def rewrite_builtins(text: str) -> str:
+    """Rewrite ``noEvent(`` to ``(`` and ``integer(`` to ``floor(`` outside comments and
+    strings (workarounds 1 and 7)."""
     masked = mask_comments_and_strings(text)
     parts, last = [], 0
-    for m in re.finditer(r"\bnoEvent\s*\(", masked):
+    for m in re.finditer(r"(?<![\w.])(noEvent|integer)\s*\(", masked):
         parts.append(text[last:m.start()])
-        parts.append("(")
+        parts.append(_BUILTINS[m.group(1)])
         last = m.end()
     parts.append(text[last:])
     return "".join(parts)
