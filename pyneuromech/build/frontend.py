@@ -150,10 +150,10 @@ def _check_constructs(class_name: str, lib: _Library) -> list[str]:
     return sorted({lib.classes[c].file for c in deps})
 
 
-def _locate_der(name: str, files: list[str]) -> str:
-    """Best-effort 'file:line' of der(<last component of name>) in ``files``."""
-    last = name.rsplit(".", 1)[-1]
-    pat = re.compile(r"\bder\s*\(\s*" + re.escape(last) + r"\s*\)")
+def _locate(pattern: str, files: list[str]) -> str:
+    """Best-effort 'file:line' of the first match of ``pattern`` in ``files`` (outside comments
+    and strings), else the first file."""
+    pat = re.compile(pattern)
     for f in files:
         try:
             masked = adapter.mask_comments_and_strings(Path(f).read_text(encoding="utf-8"))
@@ -163,6 +163,16 @@ def _locate_der(name: str, files: list[str]) -> str:
         if m:
             return f"{f}:{masked.count(chr(10), 0, m.start()) + 1}"
     return files[0] if files else "?"
+
+
+def _locate_der(name: str, files: list[str]) -> str:
+    """Best-effort 'file:line' of der(<last component of name>) in ``files``."""
+    return _locate(r"\bder\s*\(\s*" + re.escape(name.rsplit(".", 1)[-1]) + r"\s*\)", files)
+
+
+def _locate_equation(name: str, files: list[str]) -> str:
+    """Best-effort 'file:line' of the equation ``<last component of name> = ...`` in ``files``."""
+    return _locate(r"(?m)^\s*" + re.escape(name.rsplit(".", 1)[-1]) + r"\s*=(?!=)", files)
 
 
 def _to_float(value) -> float | None:
@@ -500,21 +510,6 @@ def _build_ir(class_name: str, model, source_files: list[str], lib: _Library) ->
         locals=locals_,
         source_files=source_files if cls_span else [],
     )
-
-
-def _locate_equation(name: str, files: list[str]) -> str:
-    """Best-effort 'file:line' of the equation ``<last component of name> = ...`` in ``files``."""
-    last = name.rsplit(".", 1)[-1]
-    pat = re.compile(r"(?m)^\s*" + re.escape(last) + r"\s*=(?!=)")
-    for f in files:
-        try:
-            masked = adapter.mask_comments_and_strings(Path(f).read_text(encoding="utf-8"))
-        except OSError:
-            continue
-        m = pat.search(masked)
-        if m:
-            return f"{f}:{masked.count(chr(10), 0, m.start()) + 1}"
-    return files[0] if files else "?"
 
 
 #: Points at which an Integer or Boolean output's expression is evaluated: its start point and
