@@ -63,8 +63,9 @@ class Events:
     @classmethod
     def of_record(cls, tr, pcs: dict, pc_o: float | None, pc_e: float | None, activation: float | None = None,
                   onset: float | None = None) -> "Events":
-        """The events of a recorded press: its trajectory (contact, activation and release by the
-        make/break detector unless ``activation`` is given), its p-centers and pc_e."""
+        """The events of a recorded press: contact and release from its trajectory (the release
+        by the make/break detector), the activation the protocol reported (None: it did not
+        activate), its p-centers (the feedback onsets among them), pc_o and pc_e."""
         from .sensing import ActivationDetector
 
         touching = np.flatnonzero(np.asarray(tr.delta) > 0)
@@ -81,8 +82,6 @@ class Events:
                 g0, g1 = (tr.s_cap[j] - tr.s_finger[j] for j in (i - 1, i))
                 if g0 <= 0 < g1:
                     contact = float(tr.t[i - 1] + (0 - g0) / (g1 - g0) * (tr.t[i] - tr.t[i - 1]))
-        if activation is None and pairs:
-            activation = pairs[0][0]
         return cls(onset=finite(onset), contact=contact,
                    activation=finite(activation), release=pairs[0][1] if pairs else None,
                    audio=finite(pcs.get("audio")), visual=finite(pcs.get("visual")),
@@ -234,11 +233,14 @@ class PressScene:
                 "heard": heard, "seen": seen}
 
     def span(self) -> tuple[float, float]:
-        """The part of the window worth watching: from 40 ms before the first event to 100 ms
-        after the last (the whole window if nothing happened)."""
+        """The part of the window worth watching: from 40 ms before the first event (or the
+        finger's first movement) to 100 ms after the last (the whole window if nothing happened)."""
         e = self.events
         when = [v for v in (e.onset, e.contact, e.activation, e.release, e.audio, e.visual, e.pc_o, e.pc_e)
                 if v is not None]
+        moved = np.flatnonzero(np.abs(self.s - self.s[0]) > 0.05)  # a recorded press may lack its onset
+        if moved.size:
+            when.append(float(self.t[moved[0]]))
         if not when:
             return float(self.t[0]), float(self.t[-1])
         start = max(float(self.t[0]), min(when) - 0.04)

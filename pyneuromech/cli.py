@@ -1,5 +1,5 @@
 """The `pyneuromech` command line: build-fmus, press, train, table2, compare, sweep,
-build-button, parameters, check-button, run."""
+build-button, parameters, check-button, animate, run."""
 from __future__ import annotations
 
 import argparse
@@ -236,6 +236,26 @@ def cmd_press(args) -> int:
           f"{a.trajectory.muscle_force.max():.2f} N, pc_o {a.percept.pc_o * 1e3:.1f} ms")
     print(f"trajectory: {out / (stem + '.csv')}  plot: {out / (stem + '.png')}  "
           f"animation: {out / (stem + '.gif')}")
+    return 0
+
+
+def cmd_animate(args) -> int:
+    from . import animation, plots
+    from .protocol import recorded_press
+
+    r = recorded_press(args.run, args.press, failed=args.failed)
+    out = Path(args.out) if args.out else Path(args.run) / f"test_press_{r.k:03d}.gif"
+    if out.suffix.lower() != ".gif":
+        raise _Stop(f"--out {out}: the animation is a GIF; give a file name ending in .gif", EXIT_USER)
+    events = animation.Events.of_record(r.trajectory, r.p_centers, r.pc_o, r.pc_e, activation=r.activation_time,
+                                        onset=r.onset)
+    title = f"{r.button}: test press {r.k} of {r.presses}"
+    plots.press_timeseries(r.trajectory, out.with_suffix(".png"), title=title)
+    animation.press_animation(r.trajectory, out, r.button, events, title=title)
+    act = "not activated" if r.activation_time is None else f"activated at {r.activation_time * 1e3:.1f} ms"
+    err = "no p-center" if math.isnan(r.perceptual_error) else f"perceptual error {r.perceptual_error * 1e3:.1f} ms"
+    print(f"{title}: {act}, {err} (pc_o {r.pc_o * 1e3:.1f} ms, pc_e {r.pc_e * 1e3:.1f} ms)")
+    print(f"animation: {out}  plot: {out.with_suffix('.png')}")
     return 0
 
 
@@ -786,6 +806,16 @@ def parser() -> argparse.ArgumentParser:
                     help="agonist excitation of the exercise press, above 0 and at most 1 (default 0.5, about "
                          "5 N against a key switch): more for a heavier button")
     ck.set_defaults(fn=cmd_check)
+
+    an = sub.add_parser("animate", help="animate a test press of a finished run (train, or one button of "
+                                        "table2, compare or sweep), e.g. one that failed")
+    an.add_argument("run", type=_folder, help="the run's folder (train's --out, or e.g. runs/table2/touch)")
+    which = an.add_mutually_exclusive_group()
+    which.add_argument("--press", type=_positive_int, default=1, metavar="K", help="test press K (default 1)")
+    which.add_argument("--failed", action="store_true", help="the first test press that did not activate")
+    an.add_argument("--out", default=None, help="the GIF to write (default RUN/test_press_K.gif; a PNG of its "
+                                                "time series beside it)")
+    an.set_defaults(fn=cmd_animate)
 
     rn = sub.add_parser("run", help="the main job: build, one press per button, a reduced Table 2")
     rn.add_argument("--out", type=_folder, default="runs")

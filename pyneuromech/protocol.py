@@ -873,19 +873,93 @@ def _tests_match(tests: list, result: dict) -> bool:
 
 @dataclass(frozen=True)
 class _TestPress:
-    """A test press loaded from test_trajectories.npz (a resumed run): its trajectory only."""
+    """A test press loaded from test_trajectories.npz (a resumed run): its trajectory, its
+    activation time and its gated onset (None where it did not activate, or in a run written
+    before onsets were recorded)."""
 
     trajectory: Trajectory
+    activation_time: float | None = None
+    onset: float | None = None
 
 
 def _load_tests(outdir: Path) -> list[_TestPress]:
     with np.load(outdir / "test_trajectories.npz") as z:
         arrays = {k: z[k] for k in z.files}
     make, brk = float(arrays.pop("x_make")), float(arrays.pop("x_break"))
-    arrays.pop("activation_time", None)
     n = len(arrays["t"])
-    return [_TestPress(Trajectory(**{k: v[i] for k, v in arrays.items()}, x_make=make, x_break=brk))
-            for i in range(n)]
+    act = np.asarray(arrays.pop("activation_time", np.full(n, np.nan)), dtype=float)
+    onset = arrays.pop("onset", None)
+    if act.shape != (n,) or (onset is not None and np.shape(onset) != (n,)):
+        raise ValueError("its activation times or onsets are not one per press")
+
+    def number(v) -> float | None:
+        return None if v is None or math.isnan(v) else float(v)
+
+    return [_TestPress(Trajectory(**{k: v[i] for k, v in arrays.items()}, x_make=make, x_break=brk),
+                       number(act[i]), None if onset is None else number(onset[i])) for i in range(n)]
+
+
+@dataclass(frozen=True)
+class RecordedPress:
+    """Test press k (1-based) of a finished run, as `recorded_press` reads it back."""
+
+    k: int
+    button: str
+    trajectory: Trajectory
+    activation_time: float | None
+    onset: float | None  # the gated onset (None in a run written before it was recorded)
+    p_centers: dict
+    pc_o: float
+    pc_e: float
+    presses: int
+
+    @property
+    def perceptual_error(self) -> float:
+        return abs(self.pc_e - self.pc_o) if math.isfinite(self.pc_o) else math.nan
+
+
+def recorded_press(outdir: str | Path, k: int | None = 1, failed: bool = False) -> RecordedPress:
+    """Test press ``k`` (1-based) of the finished run in ``outdir`` (`train`'s folder, or one
+    design's folder of `table2`, `compare` or `sweep`), or with ``failed`` the first that did
+    not activate, from its result.json and test_trajectories.npz (checked to be the presses
+    result.json measured). Raises `ProtocolError` with one line naming what is wrong."""
+    outdir = Path(outdir)
+    f = outdir / "result.json"
+    if not f.is_file():
+        inside = sorted(d.name for d in outdir.iterdir() if (d / "result.json").is_file()) if outdir.is_dir() else []
+        hint = (f": it holds the runs {', '.join(inside)}; give one of them, e.g. {outdir / inside[0]}" if inside
+                else ": give the folder a train run wrote (its --out)")
+        raise ProtocolError(f"{outdir} holds no result.json{hint}")
+    try:
+        result = json.loads(f.read_text())
+        if not isinstance(result, dict):
+            raise ValueError("not a JSON object")
+    except (OSError, ValueError) as exc:
+        raise ProtocolError(f"{f} cannot be read ({' '.join(str(exc).split())}); run the training again") from None
+    nan_for_null(result)
+    bad = _result_problem(result, result.get("button"))
+    if bad:
+        raise ProtocolError(f"{f} {bad}; run the training again")
+    try:
+        tests = _load_tests(outdir)
+        if not _tests_match(tests, result):
+            raise ValueError(f"its {len(tests)} presses are not the ones result.json measured")
+    except Exception as exc:  # noqa: BLE001 - any damage (missing, truncated zip, arrays missing ...)
+        raise ProtocolError(f"{outdir / 'test_trajectories.npz'} cannot be used "
+                            f"({' '.join(str(exc).split()) or type(exc).__name__}); run the training again") from None
+    n = len(tests)
+    if failed:
+        missed = [i for i, t in enumerate(tests) if t.activation_time is None]
+        if not missed:
+            raise ProtocolError(f"every one of the {n} test presses in {outdir} activated; pick one with --press K")
+        k = missed[0] + 1
+    if not 1 <= k <= n:
+        raise ProtocolError(f"--press {k}: {outdir} holds test presses 1..{n}")
+    i = k - 1
+    return RecordedPress(k=k, button=result["button"], trajectory=tests[i].trajectory,
+                         activation_time=tests[i].activation_time, onset=tests[i].onset,
+                         p_centers=result["p_centers"][i], pc_o=float(result["pc_o"][i]),
+                         pc_e=float(result["command"]["pc_e"]), presses=n)
 
 
 def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed: int = 1,
@@ -1067,6 +1141,7 @@ def _save_trajectories(outdir: Path, tests: list[Attempt]) -> None:
     with open(tmp, "wb") as fh:
         np.savez_compressed(fh, **arrays,
                             activation_time=np.array([a.activation_time if a.activated else np.nan for a in tests]),
+                            onset=np.array([a.onset for a in tests]),
                             x_make=tests[0].trajectory.x_make, x_break=tests[0].trajectory.x_break)
     tmp.replace(outdir / "test_trajectories.npz")
     tests[0].trajectory.to_csv(outdir / "test_press_001.csv")
@@ -1093,7 +1168,8 @@ def _figures(outdir: Path, kind: str, result: dict, tests: list[Attempt]) -> Non
         events = animation.Events.of(tests[0])
     else:  # a resumed run's test press: its trajectory, and its percept from result.json
         events = animation.Events.of_record(trajs[0], result["p_centers"][0], result["pc_o"][0],
-                                            result["command"]["pc_e"])
+                                            result["command"]["pc_e"], activation=tests[0].activation_time,
+                                            onset=tests[0].onset)
     animation.press_animation(trajs[0], outdir / "test_press_001.gif", kind, events,
                               title=f"{kind}: test press 1")
 

@@ -110,3 +110,82 @@ def test_a_press_that_never_starts_still_animates(fmu_dir, tmp_path):
     out = animation.press_animation(a.trajectory, tmp_path / "still.gif", "midair", e)
     with Image.open(out) as im:
         assert im.n_frames >= 10
+
+
+@pytest.fixture(scope="module")
+def small_run(fmu_dir, tmp_path_factory):
+    """A finished touch run with figures: 3 trials, 12 test presses (some miss the surface)."""
+    from pyneuromech.protocol import Settings, train
+
+    out = tmp_path_factory.mktemp("touch_run")
+    r = train("touch", trials=3, seed=2, out=out, settings=Settings(attempts=2, test_presses=12), progress=None)
+    return out, r
+
+
+def test_a_recorded_test_press_reads_back_as_it_was_pressed(small_run):
+    """recorded_press(k) gives test press k as train pressed it: trajectory, onset,
+    activation, p-centers, pc_o and pc_e; --failed the first press that did not activate;
+    and the run's own test_press_001.gif is that press animated."""
+    from pyneuromech.protocol import recorded_press
+
+    out, r = small_run
+    tests = r["_tests"]
+    for k in (1, 7, 12):
+        got, want = recorded_press(out, k), tests[k - 1]
+        assert got.k == k and got.presses == 12 and got.button == "touch"
+        assert np.array_equal(got.trajectory.s_finger, want.trajectory.s_finger)
+        assert np.array_equal(got.trajectory.fc_ag, want.trajectory.fc_ag)
+        assert got.onset == want.onset and got.activation_time == want.activation_time
+        assert got.pc_o == want.percept.pc_o and got.pc_e == want.pc_e
+        assert {c: v for c, v in got.p_centers.items() if not np.isnan(v)} == {
+            c: v for c, v in want.percept.pcs.items() if not np.isnan(v)}
+        assert animation.Events.of_record(got.trajectory, got.p_centers, got.pc_o, got.pc_e,
+                                          activation=got.activation_time, onset=got.onset) == animation.Events.of(want)
+    missed = [i + 1 for i, a in enumerate(tests) if not a.activated]
+    assert missed, "the fixture's run should miss the surface at least once"
+    assert recorded_press(out, failed=True).k == missed[0]
+    with Image.open(out / "test_press_001.gif") as im:
+        n = im.n_frames
+    scene = animation.PressScene(tests[0].trajectory, "touch", animation.Events.of(tests[0]))
+    assert n == scene.frame_times().size
+    import matplotlib.pyplot as plt
+
+    plt.close(scene.fig)
+
+
+def test_animate_command_names_what_is_wrong_in_one_line(small_run, tmp_path):
+    import os
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    out, r = small_run
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=str(root), PYNEUROMECH_NO_BUILD="1")
+
+    def run(*args):
+        p = subprocess.run([sys.executable, "-m", "pyneuromech.cli", "animate", *map(str, args)], env=env,
+                           capture_output=True, text=True, timeout=300, cwd=tmp_path)
+        assert "Traceback" not in p.stderr
+        return p
+
+    ok = run(out, "--failed", "--out", tmp_path / "miss.gif")
+    assert ok.returncode == 0, ok.stderr
+    from pyneuromech.protocol import recorded_press
+
+    assert f"test press {recorded_press(out, failed=True).k} of 12: not activated" in ok.stdout
+    assert (tmp_path / "miss.gif").read_bytes()[:6] == b"GIF89a" and (tmp_path / "miss.png").is_file()
+    table = tmp_path / "table"
+    shutil.copytree(out, table / "touch")
+    for args, words in (((table,), f"{table} holds no result.json: it holds the runs touch; give one of them"),
+                        ((out, "--press", 13), f"--press 13: {out} holds test presses 1..12"),
+                        ((out, "--out", tmp_path / "x.png"), "the animation is a GIF")):
+        p = run(*args)
+        assert p.returncode == 2 and p.stderr.count("\n") == 1 and words in p.stderr, p.stderr
+    broken = tmp_path / "broken"
+    shutil.copytree(out, broken)
+    data = (broken / "test_trajectories.npz").read_bytes()
+    (broken / "test_trajectories.npz").write_bytes(data[: len(data) // 2])
+    p = run(broken)
+    assert p.returncode == 2 and "test_trajectories.npz cannot be used" in p.stderr and "run the training again" in p.stderr
