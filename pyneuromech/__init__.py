@@ -4,7 +4,9 @@ One-call functions: `simulate_press`, `train`, `table2`, `compare`, `sweep`, and
 `model_parameters` (what ``Settings.model`` may set); see `pyneuromech.protocol`;
 `compare_seeds` and `sweep_seeds` (over several seeds, paired differences;
 `pyneuromech.seeds`); and
-`build_button` (a button of your own in Modelica -> an FMU; `pyneuromech.build.all`).
+`build_button` (a button of your own in Modelica -> an FMU; `pyneuromech.build.all`);
+`animate_press` (a press as an animated GIF; `pyneuromech.animation`) and `recorded_press`
+(a test press of a finished run, read back).
 """
 __version__ = "0.1.0"
 
@@ -23,7 +25,8 @@ def _line_buffered() -> None:
 
 
 def __getattr__(name):  # lazy: importing the package must not load fmpy/skopt
-    if name in {"simulate_press", "train", "table2", "compare", "sweep", "model_parameters", "Settings"}:
+    if name in {"simulate_press", "train", "table2", "compare", "sweep", "model_parameters", "Settings",
+                "recorded_press"}:
         from . import protocol
 
         return getattr(protocol, name)
@@ -31,6 +34,10 @@ def __getattr__(name):  # lazy: importing the package must not load fmpy/skopt
         from . import seeds
 
         return getattr(seeds, name)
+    if name == "animate_press":
+        from . import animation
+
+        return animation.animate_press
     if name == "build_button":
         from .build import all as build
 

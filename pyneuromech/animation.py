@@ -303,3 +303,9 @@ def press_animation(tr, path: Path, button: str, events: Events | None = None, t
         plt.close(scene.fig)
         partial.unlink(missing_ok=True)
     return path
+
+
+def animate_press(attempt, path: Path, button: str, title: str = "") -> Path:
+    """One-call: the press ``attempt`` (`simulate_press`'s result) as an animated GIF at ``path``,
+    its events marked (e.g. ``animate_press(simulate_press("tactile"), "p.gif", "tactile")``)."""
+    return press_animation(attempt.trajectory, path, button, Events.of(attempt), title=title)

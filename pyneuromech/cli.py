@@ -229,8 +229,7 @@ def cmd_press(args) -> int:
     theta = tuple(round(v, 3) for v in (a.command.mu, a.command.tau, a.command.sigma))
     title = f"{args.button}: θ={theta}" + (f"\n{credit}" if credit else "")
     plots.press_timeseries(a.trajectory, out / f"{stem}.png", title=title)
-    animation.press_animation(a.trajectory, out / f"{stem}.gif", args.button, animation.Events.of(a),
-                              title=f"{args.button}: θ={theta}")
+    animation.animate_press(a, out / f"{stem}.gif", args.button, title=f"{args.button}: θ={theta}")
     act = "not activated" if a.activation_time is None else f"activated at {a.activation_time * 1e3:.1f} ms"
     print(f"{args.button}: onset {a.onset * 1e3:.0f} ms, {act}, peak agonist active force "
           f"{a.trajectory.muscle_force.max():.2f} N, pc_o {a.percept.pc_o * 1e3:.1f} ms")
@@ -636,8 +635,7 @@ def cmd_run(args) -> int:
         csv = out / "press" / f"{b}.csv"
         a.trajectory.to_csv(csv)
         plots.press_timeseries(a.trajectory, csv.with_suffix(".png"), title=f"{b}: one press")
-        animation.press_animation(a.trajectory, csv.with_suffix(".gif"), b, animation.Events.of(a),
-                                  title=f"{b}: one press")
+        animation.animate_press(a, csv.with_suffix(".gif"), b, title=f"{b}: one press")
         act = "not activated" if a.activation_time is None else f"activated at {a.activation_time * 1e3:.0f} ms"
         print(f"one press, {b}: {act}; trajectory, plot and animation: {csv.with_suffix('.*')}")
     t = table2(trials=args.trials, seed=args.seed, out=out / "table2", jobs=min(2, os.cpu_count() or 1))
