@@ -248,7 +248,7 @@ def cmd_animate(args) -> int:
         raise _Stop(f"--out {out}: the animation is a GIF; give a file name ending in .gif", EXIT_USER)
     events = animation.Events.of_record(r.trajectory, r.p_centers, r.pc_o, r.pc_e, activation=r.activation_time,
                                         onset=r.onset)
-    title = f"{r.button}: test press {r.k} of {r.presses}"
+    title = f"{r.label}: test press {r.k} of {r.presses}"
     plots.press_timeseries(r.trajectory, out.with_suffix(".png"), title=title)
     animation.press_animation(r.trajectory, out, r.button, events, title=title)
     act = "not activated" if r.activation_time is None else f"activated at {r.activation_time * 1e3:.1f} ms"

@@ -905,6 +905,7 @@ class RecordedPress:
 
     k: int
     button: str
+    label: str  # `design_label`: the button, or the FMU the run pressed
     trajectory: Trajectory
     activation_time: float | None
     onset: float | None  # the gated onset (None in a run written before it was recorded)
@@ -956,7 +957,7 @@ def recorded_press(outdir: str | Path, k: int | None = 1, failed: bool = False) 
     if not 1 <= k <= n:
         raise ProtocolError(f"--press {k}: {outdir} holds test presses 1..{n}")
     i = k - 1
-    return RecordedPress(k=k, button=result["button"], trajectory=tests[i].trajectory,
+    return RecordedPress(k=k, button=result["button"], label=design_label(result), trajectory=tests[i].trajectory,
                          activation_time=tests[i].activation_time, onset=tests[i].onset,
                          p_centers=result["p_centers"][i], pc_o=float(result["pc_o"][i]),
                          pc_e=float(result["command"]["pc_e"]), presses=n)
@@ -1099,6 +1100,7 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
         "omega": float(omega),
         "path": presser.path,
         **({"press_fmu": str(press_fmu)} if press_fmu is not None else {}),
+        **({"button_fmu": str(button_fmu)} if button_fmu is not None else {}),
         "settings": _settings_json(st),  # every protocol constant this result was made with
         "seconds": time.perf_counter() - t0,
         "resumed_trials": replayed,  # trials told again from history.json (--resume), not pressed
@@ -1151,19 +1153,26 @@ def _save_trajectories(outdir: Path, tests: list[Attempt]) -> None:
 FIGURES = ("dv.png", "fd.png", "p_centers.png", "convergence.png", "test_press_001.png", "test_press_001.gif")
 
 
+def design_label(result: dict) -> str:
+    """What a result is of, for titles: its button FMU's or press FMU's file name, else the button."""
+    own = result.get("button_fmu") or result.get("press_fmu")
+    return Path(own).name if isinstance(own, str) and own else str(result.get("button"))
+
+
 def _figures(outdir: Path, kind: str, result: dict, tests: list[Attempt]) -> None:
     from . import animation, plots
 
     trajs = [a.trajectory for a in tests]
+    label = design_label(result)
     credit = result.get("credit")  # measured force curves: the credit goes on every figure
     sub = f"\n{credit}" if credit else ""
-    plots.dv_curves({kind: trajs}, outdir / "dv.png", note=credit)
-    plots.fd_curves({kind: trajs}, outdir / "fd.png", note=credit)
-    plots.pcenter_distributions(result["p_centers"], result["pc_o"], outdir / "p_centers.png", title=kind + sub,
+    plots.dv_curves({label: trajs}, outdir / "dv.png", note=credit)
+    plots.fd_curves({label: trajs}, outdir / "fd.png", note=credit)
+    plots.pcenter_distributions(result["p_centers"], result["pc_o"], outdir / "p_centers.png", title=label + sub,
                                 pc_e=result["command"]["pc_e"])
-    plots.convergence([h["score"] for h in result["history"]], outdir / "convergence.png", title=kind + sub,
+    plots.convergence([h["score"] for h in result["history"]], outdir / "convergence.png", title=label + sub,
                       hindsight=[h.get("hindsight_score") for h in result["history"]])
-    plots.press_timeseries(trajs[0], outdir / "test_press_001.png", title=f"{kind}: test press 1{sub}")
+    plots.press_timeseries(trajs[0], outdir / "test_press_001.png", title=f"{label}: test press 1{sub}")
     if isinstance(tests[0], Attempt):
         events = animation.Events.of(tests[0])
     else:  # a resumed run's test press: its trajectory, and its percept from result.json
@@ -1171,7 +1180,7 @@ def _figures(outdir: Path, kind: str, result: dict, tests: list[Attempt]) -> Non
                                             result["command"]["pc_e"], activation=tests[0].activation_time,
                                             onset=tests[0].onset)
     animation.press_animation(trajs[0], outdir / "test_press_001.gif", kind, events,
-                              title=f"{kind}: test press 1")
+                              title=f"{label}: test press 1")
 
 
 def _public(result: dict) -> dict:
