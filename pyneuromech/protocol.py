@@ -24,7 +24,7 @@ import time
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Mapping
 
 import numpy as np
 
@@ -1324,10 +1324,14 @@ def _write_table_seeds(outdir: Path, per_seed: dict, complete: bool, trials: int
     pairs = {b: {m: paired(per_seed, b, "linear", m) for m in COMPARE_METRICS} for b in ran if b != "linear"} \
         if "linear" in ran else {}
     paper_diff = {b: {m: PAPER_TABLE2[b][m] - PAPER_TABLE2["linear"][m] for m in METRICS} for b in pairs}
+    shapes = {sd: table2_shape(per_seed[sd]) for sd in per_seed}
+    shape = [{"finding": name, "seeds_holding": [sd for sd in per_seed if shapes[sd][i]["holds"]],
+              "seeds_judged": [sd for sd in per_seed if shapes[sd][i]["holds"] is not None]}
+             for i, (name, _, _) in enumerate(SHAPE)]
     data = {"seeds": list(per_seed), "trials": trials,
             "buttons": {b: {m: full[b][m] for m in METRICS} for b in cols},
             "paired_vs_linear": {b: {m: pairs[b][m] for m in METRICS} for b in pairs},
-            "paper": PAPER_TABLE2, "complete": complete}
+            "paper": PAPER_TABLE2, "shape": shape, "complete": complete}
     _write_json(outdir / "table2_seeds.json", data)
     md = [f"Table 2 over seeds {list(per_seed)}: {trials} trials per button; mean ± SD (paper).", "",
           "| | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
@@ -1343,15 +1347,95 @@ def _write_table_seeds(outdir: Path, per_seed: dict, complete: bool, trials: int
             k, _, digits = SHOWN[m]
             md.append(f"| {METRIC_LABELS[m]} | " + " | ".join(
                 f"{_paired_cell(m, pairs[b][m])} (paper {paper_diff[b][m] * k:+.{digits}f})" for b in pairs) + " |")
+    if any(c["seeds_judged"] for c in shape):
+        md += ["", "The paper's findings (Table 2's shape): on how many seeds each is reproduced:", "",
+               "| finding | seeds | which |", "|---|---|---|"]
+        md += [f"| {c['finding']} | {len(c['seeds_holding'])} of {len(c['seeds_judged'])} | "
+               f"{', '.join(map(str, c['seeds_holding'])) or '-'} |" for c in shape]
     (outdir / "table2_seeds.md").write_text("\n".join(md) + "\n")
     plots.over_seeds({b: full[b] for b in ran}, outdir / "table2_seeds.png", paired=pairs or None, reference="linear",
                      title=f"Table 2: {trials} trials per button, seeds {list(per_seed)}", marks=paper_diff)
     return data
 
 
+def _others(vals: dict, not_b: str, pick=max) -> tuple[str, float]:
+    """The other button with the largest (``pick=min``: smallest) value (its name as the
+    paper writes it), and the value."""
+    b = pick((k for k in vals if k != not_b), key=lambda k: vals[k])
+    return ("mid-air" if b == "midair" else b), vals[b]
+
+
+def _midair_error(v):
+    b, x = _others(v["perceptual_error_ms"], "midair")
+    m = v["perceptual_error_ms"]["midair"]
+    return m > 1.5 * x, f"mid-air {m:.0f} ms, {b} {x:.0f} ms"
+
+
+def _midair_success(v):
+    b, x = _others(v["activation_success"], "midair", min)
+    m = v["activation_success"]["midair"]
+    return m < x, f"mid-air {m:.0%}, {b} {x:.0%}"
+
+
+def _touch_sd(v):
+    b, x = _others(v["perceptual_error_sd_ms"], "touch")
+    t = v["perceptual_error_sd_ms"]["touch"]
+    return t > x, f"touch {t:.0f} ms, {b} {x:.0f} ms"
+
+
+def _tactile_error(v):
+    e = v["perceptual_error_ms"]
+    return e["tactile"] < e["linear"], f"tactile {e['tactile']:.0f} ms, linear {e['linear']:.0f} ms"
+
+
+def _force_range(v):
+    f = v["peak_muscle_force_n"]
+    return all(1.0 <= x <= 3.0 for x in f.values()), ", ".join(f"{x:.2f}" for x in f.values()) + " N"
+
+
+def _force_order(v):
+    f = v["peak_muscle_force_n"]
+    return (min(f["touch"], f["midair"]) > max(f["linear"], f["tactile"]),
+            f"touch {f['touch']:.2f}, mid-air {f['midair']:.2f} N; linear {f['linear']:.2f}, tactile {f['tactile']:.2f} N")
+
+
+#: The paper's findings that shape its Table 2 (its "Simulations" section, the issue's list):
+#: each a name, the measure it compares and a check of a whole table: (holds, the numbers).
+SHAPE = (
+    ("mid-air has by far the largest perceptual error (1.5x any other)", "perceptual_error_ms", _midair_error),
+    ("mid-air has the lowest activation success", "activation_success", _midair_success),
+    ("touch has the largest SD of perceptual error", "perceptual_error_sd_ms", _touch_sd),
+    ("tactile's perceptual error is below linear's", "perceptual_error_ms", _tactile_error),
+    ("every peak muscle force lies in 1-3 N (linear, tactile, touch, mid-air)", "peak_muscle_force_n", _force_range),
+    ("touch and mid-air need more force than linear and tactile", "peak_muscle_force_n", _force_order),
+)
+
+
+def table2_shape(rows: Mapping[str, Mapping]) -> list[dict]:
+    """Which of the paper's Table 2 findings (`SHAPE`) a table's rows reproduce: for each,
+    ``holds`` and our numbers beside the paper's; ``holds`` is None unless all four buttons
+    have the measure it compares (a table of some buttons, a button without a p-center)."""
+    values = {m: {b: rows.get(b, {}).get(m) for b in BUTTONS} for m in METRICS}
+    paper_values = {m: {b: PAPER_TABLE2[b][m] for b in BUTTONS} for m in METRICS}
+    out = []
+    for name, metric, check in SHAPE:
+        full = all(isinstance(x, (int, float)) and math.isfinite(x) for x in values[metric].values())
+        holds, ours = check(values) if full else (None, "")
+        paper = check(paper_values)[1]
+        out.append({"finding": name, "holds": None if holds is None else bool(holds), "ours": ours, "paper": paper})
+    return out
+
+
+def _shape_lines(shape: list[dict]) -> list[str]:
+    mark = {True: "yes", False: "**no**", None: "n/a"}
+    return (["", "The paper's findings (Table 2's shape): reproduced here?", "",
+             "| finding | here | ours | paper |", "|---|---|---|---|"]
+            + [f"| {c['finding']} | {mark[c['holds']]} | {c['ours']} | {c['paper']} |" for c in shape])
+
+
 def _write_table(outdir: Path, results: dict, trials: int, seed: int) -> dict:
     table = {"buttons": {b: _row(r) for b, r in results.items()},
-             "trials": trials, "seed": seed, "paper": PAPER_TABLE2}
+             "trials": trials, "seed": seed, "paper": PAPER_TABLE2, "shape": table2_shape(results)}
     _write_json(outdir / "table2.json", table)
     cols = list(results)
     _write_csv(outdir / "table2.csv", ["metric", *cols], [[m, *(results[b][m] for b in cols)] for m in METRICS])
@@ -1371,6 +1455,8 @@ def _write_table(outdir: Path, results: dict, trials: int, seed: int) -> dict:
             ours = "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else fmt[m].format(v)
             cells.append(f"{ours} ({fmt[m].format(PAPER_TABLE2[b][m])})")
         md.append(f"| {label[m]} | " + " | ".join(cells) + " |")
+    if set(BUTTONS) <= set(cols):
+        md += _shape_lines(table["shape"])
     md += ["", _figure_links(["table2.png", "p_center_errors.png", "dv_curves.png", "fd_curves.png"],
                              "each button's folder has its own")]
     (outdir / "table2.md").write_text("\n".join(md) + "\n")

@@ -11,7 +11,7 @@ import json
 
 import pytest
 
-from pyneuromech.protocol import BUTTONS, DEFAULT_TRIALS, table2
+from pyneuromech.protocol import BUTTONS, DEFAULT_TRIALS, table2, table2_shape
 
 
 @pytest.fixture(scope="module")
@@ -34,6 +34,10 @@ def test_outputs_and_shape_of_the_json(t2):
         assert {"mu", "tau", "sigma", "pc_e"} <= set(r["command"])
     for f in ("table2.csv", "table2.md", "dv_curves.png", "fd_curves.png"):
         assert (out / f).stat().st_size > 0
+    data = json.loads((out / "table2.json").read_text())  # the findings, judged on the table's own rows
+    assert data["shape"] == table2_shape(b) and len(data["shape"]) == 6
+    assert all(c["holds"] in (True, False) for c in data["shape"])
+    assert "The paper's findings (Table 2's shape)" in (out / "table2.md").read_text()
     for name in BUTTONS:
         for f in ("result.json", "p_centers.png", "convergence.png", "test_trajectories.npz"):
             assert (out / name / f).stat().st_size > 0
