@@ -100,6 +100,7 @@ class PressScene:
 
     def __init__(self, tr, button: str, events: Events | None = None, title: str = ""):
         self.tr, self.events, self.kind = tr, events or Events(), _kind(tr, button)
+        self._background = None  # the still parts, rendered once (`frames`)
         t = np.asarray(tr.t, dtype=float)
         self.t = t
         self.s = np.asarray(tr.s_finger, dtype=float) * 1e3
@@ -251,7 +252,6 @@ class PressScene:
         start, end = self.span()
         return np.arange(start, end + 1e-12, FRAME_STEP)
 
-
     def dynamic(self) -> list:
         """The artists `show` moves (drawn over a background rendered once)."""
         return [self.button, self.pulp_patch, self.bone_patch, self.agonist, self.antagonist, self.ag_label,
@@ -261,10 +261,12 @@ class PressScene:
         """RGB images (arrays) of the scene at each time: the static part is drawn once and each
         frame redraws only the moving artists over it."""
         canvas = self.fig.canvas
-        for a in self.dynamic():
-            a.set_animated(True)
-        canvas.draw()
-        background = canvas.copy_from_bbox(self.fig.bbox)
+        if self._background is None:
+            for a in self.dynamic():
+                a.set_animated(True)
+            canvas.draw()
+            self._background = canvas.copy_from_bbox(self.fig.bbox)
+        background = self._background
         for t in times:
             self.show(float(t))
             canvas.restore_region(background)
@@ -286,13 +288,13 @@ def press_animation(tr, path: Path, button: str, events: Events | None = None, t
     times = scene.frame_times()
     partial = path.with_name(path.stem + ".part" + path.suffix)  # an interrupted render leaves no half GIF
     try:
-        rgb = list(scene.frames(times))
-        # one palette for every frame (from a strip of frames across the press), no dithering:
-        # then a frame differs from the last only where something moved, which GIF stores alone
-        strip = Image.fromarray(np.concatenate(rgb[:: max(1, len(rgb) // 8)], axis=0))
+        # one palette for every frame (from 8 frames across the press), no dithering: then a
+        # frame differs from the last only where something moved, which GIF stores alone; each
+        # frame is reduced to it as it is drawn (1 byte a pixel held, not 3)
+        strip = Image.fromarray(np.concatenate(list(scene.frames(times[:: max(1, len(times) // 8)])), axis=0))
         palette = strip.quantize(colors=96, method=Image.Quantize.MEDIANCUT)
         images = []
-        for k, frame in enumerate(rgb):
+        for k, frame in enumerate(scene.frames(times)):
             images.append(Image.fromarray(frame).quantize(palette=palette, dither=Image.Dither.NONE))
             if progress is not None:
                 progress(k + 1, len(times))
