@@ -38,7 +38,7 @@ READINGS = (
 
 
 def main(argv=None) -> int:
-    from pyneuromech.protocol import BUTTONS, SHAPE, Settings, table2, table2_shape
+    from pyneuromech.protocol import BUTTONS, SHAPE, Settings, table2, table2_shape, to_json
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", default="1", help="comma-separated seeds (default 1)")
@@ -80,7 +80,7 @@ def main(argv=None) -> int:
                                       for b in BUTTONS}})
     except KeyboardInterrupt:
         print(f"interrupted: the {len(done)} tables finished are written", file=sys.stderr)
-    (out / "readings.json").write_text(json.dumps(done, indent=2))
+    (out / "readings.json").write_text(to_json(done, indent=2))
     short = ["mid-air error largest", "mid-air success lowest", "touch SD largest", "tactile < linear",
              "forces in 1-3 N", "touch, mid-air force above"]
     mark = {True: "✓", False: "✗", None: "–"}
@@ -92,11 +92,18 @@ def main(argv=None) -> int:
         r = d["rows"]
 
         def row(m, f):
-            return "/".join(f.format(r[b][m]) if r[b][m] is not None else "n/a" for b in BUTTONS)
+            return "/".join("n/a" if r[b][m] is None or r[b][m] != r[b][m] else f.format(r[b][m]) for b in BUTTONS)
 
         md.append(f"| {d['reading']} | {d['seed']} | " + " | ".join(mark[c["holds"]] for c in d["shape"])
                   + f" | {row('perceptual_error_ms', '{:.0f}')} | {row('activation_success', '{:.0%}')} | "
                   f"{row('peak_muscle_force_n', '{:.2f}')} |")
+    if len(seeds) > 1:  # each finding: on how many of the seeds it holds, per reading
+        md += ["", f"On how many of the seeds {args.seeds} each finding holds:", "",
+               "| reading | " + " | ".join(short) + " |", "|---|" + "---|" * len(short)]
+        for name in dict.fromkeys(d["reading"] for d in done):
+            runs = [d for d in done if d["reading"] == name]
+            md.append(f"| {name} | " + " | ".join(
+                f"{sum(1 for d in runs if d['shape'][i]['holds'])}/{len(runs)}" for i in range(len(short))) + " |")
     (out / "readings.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
     print(f"written: {out / 'readings.md'}, {out / 'readings.json'} ({time.perf_counter() - t0:.0f} s)")

@@ -11,7 +11,8 @@ contact, activation, the feedback onsets and the integrated p-center pc_o beside
 
 `PressScene.show(t)` poses every artist for time t (the tests read the pose back), and
 `press_animation` renders the frames (the still parts once, the moving artists over them)
-and writes them with Pillow, which comes with matplotlib.
+and writes them with Pillow, which comes with matplotlib. `compare_animation` puts several
+presses side by side on one clock (a comparison's designs, a sweep's values).
 """
 from __future__ import annotations
 
@@ -95,14 +96,13 @@ def _kind(tr, button: str) -> str:
     return "touch" if button == "touch" else "cap"
 
 
-class PressScene:
-    """The figure of one press; `show(t)` poses it at time t (s)."""
+class SceneView:
+    """One press's side view (the left panel): its arrays in mm, the artists it draws into an
+    axes, and `pose(i)`, which sets them to sample i."""
 
-    def __init__(self, tr, button: str, events: Events | None = None, title: str = ""):
+    def __init__(self, tr, button: str, events: Events | None = None):
         self.tr, self.events, self.kind = tr, events or Events(), _kind(tr, button)
-        self._background = None  # the still parts, rendered once (`frames`)
-        t = np.asarray(tr.t, dtype=float)
-        self.t = t
+        self.t = np.asarray(tr.t, dtype=float)
         self.s = np.asarray(tr.s_finger, dtype=float) * 1e3
         self.delta = np.asarray(tr.delta, dtype=float) * 1e3
         self.cap = None if self.kind == "midair" else np.asarray(tr.s_cap, dtype=float) * 1e3
@@ -116,32 +116,28 @@ class PressScene:
                   self.cap.min() - (CAP_DEPTH if self.kind == "cap" else SURFACE_DEPTH))
         self.ylim = (low - 4.0, self.s.max() + self.pulp + BONE + 4.0)
 
-        self.fig = plt.figure(figsize=(9.6, 5.4), dpi=80)
-        grid = self.fig.add_gridspec(2, 2, width_ratios=(1.0, 1.5))
-        ax = self.scene_ax = self.fig.add_subplot(grid[:, 0])
-        ax.set_xlim(-22, 22)
-        ax.set_ylim(*self.ylim)
-        ax.set_aspect("equal", adjustable="box")
-        ax.set_ylabel("height s (mm)")
-        ax.set_xticks([])
-        self._draw_scene(ax)
-        self.clock = ax.text(0.03, 0.97, "", transform=ax.transAxes, va="top", fontsize=10, family="monospace")
-        self.feedback = ax.text(0.97, 0.97, "", transform=ax.transAxes, va="top", ha="right", fontsize=9)
-        self._draw_series(self.fig.add_subplot(grid[0, 1]), self.fig.add_subplot(grid[1, 1]))
-        if title:
-            self.fig.suptitle(title, fontsize=10)
-        with warnings.catch_warnings():  # a press that never moves leaves flat axes: no harm
-            warnings.simplefilter("ignore", UserWarning)
-            self.fig.tight_layout()
-
-    # -- the scene --------------------------------------------------------------------------
     def _active_mask(self) -> np.ndarray:
         """Per sample: is the button activated (the make/break hysteresis on x_b)?"""
         from .sensing import ActivationDetector
 
         return ActivationDetector.for_trajectory(self.tr).on_mask(self.tr.x_b)
 
-    def _draw_scene(self, ax) -> None:
+    def index(self, t: float) -> int:
+        """The sample at or before time t (s)."""
+        return int(np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self.t) - 1))
+
+    def draw(self, ax, ylim: tuple[float, float] | None = None, label: str = "", ylabel: bool = True) -> None:
+        """Draw the still parts into ``ax`` and create the moving artists (``ylim``: a height
+        range shared with other views, by default the view's own)."""
+        self.ax, self.ylim = ax, ylim or self.ylim
+        ax.set_xlim(-22, 22)
+        ax.set_ylim(*self.ylim)
+        ax.set_aspect("equal", adjustable="box")
+        if ylabel:
+            ax.set_ylabel("height s (mm)")
+        ax.set_xticks([])
+        if label:
+            ax.set_title(label, fontsize=9)
         if self.kind == "cap":
             floor = float(self.cap.min()) - CAP_DEPTH
             ax.add_patch(Rectangle((-CAP_WIDTH, floor - 2.0), 2 * CAP_WIDTH, 2.0, color="0.3"))
@@ -165,53 +161,27 @@ class PressScene:
         self.antagonist, = ax.plot([], [], lw=5, solid_capstyle="butt")
         self.ag_label = ax.text(FINGER_WIDTH / 2 + 6, 0, "", fontsize=7, va="center")
         self.an_label = ax.text(-FINGER_WIDTH / 2 - 6, 0, "", fontsize=7, va="center", ha="right")
+        self.clock = ax.text(0.03, 0.97, "", transform=ax.transAxes, va="top", fontsize=10, family="monospace")
+        self.feedback = ax.text(0.97, 0.97, "", transform=ax.transAxes, va="top", ha="right", fontsize=9)
 
-    def _draw_series(self, ax_s, ax_f) -> None:
-        t_ms = self.t * 1e3
-        ax_s.plot(t_ms, self.s, label="finger (pulp surface)")
-        if self.cap is not None:
-            ax_s.plot(t_ms, self.cap, label="cap" if self.kind == "cap" else "surface")
-        ax_s.set_ylabel("s (mm)")
-        ax_f.plot(t_ms, self.tr.f_ag, label="agonist tension")
-        ax_f.plot(t_ms, self.tr.f_contact, label="contact force")
-        ax_f.set_ylabel("force (N)")
-        ax_f.set_xlabel("time (ms)")
-        e = self.events
-        marks = [("onset", e.onset, "0.4"), ("contact", e.contact, "tab:brown"),
-                 ("activation", e.activation, ACTIVE), ("beep", e.audio, "tab:purple"),
-                 ("display", e.visual, "tab:olive"), ("pc_o", e.pc_o, "k"), ("pc_e", e.pc_e, "tab:red")]
-        start, end = self.span()
-        for ax in (ax_s, ax_f):
-            ax.set_xlim(start * 1e3, end * 1e3)
-        lo, hi = ax_s.get_ylim()
-        ax_s.set_ylim(lo, hi + 0.35 * (hi - lo))  # room for the event names
-        for i, (name, when, colour) in enumerate(sorted((m for m in marks if m[1] is not None), key=lambda m: m[1])):
-            ax_s.axvline(when * 1e3, color=colour, lw=0.8, ls="--" if name.startswith("pc") else "-")
-            ax_s.text(when * 1e3, hi + (0.05 + 0.075 * (i % 4)) * (hi - lo), f" {name}", fontsize=7, color=colour)
-        for ax in (ax_s, ax_f):
-            ax.legend(fontsize=7, loc="lower right" if ax is ax_s else "upper right")
-        self.cursors = [ax.axvline(0, color="k", lw=1.2) for ax in (ax_s, ax_f)]
-        self.series_axes = (ax_s, ax_f)
+    def dynamic(self) -> list:
+        """The artists `pose` moves."""
+        return [self.button, self.pulp_patch, self.bone_patch, self.agonist, self.antagonist, self.ag_label,
+                self.an_label, self.clock, self.feedback]
 
-    # -- posing -----------------------------------------------------------------------------
-    def index(self, t: float) -> int:
-        return int(np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self.t) - 1))
-
-    def show(self, t: float) -> dict:
-        """Pose every artist at time t (the sample at or before it); return the pose (mm)."""
-        i = self.index(t)
+    def pose(self, i: int) -> dict:
+        """Set every moving artist to sample i; return the pose (mm)."""
         s, d = float(self.s[i]), float(self.delta[i])
         bottom = s + d  # a compressed pulp is flattened on the cap (δ = s_cap - s_finger)
         self.pulp_patch.set_bounds(-FINGER_WIDTH / 2, bottom, FINGER_WIDTH, s + self.pulp - bottom)
         self.bone_patch.set_y(s + self.pulp)
         active = bool(self.active[i])
+        self.button.set_color(ACTIVE if active else IDLE)
         if self.kind == "midair":
-            self.button.set_color(ACTIVE if active else IDLE)
             surface = self.plane
         else:
             surface = float(self.cap[i])
             self.button.set_y(surface - (CAP_DEPTH if self.kind == "cap" else SURFACE_DEPTH))
-            self.button.set_color(ACTIVE if active else IDLE)
         mid = s + self.pulp + BONE / 2
         for line, label, a, side, end, name in (
                 (self.agonist, self.ag_label, self.a_ag, 1, self.ylim[0], "A+"),
@@ -227,8 +197,6 @@ class PressScene:
         seen = e.visual is not None and self.t[i] >= e.visual
         self.feedback.set_text("\n".join(w for w, on in (("beep", heard), ("display lit", seen)) if on))
         self.clock.set_text(f"t = {self.t[i] * 1e3:5.0f} ms")
-        for c in self.cursors:
-            c.set_xdata([self.t[i] * 1e3] * 2)
         return {"t": float(self.t[i]), "pulp_bottom": bottom, "bone_bottom": s + self.pulp,
                 "surface": surface, "active": active, "a_ag": 0.0 if self.a_ag is None else float(self.a_ag[i]),
                 "heard": heard, "seen": seen}
@@ -248,45 +216,162 @@ class PressScene:
         end = min(float(self.t[-1]), max(when) + 0.1)
         return start, max(end, start + FRAME_STEP)
 
+
+class _Animated:
+    """A figure whose still parts are rendered once and whose `dynamic` artists `show(t)`
+    poses; `frames(times)` yields the RGB images."""
+
+    fig = None
+    _background = None
+
+    def dynamic(self) -> list:
+        raise NotImplementedError
+
+    def show(self, t: float) -> dict:
+        raise NotImplementedError
+
+    def span(self) -> tuple[float, float]:
+        raise NotImplementedError
+
     def frame_times(self) -> np.ndarray:
         start, end = self.span()
         return np.arange(start, end + 1e-12, FRAME_STEP)
 
-    def dynamic(self) -> list:
-        """The artists `show` moves (drawn over a background rendered once)."""
-        return [self.button, self.pulp_patch, self.bone_patch, self.agonist, self.antagonist, self.ag_label,
-                self.an_label, self.clock, self.feedback, *self.cursors]
+    def _layout(self, title: str) -> None:
+        if title:
+            self.fig.suptitle(title, fontsize=10)
+        with warnings.catch_warnings():  # a press that never moves leaves flat axes: no harm
+            warnings.simplefilter("ignore", UserWarning)
+            self.fig.tight_layout()
 
     def frames(self, times):
-        """RGB images (arrays) of the scene at each time: the static part is drawn once and each
-        frame redraws only the moving artists over it."""
+        """RGB images (arrays) of the figure at each time: the still part is drawn once and
+        each frame redraws only the moving artists over it."""
         canvas = self.fig.canvas
         if self._background is None:
             for a in self.dynamic():
                 a.set_animated(True)
             canvas.draw()
             self._background = canvas.copy_from_bbox(self.fig.bbox)
-        background = self._background
         for t in times:
             self.show(float(t))
-            canvas.restore_region(background)
+            canvas.restore_region(self._background)
             for a in self.dynamic():
                 a.axes.draw_artist(a)
             yield np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
 
-def press_animation(tr, path: Path, button: str, events: Events | None = None, title: str = "",
-                    progress=None) -> Path:
-    """Write the press `tr` (a `Trajectory`) as an animated GIF, 20x slower than real time.
+_MARKS = (("onset", "onset", "0.4"), ("contact", "contact", "tab:brown"), ("activation", "activation", ACTIVE),
+          ("audio", "beep", "tab:purple"), ("visual", "display", "tab:olive"), ("pc_o", "pc_o", "k"),
+          ("pc_e", "pc_e", "tab:red"))
 
-    ``progress(k, n)`` is called after each frame (a long render shows how far it is)."""
+
+class PressScene(_Animated):
+    """The figure of one press: its side view beside its positions and forces over time, the
+    press's events marked; `show(t)` poses it at time t (s)."""
+
+    def __init__(self, tr, button: str, events: Events | None = None, title: str = ""):
+        self.view = SceneView(tr, button, events)
+        self.tr, self.events, self.kind, self.t = tr, self.view.events, self.view.kind, self.view.t
+        self.fig = plt.figure(figsize=(9.6, 5.4), dpi=80)
+        grid = self.fig.add_gridspec(2, 2, width_ratios=(1.0, 1.5))
+        self.view.draw(self.fig.add_subplot(grid[:, 0]))
+        self._draw_series(self.fig.add_subplot(grid[0, 1]), self.fig.add_subplot(grid[1, 1]))
+        self._layout(title)
+
+    pulp = property(lambda self: self.view.pulp)
+    plane = property(lambda self: self.view.plane)
+
+    def _draw_series(self, ax_s, ax_f) -> None:
+        v = self.view
+        t_ms = v.t * 1e3
+        ax_s.plot(t_ms, v.s, label="finger (pulp surface)")
+        if v.cap is not None:
+            ax_s.plot(t_ms, v.cap, label="cap" if v.kind == "cap" else "surface")
+        ax_s.set_ylabel("s (mm)")
+        ax_f.plot(t_ms, self.tr.f_ag, label="agonist tension")
+        ax_f.plot(t_ms, self.tr.f_contact, label="contact force")
+        ax_f.set_ylabel("force (N)")
+        ax_f.set_xlabel("time (ms)")
+        start, end = self.span()
+        for ax in (ax_s, ax_f):
+            ax.set_xlim(start * 1e3, end * 1e3)
+        lo, hi = ax_s.get_ylim()
+        ax_s.set_ylim(lo, hi + 0.35 * (hi - lo))  # room for the event names
+        marks = sorted(((name, getattr(self.events, key), colour) for key, name, colour in _MARKS
+                        if getattr(self.events, key) is not None), key=lambda m: m[1])
+        for i, (name, when, colour) in enumerate(marks):
+            ax_s.axvline(when * 1e3, color=colour, lw=0.8, ls="--" if name.startswith("pc") else "-")
+            ax_s.text(when * 1e3, hi + (0.05 + 0.075 * (i % 4)) * (hi - lo), f" {name}", fontsize=7, color=colour)
+        for ax in (ax_s, ax_f):
+            ax.legend(fontsize=7, loc="lower right" if ax is ax_s else "upper right")
+        self.cursors = [ax.axvline(0, color="k", lw=1.2) for ax in (ax_s, ax_f)]
+
+    def index(self, t: float) -> int:
+        return self.view.index(t)
+
+    def span(self) -> tuple[float, float]:
+        return self.view.span()
+
+    def dynamic(self) -> list:
+        return [*self.view.dynamic(), *self.cursors]
+
+    def show(self, t: float) -> dict:
+        """Pose every artist at time t (the sample at or before it); return the pose (mm)."""
+        pose = self.view.pose(self.view.index(t))
+        for c in self.cursors:
+            c.set_xdata([pose["t"] * 1e3] * 2)
+        return pose
+
+
+class CompareScene(_Animated):
+    """Several presses side by side on one clock (a comparison's designs, a sweep's values):
+    one side view each, on a shared height scale, over their finger positions with a cursor."""
+
+    def __init__(self, presses, title: str = ""):
+        """``presses``: (label, trajectory, button, events) for each case."""
+        self.views = [SceneView(tr, button, events) for _, tr, button, events in presses]
+        self.labels = [label for label, *_ in presses]
+        lows, highs = zip(*(v.ylim for v in self.views))
+        ylim = (min(lows), max(highs))
+        n = len(self.views)
+        self.fig = plt.figure(figsize=(max(6.4, 2.4 * n), 6.4), dpi=80)
+        grid = self.fig.add_gridspec(2, n, height_ratios=(1.6, 1.0))
+        for k, (v, label) in enumerate(zip(self.views, self.labels)):
+            v.draw(self.fig.add_subplot(grid[0, k]), ylim=ylim, label=label, ylabel=k == 0)
+        ax = self.fig.add_subplot(grid[1, :])
+        for v, label in zip(self.views, self.labels):
+            ax.plot(v.t * 1e3, v.s, label=label)
+        start, end = self.span()
+        ax.set_xlim(start * 1e3, end * 1e3)
+        ax.set_xlabel("time (ms)")
+        ax.set_ylabel("finger s (mm)")
+        ax.legend(fontsize=7, loc="lower right", ncol=min(n, 4))
+        self.cursor = ax.axvline(0, color="k", lw=1.2)
+        self._layout(title)
+
+    def span(self) -> tuple[float, float]:
+        spans = [v.span() for v in self.views]
+        return min(a for a, _ in spans), max(b for _, b in spans)
+
+    def dynamic(self) -> list:
+        return [a for v in self.views for a in v.dynamic()] + [self.cursor]
+
+    def show(self, t: float) -> list[dict]:
+        """Pose every view at time t (each at its sample at or before it)."""
+        poses = [v.pose(v.index(t)) for v in self.views]
+        self.cursor.set_xdata([t * 1e3] * 2)
+        return poses
+
+
+def _write_gif(scene: _Animated, path: Path, progress=None) -> Path:
+    """Render ``scene``'s frames into the GIF ``path`` (no half file if interrupted)."""
     from PIL import Image
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    scene = PressScene(tr, button, events, title=(title + "  " if title else "") + f"({1 / (FRAME_STEP * FPS):.0f}x slower)")
     times = scene.frame_times()
-    partial = path.with_name(path.stem + ".part" + path.suffix)  # an interrupted render leaves no half GIF
+    partial = path.with_name(path.stem + ".part" + path.suffix)
     try:
         # one palette for every frame (from 8 frames across the press), no dithering: then a
         # frame differs from the last only where something moved, which GIF stores alone; each
@@ -305,6 +390,22 @@ def press_animation(tr, path: Path, button: str, events: Events | None = None, t
         plt.close(scene.fig)
         partial.unlink(missing_ok=True)
     return path
+
+
+def press_animation(tr, path: Path, button: str, events: Events | None = None, title: str = "",
+                    progress=None) -> Path:
+    """Write the press `tr` (a `Trajectory`) as an animated GIF, 20x slower than real time.
+
+    ``progress(k, n)`` is called after each frame (a long render shows how far it is)."""
+    slow = f"({1 / (FRAME_STEP * FPS):.0f}x slower)"
+    return _write_gif(PressScene(tr, button, events, title=f"{title}  {slow}" if title else slow), path, progress)
+
+
+def compare_animation(presses, path: Path, title: str = "", progress=None) -> Path:
+    """Several presses side by side on one clock (`CompareScene`) as an animated GIF:
+    ``presses`` are (label, trajectory, button, events)."""
+    slow = f"({1 / (FRAME_STEP * FPS):.0f}x slower)"
+    return _write_gif(CompareScene(presses, title=f"{title}  {slow}" if title else slow), path, progress)
 
 
 def animate_press(attempt, path: Path, button: str, title: str = "") -> Path:

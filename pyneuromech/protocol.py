@@ -1173,14 +1173,20 @@ def _figures(outdir: Path, kind: str, result: dict, tests: list[Attempt]) -> Non
     plots.convergence([h["score"] for h in result["history"]], outdir / "convergence.png", title=label + sub,
                       hindsight=[h.get("hindsight_score") for h in result["history"]])
     plots.press_timeseries(trajs[0], outdir / "test_press_001.png", title=f"{label}: test press 1{sub}")
-    if isinstance(tests[0], Attempt):
-        events = animation.Events.of(tests[0])
-    else:  # a resumed run's test press: its trajectory, and its percept from result.json
-        events = animation.Events.of_record(trajs[0], result["p_centers"][0], result["pc_o"][0],
-                                            result["command"]["pc_e"], activation=tests[0].activation_time,
-                                            onset=tests[0].onset)
-    animation.press_animation(trajs[0], outdir / "test_press_001.gif", kind, events,
+    animation.press_animation(trajs[0], outdir / "test_press_001.gif", kind, _first_events(tests, result),
                               title=f"{label}: test press 1")
+
+
+def _first_events(tests: list, result: dict):
+    """The events of a run's first test press: from the press itself, or for a resumed run
+    from its trajectory and result.json's percept."""
+    from . import animation
+
+    if isinstance(tests[0], Attempt):
+        return animation.Events.of(tests[0])
+    return animation.Events.of_record(tests[0].trajectory, result["p_centers"][0], result["pc_o"][0],
+                                      result["command"]["pc_e"], activation=tests[0].activation_time,
+                                      onset=tests[0].onset)
 
 
 def _public(result: dict) -> dict:
@@ -1550,7 +1556,7 @@ def compare(designs: list[Design], trials: int = DEFAULT_TRIALS, seed: int = 1, 
     note = "; ".join(credits) or None
     with _interrupt_as_flag() as late:
         plots.design_comparison(done, outdir / "compare.png", note=note)
-        _curve_figures(outdir, tests, note)
+        _curve_figures(outdir, tests, note, results=done, kinds={d.name: d.button for d in designs}, stem="compare")
     data = _write_comparison(outdir, done, trials, seed, credits)
     data["interrupted"] = bool(hit or late["hit"])
     return data
@@ -1580,13 +1586,26 @@ def _train_cases(jobs_kw: dict[str, dict], jobs: int, write: Callable[[dict], ob
     return done(), tests, hit
 
 
-def _curve_figures(outdir: Path, tests: dict, note: str | None = None) -> None:
-    """dv_curves.png and fd_curves.png of the test presses, one panel per case."""
-    from . import plots
+#: At most this many cases go side by side into one animation (compare.gif, sweep.gif).
+MAX_SIDE_BY_SIDE = 6
+
+
+def _curve_figures(outdir: Path, tests: dict, note: str | None = None, *, results: dict, kinds: dict,
+                   stem: str) -> None:
+    """dv_curves.png and fd_curves.png of the test presses, one panel per case, and
+    ``stem``.gif: each case's first test press side by side on one clock (the first
+    `MAX_SIDE_BY_SIDE` cases)."""
+    from . import animation, plots
 
     per_case = {n: [a.trajectory for a in t] for n, t in tests.items()}
     plots.dv_curves(per_case, outdir / "dv_curves.png", note=note)
     plots.fd_curves(per_case, outdir / "fd_curves.png", note=note)
+    shown = [n for n in tests if tests[n] and n in results][:MAX_SIDE_BY_SIDE]
+    if shown:
+        more = f", the first {len(shown)} of {len(tests)}" if len(tests) > len(shown) else ""
+        animation.compare_animation([(n, tests[n][0].trajectory, kinds[n], _first_events(tests[n], results[n]))
+                                     for n in shown], outdir / f"{stem}.gif",
+                                    title=f"test press 1 of each case{more}")
 
 
 @dataclass(frozen=True)
@@ -1740,7 +1759,7 @@ def sweep(button: str, name: str, values, trials: int = DEFAULT_TRIALS, seed: in
     with _interrupt_as_flag() as late:
         plots.sweep_figure(done, [k.partition("=")[2] for k in done], name, outdir / "sweep.png",
                            title=f"{label_of}: {trials} trials per value, seed {seed}")
-        _curve_figures(outdir, tests)
+        _curve_figures(outdir, tests, results=done, kinds={n: button for n in tests}, stem="sweep")
     data = _write_sweep(outdir, label_of, name, done, trials, seed)
     data["interrupted"] = bool(hit or late["hit"])
     return data

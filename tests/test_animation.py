@@ -102,6 +102,30 @@ def test_the_gif_holds_every_frame_and_an_interrupted_render_leaves_none(presses
     assert sorted(p.name for p in tmp_path.iterdir()) == ["p.gif"]
 
 
+def test_side_by_side_each_view_poses_as_its_own_press_would(presses, tmp_path):
+    """CompareScene: one clock for every press, each view posed as that press's own scene
+    poses it, on one height scale, over the union of their spans."""
+    cases = [(b, presses[b].trajectory, b, animation.Events.of(presses[b])) for b in ("linear", "touch", "midair")]
+    side = animation.CompareScene(cases)
+    own = [animation.PressScene(tr, b, e) for _, tr, b, e in cases]
+    import matplotlib.pyplot as plt
+
+    try:
+        assert len({v.ylim for v in side.views}) == 1
+        assert side.views[0].ylim[0] == min(o.view.ylim[0] for o in own)
+        assert side.views[0].ylim[1] == max(o.view.ylim[1] for o in own)
+        assert side.span() == (min(o.span()[0] for o in own), max(o.span()[1] for o in own))
+        for t in side.frame_times()[::7]:
+            assert side.show(float(t)) == [o.show(float(t)) for o in own]
+    finally:
+        plt.close(side.fig)
+        for o in own:
+            plt.close(o.fig)
+    out = animation.compare_animation(cases, tmp_path / "side.gif")
+    with Image.open(out) as im:
+        assert im.n_frames == side.frame_times().size
+
+
 def test_a_press_that_never_starts_still_animates(fmu_dir, tmp_path):
     """No movement and no event but the onset: a short clip, no error."""
     a = simulate_press("midair", command=(0.1, 0.02, 0.02), seed=1)

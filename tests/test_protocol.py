@@ -396,7 +396,7 @@ def test_compare_gives_each_design_the_result_train_gives_it(fmu_dir, tmp_path):
     md = (tmp_path / "cmp" / "compare.md").read_text()
     assert forcecurves.CREDIT in md and "| mx-blue |" in md
     assert "4 trials x 10 attempts each, 12 test presses, seed 3" in md
-    for f in ("compare.json", "compare.csv", "compare.png", "dv_curves.png", "fd_curves.png"):
+    for f in ("compare.json", "compare.csv", "compare.png", "dv_curves.png", "fd_curves.png", "compare.gif"):
         assert (tmp_path / "cmp" / f).stat().st_size > 0
 
 
@@ -423,7 +423,7 @@ def test_sweep_gives_each_value_the_result_train_gives_it(fmu_dir, tmp_path):
     csv_rows = (tmp_path / "sw" / "sweep.csv").read_text().splitlines()
     assert csv_rows[0].startswith("omega,perceptual_error_ms") and len(csv_rows) == 3
     for f in ("sweep.json", "sweep.png", "dv_curves.png", "fd_curves.png", "omega=0/result.json",
-              "omega=0.33/p_centers.png"):
+              "omega=0.33/p_centers.png", "sweep.gif"):
         assert (tmp_path / "sw" / f).stat().st_size > 0
     cat = sweep("touch", "rest_pose", ["start", "nominal"], trials=2, seed=3, out=tmp_path / "rp",
                 settings=Settings(test_presses=3), progress=None)
