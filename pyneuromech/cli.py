@@ -528,7 +528,7 @@ def _report_cases(out: Path, stem: str, t: dict, key: str, expected: int, case: 
     case was interrupted or never started."""
     rows = t[key]
     print((out / f"{stem}.md").read_text())
-    print(f"table and figures: {out.resolve()} ({stem}.png, dv_curves.png, fd_curves.png; one folder per {case})")
+    print(f"table and figures: {out.resolve()} ({stem}.png, dv_curves.png, fd_curves.png, {stem}.gif; one folder per {case})")
     if t.get("interrupted") or any(r.get("interrupted") for r in rows.values()) or len(rows) < expected:
         print(f"pyneuromech: interrupted; {out / f'{stem}.json'} holds the {case}s finished (the same command "
               f"with --resume keeps them and goes on)", file=sys.stderr)

@@ -1683,7 +1683,7 @@ def _write_comparison(outdir: Path, results: dict, trials: int, seed: int, credi
     attempts, presses = _protocol_sizes(results)
     _write_cases(outdir, "compare", "design", results,
                  f"Button designs compared: {trials} trials x {attempts} attempts each, {presses} test presses, "
-                 f"seed {seed}.", tail=[*credits, _figure_links(["compare.png", "dv_curves.png", "fd_curves.png"],
+                 f"seed {seed}.", tail=[*credits, _figure_links(["compare.png", "dv_curves.png", "fd_curves.png", "compare.gif"],
                                                                 "each design's folder has its own")])
     return data
 
@@ -1773,7 +1773,7 @@ def _write_sweep(outdir: Path, button: str, name: str, results: dict, trials: in
     attempts, presses = _protocol_sizes(results)
     _write_cases(outdir, "sweep", name, {n.partition("=")[2]: r for n, r in results.items()},
                  f"{button} for each value of {name}: {trials} trials x {attempts} attempts, {presses} test presses, "
-                 f"seed {seed}.", tail=[_figure_links(["sweep.png", "dv_curves.png", "fd_curves.png"],
+                 f"seed {seed}.", tail=[_figure_links(["sweep.png", "dv_curves.png", "fd_curves.png", "sweep.gif"],
                                                       "each value's folder has its own")])
     return data
 
