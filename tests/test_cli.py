@@ -459,7 +459,8 @@ def test_build_button_of_a_model_that_breaks_the_contract_lists_why(env, tmp_pat
 @pytest.mark.parametrize("args, words", [
     (["missing.mo"], ["missing.mo", "no such Modelica file"]),
     (["notes.txt"], ["notes.txt", "not a Modelica file"]),
-    ([str(MY_BUTTONS)], ["3 models", "MyButtons.DomeButton", "MyButtons.ContactDome", "MyButtons.SameLinear", "--class"]),
+    ([str(MY_BUTTONS)], ["4 models", "MyButtons.DomeButton", "MyButtons.ContactDome", "MyButtons.SameLinear",
+                        "MyButtons.CountingDome", "--class"]),
     ([str(MY_BUTTONS), "--class", "MyButtons.Nope"], ["--class MyButtons.Nope", "not defined", "DomeButton"]),
     (["Evented.mo"], ["Evented.mo:5", "when"]),
     ([str(MY_BUTTONS), "--class", "MyButtons"], ["--class MyButtons", "a package, not a model"]),
