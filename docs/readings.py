@@ -45,6 +45,9 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", default="runs/readings")
     ap.add_argument("--only", default=None, help="comma-separated reading numbers (1 = default)")
+    ap.add_argument("--reuse", action="store_true",
+                    help="take a reading's table already in OUT (its table2.json) as it is instead of running it "
+                         "again (tables from older code stay what they were)")
     args = ap.parse_args(argv)
     seeds = [int(s) for s in args.seeds.split(",")]
     chosen = [READINGS[int(i) - 1] for i in args.only.split(",")] if args.only else list(READINGS)
@@ -62,10 +65,14 @@ def main(argv=None) -> int:
                       f"[{time.perf_counter() - t0:.0f} s]", flush=True)
                 slug = "".join(c if c.isalnum() else "-" for c in name).strip("-")
                 folder = out / f"{k:02d}-{slug}" / f"seed-{sd}"
-                t = table2(seed=sd, out=folder, settings=Settings.from_assignments(list(sets)), jobs=args.jobs,
-                           buttons=buttons, progress=None)
-                if t["interrupted"]:
-                    raise KeyboardInterrupt
+                if args.reuse and (folder / "table2.json").is_file():
+                    t = json.loads((folder / "table2.json").read_text())
+                    print(f"  reused {folder / 'table2.json'}", flush=True)
+                else:
+                    t = table2(seed=sd, out=folder, settings=Settings.from_assignments(list(sets)), jobs=args.jobs,
+                               buttons=buttons, progress=None)
+                    if t["interrupted"]:
+                        raise KeyboardInterrupt
                 rows = dict(t["buttons"])
                 if buttons != BUTTONS:  # the other buttons as the default reads them (same seed and budget)
                     base = out / "01-default" / f"seed-{sd}" / "table2.json"
