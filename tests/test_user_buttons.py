@@ -188,6 +188,16 @@ def test_a_users_press_model_is_the_shipped_press_with_its_modification(tmp_path
 
 
 
+def _beside_the_dome_made_at_1_5_mm(user_fmus, key):
+    """One press of the user's button ``key`` and of DomeButton with its make point at 1.5 mm:
+    the same command and seed."""
+    cmd = (0.1, 0.4, 0.15)
+    own = simulate_press("linear", cmd, seed=2, button_fmu=user_fmus[key])
+    dome = simulate_press("linear", cmd, seed=2, button_fmu=user_fmus["dome"],
+                          settings=Settings(model=(("x_make", 0.0015), ("x_break", 0.001))))
+    return own, dome
+
+
 def test_a_switch_contact_written_in_modelica_is_a_boolean_x_b(user_fmus):
     """ContactDome is DomeButton with a Boolean transducer, closed from 1.5 mm of travel: the
     FMU declares x_b Boolean and no thresholds, and pressed with the same command it moves as
@@ -197,10 +207,7 @@ def test_a_switch_contact_written_in_modelica_is_a_boolean_x_b(user_fmus):
 
     md = {v.name: v for v in describe(user_fmus["contact"]).modelVariables}
     assert md["x_b"].type == "Boolean" and md["x_b"].causality == "output" and "x_make" not in md
-    cmd = (0.1, 0.4, 0.15)
-    contact = simulate_press("linear", cmd, seed=2, button_fmu=user_fmus["contact"])
-    dome = simulate_press("linear", cmd, seed=2, button_fmu=user_fmus["dome"],
-                          settings=Settings(model=(("x_make", 0.0015), ("x_break", 0.001))))
+    contact, dome = _beside_the_dome_made_at_1_5_mm(user_fmus, "contact")
     a, b = contact.trajectory, dome.trajectory
     np.testing.assert_allclose(a.s_cap, b.s_cap, rtol=0, atol=1e-12)
     assert set(np.unique(a.x_b)) == {0.0, 1.0} and np.array_equal(a.x_b, (-a.s_cap >= 0.0015).astype(float))
@@ -218,10 +225,7 @@ def test_an_integer_transducer_counts_whole_steps_with_integer(user_fmus):
 
     md = {v.name: v for v in describe(user_fmus["count"]).modelVariables}
     assert md["x_b"].type == "Integer" and md["x_make"].type == "Integer"
-    cmd = (0.1, 0.4, 0.15)
-    count = simulate_press("linear", cmd, seed=2, button_fmu=user_fmus["count"])
-    dome = simulate_press("linear", cmd, seed=2, button_fmu=user_fmus["dome"],
-                          settings=Settings(model=(("x_make", 0.0015), ("x_break", 0.001))))
+    count, dome = _beside_the_dome_made_at_1_5_mm(user_fmus, "count")
     a, b = count.trajectory, dome.trajectory
     np.testing.assert_allclose(a.s_cap, b.s_cap, rtol=0, atol=1e-12)
     assert np.array_equal(a.x_b, np.floor(-a.s_cap / 0.0005 + 1e-9))
