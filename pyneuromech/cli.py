@@ -246,11 +246,9 @@ def cmd_animate(args) -> int:
     out = Path(args.out) if args.out else Path(args.run) / f"test_press_{r.k:03d}.gif"
     if out.suffix.lower() != ".gif":
         raise _Stop(f"--out {out}: the animation is a GIF; give a file name ending in .gif", EXIT_USER)
-    events = animation.Events.of_record(r.trajectory, r.p_centers, r.pc_o, r.pc_e, activation=r.activation_time,
-                                        onset=r.onset)
     title = f"{r.label}: test press {r.k} of {r.presses}"
     plots.press_timeseries(r.trajectory, out.with_suffix(".png"), title=title)
-    animation.press_animation(r.trajectory, out, r.button, events, title=title)
+    animation.press_animation(r.trajectory, out, r.button, r.events, title=title)
     act = "not activated" if r.activation_time is None else f"activated at {r.activation_time * 1e3:.1f} ms"
     err = "no p-center" if math.isnan(r.perceptual_error) else f"perceptual error {r.perceptual_error * 1e3:.1f} ms"
     print(f"{title}: {act}, {err} (pc_o {r.pc_o * 1e3:.1f} ms, pc_e {r.pc_e * 1e3:.1f} ms)")

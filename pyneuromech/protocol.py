@@ -738,6 +738,14 @@ def _canonical(d) -> str:
 TEST_ONLY_SETTINGS = ("test_presses", "best")
 
 
+def _json_object(f: Path) -> dict:
+    """The JSON object in file ``f`` (OSError, or ValueError if it is not one)."""
+    data = json.loads(f.read_text())
+    if not isinstance(data, dict):
+        raise ValueError("not a JSON object")
+    return data
+
+
 def _resumable(outdir: Path, inputs: dict, trials: int, kind: str,
                say: Callable[[str], None]) -> tuple[dict | None, list[dict]]:
     """(a finished result with these inputs and budget, None) or (None, the trials of a
@@ -748,10 +756,7 @@ def _resumable(outdir: Path, inputs: dict, trials: int, kind: str,
         if not f.is_file():
             return None
         try:
-            data = json.loads(f.read_text())
-            if not isinstance(data, dict):
-                raise ValueError("not a JSON object")
-            return data
+            return _json_object(f)
         except (OSError, ValueError) as exc:
             say(f"[{kind}] resume: {f} cannot be read ({exc}); not used")
             return None
@@ -913,6 +918,7 @@ class RecordedPress:
     pc_o: float
     pc_e: float
     presses: int
+    events: object  # animation.Events of the press
 
     @property
     def perceptual_error(self) -> float:
@@ -932,9 +938,7 @@ def recorded_press(outdir: str | Path, k: int | None = 1, failed: bool = False) 
                 else ": give the folder a train run wrote (its --out)")
         raise ProtocolError(f"{outdir} holds no result.json{hint}")
     try:
-        result = json.loads(f.read_text())
-        if not isinstance(result, dict):
-            raise ValueError("not a JSON object")
+        result = _json_object(f)
     except (OSError, ValueError) as exc:
         raise ProtocolError(f"{f} cannot be read ({' '.join(str(exc).split())}); run the training again") from None
     nan_for_null(result)
@@ -960,7 +964,7 @@ def recorded_press(outdir: str | Path, k: int | None = 1, failed: bool = False) 
     return RecordedPress(k=k, button=result["button"], label=design_label(result), trajectory=tests[i].trajectory,
                          activation_time=tests[i].activation_time, onset=tests[i].onset,
                          p_centers=result["p_centers"][i], pc_o=float(result["pc_o"][i]),
-                         pc_e=float(result["command"]["pc_e"]), presses=n)
+                         pc_e=float(result["command"]["pc_e"]), presses=n, events=_events(tests, result, i))
 
 
 def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed: int = 1,
@@ -1173,20 +1177,20 @@ def _figures(outdir: Path, kind: str, result: dict, tests: list[Attempt]) -> Non
     plots.convergence([h["score"] for h in result["history"]], outdir / "convergence.png", title=label + sub,
                       hindsight=[h.get("hindsight_score") for h in result["history"]])
     plots.press_timeseries(trajs[0], outdir / "test_press_001.png", title=f"{label}: test press 1{sub}")
-    animation.press_animation(trajs[0], outdir / "test_press_001.gif", kind, _first_events(tests, result),
+    animation.press_animation(trajs[0], outdir / "test_press_001.gif", kind, _events(tests, result, 0),
                               title=f"{label}: test press 1")
 
 
-def _first_events(tests: list, result: dict):
-    """The events of a run's first test press: from the press itself, or for a resumed run
-    from its trajectory and result.json's percept."""
+def _events(tests: list, result: dict, i: int):
+    """The events of test press i: from the press itself, or for one read back from disk (a
+    resumed run, `recorded_press`) from its trajectory and result.json's percept."""
     from . import animation
 
-    if isinstance(tests[0], Attempt):
-        return animation.Events.of(tests[0])
-    return animation.Events.of_record(tests[0].trajectory, result["p_centers"][0], result["pc_o"][0],
-                                      result["command"]["pc_e"], activation=tests[0].activation_time,
-                                      onset=tests[0].onset)
+    if isinstance(tests[i], Attempt):
+        return animation.Events.of(tests[i])
+    return animation.Events.of_record(tests[i].trajectory, result["p_centers"][i], result["pc_o"][i],
+                                      result["command"]["pc_e"], activation=tests[i].activation_time,
+                                      onset=tests[i].onset)
 
 
 def _public(result: dict) -> dict:
@@ -1603,7 +1607,7 @@ def _curve_figures(outdir: Path, tests: dict, note: str | None = None, *, result
     shown = [n for n in tests if tests[n] and n in results][:MAX_SIDE_BY_SIDE]
     if shown:
         more = f", the first {len(shown)} of {len(tests)}" if len(tests) > len(shown) else ""
-        animation.compare_animation([(n, tests[n][0].trajectory, kinds[n], _first_events(tests[n], results[n]))
+        animation.compare_animation([(n, tests[n][0].trajectory, kinds[n], _events(tests[n], results[n], 0))
                                      for n in shown], outdir / f"{stem}.gif",
                                     title=f"test press 1 of each case{more}")
 
