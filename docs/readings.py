@@ -31,9 +31,12 @@ READINGS = (
     ("F_M per full activation", ("f_ref=10",), "effort normalised by 10 N"),
     ("Table 1's σ as cue variances", ("cue_variances=table1",), "MLE weights from Table 1's noise values"),
     ("bayesopt's best-point rule", ("best=uci",), "the tested command by the lowest upper bound"),
-    ("a hand tracker for mid-air", ("device.scan_rate=120", "device.latency=0.03", "device.noise=0.0005"),
-     "120 readings/s, 30 ms latency, 0.5 mm noise between transducer and software (mid-air only: the "
+    ("a hand tracker for mid-air", ("device.scan_rate=120", "device.latency=0.03", "device.noise=0.0005",
+                                    "device.buttons=midair"),
+     "120 readings/s, 30 ms latency, 0.5 mm noise between transducer and software, behind mid-air only (the "
      "noise is in x_b's units, and touch's x_b is a compression of micrometres)", ("midair",)),
+    ("a weaker agonist", ("model.agonist.k_max=50",),
+     "F_l(L0) = 5 N at full activation instead of 10 N, so the noise on τ spreads the force half as much"),
 )
 
 
@@ -70,14 +73,14 @@ def main(argv=None) -> int:
                     print(f"  reused {folder / 'table2.json'}", flush=True)
                 else:
                     t = table2(seed=sd, out=folder, settings=Settings.from_assignments(list(sets)), jobs=args.jobs,
-                               buttons=buttons, progress=None)
+                               buttons=buttons, animations=False, progress=None)
                     if t["interrupted"]:
                         raise KeyboardInterrupt
                 rows = dict(t["buttons"])
                 if buttons != BUTTONS:  # the other buttons as the default reads them (same seed and budget)
                     base = out / "01-default" / f"seed-{sd}" / "table2.json"
                     if not base.is_file():
-                        table2(seed=sd, out=base.parent, jobs=args.jobs, progress=None)
+                        table2(seed=sd, out=base.parent, jobs=args.jobs, animations=False, progress=None)
                     default = json.loads(base.read_text())["buttons"]
                     rows = {b: rows[b] if b in buttons else default[b] for b in BUTTONS}
                 done.append({"reading": name, "sets": list(sets), "what": what, "seed": sd,

@@ -229,12 +229,13 @@ def cmd_press(args) -> int:
     theta = tuple(round(v, 3) for v in (a.command.mu, a.command.tau, a.command.sigma))
     title = f"{args.button}: θ={theta}" + (f"\n{credit}" if credit else "")
     plots.press_timeseries(a.trajectory, out / f"{stem}.png", title=title)
-    animation.animate_press(a, out / f"{stem}.gif", args.button, title=f"{args.button}: θ={theta}")
+    if args.animations:
+        animation.animate_press(a, out / f"{stem}.gif", args.button, title=f"{args.button}: θ={theta}")
     act = "not activated" if a.activation_time is None else f"activated at {a.activation_time * 1e3:.1f} ms"
     print(f"{args.button}: onset {a.onset * 1e3:.0f} ms, {act}, peak agonist active force "
           f"{a.trajectory.muscle_force.max():.2f} N, pc_o {a.percept.pc_o * 1e3:.1f} ms")
-    print(f"trajectory: {out / (stem + '.csv')}  plot: {out / (stem + '.png')}  "
-          f"animation: {out / (stem + '.gif')}")
+    print(f"trajectory: {out / (stem + '.csv')}  plot: {out / (stem + '.png')}"
+          + (f"  animation: {out / (stem + '.gif')}" if args.animations else ""))
     return 0
 
 
@@ -344,7 +345,7 @@ def cmd_train(args) -> int:
         r = train(args.button, trials=args.trials, omega=args.omega, seed=args.seed, out=out,
                   antagonist=args.antagonist, path=args.path, button_fmu=args.button_fmu,
                   button_parameters=params, credit=credit, settings=_settings(args), press_fmu=args.press_fmu,
-                  resume=args.resume)
+                  resume=args.resume, animations=args.animations)
     except KeyboardInterrupt:
         res = out / "result.json"
         if res.is_file() and res.stat().st_mtime >= t0:  # while the figures were drawn
@@ -391,12 +392,12 @@ def cmd_table2(args) -> int:
         from .protocol import table2_seeds
 
         t = table2_seeds(args.seeds, trials=args.trials, out=args.out, omega=args.omega, buttons=args.buttons,
-                         jobs=args.jobs, settings=_settings(args), resume=args.resume)
+                         jobs=args.jobs, settings=_settings(args), resume=args.resume, animations=args.animations)
         print((Path(args.out) / "table2_seeds.md").read_text())
         print(f"per-seed tables and figures: {Path(args.out).resolve()}/seed-*")
         return _seeds_interrupted(t, Path(args.out) / "table2_seeds.json")
     t = table2(trials=args.trials, seed=args.seed, out=args.out, omega=args.omega, buttons=args.buttons,
-               jobs=args.jobs, settings=_settings(args), resume=args.resume)
+               jobs=args.jobs, settings=_settings(args), resume=args.resume, animations=args.animations)
     print((Path(args.out) / "table2.md").read_text())
     print(f"table and figures: {Path(args.out).resolve()}")
     return _table_interrupted(t, Path(args.out))
@@ -496,11 +497,11 @@ def cmd_compare(args) -> int:
         from .seeds import compare_seeds
 
         t = compare_seeds(designs, args.seeds, trials=args.trials, out=args.out, omega=args.omega, jobs=args.jobs,
-                          settings=_settings(args), resume=args.resume)
+                          settings=_settings(args), resume=args.resume, animations=args.animations)
         return _report_seeds(Path(args.out), "compare", t, "design")
     t = compare(designs, trials=args.trials, seed=args.seed, out=args.out, omega=args.omega, jobs=args.jobs,
-                settings=_settings(args), resume=args.resume)
-    return _report_cases(Path(args.out), "compare", t, "designs", len(designs), "design")
+                settings=_settings(args), resume=args.resume, animations=args.animations)
+    return _report_cases(Path(args.out), "compare", t, "designs", len(designs), "design", args.animations)
 
 
 def _seeds_interrupted(t: dict, where: Path) -> int:
@@ -521,12 +522,13 @@ def _report_seeds(out: Path, stem: str, t: dict, case: str) -> int:
     return _seeds_interrupted(t, out / f"{stem}_seeds.json")
 
 
-def _report_cases(out: Path, stem: str, t: dict, key: str, expected: int, case: str) -> int:
+def _report_cases(out: Path, stem: str, t: dict, key: str, expected: int, case: str, animations: bool = True) -> int:
     """Print <stem>.md and where the figures went; EXIT_INTERRUPT if a Ctrl-C came, or a
     case was interrupted or never started."""
     rows = t[key]
     print((out / f"{stem}.md").read_text())
-    print(f"table and figures: {out.resolve()} ({stem}.png, dv_curves.png, fd_curves.png, {stem}.gif; one folder per {case})")
+    gif = f", {stem}.gif" if animations else ""
+    print(f"table and figures: {out.resolve()} ({stem}.png, dv_curves.png, fd_curves.png{gif}; one folder per {case})")
     if t.get("interrupted") or any(r.get("interrupted") for r in rows.values()) or len(rows) < expected:
         print(f"pyneuromech: interrupted; {out / f'{stem}.json'} holds the {case}s finished (the same command "
               f"with --resume keeps them and goes on)", file=sys.stderr)
@@ -564,12 +566,12 @@ def cmd_sweep(args) -> int:
 
         t = sweep_seeds(args.button, name, values, args.seeds, trials=args.trials, out=args.out, omega=args.omega,
                         settings=_settings(args), jobs=args.jobs, button_fmu=args.button_fmu,
-                        press_fmu=args.press_fmu, resume=args.resume)
+                        press_fmu=args.press_fmu, resume=args.resume, animations=args.animations)
         return _report_seeds(Path(args.out), "sweep", t, "value")
     t = sweep(args.button, name, values, trials=args.trials, seed=args.seed, out=args.out, omega=args.omega,
               settings=_settings(args), jobs=args.jobs, button_fmu=args.button_fmu, press_fmu=args.press_fmu,
-              resume=args.resume)
-    return _report_cases(Path(args.out), "sweep", t, "rows", len(values), "value")
+              resume=args.resume, animations=args.animations)
+    return _report_cases(Path(args.out), "sweep", t, "rows", len(values), "value", args.animations)
 
 
 def _table_interrupted(t: dict, out: Path) -> int:
@@ -633,10 +635,13 @@ def cmd_run(args) -> int:
         csv = out / "press" / f"{b}.csv"
         a.trajectory.to_csv(csv)
         plots.press_timeseries(a.trajectory, csv.with_suffix(".png"), title=f"{b}: one press")
-        animation.animate_press(a, csv.with_suffix(".gif"), b, title=f"{b}: one press")
+        if args.animations:
+            animation.animate_press(a, csv.with_suffix(".gif"), b, title=f"{b}: one press")
         act = "not activated" if a.activation_time is None else f"activated at {a.activation_time * 1e3:.0f} ms"
-        print(f"one press, {b}: {act}; trajectory, plot and animation: {csv.with_suffix('.*')}")
-    t = table2(trials=args.trials, seed=args.seed, out=out / "table2", jobs=min(2, os.cpu_count() or 1))
+        made = "trajectory, plot and animation" if args.animations else "trajectory and plot"
+        print(f"one press, {b}: {act}; {made}: {csv.with_suffix('.*')}")
+    t = table2(trials=args.trials, seed=args.seed, out=out / "table2", jobs=min(2, os.cpu_count() or 1),
+               animations=args.animations)
     print((out / "table2" / "table2.md").read_text())
     print(f"table and figures: {(out / 'table2').resolve()}")
     if args.trials < DEFAULT_TRIALS:
@@ -668,6 +673,11 @@ def parser() -> argparse.ArgumentParser:
         sp.add_argument("--break", dest="break_", type=_nonneg_float, metavar="MM",
                         help="break (release) travel, mm, with --force-curve (default: the button's datasheet value)")
 
+    def no_animations(sp, resume=True):
+        sp.add_argument("--no-animations", dest="animations", action="store_false",
+                        help="draw no GIF animations (1-3 s each), only the PNG figures; no number changes"
+                             + (", and a later --resume without this option adds them" if resume else ""))
+
     def common(sp, trials=True):
         sp.add_argument("--seed", type=_seed, default=None, help="the learner's and the noise's seed (default 1)")
         if trials:
@@ -678,6 +688,7 @@ def parser() -> argparse.ArgumentParser:
                             help="use what --out holds from a run with the same inputs: a finished result is "
                                  "kept, an interrupted one goes on from its history.json (same result as an "
                                  "uninterrupted run); a larger --trials extends it")
+        no_animations(sp, resume=trials)
         sp.add_argument("--set", dest="settings", action="append", default=[], metavar="NAME=VALUE",
                         help="a protocol setting (protocol.Settings), e.g. midair_plane=start, best=uci, "
                              "test_presses=200, noise.sigma_a=0.01, or a parameter of the press model, "
@@ -817,6 +828,7 @@ def parser() -> argparse.ArgumentParser:
     rn.add_argument("--out", type=_folder, default="runs")
     rn.add_argument("--trials", type=_trials, default=20)
     rn.add_argument("--seed", type=_seed, default=1)
+    no_animations(rn, resume=False)
     rn.set_defaults(fn=cmd_run)
     return p
 

@@ -375,6 +375,9 @@ class Presser:
             self.sim.close()
             raise ProtocolError(f"the button's make/break thresholds ({mk}, {bk}) need x_break < x_make; "
                                 f"set both so that release lies below activation")
+        self.x_make = mk
+        # the input pipeline this button's presses go through (device.buttons: the ideal one if not named)
+        self.device = self.settings.device.for_button(self.kind)
         self.pacemaker = Pacemaker(self.settings.pacemaker_period, self.settings.pacemaker_random_phase)
         n = int(round(self.settings.window / self.settings.dt_neural))
         self.t_neural = np.arange(n) * self.settings.dt_neural
@@ -400,7 +403,7 @@ class Presser:
             raise FMUError(f"{err} (with the press model's parameters set by --set: "
                            f"{', '.join(f'model.{k}={v:g}' for k, v in st.model)})") from None
         traj = Trajectory.from_mapping(out)
-        t_act = st.device.activation_time(traj, rng)  # the ideal device: detect_activation, no draws
+        t_act = self.device.activation_time(traj, rng)  # the ideal device: detect_activation, no draws
         percept = perceive(traj, t_act, rng, st.noise, variances=st.cue_variances)
         cost = attempt_cost_from_trajectory(traj, pc_e, percept.pc_o, t_act, button_kind=self.kind,
                                             include_antagonist=command.has_antagonist, omega=st.omega,
@@ -409,6 +412,23 @@ class Presser:
 
     def close(self) -> None:
         self.sim.close()
+
+
+#: A device whose noise alone activates a button at rest in more than this share of press
+#: windows gets a warning (false activations are a finding a user may want, so not an error).
+FALSE_ACTIVATION_WARNING = 0.01
+
+
+def _warn_false_activations(presser: Presser, say: Callable[[str], None]) -> None:
+    """Say so when ``presser``'s input device would activate its button on noise alone."""
+    dev = presser.device
+    if dev.noise <= 0 or presser.sim.x_b_type == "Boolean":
+        return
+    risk = dev.false_activation_risk(presser.x_make, presser.settings.window, presser.settings.h)
+    if risk > FALSE_ACTIVATION_WARNING:
+        say(f"[{presser.kind}] warning: device.noise = {dev.noise:g} (in x_b's units) against a make threshold "
+            f"of {presser.x_make:g}: a press window of the button at rest activates on the noise alone "
+            f"{risk:.0%} of the time; --set device.buttons=midair (say) puts the device behind those buttons only")
 
 
 def model_parameters(button: str = "linear", *, path: str = "fused", button_fmu=None,
@@ -969,7 +989,7 @@ def recorded_press(outdir: str | Path, k: int | None = 1, failed: bool = False) 
 
 def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed: int = 1,
           out: str | Path | None = None, *, antagonist: bool = False, path: str = "fused",
-          button_fmu=None, settings: Settings | None = None, figures: bool = True,
+          button_fmu=None, settings: Settings | None = None, figures: bool = True, animations: bool = True,
           button_parameters: dict[str, float] | None = None, credit: str | None = None,
           press_fmu=None, resume: bool = False, progress: Callable[[str], None] | None = print) -> dict:
     """Learn a command for ``button`` and test it (paper "Training and testing"); with
@@ -986,6 +1006,9 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
     learner again without a press (each proposal must equal the recorded one) and training
     goes on from there, so the result equals an uninterrupted run's bit for bit. A budget
     larger than the recorded run's extends it.
+
+    ``figures``: draw the PNG figures (`FIGURES`); ``animations``: also test press 1 as a GIF
+    (`ANIMATIONS`, 1-3 s to draw). Both are outputs only: they change no number of the result.
     """
     from .optimizer import MotorLearner, command_space
 
@@ -1004,6 +1027,7 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
     try:
         if button_fmu is not None:
             _preflight(button_fmu, say, kind, st.h_coupled)
+        _warn_false_activations(presser, say)
         if outdir:  # only once the button is known to work: a bad one leaves no empty folder
             outdir.mkdir(parents=True, exist_ok=True)
             for f in ("result.json", "history.json", "test_trajectories.npz"):
@@ -1019,9 +1043,9 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
         raise
     if done is not None:
         presser.close()
-        if figures and not all((outdir / f).is_file() for f in FIGURES):  # e.g. a Ctrl-C while they were drawn
-            say(f"[{kind}] drawing the figures the finished run lacks")
-            _figures_keeping_interrupt(outdir, kind, done, done["_tests"])
+        if figures and not all((outdir / f).is_file() for f in figure_files(animations)):  # e.g. a Ctrl-C
+            say(f"[{kind}] drawing the figures the finished run lacks")                   # while they were drawn
+            _figures_keeping_interrupt(outdir, kind, done, done["_tests"], animations)
         return done
     learner = MotorLearner(command_space(antagonist=antagonist, pc_e_as_lag=st.pc_e_search == "lag",
                                          mu_min=st.mu_min), seed)
@@ -1123,17 +1147,17 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
         _save_trajectories(outdir, tests)
         _write_json(outdir / "result.json", result)
         if figures:
-            _figures_keeping_interrupt(outdir, kind, result, tests)
+            _figures_keeping_interrupt(outdir, kind, result, tests, animations)
     result["_tests"] = tests
     return result
 
 
-def _figures_keeping_interrupt(outdir: Path, kind: str, result: dict, tests: list) -> None:
+def _figures_keeping_interrupt(outdir: Path, kind: str, result: dict, tests: list, animations: bool = True) -> None:
     """`_figures`, with a first Ctrl-C while they are drawn taken after them: the result then
     says so (``_late_interrupt``), so that a table or a comparison stops after this case with
     it written, and the command exits 130. A second Ctrl-C stops at once, as elsewhere."""
     with _interrupt_as_flag() as late:
-        _figures(outdir, kind, result, tests)
+        _figures(outdir, kind, result, tests, animations)
     if late["hit"]:
         result["_late_interrupt"] = True
 
@@ -1154,7 +1178,14 @@ def _save_trajectories(outdir: Path, tests: list[Attempt]) -> None:
 
 
 #: The figures `train` writes into its folder
-FIGURES = ("dv.png", "fd.png", "p_centers.png", "convergence.png", "test_press_001.png", "test_press_001.gif")
+FIGURES = ("dv.png", "fd.png", "p_centers.png", "convergence.png", "test_press_001.png")
+#: ... and its animations, unless told not to (``animations=False``, ``--no-animations``)
+ANIMATIONS = ("test_press_001.gif",)
+
+
+def figure_files(animations: bool = True) -> tuple[str, ...]:
+    """The files `train` draws into its folder: `FIGURES`, plus `ANIMATIONS` if ``animations``."""
+    return FIGURES + ANIMATIONS if animations else FIGURES
 
 
 def design_label(result: dict) -> str:
@@ -1163,7 +1194,7 @@ def design_label(result: dict) -> str:
     return Path(own).name if isinstance(own, str) and own else str(result.get("button"))
 
 
-def _figures(outdir: Path, kind: str, result: dict, tests: list[Attempt]) -> None:
+def _figures(outdir: Path, kind: str, result: dict, tests: list[Attempt], animations: bool = True) -> None:
     from . import animation, plots
 
     trajs = [a.trajectory for a in tests]
@@ -1177,8 +1208,9 @@ def _figures(outdir: Path, kind: str, result: dict, tests: list[Attempt]) -> Non
     plots.convergence([h["score"] for h in result["history"]], outdir / "convergence.png", title=label + sub,
                       hindsight=[h.get("hindsight_score") for h in result["history"]])
     plots.press_timeseries(trajs[0], outdir / "test_press_001.png", title=f"{label}: test press 1{sub}")
-    animation.press_animation(trajs[0], outdir / "test_press_001.gif", kind, _events(tests, result, 0),
-                              title=f"{label}: test press 1")
+    if animations:
+        animation.press_animation(trajs[0], outdir / ANIMATIONS[0], kind, _events(tests, result, 0),
+                                  title=f"{label}: test press 1")
 
 
 def _events(tests: list, result: dict, i: int):
@@ -1262,7 +1294,8 @@ def _train_all(jobs_kw: dict[str, dict], jobs: int, collect: Callable[[str, dict
 
 def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/table2", *,
            omega: float = OMEGA, buttons=BUTTONS, settings: Settings | None = None, jobs: int = 1,
-           resume: bool = False, progress: Callable[[str], None] | None = print) -> dict:
+           resume: bool = False, animations: bool = True,
+           progress: Callable[[str], None] | None = print) -> dict:
     """Train and test every button; write table2.json/.csv/.md and the figures to ``out``.
 
     ``jobs`` > 1 trains that many buttons at once in worker processes (results are the same
@@ -1281,7 +1314,7 @@ def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/
     outdir.mkdir(parents=True, exist_ok=True)
     results, tests = {}, {}
     jobs_kw = {b: dict(button=b, trials=trials, omega=omega, seed=seed, out=outdir / b, settings=settings,
-                       resume=resume, progress=progress) for b in buttons}
+                       resume=resume, animations=animations, progress=progress) for b in buttons}
 
     def collect(b, r):
         tests[b] = r.pop("_tests")
@@ -1305,7 +1338,8 @@ def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/
 
 def table2_seeds(seeds, trials: int = DEFAULT_TRIALS, out: str | Path = "runs/table2", *,
                  omega: float = OMEGA, buttons=BUTTONS, settings: Settings | None = None, jobs: int = 1,
-                 resume: bool = False, progress: Callable[[str], None] | None = print) -> dict:
+                 resume: bool = False, animations: bool = True,
+                 progress: Callable[[str], None] | None = print) -> dict:
     """Table 2 for several seeds (out/seed-S/...) and their mean ± SD: how much of a cell is
     the learner's luck. Writes out/table2_seeds.json and out/table2_seeds.md."""
     from .seeds import _run, check_seeds
@@ -1315,7 +1349,7 @@ def table2_seeds(seeds, trials: int = DEFAULT_TRIALS, out: str | Path = "runs/ta
 
     def one(sd):
         t = table2(trials, sd, outdir / f"seed-{sd}", omega=omega, buttons=buttons, settings=settings, jobs=jobs,
-                   resume=resume, progress=progress)
+                   resume=resume, animations=animations, progress=progress)
         rows = t["buttons"]
         return rows, not t["interrupted"] and not any(r.get("interrupted") for r in rows.values())
 
@@ -1513,7 +1547,7 @@ class Design:
 
 def compare(designs: list[Design], trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/compare",
             *, omega: float = OMEGA, settings: Settings | None = None, jobs: int = 1, resume: bool = False,
-            progress: Callable[[str], None] | None = print) -> dict:
+            animations: bool = True, progress: Callable[[str], None] | None = print) -> dict:
     """Train and test each design with the same budget, seed and settings (paper "Training
     and testing"), side by side: out/<name>/ as `train` writes it, plus compare.json/.csv/.md
     and compare.png (perceptual error ± SD, success, force, test score per design),
@@ -1553,15 +1587,17 @@ def compare(designs: list[Design], trials: int = DEFAULT_TRIALS, seed: int = 1, 
                             settings=d.settings(settings) if d.model else settings,
                             progress=_named(progress, d.name) if d.name != d.button else progress,
                             button_fmu=d.button_fmu, press_fmu=d.press_fmu, button_parameters=d.button_parameters,
-                            credit=d.credit, resume=resume)
+                            credit=d.credit, resume=resume, animations=animations)
                for d in designs}
     credits = sorted({d.credit for d in designs if d.credit})
-    done, tests, hit = _train_cases(jobs_kw, jobs, lambda d: _write_comparison(outdir, d, trials, seed, credits))
+    done, tests, hit = _train_cases(jobs_kw, jobs,
+                                    lambda d: _write_comparison(outdir, d, trials, seed, credits, animations))
     note = "; ".join(credits) or None
     with _interrupt_as_flag() as late:
         plots.design_comparison(done, outdir / "compare.png", note=note)
-        _curve_figures(outdir, tests, note, results=done, kinds={d.name: d.button for d in designs}, stem="compare")
-    data = _write_comparison(outdir, done, trials, seed, credits)
+        _curve_figures(outdir, tests, note, results=done, kinds={d.name: d.button for d in designs}, stem="compare",
+                       animations=animations)
+    data = _write_comparison(outdir, done, trials, seed, credits, animations)
     data["interrupted"] = bool(hit or late["hit"])
     return data
 
@@ -1595,7 +1631,7 @@ MAX_SIDE_BY_SIDE = 6
 
 
 def _curve_figures(outdir: Path, tests: dict, note: str | None = None, *, results: dict, kinds: dict,
-                   stem: str) -> None:
+                   stem: str, animations: bool = True) -> None:
     """dv_curves.png and fd_curves.png of the test presses, one panel per case, and
     ``stem``.gif: each case's first test press side by side on one clock (the first
     `MAX_SIDE_BY_SIDE` cases)."""
@@ -1605,7 +1641,7 @@ def _curve_figures(outdir: Path, tests: dict, note: str | None = None, *, result
     plots.dv_curves(per_case, outdir / "dv_curves.png", note=note)
     plots.fd_curves(per_case, outdir / "fd_curves.png", note=note)
     shown = [n for n in tests if tests[n] and n in results][:MAX_SIDE_BY_SIDE]
-    if shown:
+    if shown and animations:
         more = f", the first {len(shown)} of {len(tests)}" if len(tests) > len(shown) else ""
         animation.compare_animation([(n, tests[n][0].trajectory, kinds[n], _events(tests[n], results[n], 0))
                                      for n in shown], outdir / f"{stem}.gif",
@@ -1681,13 +1717,15 @@ def _ms(v: float) -> str:
     return f"{v:.0f} ms" if math.isfinite(v) else "n/a"
 
 
-def _write_comparison(outdir: Path, results: dict, trials: int, seed: int, credits: list[str]) -> dict:
+def _write_comparison(outdir: Path, results: dict, trials: int, seed: int, credits: list[str],
+                      animations: bool = True) -> dict:
     data = {"designs": {n: _row(r) for n, r in results.items()}, "trials": trials, "seed": seed, "credit": credits}
     _write_json(outdir / "compare.json", data)
     attempts, presses = _protocol_sizes(results)
     _write_cases(outdir, "compare", "design", results,
                  f"Button designs compared: {trials} trials x {attempts} attempts each, {presses} test presses, "
-                 f"seed {seed}.", tail=[*credits, _figure_links(["compare.png", "dv_curves.png", "fd_curves.png", "compare.gif"],
+                 f"seed {seed}.", tail=[*credits, _figure_links(["compare.png", "dv_curves.png", "fd_curves.png"]
+                                                                + ["compare.gif"] * animations,
                                                                 "each design's folder has its own")])
     return data
 
@@ -1723,7 +1761,7 @@ def _sweep_values(name: str, values, settings: Settings | None, omega: float) ->
 
 def sweep(button: str, name: str, values, trials: int = DEFAULT_TRIALS, seed: int = 1,
           out: str | Path = "runs/sweep", *, omega: float = OMEGA, settings: Settings | None = None,
-          jobs: int = 1, button_fmu=None, press_fmu=None, resume: bool = False,
+          jobs: int = 1, button_fmu=None, press_fmu=None, resume: bool = False, animations: bool = True,
           progress: Callable[[str], None] | None = print) -> dict:
     """Train and test ``button`` once per value of one setting, same budget and seed: ω (the
     paper's "Adapting use of force to the task" and Fig. 9) or any field ``--set`` takes
@@ -1757,19 +1795,22 @@ def sweep(button: str, name: str, values, trials: int = DEFAULT_TRIALS, seed: in
     outdir.mkdir(parents=True, exist_ok=True)
     jobs_kw = {label: dict(button=button, trials=trials, omega=w, seed=seed, out=outdir / label, settings=st,
                            progress=_named(progress, label), button_fmu=button_fmu, press_fmu=press_fmu,
-                           resume=resume)
+                           resume=resume, animations=animations)
                for label, st, w in runs}
-    done, tests, hit = _train_cases(jobs_kw, jobs, lambda d: _write_sweep(outdir, label_of, name, d, trials, seed))
+    done, tests, hit = _train_cases(jobs_kw, jobs,
+                                    lambda d: _write_sweep(outdir, label_of, name, d, trials, seed, animations))
     with _interrupt_as_flag() as late:
         plots.sweep_figure(done, [k.partition("=")[2] for k in done], name, outdir / "sweep.png",
                            title=f"{label_of}: {trials} trials per value, seed {seed}")
-        _curve_figures(outdir, tests, results=done, kinds={n: button for n in tests}, stem="sweep")
-    data = _write_sweep(outdir, label_of, name, done, trials, seed)
+        _curve_figures(outdir, tests, results=done, kinds={n: button for n in tests}, stem="sweep",
+                       animations=animations)
+    data = _write_sweep(outdir, label_of, name, done, trials, seed, animations)
     data["interrupted"] = bool(hit or late["hit"])
     return data
 
 
-def _write_sweep(outdir: Path, button: str, name: str, results: dict, trials: int, seed: int) -> dict:
+def _write_sweep(outdir: Path, button: str, name: str, results: dict, trials: int, seed: int,
+                 animations: bool = True) -> dict:
     rows = {n: _row(r) for n, r in results.items()}
     data = {"button": button, "setting": name, "values": [n.partition("=")[2] for n in rows], "rows": rows,
             "trials": trials, "seed": seed}
@@ -1777,7 +1818,7 @@ def _write_sweep(outdir: Path, button: str, name: str, results: dict, trials: in
     attempts, presses = _protocol_sizes(results)
     _write_cases(outdir, "sweep", name, {n.partition("=")[2]: r for n, r in results.items()},
                  f"{button} for each value of {name}: {trials} trials x {attempts} attempts, {presses} test presses, "
-                 f"seed {seed}.", tail=[_figure_links(["sweep.png", "dv_curves.png", "fd_curves.png", "sweep.gif"],
+                 f"seed {seed}.", tail=[_figure_links(["sweep.png", "dv_curves.png", "fd_curves.png"] + ["sweep.gif"] * animations,
                                                       "each value's folder has its own")])
     return data
 

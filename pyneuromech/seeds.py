@@ -210,7 +210,8 @@ def _complete(rows: Mapping[str, Mapping], expected: int) -> bool:
 
 def compare_seeds(designs: list[Design], seeds, trials: int = DEFAULT_TRIALS, out: str | Path = "runs/compare",
                   *, omega: float = OMEGA, settings: Settings | None = None, jobs: int = 1,
-                  resume: bool = False, progress: Callable[[str], None] | None = print) -> dict:
+                  resume: bool = False, animations: bool = True,
+                  progress: Callable[[str], None] | None = print) -> dict:
     """`compare` for each seed (out/seed-S/, each as `compare` writes it), then
     out/compare_seeds.json/.md/.png: each design's measures as mean ± SD over the seeds and
     each design's paired difference from the first design (module docstring)."""
@@ -222,7 +223,7 @@ def compare_seeds(designs: list[Design], seeds, trials: int = DEFAULT_TRIALS, ou
 
     def one(sd):
         t = compare(designs, trials, sd, outdir / f"seed-{sd}", omega=omega, settings=settings, jobs=jobs,
-                    resume=resume, progress=progress)
+                    resume=resume, animations=animations, progress=progress)
         return t["designs"], not t["interrupted"] and _complete(t["designs"], len(designs))
 
     credits = sorted({d.credit for d in designs if d.credit})
@@ -240,7 +241,7 @@ def compare_seeds(designs: list[Design], seeds, trials: int = DEFAULT_TRIALS, ou
 
 def sweep_seeds(button: str, name: str, values, seeds, trials: int = DEFAULT_TRIALS,
                 out: str | Path = "runs/sweep", *, omega: float = OMEGA, settings: Settings | None = None,
-                jobs: int = 1, button_fmu=None, press_fmu=None, resume: bool = False,
+                jobs: int = 1, button_fmu=None, press_fmu=None, resume: bool = False, animations: bool = True,
                 progress: Callable[[str], None] | None = print) -> dict:
     """`sweep` for each seed (out/seed-S/), then out/sweep_seeds.json/.md/.png: each value's
     measures as mean ± SD over the seeds and its paired difference from the first value."""
@@ -253,7 +254,8 @@ def sweep_seeds(button: str, name: str, values, seeds, trials: int = DEFAULT_TRI
 
     def one(sd):
         t = sweep(button, name, values, trials, sd, outdir / f"seed-{sd}", omega=omega, settings=settings,
-                  jobs=jobs, button_fmu=button_fmu, press_fmu=press_fmu, resume=resume, progress=progress)
+                  jobs=jobs, button_fmu=button_fmu, press_fmu=press_fmu, resume=resume, animations=animations,
+                  progress=progress)
         return t["rows"], not t["interrupted"] and _complete(t["rows"], len(cases))
 
     own = button_fmu if button_fmu is not None else press_fmu

@@ -161,7 +161,10 @@ class InputDevice:
     at `scan_rate` Hz (0: continuously), each reading with N(0, `noise`) in x_b's units,
     applies the make/break hysteresis to its readings, and reports the activation `latency` s
     after the reading that crossed x_make. Audio and visual feedback start from that report.
-    All three 0 (the default) is the ideal device of the paper's model.
+    All three 0 (the default) is the ideal device of the paper's model. `buttons` names the
+    button kinds the device sits behind, comma-separated ("" = every button): a hand tracker
+    is mid-air's pipeline, not a key matrix's, and its noise in metres of finger travel would
+    fire touch's display on its own (x_b is a compression of micrometres there).
 
     Examples (orders of magnitude, not defaults): a USB keyboard scans at 125-1000 Hz; a
     touch controller at 60-240 Hz; a Leap Motion hand tracker delivers ~120 frames/s in its
@@ -172,12 +175,43 @@ class InputDevice:
     scan_rate: float = 0.0
     latency: float = 0.0
     noise: float = 0.0
+    buttons: str = ""
 
     def __post_init__(self) -> None:
         for name in ("scan_rate", "latency", "noise"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v >= 0):
                 raise ValueError(f"InputDevice.{name} = {v!r} must be a finite number >= 0")
+        if not isinstance(self.buttons, str):
+            raise ValueError(f"InputDevice.buttons = {self.buttons!r} must be button kinds, comma-separated")
+        for name in self.buttons.split(",") if self.buttons.strip() else ():
+            try:
+                normalize_kind(name.strip())
+            except ValueError:
+                raise ValueError(f"InputDevice.buttons names {name.strip()!r}, not a button kind (linear, tactile, "
+                                 f"touch, midair; comma-separated, or empty for every button)") from None
+
+    def applies_to(self, button_kind: str) -> bool:
+        """True if this device sits behind buttons of ``button_kind`` (`buttons`)."""
+        if not self.buttons.strip():
+            return True
+        return normalize_kind(button_kind) in {normalize_kind(b.strip()) for b in self.buttons.split(",")}
+
+    def for_button(self, button_kind: str) -> "InputDevice":
+        """The device a press of ``button_kind`` goes through: this one, or the ideal one."""
+        return self if self.applies_to(button_kind) else InputDevice()
+
+    def false_activation_risk(self, x_make: float, window: float, dt: float) -> float:
+        """The chance that the readings of a button at rest (x_b = 0) cross ``x_make`` on the
+        device's noise alone within one press window: 1 - Φ(x_make/noise)^n over its n
+        readings (window × scan_rate, or window / dt, the trajectory's step, when it reads
+        continuously)."""
+        if self.noise <= 0:
+            return 0.0
+        from scipy.stats import norm
+
+        n = max(1, int(round(window * self.scan_rate if self.scan_rate > 0 else window / dt)))
+        return float(-np.expm1(n * norm.logcdf(x_make / self.noise)))
 
     @property
     def ideal(self) -> bool:

@@ -353,11 +353,15 @@ def test_a_bad_sweep_is_one_line(env, tmp_path, spec, words):
     assert not (tmp_path / "o").exists()
 
 
-def test_compare_in_worker_processes_gives_the_same_table(env, tmp_path):
+def test_compare_in_worker_processes_and_without_animations_gives_the_same_table(env, tmp_path):
+    """--jobs and --no-animations are outputs only: the second run (2 workers, no GIFs)
+    gives the first one's table, with every PNG figure and no GIF anywhere, and its table
+    links no animation."""
     curve = ROOT.parent / "shared" / "data" / "force-curves" / "cherry-mx-red.csv"
     tables = []
-    for jobs in (1, 2):
-        r = cli(env, "compare", "linear", curve, "--trials", 2, "--jobs", jobs, "--out", f"j{jobs}", cwd=tmp_path)
+    for jobs, extra in ((1, ()), (2, ("--no-animations",))):
+        r = cli(env, "compare", "linear", curve, "--trials", 2, "--jobs", jobs, "--out", f"j{jobs}", *extra,
+                cwd=tmp_path)
         assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr
         assert "cherry-mx-red: [linear] trial 2/2" in r.stdout  # each design's progress carries its name
         tables.append(json.loads((tmp_path / f"j{jobs}" / "compare.json").read_text())["designs"])
@@ -365,6 +369,14 @@ def test_compare_in_worker_processes_gives_the_same_table(env, tmp_path):
     for name in tables[0]:
         a, b = tables[0][name], tables[1][name]
         assert {k: a[k] for k in a if k != "seconds"} == {k: b[k] for k in b if k != "seconds"}, name
+    with_gifs, without = tmp_path / "j1", tmp_path / "j2"
+    assert sorted(p.relative_to(with_gifs).as_posix() for p in with_gifs.rglob("*.gif")) == [
+        "cherry-mx-red/test_press_001.gif", "compare.gif", "linear/test_press_001.gif"]
+    assert not list(without.rglob("*.gif"))
+    pngs = sorted(p.relative_to(with_gifs) for p in with_gifs.rglob("*.png"))
+    assert len(pngs) >= 13 and pngs == sorted(p.relative_to(without) for p in without.rglob("*.png"))
+    assert "compare.gif" in (with_gifs / "compare.md").read_text()
+    assert ".gif" not in (without / "compare.md").read_text() and ".gif" not in r.stdout
 
 
 @pytest.mark.parametrize("setting, words", [

@@ -337,6 +337,41 @@ def test_device_latency_delays_the_reported_activation_and_the_feedback_only(fmu
     assert np.array_equal(late.trajectory.s_finger, base.trajectory.s_finger)
 
 
+def test_a_device_behind_mid_air_only_leaves_the_other_buttons_presses_as_they_were(fmu_dir):
+    """device.buttons=midair: a tactile or touch press is the ideal device's, bit for bit;
+    mid-air's goes through the tracker (its activation reported the latency later). Without
+    it, the tracker's 0.5 mm noise on touch's micrometre compression is warned of (it would
+    activate a touch button at rest), and with it, not."""
+    from pyneuromech.protocol import Presser, _warn_false_activations
+
+    tracker = ["device.latency=0.03", "device.noise=0.0005", "device.scan_rate=120"]
+    only = Settings.from_assignments([*tracker, "device.buttons=midair"])
+    for b, cmd in (("tactile", (0.2, 0.35, 0.12)), ("touch", (0.2, 0.6, 0.2))):
+        base, got = simulate_press(b, cmd, seed=4), simulate_press(b, cmd, seed=4, settings=only)
+        assert base.activation_time is not None and got.activation_time == base.activation_time
+        assert got.percept.pcs == base.percept.pcs and got.cost == base.cost
+    cmd = (0.2, 0.6, 0.2)
+    base = simulate_press("midair", cmd, seed=4)
+    late = simulate_press("midair", cmd, seed=4, settings=Settings.from_assignments(
+        ["device.latency=0.03", "device.buttons=midair"]))
+    assert base.activation_time is not None
+    assert late.activation_time == pytest.approx(base.activation_time + 0.03, abs=1e-12)
+    said = {}
+    for name, st in (("all", Settings.from_assignments(tracker)), ("midair", only)):
+        lines = []
+        p = Presser("touch", settings=st)
+        try:
+            _warn_false_activations(p, lines.append)
+        finally:
+            p.close()
+        said[name] = lines
+    assert len(said["all"]) == 1 and "[touch] warning: device.noise = 0.0005" in said["all"][0]
+    assert "100%" in said["all"][0] and "device.buttons=midair" in said["all"][0]
+    assert said["midair"] == []
+    with pytest.raises(Exception, match="'keyboard', not a button kind"):
+        Settings.from_assignments(["device.buttons=keyboard"])
+
+
 @pytest.mark.parametrize("path", ["fused", "coupled"])
 def test_rest_pose_nominal_starts_off_rest_and_settles_at_the_mean_start_height(fmu_dir, path):
     """Settings(rest_pose="nominal"), both paths: the same start height is drawn, the touch

@@ -211,13 +211,28 @@ def test_a_damaged_finished_run_is_named_and_redone_to_the_same_result(fresh, tm
 
 
 def test_a_finished_run_without_its_figures_gets_them(fresh, tmp_path):
-    out, _, _ = fresh
+    """Resuming a finished run draws the figures it lacks and nothing else: without
+    animations the PNGs only, and a later resume with them adds the GIF; the result is the
+    finished one each time (figures and animations are outputs, not inputs)."""
+    out, want, _ = fresh
     _copy(out, tmp_path)
+    pngs = ("dv.png", "fd.png", "p_centers.png", "convergence.png", "test_press_001.png")
     lines = []
-    train("tactile", trials=12, seed=4, out=tmp_path, settings=ST, progress=lines.append, resume=True)
+    got = train("tactile", trials=12, seed=4, out=tmp_path, settings=ST, progress=lines.append, resume=True,
+                animations=False)
     assert any("drawing the figures the finished run lacks" in ln for ln in lines)
-    for f in ("dv.png", "fd.png", "p_centers.png", "convergence.png", "test_press_001.png", "test_press_001.gif"):
-        assert (tmp_path / f).stat().st_size > 0
+    assert all((tmp_path / f).stat().st_size > 0 for f in pngs)
+    assert not (tmp_path / "test_press_001.gif").exists()
+    _same(got, want)
+    lines = []
+    train("tactile", trials=12, seed=4, out=tmp_path, settings=ST, progress=lines.append, resume=True,
+          animations=False)
+    assert not any("lacks" in ln for ln in lines), lines  # nothing missing that was asked for
+    lines = []
+    got = train("tactile", trials=12, seed=4, out=tmp_path, settings=ST, progress=lines.append, resume=True)
+    assert any("drawing the figures the finished run lacks" in ln for ln in lines)
+    assert (tmp_path / "test_press_001.gif").stat().st_size > 0
+    _same(got, want)
 
 
 def _strict(path):
@@ -263,15 +278,15 @@ def test_a_ctrl_c_while_the_figures_are_drawn_finishes_them_and_stops_the_table(
 
     draw = protocol._figures
 
-    def interrupted_drawing(outdir, kind, result, tests):
+    def interrupted_drawing(outdir, kind, result, tests, *rest):
         os.kill(os.getpid(), signal.SIGINT)  # as a Ctrl-C lands here
-        draw(outdir, kind, result, tests)
+        draw(outdir, kind, result, tests, *rest)
 
     monkeypatch.setattr(protocol, "_figures", interrupted_drawing)
     t = protocol.table2(trials=2, seed=1, out=tmp_path, buttons=("linear", "tactile"), settings=ST, progress=None)
     assert t["interrupted"] is True and list(t["buttons"]) == ["linear"]
     assert t["buttons"]["linear"]["interrupted"] is False and t["buttons"]["linear"]["trials"] == 2
-    assert all((tmp_path / "linear" / f).is_file() for f in protocol.FIGURES)
+    assert all((tmp_path / "linear" / f).is_file() for f in protocol.figure_files())
     assert not (tmp_path / "tactile").exists()
     saved = json.loads((tmp_path / "table2.json").read_text())["buttons"]
     assert list(saved) == ["linear"]

@@ -173,3 +173,38 @@ def test_reading_noise_turns_near_misses_into_activations_more_often_the_noisier
         rng = np.random.default_rng(3)
         rates.append(np.mean([InputDevice(noise=s).activation_time(tr, rng) is not None for _ in range(400)]))
     assert rates[0] < rates[1] < rates[2] and rates[0] < 0.2 and rates[2] > 0.5, rates
+
+
+def test_false_activation_risk_is_the_share_of_rest_windows_that_the_noise_activates():
+    """A button at rest (x_b = 0) read through a noisy device: the share of press windows
+    that activate on the noise alone agrees with 1 - Φ(x_make/noise)^n, continuous and
+    scanning, within 4 binomial SEs; far below x_make's scale it is nil, at it nearly sure."""
+    from scipy.stats import norm
+
+    from pyneuromech.sensing import InputDevice
+
+    tr = bump_trajectory(travel=0.0)
+    assert float(np.max(tr.x_b)) == 0.0 and tr.x_make == pytest.approx(2e-3)
+    dt = float(tr.t[1] - tr.t[0])
+    window = tr.t.size * dt  # as many readings as samples when it reads continuously
+    for dev in (InputDevice(noise=0.6e-3), InputDevice(noise=0.8e-3, scan_rate=120)):
+        p = dev.false_activation_risk(tr.x_make, window, dt)
+        n = round(window * dev.scan_rate) if dev.scan_rate else round(window / dt)
+        assert p == pytest.approx(1 - norm.cdf(tr.x_make / dev.noise) ** n, rel=0.02)
+        assert 0.2 < p < 0.8, p  # a case the simulation can tell apart
+        rng = np.random.default_rng(8)
+        share = np.mean([dev.activation_time(tr, rng) is not None for _ in range(600)])
+        assert abs(share - p) < 4 * math.sqrt(p * (1 - p) / 600), (share, p)
+    assert InputDevice(noise=0.1e-3).false_activation_risk(2e-3, 1.0, 1e-3) < 1e-60
+    assert InputDevice(noise=0.5e-3).false_activation_risk(0.3e-6, 1.0, 1e-3) > 0.999  # a tracker on touch
+    assert InputDevice().false_activation_risk(0.0, 1.0, 1e-3) == 0.0
+
+
+def test_a_device_named_for_some_buttons_leaves_the_others_ideal():
+    from pyneuromech.sensing import InputDevice
+
+    dev = InputDevice(scan_rate=120, latency=0.03, noise=5e-4, buttons="midair, Mid-Air")
+    assert dev.for_button("midair") is dev and dev.for_button("touch") == InputDevice()
+    assert dev.for_button("touch").ideal and InputDevice(noise=1e-3).applies_to("linear")
+    with pytest.raises(ValueError, match="'keyboard', not a button kind"):
+        InputDevice(buttons="midair,keyboard")
