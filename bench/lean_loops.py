@@ -115,8 +115,10 @@ def compare(presser, repeats: int = 3, seed: int = 3) -> tuple[float, float, boo
     rng = np.random.default_rng(seed)
     s0 = draw_start_height(presser.kind, rng, sd_on_cap=st.start_sd_on_cap, sd_hover=st.start_sd_hover)
     exc = excitation(Command(*DEFAULT_COMMAND), presser.t_neural, rng, st.sigma_n, presser.pacemaker, st.noise_model)
-    kw = dict(duration=st.window, dt_neural=st.dt_neural, h=presser.h, parameters=presser.parameters,
-              **presser.extra)
+    extra = dict(presser.extra)
+    if extra.pop("muscle_every", 1) != 1:
+        raise ValueError("the plain coupled loop is single-rate: compare a presser with muscle_steps=1")
+    kw = dict(duration=st.window, dt_neural=st.dt_neural, h=presser.h, parameters=presser.parameters, **extra)
     lib, lean = (plain_fused_run, FusedPress.run) if presser.path == "fused" else (plain_coupled_run, CoupledPress.run)
     ta, tb, same = [], [], True
     for _ in range(repeats + 1):  # the first pair is a warm-up

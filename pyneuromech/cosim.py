@@ -303,13 +303,14 @@ def _load_native(folder: Path):
             try:
                 lib = ctypes.CDLL(key)
                 fn = lib.pnm_coupled_loop
-                lib.pnm3_do_step  # noqa: B018 (an older build without the FMI 3.0 adapters is not used)
+                lib.pnm3_do_step  # noqa: B018 (an older build without the FMI 3.0 adapters is not used,
+                lib.pnm_multirate  # noqa: B018  nor one whose loop has no muscle_every)
             except (OSError, AttributeError):
                 fn = lib = None
         if fn is not None:
             p, d, L = ctypes.POINTER(_NativeFMU), ctypes.POINTER(ctypes.c_double), ctypes.c_long
             fn.argtypes = [p, p, p, p, d, d, d, L, ctypes.c_double, ctypes.c_double, ctypes.c_double, L,
-                           d, d, ctypes.POINTER(L)]
+                           d, d, ctypes.POINTER(L), L]
             fn.restype = ctypes.c_int
         _MASTERS[key] = (fn, lib)
     return _MASTERS[key]
@@ -375,12 +376,17 @@ class CoupledPress:
 
     def run(self, s_start: float, u_ag: np.ndarray, u_an: np.ndarray, *, duration: float,
             dt_neural: float = 1e-3, h: float = 1e-4, record_every: int = 10,
-            parameters: dict | None = None) -> dict:
+            parameters: dict | None = None, muscle_every: int = 1) -> dict:
         """One press; ``parameters`` by the composite model's names (`model_parameters`), plus
-        the protocol's ``s_rest_offset`` and (mid-air) ``s_finger_start``."""
+        the protocol's ``s_rest_offset`` and (mid-air) ``s_finger_start``. ``muscle_every``:
+        the muscles step every that many steps h, over that many (multirate; DESIGN.md §6)."""
         n = _check_run(duration, h, dt_neural, u_ag, u_an)
         if record_every < 1:
             raise FMUError(f"record_every must be >= 1 (got {record_every})")
+        if not (isinstance(muscle_every, (int, np.integer)) and muscle_every >= 1 and n % muscle_every == 0):
+            raise FMUError(f"muscle_every must be a whole number >= 1 that divides the run's {n} steps "
+                           f"(got {muscle_every!r})")
+        muscle_every = int(muscle_every)
         p = dict(parameters or {})
         # the muscles' rest pose relative to the start pose, as the composite FMUs' parameter
         s_rest = s_start + float(p.pop("s_rest_offset", 0.0))
@@ -442,9 +448,11 @@ class CoupledPress:
         f_drive, fc, v_last = -f_m[0] + f_m[1], float(fo[2]), v
         state = (s, v, v_last, f_drive, fc, b0, b1)
         if self.native is not None:
-            rec = np.vstack((np.asarray(rows), self._native_loop(n, h, record_every, ua, un, L0, s_rest, state, n0)))
+            rec = np.vstack((np.asarray(rows), self._native_loop(n, h, record_every, ua, un, L0, s_rest, state, n0,
+                                                                 muscle_every)))
         else:
-            rec = np.asarray(rows + self._python_loop(n, h, record_every, ua, un, L0, s_rest, state, n0, row))
+            rec = np.asarray(rows + self._python_loop(n, h, record_every, ua, un, L0, s_rest, state, n0, row,
+                                                      muscle_every))
         if not np.all(np.isfinite(rec)):
             i, j = np.argwhere(~np.isfinite(rec))[0]
             src = self._source_of(SIGNALS[j])
@@ -490,8 +498,11 @@ class CoupledPress:
         return (arr([1.0 / f for f, _ in inv]), arr([-o / f for f, o in inv]),
                 arr([f for f, _ in out]), arr([o for _, o in out]))
 
-    def _python_loop(self, n, h, record_every, ua, un, L0, s_rest, state, n0, row) -> list:
-        """The Gauss-Seidel steps k = 0 .. n-1 (see `run`); the recorded rows."""
+    def _python_loop(self, n, h, record_every, ua, un, L0, s_rest, state, n0, row, muscle_every=1) -> list:
+        """The Gauss-Seidel steps k = 0 .. n-1 (see `run`); the recorded rows. The muscles
+        step every ``muscle_every`` steps over that many steps (a multirate master), the
+        finger and button every step, given the muscles' force interpolated linearly over
+        the muscles' step."""
         ag, an, fi, bu = self.agonist, self.antagonist, self.finger, self.button
         (ca, sa, da, ga), (cn, sn, dn, gn) = ag.raw_calls(), an.raw_calls()
         (cf, sf, df, gf), (cb, sb, db, gb) = fi.raw_calls(), bu.raw_calls()
@@ -504,32 +515,43 @@ class CoupledPress:
         gx, x_bool = (bu.raw_typed_get(xp), xp.type == "Boolean") if xp is not None else (None, False)
         ia, ib, oa, ob = self._units if self._units is not None else (None,) * 4
         rows = []
+        m = muscle_every
+        hm = h * m  # the muscles' step
+        f_start = f_end = f_drive
         for k, t in enumerate(_times(n, h)):
-            dv = v - v_last
-            v_end = v + dv
-            disp = s + (v + 0.5 * dv) * h - s_rest
-            # agonist anchored L0 below the rest pose, antagonist L0 above (DESIGN.md §3)
-            aiv[0] = ua[k]
-            aiv[1] = L0 + disp
-            aiv[2] = v_end
-            if (st := sa(ca, pai._vr, pai._n, aiv)) > 1:
-                raise self._fail(0, 0, st, n0, t, h, s, v, b0, b1)
-            if (st := da(ca, t, h, 1)) > 1:
-                raise self._fail(0, 1, st, n0, t, h, s, v, b0, b1)
-            if (st := ga(ca, pao._vr, pao._n, aov)) > 1:
-                raise self._fail(0, 2, st, n0, t, h, s, v, b0, b1)
-            niv[0] = un[k]
-            niv[1] = L0 - disp
-            niv[2] = -v_end
-            if (st := sn(cn, pni._vr, pni._n, niv)) > 1:
-                raise self._fail(1, 0, st, n0, t, h, s, v, b0, b1)
-            if (st := dn(cn, t, h, 1)) > 1:
-                raise self._fail(1, 1, st, n0, t, h, s, v, b0, b1)
-            if (st := gn(cn, pno._vr, pno._n, nov)) > 1:
-                raise self._fail(1, 2, st, n0, t, h, s, v, b0, b1)
-            f_end = -aov[0] + nov[0]
-            fiv[0] = 0.5 * (f_drive + f_end)
-            f_drive = f_end
+            j = k % m
+            if j == 0:  # the muscles' step from t to t + hm
+                dv = v - v_last
+                v_last = v
+                v_end = v + dv
+                disp = s + (v + 0.5 * dv) * hm - s_rest
+                # agonist anchored L0 below the rest pose, antagonist L0 above (DESIGN.md §3)
+                aiv[0] = ua[k]
+                aiv[1] = L0 + disp
+                aiv[2] = v_end
+                if (st := sa(ca, pai._vr, pai._n, aiv)) > 1:
+                    raise self._fail(0, 0, st, n0, t, hm, s, v, b0, b1)
+                if (st := da(ca, t, hm, 1)) > 1:
+                    raise self._fail(0, 1, st, n0, t, hm, s, v, b0, b1)
+                if (st := ga(ca, pao._vr, pao._n, aov)) > 1:
+                    raise self._fail(0, 2, st, n0, t, hm, s, v, b0, b1)
+                niv[0] = un[k]
+                niv[1] = L0 - disp
+                niv[2] = -v_end
+                if (st := sn(cn, pni._vr, pni._n, niv)) > 1:
+                    raise self._fail(1, 0, st, n0, t, hm, s, v, b0, b1)
+                if (st := dn(cn, t, hm, 1)) > 1:
+                    raise self._fail(1, 1, st, n0, t, hm, s, v, b0, b1)
+                if (st := gn(cn, pno._vr, pno._n, nov)) > 1:
+                    raise self._fail(1, 2, st, n0, t, hm, s, v, b0, b1)
+                f_start = f_drive
+                f_end = -aov[0] + nov[0]
+                f_drive = f_end
+            # the finger's step: the mean of the muscles' force over it (a trapezoid of its
+            # linear interpolation from f_start at the muscles' step's start to f_end at its end)
+            fa = f_start + (f_end - f_start) * (j / m)
+            fb = f_end if j + 1 == m else f_start + (f_end - f_start) * ((j + 1) / m)
+            fiv[0] = 0.5 * (fa + fb)
             fiv[1] = b0
             fiv[2] = b1
             if (st := sf(cf, pfi._vr, pfi._n, fiv)) > 1:
@@ -539,7 +561,6 @@ class CoupledPress:
             if (st := gf(cf, pfo._vr, pfo._n, fov)) > 1:
                 raise self._fail(2, 2, st, n0, t, h, s, v, b0, b1)
             s = fov[0]
-            v_last = v
             v = fov[1]
             biv[0] = 0.5 * (fc + fov[2])
             fc = fov[2]
@@ -566,7 +587,7 @@ class CoupledPress:
                 rows.append(row())
         return rows
 
-    def _native_loop(self, n, h, record_every, ua, un, L0, s_rest, state, n0) -> np.ndarray:
+    def _native_loop(self, n, h, record_every, ua, un, L0, s_rest, state, n0, muscle_every=1) -> np.ndarray:
         """The same steps in C (pnm_master.c); the recorded rows."""
         fmus = [_NativeFMU.of(sl, pin, pout, *((self._xb, self._units) if sl is self.button else (None, None)))
                 for sl, (pin, pout) in zip(self._slaves, self._ports)]
@@ -578,10 +599,12 @@ class CoupledPress:
         dp = ctypes.POINTER(ctypes.c_double)
         st = self.native(*[ctypes.byref(f) for f in fmus], ua_a.ctypes.data_as(dp), un_a.ctypes.data_as(dp),
                          times.ctypes.data_as(dp), n, h, L0, s_rest, record_every, st_buf,
-                         rec.ctypes.data_as(dp), fail)
+                         rec.ctypes.data_as(dp), fail, muscle_every)
         if st:
             s, v, _, _, _, b0, b1 = st_buf
-            raise self._fail(fail[1], fail[2], st, n0, float(times[fail[0]]), h, s, v, b0, b1)
+            hf = h * muscle_every if fail[1] < 2 else h  # the muscles step hm, the others h
+            raise self._fail(fail[1], fail[2], st, n0, float(times[fail[0]]), hf,
+                             s, v, b0, b1)
         return rec
 
     def _fail(self, who: int, call: int, st: int, n0, t: float, h: float, s, v, b0, b1) -> FMUError:

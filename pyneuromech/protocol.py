@@ -87,6 +87,9 @@ class Settings:
     window: float = neural.WINDOW  # s, one press window from the command
     h: float = 1e-3  # s, communication step of the fused path
     h_coupled: float = 1e-4  # s, communication step of the separate-FMU path (DESIGN.md §6)
+    # the muscles step once every this many steps h_coupled on that path, over that many
+    # (a multirate master: finger and button still at h_coupled; DESIGN.md §6)
+    muscle_steps: int = 1
     dt_neural: float = 1e-3  # s, sample period of the neural channel
     attempts: int = 10  # attempts per trial (paper)
     test_presses: int = 100  # independent test presses of the best command (paper)
@@ -152,6 +155,17 @@ class Settings:
             if name != "window" and v > self.window / 10:
                 raise ProtocolError(f"Settings.{name} = {v!r} s is more than a tenth of the {self.window} s "
                                     f"press window; use a smaller step")
+        m = self.muscle_steps
+        if not (isinstance(m, (int, np.integer)) and not isinstance(m, bool) and m >= 1):
+            raise ProtocolError(f"Settings.muscle_steps = {m!r} must be a whole number >= 1")
+        if m > 1:
+            if m * self.h_coupled > self.dt_neural * (1 + 1e-9):
+                raise ProtocolError(f"Settings.muscle_steps = {m} makes the muscles' step {m * self.h_coupled:g} s, "
+                                    f"longer than the excitation's sample period dt_neural = {self.dt_neural:g} s, "
+                                    f"whose samples they would skip; at most {int(self.dt_neural / self.h_coupled + 1e-9)}")
+            if round(self.window / self.h_coupled) % m:
+                raise ProtocolError(f"Settings.muscle_steps = {m} does not divide the press window's "
+                                    f"{round(self.window / self.h_coupled)} steps; use a divisor of it")
         for name in ("sigma_n", "start_sd_on_cap", "start_sd_hover"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
@@ -339,7 +353,8 @@ class Presser:
                 self.fmus = [d / "Finger.fmu", d / "HillMuscle.fmu", bfmu]
                 self.sim = CoupledPress(*self.fmus)
                 self.h = self.settings.h_coupled
-                self.extra = {"record_every": max(1, int(round(self.settings.h / self.settings.h_coupled)))}
+                self.extra = {"record_every": max(1, int(round(self.settings.h / self.settings.h_coupled))),
+                              "muscle_every": self.settings.muscle_steps}
         except FMUError as exc:
             bad = next((n for n in shipped if str(exc).startswith(n) or f"({n})" in str(exc)
                         or str(d / n) in str(exc)), None)

@@ -20,7 +20,7 @@ from fmpy import read_model_description
 from scipy.integrate import solve_ivp
 
 from pyneuromech.cosim import CoupledPress, FusedPress
-from pyneuromech.fmi import Slave
+from pyneuromech.fmi import FMUError, Slave
 
 START = {"Linear": 0.0, "Tactile": 0.0, "Touch": 0.03, "MidAir": 0.03}  # finger start heights, m
 PHYSICAL = ("Linear", "Tactile", "Touch")
@@ -626,22 +626,48 @@ def test_fused_equals_coupled(fmu_dir, kind):
 def test_the_coupled_loop_in_c_is_the_python_loop_bit_for_bit(fmu_dir, kind):
     """CoupledPress runs its steps in C (pnm_master.c, built with the FMUs) or in Python
     (native=False): the same FMI calls with the same values, so every recorded sample is the
-    same double, at the default step with every 10th step recorded and at 1 ms with all."""
+    same double, at the default step with every 10th step recorded, at 1 ms with all, and with
+    the muscles stepping at 1 ms inside 0.1 ms steps of the finger and button (multirate)."""
     u_ag, u_an = _excitation()
     paths = (fmu_dir / "Finger.fmu", fmu_dir / "HillMuscle.fmu", fmu_dir / f"{kind}Button.fmu")
     c, py = CoupledPress(*paths, native=True), CoupledPress(*paths, native=False)
     try:
         assert c.native is not None and py.native is None
-        for h, every in ((1e-4, 10), (1e-3, 1)):
-            a = c.run(START[kind], u_ag, u_an, duration=FC_DURATION, h=h, record_every=every)
-            b = py.run(START[kind], u_ag, u_an, duration=FC_DURATION, h=h, record_every=every)
+        for h, every, m in ((1e-4, 10, 1), (1e-3, 1, 1), (1e-4, 1, 10)):
+            a = c.run(START[kind], u_ag, u_an, duration=FC_DURATION, h=h, record_every=every, muscle_every=m)
+            b = py.run(START[kind], u_ag, u_an, duration=FC_DURATION, h=h, record_every=every, muscle_every=m)
             assert a.keys() == b.keys()
             for name in a:
-                assert np.array_equal(a[name], b[name]), (h, name)
+                assert np.array_equal(a[name], b[name]), (h, m, name)
             assert np.ptp(a["s_finger"]) > 1e-3  # a real press, not two idle runs
     finally:
         c.close()
         py.close()
+
+
+@pytest.mark.parametrize("kind", list(START))
+def test_multirate_muscles_keep_the_coupled_press_on_the_fused_one(fmu_dir, kind):
+    """The muscles stepping every m-th 0.1 ms step over m steps (Settings.h_muscle = m x
+    h_coupled), the finger given their force interpolated linearly over that step: the key
+    switches' first-order pulp-cap error is the single-rate one within 10 % (measured 1-4 %)
+    at m = 10; on touch and mid-air the error the muscles' step adds is second order, 3-5x from
+    m = 5 to m = 10 (measured 4.0-4.2x), and below 0.05 mm (measured 1.5e-5 / 1.6e-5 m)."""
+    ref = _fused(fmu_dir, kind)
+    u_ag, u_an = _excitation()
+    cp = CoupledPress(fmu_dir / "Finger.fmu", fmu_dir / "HillMuscle.fmu", fmu_dir / f"{kind}Button.fmu")
+    try:
+        runs = {m: cp.run(START[kind], u_ag, u_an, duration=FC_DURATION, h=1e-4, record_every=1, muscle_every=m)
+                for m in (1, 5, 10)}
+        with pytest.raises(FMUError, match="muscle_every must be a whole number >= 1 that divides the run's 3000"):
+            cp.run(START[kind], u_ag, u_an, duration=FC_DURATION, h=1e-4, muscle_every=7)
+    finally:
+        cp.close()
+    err = {m: np.max(np.abs(np.subtract(*_on_grid(ref, r, 1e-4, "s_finger")[:2]))) for m, r in runs.items()}
+    if kind in KEY_SWITCHES:
+        assert abs(err[10] - err[1]) < 0.1 * err[1], err
+    else:
+        assert 3.0 < err[10] / err[5] < 5.0 and err[10] < 5e-5, err
+    assert np.ptp(runs[10]["s_finger"]) > 1e-3
 
 
 def test_touch_impact_is_on_time(fmu_dir):

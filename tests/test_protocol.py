@@ -310,6 +310,9 @@ def test_midair_basins_not_pressing_twitching_and_pressing_half_the_time(fmu_dir
     (dict(test_presses=0), ["Settings.test_presses", "in 1..1,000,000"]),
     (dict(mu_min=0.3), ["Settings.mu_min", "[0, 0.3)", "latest onset"]),
     (dict(mu_min=-0.1), ["Settings.mu_min", "[0, 0.3)"]),
+    (dict(muscle_steps=0), ["Settings.muscle_steps", "whole number >= 1"]),
+    (dict(muscle_steps=20), ["Settings.muscle_steps = 20", "0.002 s", "dt_neural = 0.001 s", "at most 10"]),
+    (dict(muscle_steps=3), ["Settings.muscle_steps = 3", "10000 steps", "divisor"]),
 ])
 def test_a_bad_setting_is_refused_before_anything_runs(kw, words):
     from pyneuromech.protocol import ProtocolError
@@ -335,6 +338,25 @@ def test_device_latency_delays_the_reported_activation_and_the_feedback_only(fmu
     for k in ("mech_indent", "mech_retract", "proprio"):
         assert late.percept.pcs[k] == base.percept.pcs[k]
     assert np.array_equal(late.trajectory.s_finger, base.trajectory.s_finger)
+
+
+@pytest.mark.parametrize("button", ["tactile", "touch"])
+def test_multirate_muscles_on_the_separate_path_press_as_the_single_rate_master(fmu_dir, button):
+    """--set muscle_steps=10 (muscles at 1 ms, finger and button at 0.1 ms): the same start,
+    onset and activation within 0.2 ms, the finger within 0.05 mm and the peak active force
+    within 1 % of the single-rate separate path; the fused path ignores the setting."""
+    cmd = (0.2, 0.9 if button == "touch" else 0.3, 0.15)
+    st = Settings.from_assignments(["muscle_steps=10"])
+    one = simulate_press(button, cmd, seed=3, path="coupled")
+    ten = simulate_press(button, cmd, seed=3, path="coupled", settings=st)
+    assert one.start_height == ten.start_height and one.onset == ten.onset
+    assert one.activation_time is not None and abs(one.activation_time - ten.activation_time) < 2e-4
+    assert np.max(np.abs(one.trajectory.s_finger - ten.trajectory.s_finger)) < 5e-5
+    assert not np.array_equal(one.trajectory.f_ag, ten.trajectory.f_ag)  # the setting reached the master
+    f1, f10 = one.trajectory.muscle_force.max(), ten.trajectory.muscle_force.max()
+    assert f10 == pytest.approx(f1, rel=0.01)
+    fused = simulate_press(button, cmd, seed=3), simulate_press(button, cmd, seed=3, settings=st)
+    assert np.array_equal(fused[0].trajectory.s_finger, fused[1].trajectory.s_finger)
 
 
 def test_a_device_behind_mid_air_only_leaves_the_other_buttons_presses_as_they_were(fmu_dir):

@@ -126,6 +126,9 @@ PNM_EXPORT int pnm3_do_step(void *c, double t, double h, int no_set_prior)
     return st;
 }
 
+/* Present from the build whose pnm_coupled_loop takes muscle_every: the caller uses no older one. */
+PNM_EXPORT int pnm_multirate(void) { return 1; }
+
 /* Which FMU and which call failed (fail[1], fail[2]). */
 enum { PNM_AGONIST = 0, PNM_ANTAGONIST = 1, PNM_FINGER = 2, PNM_BUTTON = 3 };
 enum { PNM_SET = 0, PNM_STEP = 1, PNM_GET = 2, PNM_GET_TYPED = 3 };
@@ -161,43 +164,56 @@ static int pnm_call(pnm_fmu *f, double t, double h, int *call)
 }
 
 /* Steps k = 0 .. n-1 at t = times[k]; a row of 13 signals into rec after every
- * record_every-th step (the order of cosim.SIGNALS). Returns 0, or the failing fmi2Status
- * with fail = {k, fmu, call}; state holds the loop's state at that moment. */
+ * record_every-th step (the order of cosim.SIGNALS). The muscles step every muscle_every-th
+ * step over muscle_every steps (a multirate master), the finger and the button every step,
+ * given the muscles' force interpolated linearly over the muscles' step. Returns 0, or the
+ * failing fmi2Status with fail = {k, fmu, call}; state holds the loop's state at that moment. */
 PNM_EXPORT int pnm_coupled_loop(pnm_fmu *ag, pnm_fmu *an, pnm_fmu *fi, pnm_fmu *bu,
                                 const double *ua, const double *un, const double *times, long n,
                                 double h, double L0, double s_rest, long record_every,
-                                double *state, double *rec, long *fail)
+                                double *state, double *rec, long *fail, long muscle_every)
 {
     double s = state[S_S], v = state[S_V], v_last = state[S_V_LAST];
     double f_drive = state[S_F_DRIVE], fc = state[S_FC], b0 = state[S_B0], b1 = state[S_B1];
     double *aiv = ag->in_val, *aov = ag->out_val, *niv = an->in_val, *nov = an->out_val;
     double *fiv = fi->in_val, *fov = fi->out_val, *biv = bu->in_val, *bov = bu->out_val;
+    const long m = muscle_every;
+    const double hm = h * (double)m;
+    double f_start = f_drive, f_end = f_drive;
     long k, row = 0;
     int st = 0, call = 0, who = 0;
 
     for (k = 0; k < n; k++) {
         double t = times[k];
-        double dv = v - v_last;
-        double v_end = v + dv;
-        double disp = s + (v + 0.5 * dv) * h - s_rest;
-        double f_end;
+        long j = k % m;
+        double fa, fb;
 
-        aiv[0] = ua[k];
-        aiv[1] = L0 + disp;
-        aiv[2] = v_end;
-        if ((st = pnm_call(ag, t, h, &call)) != 0) { who = PNM_AGONIST; break; }
-        niv[0] = un[k];
-        niv[1] = L0 - disp;
-        niv[2] = -v_end;
-        if ((st = pnm_call(an, t, h, &call)) != 0) { who = PNM_ANTAGONIST; break; }
-        f_end = -aov[0] + nov[0];
-        fiv[0] = 0.5 * (f_drive + f_end);
-        f_drive = f_end;
+        if (j == 0) { /* the muscles' step from t to t + hm */
+            double dv = v - v_last;
+            double v_end, disp;
+            v_last = v;
+            v_end = v + dv;
+            disp = s + (v + 0.5 * dv) * hm - s_rest;
+            aiv[0] = ua[k];
+            aiv[1] = L0 + disp;
+            aiv[2] = v_end;
+            if ((st = pnm_call(ag, t, hm, &call)) != 0) { who = PNM_AGONIST; break; }
+            niv[0] = un[k];
+            niv[1] = L0 - disp;
+            niv[2] = -v_end;
+            if ((st = pnm_call(an, t, hm, &call)) != 0) { who = PNM_ANTAGONIST; break; }
+            f_start = f_drive;
+            f_end = -aov[0] + nov[0];
+            f_drive = f_end;
+        }
+        /* the finger's step: the trapezoid of the muscles' force interpolated over their step */
+        fa = f_start + (f_end - f_start) * ((double)j / (double)m);
+        fb = j + 1 == m ? f_end : f_start + (f_end - f_start) * ((double)(j + 1) / (double)m);
+        fiv[0] = 0.5 * (fa + fb);
         fiv[1] = b0;
         fiv[2] = b1;
         if ((st = pnm_call(fi, t, h, &call)) != 0) { who = PNM_FINGER; break; }
         s = fov[0];
-        v_last = v;
         v = fov[1];
         biv[0] = 0.5 * (fc + fov[2]);
         fc = fov[2];
