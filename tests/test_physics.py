@@ -785,3 +785,22 @@ def test_rest_pose_fixed_in_space_pulls_the_finger_home_and_fixes_the_reach_cost
     n = min(len(fused["t"]), len(coupled["t"]))
     assert np.max(np.abs(fused["s_finger"][:n] - coupled["s_finger"][:n])) < 1.5e-4
     assert np.max(np.abs(fused["f_ag"][:n] - coupled["f_ag"][:n])) < 0.05
+
+
+def test_a_master_library_from_before_the_multirate_loop_is_not_used(tmp_path):
+    """A pnm_master.so whose pnm_coupled_loop takes no muscle_every (no pnm_multirate) would
+    read a 16th argument that is not there: CoupledPress does not load it (and runs its
+    Python loop), while one that has it is loaded."""
+    import subprocess
+
+    from pyneuromech.cosim import _load_native
+
+    for name, symbols in (("old", ("pnm_coupled_loop", "pnm3_do_step")),
+                          ("new", ("pnm_coupled_loop", "pnm3_do_step", "pnm_multirate"))):
+        d = tmp_path / name
+        d.mkdir()
+        src = d / "stub.c"
+        src.write_text("".join(f"int {s}(void) {{ return 0; }}\n" for s in symbols))
+        subprocess.run(["gcc", "-shared", "-fPIC", "-o", str(d / "pnm_master.so"), str(src)], check=True)
+        fn, lib = _load_native(d)
+        assert (fn is None and lib is None) if name == "old" else (fn is not None and lib is not None), name
