@@ -370,7 +370,8 @@ def cmd_train(args) -> int:
             f"The results and figures in this folder use a measured force curve.\n{credit}\n")
         print(credit)
     if r["interrupted"]:
-        tested = (f"testing of the best command so far stopped after {len(r['pc_o'])} presses, written"
+        tested = (f"testing of the best command so far stopped after {len(r['pc_o'])} presses, written "
+                  f"without figures"
                   if r.get("tests_interrupted") else "the best command so far was tested and written")
         print(f"pyneuromech: interrupted after {r['trials']} of {r['trials_requested']} trials; {tested} "
               f"to {out / 'result.json'} (the same command with --resume "

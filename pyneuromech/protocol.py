@@ -1161,7 +1161,9 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
     if outdir:  # the trajectories first: a result.json on disk means its test presses are there too
         _save_trajectories(outdir, tests)
         _write_json(outdir / "result.json", result)
-        if figures:
+        # testing cut short (a Ctrl-C during the test presses, or a second one): out at once,
+        # no figures of a partial test (--resume tests again and draws them)
+        if figures and not tests_interrupted:
             _figures_keeping_interrupt(outdir, kind, result, tests, animations)
     result["_tests"] = tests
     return result
@@ -1183,12 +1185,17 @@ def _save_trajectories(outdir: Path, tests: list[Attempt]) -> None:
     arrays = {k: np.stack([getattr(a.trajectory, k) for a in tests]) for k in keys
               if getattr(tests[0].trajectory, k) is not None}
     tmp = outdir / "test_trajectories.npz.tmp"  # whole or not at all (a Ctrl-C may land while it is written)
-    with open(tmp, "wb") as fh:
-        np.savez_compressed(fh, **arrays,
-                            activation_time=np.array([a.activation_time if a.activated else np.nan for a in tests]),
-                            onset=np.array([a.onset for a in tests]),
-                            x_make=tests[0].trajectory.x_make, x_break=tests[0].trajectory.x_break)
-    tmp.replace(outdir / "test_trajectories.npz")
+    try:
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **arrays,
+                                activation_time=np.array([a.activation_time if a.activated else np.nan
+                                                          for a in tests]),
+                                onset=np.array([a.onset for a in tests]),
+                                x_make=tests[0].trajectory.x_make, x_break=tests[0].trajectory.x_break)
+        tmp.replace(outdir / "test_trajectories.npz")
+    except BaseException:  # a second Ctrl-C, a full disk: no half file left behind
+        tmp.unlink(missing_ok=True)
+        raise
     tests[0].trajectory.to_csv(outdir / "test_press_001.csv")
 
 

@@ -758,7 +758,9 @@ def test_two_quick_interrupts_stop_at_once_keep_the_history_and_resume_goes_on(e
     # them, it lands in the test presses instead, which stop with what they measured
     if (out / "result.json").is_file():
         assert "testing of the best command so far stopped after" in lines[0] and "result.json" in lines[0], err
+        assert "without figures" in lines[0], err
         assert json.loads((out / "result.json").read_text())["tests_interrupted"] is True
+        assert (out / "test_trajectories.npz").is_file() and not list(out.glob("*.png")) + list(out.glob("*.gif"))
     else:
         assert str(out / "history.json") in lines[0], err
     assert "--resume" in lines[0]

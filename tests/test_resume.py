@@ -290,3 +290,21 @@ def test_a_ctrl_c_while_the_figures_are_drawn_finishes_them_and_stops_the_table(
     assert not (tmp_path / "tactile").exists()
     saved = json.loads((tmp_path / "table2.json").read_text())["buttons"]
     assert list(saved) == ["linear"]
+
+
+def test_an_interrupt_while_the_trajectories_are_written_leaves_no_half_file(fresh, tmp_path, monkeypatch):
+    """A second Ctrl-C (or a full disk) while test_trajectories.npz is written: the error goes
+    on, and neither the file nor its .tmp is left behind (a finished file is never half)."""
+    from pyneuromech import protocol
+
+    _, _, r = fresh
+    real = np.savez_compressed
+
+    def interrupted(fh, **arrays):
+        real(fh, **{k: arrays[k] for k in list(arrays)[:2]})  # part of it written
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(protocol.np, "savez_compressed", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        protocol._save_trajectories(tmp_path, r["_tests"])
+    assert list(tmp_path.iterdir()) == []
