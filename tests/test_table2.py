@@ -71,8 +71,8 @@ def test_physical_buttons_activate_reliably_with_tens_of_ms_of_spread(t2):
 
 
 @pytest.mark.xfail(strict=True, reason="touch 37 ms against linear 47 ms (paper 76 against 26-47 ms): the 7 mm "
-                   "start-height spread adds only ~15 ms of travel time to the 54 ms onset spread every button "
-                   "shares; the learner before its fixes met it on 2 of 5 seeds, by where it left pc_e, this one "
+                   "start-height spread adds only ~21 ms of travel time (3.6 ms/mm at 0.27 m/s of contact speed) "
+                   "to the 58 ms onset spread every button shares; the learner before its fixes met it on 2 of 5 seeds, by where it left pc_e, this one "
                    "on 1 of 5 (seed 4; docs/DESIGN.md section 7)")
 def test_touch_has_the_largest_sd_of_perceptual_error(t2):
     _, b = t2
