@@ -920,6 +920,7 @@ class _TestPress:
     trajectory: Trajectory
     activation_time: float | None = None
     onset: float | None = None
+    start_height: float | None = None  # None in a run written before start heights were recorded
 
 
 def _load_tests(outdir: Path) -> list[_TestPress]:
@@ -929,14 +930,16 @@ def _load_tests(outdir: Path) -> list[_TestPress]:
     n = len(arrays["t"])
     act = np.asarray(arrays.pop("activation_time", np.full(n, np.nan)), dtype=float)
     onset = arrays.pop("onset", None)
-    if act.shape != (n,) or (onset is not None and np.shape(onset) != (n,)):
-        raise ValueError("its activation times or onsets are not one per press")
+    start = arrays.pop("start_height", None)
+    if act.shape != (n,) or any(a is not None and np.shape(a) != (n,) for a in (onset, start)):
+        raise ValueError("its activation times, onsets or start heights are not one per press")
 
     def number(v) -> float | None:
         return None if v is None or math.isnan(v) else float(v)
 
     return [_TestPress(Trajectory(**{k: v[i] for k, v in arrays.items()}, x_make=make, x_break=brk),
-                       number(act[i]), None if onset is None else number(onset[i])) for i in range(n)]
+                       number(act[i]), None if onset is None else number(onset[i]),
+                       None if start is None else number(start[i])) for i in range(n)]
 
 
 @dataclass(frozen=True)
@@ -1058,6 +1061,8 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
         raise
     if done is not None:
         presser.close()
+        if not (outdir / TEST_PRESSES_CSV).is_file():  # a run written before the table existed
+            write_test_presses(outdir / TEST_PRESSES_CSV, done, done["_tests"])
         if figures and not all((outdir / f).is_file() for f in figure_files(animations)):  # e.g. a Ctrl-C
             say(f"[{kind}] drawing the figures the finished run lacks")                   # while they were drawn
             _figures_keeping_interrupt(outdir, kind, done, done["_tests"], animations)
@@ -1161,6 +1166,7 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
     if outdir:  # the trajectories first: a result.json on disk means its test presses are there too
         _save_trajectories(outdir, tests)
         _write_json(outdir / "result.json", result)
+        write_test_presses(outdir / TEST_PRESSES_CSV, result, tests)
         # testing cut short (a Ctrl-C during the test presses, or a second one): out at once,
         # no figures of a partial test (--resume tests again and draws them)
         if figures and not tests_interrupted:
@@ -1191,12 +1197,56 @@ def _save_trajectories(outdir: Path, tests: list[Attempt]) -> None:
                                 activation_time=np.array([a.activation_time if a.activated else np.nan
                                                           for a in tests]),
                                 onset=np.array([a.onset for a in tests]),
+                                start_height=np.array([a.start_height for a in tests]),
                                 x_make=tests[0].trajectory.x_make, x_break=tests[0].trajectory.x_break)
         tmp.replace(outdir / "test_trajectories.npz")
     except BaseException:  # a second Ctrl-C, a full disk: no half file left behind
         tmp.unlink(missing_ok=True)
         raise
     tests[0].trajectory.to_csv(outdir / "test_press_001.csv")
+
+
+#: One row per test press (`write_test_presses`), beside result.json
+TEST_PRESSES_CSV = "test_presses.csv"
+#: Its columns: times in ms from the command, heights in mm, forces in N; an empty cell is a
+#: value the press does not have (no activation, a missing cue, an unrecorded start height)
+TEST_PRESS_COLUMNS = ("press", "start_height_mm", "onset_ms", "activated", "activation_time_ms", "pc_e_ms",
+                      "pc_o_ms", "perceptual_error_ms", "signed_error_ms",
+                      *(f"pc_{c}_ms" for c in sensing.CUE_NAMES),
+                      "peak_muscle_force_n", "peak_velocity_m_s", "peak_contact_force_n", "contact")
+
+
+def write_test_presses(path: Path, result: dict, tests: list) -> None:
+    """The test presses of ``result`` as a table for R, MATLAB or a spreadsheet: each press's
+    start height, gated onset, activation, p-centers (each cue's and the integrated pc_o, Eq. 6),
+    perceptual error (Eq. 3; signed: pc_o - pc_e) and the peaks Table 2 averages. Its columns'
+    means are result.json's measures (tests/test_protocol.py checks it)."""
+    import csv
+
+    pc_e = float(result["command"]["pc_e"])
+
+    def cell(v, scale=1.0, digits=6):
+        if v is None or not math.isfinite(float(v)):
+            return ""
+        return f"{float(v) * scale:.{digits}g}"
+
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        with open(tmp, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(TEST_PRESS_COLUMNS)
+            for i, a in enumerate(tests):
+                tr, pco, pcs = a.trajectory, float(result["pc_o"][i]), result["p_centers"][i]
+                act = a.activation_time
+                w.writerow([i + 1, cell(a.start_height, 1e3), cell(a.onset, 1e3), int(act is not None),
+                            cell(act, 1e3), cell(pc_e, 1e3), cell(pco, 1e3), cell(abs(pc_e - pco), 1e3),
+                            cell(pco - pc_e, 1e3), *(cell(pcs.get(c), 1e3) for c in sensing.CUE_NAMES),
+                            cell(np.max(tr.muscle_force)), cell(np.max(-tr.v_finger)), cell(np.max(tr.f_contact)),
+                            int(bool(np.max(tr.delta) > 0))])
+        tmp.replace(path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 #: The figures `train` writes into its folder

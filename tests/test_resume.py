@@ -308,3 +308,45 @@ def test_an_interrupt_while_the_trajectories_are_written_leaves_no_half_file(fre
     with pytest.raises(KeyboardInterrupt):
         protocol._save_trajectories(tmp_path, r["_tests"])
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_test_press_table_has_the_results_measures_as_its_means(fresh, tmp_path):
+    """test_presses.csv, one row per test press: its columns' means are result.json's
+    measures (Table 2's: mean and SD of perceptual error, SD of activation time, success,
+    peak force; and peak velocity, contact rate), its start heights and onsets the presses'
+    own; a resumed finished run that lacks the file writes the same file again."""
+    import csv
+    import math
+
+    from pyneuromech.protocol import TEST_PRESS_COLUMNS
+
+    out, want, r = fresh
+    text = (out / "test_presses.csv").read_text()
+    rows = list(csv.DictReader(text.splitlines()))
+    assert len(rows) == want["presses"] == len(r["_tests"])
+    assert list(rows[0]) == list(TEST_PRESS_COLUMNS)
+
+    def col(name):
+        return np.array([float(x[name]) for x in rows if x[name] != ""])
+
+    err = col("perceptual_error_ms")
+    assert err.size == want["presses_with_p_center"]
+    assert err.mean() == pytest.approx(want["perceptual_error_ms"], rel=1e-5)
+    assert err.std(ddof=1) == pytest.approx(want["perceptual_error_sd_ms"], rel=1e-5)
+    assert col("activation_time_ms").std(ddof=1) == pytest.approx(want["activation_time_sd_ms"], rel=1e-5)
+    assert col("activated").mean() == pytest.approx(want["activation_success"], abs=1e-12)
+    assert col("activated").sum() == col("activation_time_ms").size
+    assert col("peak_muscle_force_n").mean() == pytest.approx(want["peak_muscle_force_n"], rel=1e-5)
+    assert col("peak_velocity_m_s").mean() == pytest.approx(want["peak_velocity_m_s"], rel=1e-5)
+    assert col("contact").mean() == pytest.approx(want["contact_rate"], abs=1e-12)
+    signed = col("signed_error_ms")
+    assert np.allclose(np.abs(signed), err, rtol=1e-5, atol=1e-6)
+    for x, a in zip(rows, r["_tests"]):
+        assert float(x["start_height_mm"]) == pytest.approx(a.start_height * 1e3, rel=1e-5)
+        assert float(x["onset_ms"]) == pytest.approx(a.onset * 1e3, rel=1e-5)
+        pco = a.percept.pc_o
+        assert (x["pc_o_ms"] == "") == (not math.isfinite(pco))
+    _copy(out, tmp_path)
+    (tmp_path / "test_presses.csv").unlink()
+    train("tactile", trials=12, seed=4, out=tmp_path, settings=ST, progress=None, figures=False, resume=True)
+    assert (tmp_path / "test_presses.csv").read_text() == text
