@@ -1062,7 +1062,7 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
     if done is not None:
         presser.close()
         if not (outdir / TEST_PRESSES_CSV).is_file():  # a run written before the table existed
-            write_test_presses(outdir / TEST_PRESSES_CSV, done, done["_tests"])
+            write_test_presses(outdir / TEST_PRESSES_CSV, {kind: (done, done["_tests"])})
         if figures and not all((outdir / f).is_file() for f in figure_files(animations)):  # e.g. a Ctrl-C
             say(f"[{kind}] drawing the figures the finished run lacks")                   # while they were drawn
             _figures_keeping_interrupt(outdir, kind, done, done["_tests"], animations)
@@ -1166,7 +1166,7 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
     if outdir:  # the trajectories first: a result.json on disk means its test presses are there too
         _save_trajectories(outdir, tests)
         _write_json(outdir / "result.json", result)
-        write_test_presses(outdir / TEST_PRESSES_CSV, result, tests)
+        write_test_presses(outdir / TEST_PRESSES_CSV, {kind: (result, tests)})
         # testing cut short (a Ctrl-C during the test presses, or a second one): out at once,
         # no figures of a partial test (--resume tests again and draws them)
         if figures and not tests_interrupted:
@@ -1216,14 +1216,17 @@ TEST_PRESS_COLUMNS = ("press", "start_height_mm", "onset_ms", "activated", "acti
                       "peak_muscle_force_n", "peak_velocity_m_s", "peak_contact_force_n", "contact")
 
 
-def write_test_presses(path: Path, result: dict, tests: list) -> None:
-    """The test presses of ``result`` as a table for R, MATLAB or a spreadsheet: each press's
-    start height, gated onset, activation, p-centers (each cue's and the integrated pc_o, Eq. 6),
-    perceptual error (Eq. 3; signed: pc_o - pc_e) and the peaks Table 2 averages. Its columns'
-    means are result.json's measures (tests/test_protocol.py checks it)."""
+def write_test_presses(path: Path, runs: Mapping[str, tuple[dict, list]], column: str | None = None) -> None:
+    """The test presses of each run (name -> (result, its test presses)) as one table for R,
+    MATLAB or a spreadsheet: each press's start height, gated onset, activation, p-centers
+    (each cue's and the integrated pc_o, Eq. 6), perceptual error (Eq. 3; signed: pc_o - pc_e)
+    and the peaks Table 2 averages; a run's column means are its result.json's measures
+    (tests/test_resume.py checks it). ``column``: a first column naming each row's run (a
+    table's button, a comparison's design, a sweep's value); None for a single run."""
     import csv
 
-    pc_e = float(result["command"]["pc_e"])
+    if column is None and len(runs) != 1:
+        raise ValueError("several runs need a column that names them")
 
     def cell(v, scale=1.0, digits=6):
         if v is None or not math.isfinite(float(v)):
@@ -1234,15 +1237,18 @@ def write_test_presses(path: Path, result: dict, tests: list) -> None:
     try:
         with open(tmp, "w", newline="") as fh:
             w = csv.writer(fh)
-            w.writerow(TEST_PRESS_COLUMNS)
-            for i, a in enumerate(tests):
-                tr, pco, pcs = a.trajectory, float(result["pc_o"][i]), result["p_centers"][i]
-                act = a.activation_time
-                w.writerow([i + 1, cell(a.start_height, 1e3), cell(a.onset, 1e3), int(act is not None),
-                            cell(act, 1e3), cell(pc_e, 1e3), cell(pco, 1e3), cell(abs(pc_e - pco), 1e3),
-                            cell(pco - pc_e, 1e3), *(cell(pcs.get(c), 1e3) for c in sensing.CUE_NAMES),
-                            cell(np.max(tr.muscle_force)), cell(np.max(-tr.v_finger)), cell(np.max(tr.f_contact)),
-                            int(bool(np.max(tr.delta) > 0))])
+            w.writerow(([column] if column else []) + list(TEST_PRESS_COLUMNS))
+            for name, (result, tests) in runs.items():
+                pc_e = float(result["command"]["pc_e"])
+                for i, a in enumerate(tests):
+                    tr, pco, pcs = a.trajectory, float(result["pc_o"][i]), result["p_centers"][i]
+                    act = a.activation_time
+                    w.writerow(([name] if column else []) + [
+                        i + 1, cell(a.start_height, 1e3), cell(a.onset, 1e3), int(act is not None),
+                        cell(act, 1e3), cell(pc_e, 1e3), cell(pco, 1e3), cell(abs(pc_e - pco), 1e3),
+                        cell(pco - pc_e, 1e3), *(cell(pcs.get(c), 1e3) for c in sensing.CUE_NAMES),
+                        cell(np.max(tr.muscle_force)), cell(np.max(-tr.v_finger)), cell(np.max(tr.f_contact)),
+                        int(bool(np.max(tr.delta) > 0))])
         tmp.replace(path)
     except BaseException:
         tmp.unlink(missing_ok=True)
@@ -1394,6 +1400,8 @@ def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/
         _write_table(outdir, {k: results[k] for k in buttons if k in results}, trials, seed)
 
     hit = _train_all(jobs_kw, jobs, collect)
+    write_test_presses(outdir / TEST_PRESSES_CSV, {b: (results[b], tests[b]) for b in buttons if b in results},
+                       column="button")
     with _interrupt_as_flag() as late:  # a Ctrl-C while the figures are drawn: after them, said
         plots.dv_curves({b: [a.trajectory for a in t] for b, t in tests.items()}, outdir / "dv_curves.png")
         plots.fd_curves({b: [a.trajectory for a in t] for b, t in tests.items()}, outdir / "fd_curves.png")
@@ -1664,6 +1672,7 @@ def compare(designs: list[Design], trials: int = DEFAULT_TRIALS, seed: int = 1, 
     credits = sorted({d.credit for d in designs if d.credit})
     done, tests, hit = _train_cases(jobs_kw, jobs,
                                     lambda d: _write_comparison(outdir, d, trials, seed, credits, animations))
+    write_test_presses(outdir / TEST_PRESSES_CSV, {n: (done[n], tests[n]) for n in done}, column="design")
     note = "; ".join(credits) or None
     with _interrupt_as_flag() as late:
         plots.design_comparison(done, outdir / "compare.png", note=note)
@@ -1871,6 +1880,8 @@ def sweep(button: str, name: str, values, trials: int = DEFAULT_TRIALS, seed: in
                for label, st, w in runs}
     done, tests, hit = _train_cases(jobs_kw, jobs,
                                     lambda d: _write_sweep(outdir, label_of, name, d, trials, seed, animations))
+    write_test_presses(outdir / TEST_PRESSES_CSV, {n.partition("=")[2]: (done[n], tests[n]) for n in done},
+                       column=name)
     with _interrupt_as_flag() as late:
         plots.sweep_figure(done, [k.partition("=")[2] for k in done], name, outdir / "sweep.png",
                            title=f"{label_of}: {trials} trials per value, seed {seed}")

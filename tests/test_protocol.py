@@ -455,6 +455,14 @@ def test_compare_gives_each_design_the_result_train_gives_it(fmu_dir, tmp_path):
     assert "4 trials x 10 attempts each, 12 test presses, seed 3" in md
     for f in ("compare.json", "compare.csv", "compare.png", "dv_curves.png", "fd_curves.png", "compare.gif"):
         assert (tmp_path / "cmp" / f).stat().st_size > 0
+    # every design's test presses in one table, a first column naming the design: each
+    # design's rows are its own folder's test_presses.csv
+    both = (tmp_path / "cmp" / "test_presses.csv").read_text().splitlines()
+    assert both[0].startswith("design,press,start_height_mm,")
+    for name in ("linear", "mx-blue"):
+        own = (tmp_path / "cmp" / name / "test_presses.csv").read_text().splitlines()
+        assert own[0] == both[0].partition(",")[2] and len(own) == 13
+        assert [row.partition(",")[2] for row in both if row.startswith(f"{name},")] == own[1:]
 
 
 def test_sweep_gives_each_value_the_result_train_gives_it(fmu_dir, tmp_path):
@@ -479,6 +487,9 @@ def test_sweep_gives_each_value_the_result_train_gives_it(fmu_dir, tmp_path):
     assert md.count("\n| 0") == 2
     csv_rows = (tmp_path / "sw" / "sweep.csv").read_text().splitlines()
     assert csv_rows[0].startswith("omega,perceptual_error_ms") and len(csv_rows) == 3
+    presses = (tmp_path / "sw" / "test_presses.csv").read_text().splitlines()
+    assert presses[0].startswith("omega,press,") and len(presses) == 1 + 2 * 12
+    assert [r.partition(",")[0] for r in presses[1:]] == ["0"] * 12 + ["0.33"] * 12
     for f in ("sweep.json", "sweep.png", "dv_curves.png", "fd_curves.png", "omega=0/result.json",
               "omega=0.33/p_centers.png", "sweep.gif"):
         assert (tmp_path / "sw" / f).stat().st_size > 0

@@ -7,6 +7,7 @@ that asks for the marker to go.
 """
 from __future__ import annotations
 
+import csv
 import json
 
 import pytest
@@ -41,6 +42,12 @@ def test_outputs_and_shape_of_the_json(t2):
     for name in BUTTONS:
         for f in ("result.json", "p_centers.png", "convergence.png", "test_trajectories.npz"):
             assert (out / name / f).stat().st_size > 0
+    # all test presses in one table, by button: their success per button is the table's
+    rows = list(csv.DictReader((out / "test_presses.csv").read_text().splitlines()))
+    assert [r["button"] for r in rows] == [n for n in BUTTONS for _ in range(b[n]["presses"])]
+    for name in BUTTONS:
+        act = [int(r["activated"]) for r in rows if r["button"] == name]
+        assert sum(act) / len(act) == pytest.approx(b[name]["activation_success"], abs=1e-12), name
 
 
 def test_tactile_error_below_linear(t2):
