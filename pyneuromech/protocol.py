@@ -617,15 +617,22 @@ def simulate_press(button: str, command=None, pc_e: float | None = None, seed: i
 
 # -- metrics ------------------------------------------------------------------------------
 
+def press_peaks(traj: Trajectory) -> tuple[float, float, float, bool]:
+    """One press's peak agonist active force (N, Table 2's "peak muscle force"), peak
+    downward finger velocity (m/s) and peak contact force (N), and whether it made contact:
+    what `metrics` averages over the test presses."""
+    return (float(np.max(traj.muscle_force)), float(np.max(-traj.v_finger)), float(np.max(traj.f_contact)),
+            bool(np.max(traj.delta) > 0))
+
+
 def metrics(attempts: list[Attempt]) -> dict:
     """Table 2's measures over test presses (perceptual error over presses with a p-center)."""
     err = np.array([a.perceptual_error for a in attempts])
     err = err[np.isfinite(err)]
     act = np.array([a.activation_time for a in attempts if a.activated])
-    peak = np.array([float(np.max(a.trajectory.muscle_force)) for a in attempts])
-    vpeak = np.array([float(np.max(-a.trajectory.v_finger)) for a in attempts])
-    fpeak = np.array([float(np.max(a.trajectory.f_contact)) for a in attempts])
-    contact = np.mean([float(np.max(a.trajectory.delta) > 0) for a in attempts])
+    peak, vpeak, fpeak, touched = (np.array(c, dtype=float) for c in zip(*(press_peaks(a.trajectory)
+                                                                            for a in attempts)))
+    contact = np.mean(touched)
     sd = lambda v: float(np.std(v, ddof=1)) if v.size > 1 else math.nan  # noqa: E731
     return {
         "perceptual_error_ms": float(np.mean(err) * 1e3) if err.size else math.nan,
@@ -907,7 +914,7 @@ def _tests_match(tests: list, result: dict) -> bool:
     muscle force (`metrics`) recomputed from the trajectories equals the recorded one bit for bit."""
     if len(tests) != result["presses"]:
         return False
-    peak = np.array([float(np.max(t.trajectory.muscle_force)) for t in tests])
+    peak = np.array([press_peaks(t.trajectory)[0] for t in tests])
     return float(np.mean(peak)) == result["peak_muscle_force_n"]
 
 
@@ -1241,14 +1248,14 @@ def write_test_presses(path: Path, runs: Mapping[str, tuple[dict, list]], column
             for name, (result, tests) in runs.items():
                 pc_e = float(result["command"]["pc_e"])
                 for i, a in enumerate(tests):
-                    tr, pco, pcs = a.trajectory, float(result["pc_o"][i]), result["p_centers"][i]
+                    pco, pcs = float(result["pc_o"][i]), result["p_centers"][i]
                     act = a.activation_time
+                    force, velocity, contact_force, contact = press_peaks(a.trajectory)
                     w.writerow(([name] if column else []) + [
                         i + 1, cell(a.start_height, 1e3), cell(a.onset, 1e3), int(act is not None),
                         cell(act, 1e3), cell(pc_e, 1e3), cell(pco, 1e3), cell(abs(pc_e - pco), 1e3),
                         cell(pco - pc_e, 1e3), *(cell(pcs.get(c), 1e3) for c in sensing.CUE_NAMES),
-                        cell(np.max(tr.muscle_force)), cell(np.max(-tr.v_finger)), cell(np.max(tr.f_contact)),
-                        int(bool(np.max(tr.delta) > 0))])
+                        cell(force), cell(velocity), cell(contact_force), int(contact)])
         tmp.replace(path)
     except BaseException:
         tmp.unlink(missing_ok=True)
