@@ -1409,16 +1409,18 @@ def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/
     hit = _train_all(jobs_kw, jobs, collect)
     write_test_presses(outdir / TEST_PRESSES_CSV, {b: (results[b], tests[b]) for b in buttons if b in results},
                        column="button")
+    done = {k: results[k] for k in buttons if k in results}
+    drawn = _figures_wanted(done)
     with _interrupt_as_flag() as late:  # a Ctrl-C while the figures are drawn: after them, said
-        plots.dv_curves({b: [a.trajectory for a in t] for b, t in tests.items()}, outdir / "dv_curves.png")
-        plots.fd_curves({b: [a.trajectory for a in t] for b, t in tests.items()}, outdir / "fd_curves.png")
-        done = {k: results[k] for k in buttons if k in results}
-        if done:
+        if drawn:
+            plots.dv_curves({b: [a.trajectory for a in t] for b, t in tests.items()}, outdir / "dv_curves.png")
+            plots.fd_curves({b: [a.trajectory for a in t] for b, t in tests.items()}, outdir / "fd_curves.png")
+        if drawn and done:
             head = f"{trials} trials per button, seed {seed}"
             plots.table2_figure(done, PAPER_TABLE2, outdir / "table2.png", title=f"Table 2: {head}")
             plots.error_distributions(done, outdir / "p_center_errors.png", paper=PAPER_TABLE2,
                                       title=f"Signed perceptual error of the test presses: {head}")
-    table = _write_table(outdir, done, trials, seed)
+    table = _write_table(outdir, done, trials, seed, drawn)
     table["interrupted"] = bool(hit or late["hit"])
     return table
 
@@ -1564,7 +1566,7 @@ def _shape_lines(shape: list[dict]) -> list[str]:
             + [f"| {c['finding']} | {mark[c['holds']]} | {c['ours']} | {c['paper']} |" for c in shape])
 
 
-def _write_table(outdir: Path, results: dict, trials: int, seed: int) -> dict:
+def _write_table(outdir: Path, results: dict, trials: int, seed: int, drawn: bool = True) -> dict:
     table = {"buttons": {b: _row(r) for b, r in results.items()},
              "trials": trials, "seed": seed, "paper": PAPER_TABLE2, "shape": table2_shape(results)}
     _write_json(outdir / "table2.json", table)
@@ -1589,14 +1591,25 @@ def _write_table(outdir: Path, results: dict, trials: int, seed: int) -> dict:
     if set(BUTTONS) <= set(cols):
         md += _shape_lines(table["shape"])
     md += ["", _figure_links(["table2.png", "p_center_errors.png", "dv_curves.png", "fd_curves.png"],
-                             "each button's folder has its own")]
+                             "each button's folder has its own", drawn)]
     (outdir / "table2.md").write_text("\n".join(md) + "\n")
     return table
 
 
-def _figure_links(names: list[str], more: str) -> str:
-    """A line of links to a table's figures (they open from the .md in a Markdown viewer)."""
+def _figure_links(names: list[str], more: str, drawn: bool = True) -> str:
+    """A line of links to a table's figures (they open from the .md in a Markdown viewer);
+    ``drawn=False``: why there are none (`_figures_wanted`)."""
+    if not drawn:
+        return (f"Figures: not drawn, since a case's test presses were cut short by Ctrl-C (the same command "
+                f"with --resume tests it again and draws them); {more}, but the one cut short.")
     return "Figures: " + ", ".join(f"[{n}]({n})" for n in names) + f"; {more}."
+
+
+def _figures_wanted(results: dict) -> bool:
+    """Whether a table's own figures are drawn: not when a case's test presses were cut short
+    (a Ctrl-C during them, or a second one), which means "stop now", as in `train`; the
+    tables and test_presses.csv are written all the same."""
+    return not any(r.get("tests_interrupted") for r in results.values())
 
 
 #: The measures of a design comparison (Table 2's, plus the realised objective and kinematics).
@@ -1681,11 +1694,13 @@ def compare(designs: list[Design], trials: int = DEFAULT_TRIALS, seed: int = 1, 
                                     lambda d: _write_comparison(outdir, d, trials, seed, credits, animations))
     write_test_presses(outdir / TEST_PRESSES_CSV, {n: (done[n], tests[n]) for n in done}, column="design")
     note = "; ".join(credits) or None
+    drawn = _figures_wanted(done)
     with _interrupt_as_flag() as late:
-        plots.design_comparison(done, outdir / "compare.png", note=note)
-        _curve_figures(outdir, tests, note, results=done, kinds={d.name: d.button for d in designs}, stem="compare",
-                       animations=animations)
-    data = _write_comparison(outdir, done, trials, seed, credits, animations)
+        if drawn:
+            plots.design_comparison(done, outdir / "compare.png", note=note)
+            _curve_figures(outdir, tests, note, results=done, kinds={d.name: d.button for d in designs},
+                           stem="compare", animations=animations)
+    data = _write_comparison(outdir, done, trials, seed, credits, animations, drawn)
     data["interrupted"] = bool(hit or late["hit"])
     return data
 
@@ -1806,7 +1821,7 @@ def _ms(v: float) -> str:
 
 
 def _write_comparison(outdir: Path, results: dict, trials: int, seed: int, credits: list[str],
-                      animations: bool = True) -> dict:
+                      animations: bool = True, drawn: bool = True) -> dict:
     data = {"designs": {n: _row(r) for n, r in results.items()}, "trials": trials, "seed": seed, "credit": credits}
     _write_json(outdir / "compare.json", data)
     attempts, presses = _protocol_sizes(results)
@@ -1814,7 +1829,7 @@ def _write_comparison(outdir: Path, results: dict, trials: int, seed: int, credi
                  f"Button designs compared: {trials} trials x {attempts} attempts each, {presses} test presses, "
                  f"seed {seed}.", tail=[*credits, _figure_links(["compare.png", "dv_curves.png", "fd_curves.png"]
                                                                 + ["compare.gif"] * animations,
-                                                                "each design's folder has its own")])
+                                                                "each design's folder has its own", drawn)])
     return data
 
 
@@ -1889,18 +1904,20 @@ def sweep(button: str, name: str, values, trials: int = DEFAULT_TRIALS, seed: in
                                     lambda d: _write_sweep(outdir, label_of, name, d, trials, seed, animations))
     write_test_presses(outdir / TEST_PRESSES_CSV, {n.partition("=")[2]: (done[n], tests[n]) for n in done},
                        column=name)
+    drawn = _figures_wanted(done)
     with _interrupt_as_flag() as late:
-        plots.sweep_figure(done, [k.partition("=")[2] for k in done], name, outdir / "sweep.png",
-                           title=f"{label_of}: {trials} trials per value, seed {seed}")
-        _curve_figures(outdir, tests, results=done, kinds={n: button for n in tests}, stem="sweep",
-                       animations=animations)
-    data = _write_sweep(outdir, label_of, name, done, trials, seed, animations)
+        if drawn:
+            plots.sweep_figure(done, [k.partition("=")[2] for k in done], name, outdir / "sweep.png",
+                               title=f"{label_of}: {trials} trials per value, seed {seed}")
+            _curve_figures(outdir, tests, results=done, kinds={n: button for n in tests}, stem="sweep",
+                           animations=animations)
+    data = _write_sweep(outdir, label_of, name, done, trials, seed, animations, drawn)
     data["interrupted"] = bool(hit or late["hit"])
     return data
 
 
 def _write_sweep(outdir: Path, button: str, name: str, results: dict, trials: int, seed: int,
-                 animations: bool = True) -> dict:
+                 animations: bool = True, drawn: bool = True) -> dict:
     rows = {n: _row(r) for n, r in results.items()}
     data = {"button": button, "setting": name, "values": [n.partition("=")[2] for n in rows], "rows": rows,
             "trials": trials, "seed": seed}
@@ -1909,7 +1926,7 @@ def _write_sweep(outdir: Path, button: str, name: str, results: dict, trials: in
     _write_cases(outdir, "sweep", name, {n.partition("=")[2]: r for n, r in results.items()},
                  f"{button} for each value of {name}: {trials} trials x {attempts} attempts, {presses} test presses, "
                  f"seed {seed}.", tail=[_figure_links(["sweep.png", "dv_curves.png", "fd_curves.png"] + ["sweep.gif"] * animations,
-                                                      "each value's folder has its own")])
+                                                      "each value's folder has its own", drawn)])
     return data
 
 

@@ -350,3 +350,46 @@ def test_the_test_press_table_has_the_results_measures_as_its_means(fresh, tmp_p
     (tmp_path / "test_presses.csv").unlink()
     train("tactile", trials=12, seed=4, out=tmp_path, settings=ST, progress=None, figures=False, resume=True)
     assert (tmp_path / "test_presses.csv").read_text() == text
+
+
+@pytest.mark.parametrize("kind", ["table2", "compare"])
+def test_a_case_whose_tests_were_cut_short_leaves_the_tables_without_figures_until_resumed(fmu_dir, tmp_path, kind):
+    """A Ctrl-C during a case's test presses means "stop now": the tables and test_presses.csv
+    are written at once, no table-level figure is drawn (nor linked: the .md says why), and
+    --resume tests the case again and draws them all."""
+    import os
+    import signal
+
+    from pyneuromech import protocol
+
+    def ctrl_c_in_the_tests(msg):
+        if msg.startswith("[linear] testing the best command"):
+            os.kill(os.getpid(), signal.SIGINT)  # as a Ctrl-C lands here
+
+    stem = {"table2": "table2", "compare": "compare"}[kind]
+    figs = {"table2": ["table2.png", "p_center_errors.png", "dv_curves.png", "fd_curves.png"],
+            "compare": ["compare.png", "dv_curves.png", "fd_curves.png", "compare.gif"]}[kind]
+
+    def run(progress, resume=False):
+        if kind == "table2":
+            return protocol.table2(trials=2, seed=1, out=tmp_path, buttons=("linear", "tactile"), settings=ST,
+                                   progress=progress, resume=resume)
+        return compare([Design("linear", "linear"), Design("tactile", "tactile")], trials=2, seed=1, out=tmp_path,
+                       settings=ST, progress=progress, resume=resume)
+
+    t = run(ctrl_c_in_the_tests)
+    rows = t["buttons" if kind == "table2" else "designs"]
+    assert t["interrupted"] is True and list(rows) == ["linear"]  # tactile never started
+    cut = json.loads((tmp_path / "linear" / "result.json").read_text())
+    assert cut["tests_interrupted"] is True and cut["presses"] == 1
+    assert not [f for f in figs if (tmp_path / f).exists()]
+    md = (tmp_path / f"{stem}.md").read_text()
+    assert "Figures: not drawn" in md and not any(f"({f})" in md for f in figs)
+    assert (tmp_path / "test_presses.csv").read_text().count("\n") == 2  # a header and the one press
+    t = run(None, resume=True)
+    rows = t["buttons" if kind == "table2" else "designs"]
+    assert t["interrupted"] is False and list(rows) == ["linear", "tactile"]
+    assert rows["linear"]["presses"] == ST.test_presses
+    assert all((tmp_path / f).is_file() for f in figs)
+    md = (tmp_path / f"{stem}.md").read_text()
+    assert "not drawn" not in md and all(f"[{f}]({f})" in md for f in figs)
