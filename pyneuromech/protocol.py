@@ -761,12 +761,20 @@ def _code_digest() -> str:
     return h.hexdigest()[:16]
 
 
+#: Settings a press path never reads (the fused FMU steps at ``h`` alone), left out of a
+#: result's inputs so that changing them does not make --resume train that path again.
+PATH_UNUSED_SETTINGS = {"fused": ("h_coupled", "muscle_steps")}
+
+
 def _inputs(presser: "Presser", kind: str, seed: int, antagonist: bool, st: Settings,
             button_parameters, credit) -> dict:
     """Everything a training's result depends on besides its budget, as JSON: what
     ``train(resume=True)`` compares with the result.json / history.json it finds."""
+    settings = _settings_json(st)
+    for name in PATH_UNUSED_SETTINGS.get(presser.path, ()):  # a setting the path never reads changes nothing
+        settings.pop(name)
     return {"button": kind, "path": presser.path, "seed": int(seed),  # ω: settings.omega
-            "antagonist": bool(antagonist), "settings": _settings_json(st),
+            "antagonist": bool(antagonist), "settings": settings,
             "button_parameters": {k: float(v) for k, v in sorted((button_parameters or {}).items())},
             "credit": credit, "fmus": {p.name: _digest(p) for p in presser.fmus}, "code": _code_digest()}
 

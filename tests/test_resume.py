@@ -393,3 +393,27 @@ def test_a_case_whose_tests_were_cut_short_leaves_the_tables_without_figures_unt
     assert all((tmp_path / f).is_file() for f in figs)
     md = (tmp_path / f"{stem}.md").read_text()
     assert "not drawn" not in md and all(f"[{f}]({f})" in md for f in figs)
+
+
+def test_a_setting_of_the_separate_path_alone_does_not_retrain_a_fused_run(fresh, monkeypatch):
+    """The fused path never reads h_coupled or muscle_steps: a finished fused run is kept
+    when they change; on the separate path they are inputs like any other."""
+    from types import SimpleNamespace
+
+    from pyneuromech import protocol
+
+    out, want, _ = fresh
+
+    def no_press(*a, **k):
+        raise AssertionError("pressed")
+
+    monkeypatch.setattr(protocol.Presser, "press", no_press)
+    other = Settings(test_presses=6, h_coupled=5e-5, muscle_steps=2)
+    got = train("tactile", trials=12, seed=4, out=out, settings=other, progress=None, figures=False, resume=True)
+    for m in protocol.METRICS:
+        assert got[m] == want[m], m
+    ins = {p: [protocol._inputs(SimpleNamespace(path=p, fmus=[]), "tactile", 4, False, st, None, None)
+               for st in (ST, other)] for p in ("fused", "coupled")}
+    assert ins["fused"][0] == ins["fused"][1]
+    assert ins["coupled"][0] != ins["coupled"][1]
+    assert ins["coupled"][1]["settings"]["muscle_steps"] == 2 and "muscle_steps" not in ins["fused"][1]["settings"]
