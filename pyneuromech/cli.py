@@ -379,6 +379,11 @@ def cmd_train(args) -> int:
                  else "tests its command again)"),
               file=sys.stderr)
         return EXIT_INTERRUPT
+    if late == "saving":
+        print(f"pyneuromech: interrupted while the test presses were written; they were finished, and "
+              f"{out / 'result.json'} is the finished run, written without figures (the same command with "
+              f"--resume keeps it and draws them)", file=sys.stderr)
+        return EXIT_INTERRUPT
     if late:
         print(f"pyneuromech: interrupted while the figures were drawn; they were finished, and "
               f"{out / 'result.json'} is the finished run", file=sys.stderr)

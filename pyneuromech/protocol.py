@@ -1179,12 +1179,17 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
                              for k in sensing.CUE_NAMES},
     })
     if outdir:  # the trajectories first: a result.json on disk means its test presses are there too
-        _save_trajectories(outdir, tests)
-        _write_json(outdir / "result.json", result)
-        write_test_presses(outdir / TEST_PRESSES_CSV, {kind: (result, tests)})
+        # a Ctrl-C while the presses measured are written (0.13 s per 100 presses, compressed) is
+        # taken after them, so that nothing measured is lost; then out, without figures
+        with _interrupt_as_flag() as saving:
+            _save_trajectories(outdir, tests)
+            _write_json(outdir / "result.json", result)
+            write_test_presses(outdir / TEST_PRESSES_CSV, {kind: (result, tests)})
+        if saving["hit"]:
+            result["_late_interrupt"] = "saving"
         # testing cut short (a Ctrl-C during the test presses, or a second one): out at once,
         # no figures of a partial test (--resume tests again and draws them)
-        if figures and not tests_interrupted:
+        elif figures and not tests_interrupted:
             _figures_keeping_interrupt(outdir, kind, result, tests, animations)
     result["_tests"] = tests
     return result
@@ -1197,7 +1202,7 @@ def _figures_keeping_interrupt(outdir: Path, kind: str, result: dict, tests: lis
     with _interrupt_as_flag() as late:
         _figures(outdir, kind, result, tests, animations)
     if late["hit"]:
-        result["_late_interrupt"] = True
+        result["_late_interrupt"] = "figures"
 
 
 def _save_trajectories(outdir: Path, tests: list[Attempt]) -> None:

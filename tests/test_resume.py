@@ -417,3 +417,42 @@ def test_a_setting_of_the_separate_path_alone_does_not_retrain_a_fused_run(fresh
     assert ins["fused"][0] == ins["fused"][1]
     assert ins["coupled"][0] != ins["coupled"][1]
     assert ins["coupled"][1]["settings"]["muscle_steps"] == 2 and "muscle_steps" not in ins["fused"][1]["settings"]
+
+
+def test_a_ctrl_c_while_the_test_presses_are_written_loses_none_of_them(fmu_dir, tmp_path, monkeypatch, capsys):
+    """A Ctrl-C while test_trajectories.npz is written is taken after result.json, the
+    trajectories and test_presses.csv are whole: one line, exit 130, no figures; --resume
+    keeps the run (no press) and draws them."""
+    import os
+    import signal
+
+    from pyneuromech import cli, protocol
+
+    real = np.savez_compressed
+
+    def ctrl_c_while_saving(fh, **arrays):
+        os.kill(os.getpid(), signal.SIGINT)  # as a Ctrl-C lands here
+        real(fh, **arrays)
+
+    monkeypatch.setattr(protocol.np, "savez_compressed", ctrl_c_while_saving)
+    out = tmp_path / "run"
+    argv = ["train", "--button", "linear", "--trials", "2", "--out", str(out), "--set", "test_presses=6",
+            "--no-animations"]
+    assert cli.main(argv) == 130
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "interrupted while the test presses were written" in err[0], err
+    res = json.loads((out / "result.json").read_text())
+    assert res["interrupted"] is False and res["presses"] == 6
+    with np.load(out / "test_trajectories.npz") as z:
+        assert z["s_finger"].shape[0] == 6
+    assert (out / "test_presses.csv").read_text().count("\n") == 7
+    assert not list(out.glob("*.png")) and not list(out.glob("*.tmp"))
+    monkeypatch.setattr(protocol.np, "savez_compressed", real)
+
+    def no_press(*a, **k):
+        raise AssertionError("pressed")
+
+    monkeypatch.setattr(protocol.Presser, "press", no_press)
+    assert cli.main(argv + ["--resume"]) == 0
+    assert "not trained again" in capsys.readouterr().out
+    assert all((out / f).is_file() for f in protocol.figure_files(animations=False))
