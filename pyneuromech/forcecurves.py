@@ -255,3 +255,23 @@ def button_parameters(curve: ForceCurve, n: int = TABLE_POINTS, *, x_make: float
     out["x_make"] = float(x_make)
     out["x_break"] = float(x_break)
     return out
+
+
+#: A tactile bump: a local maximum of a branch's force after which the force falls by at
+#: least this much (N) before it rises past the maximum again (MX Blue: 0.18 N on press).
+BUMP_MIN_DROP = 0.03
+
+
+def tactile_bump(x, force, min_drop: float = BUMP_MIN_DROP) -> float | None:
+    """The travel (m) of the first tactile bump of one FD branch (knots ``x``, forces
+    ``force``): paper Fig. 10's TBC on the press branch, TBR on the release branch; None
+    for a branch whose force never falls by ``min_drop`` with travel (a linear switch)."""
+    x, f = np.asarray(x, float), np.asarray(force, float)
+    for i in range(1, f.size - 1):
+        if f[i] >= f[i - 1] and f[i] > f[i + 1]:
+            j = i + 1
+            while j < f.size and f[j] < f[i]:
+                j += 1
+            if f[i] - f[i + 1:j].min() >= min_drop:
+                return float(x[i])
+    return None

@@ -95,6 +95,39 @@ def dv_curves(per_button: Mapping[str, Sequence], path: Path, note: str | None =
                               zero_line=True, note=note)
 
 
+#: Marker and colour of each DV feature (paper Fig. 10's labels)
+_FEATURE_STYLE = {"TBC": ("v", "tab:red"), "TBR": ("^", "tab:purple"), "G": ("s", "k"), "make": ("o", "tab:green")}
+
+
+def dv_feature_curves(trajs: Sequence, features: Sequence[Mapping[str, int]], path: Path,
+                      labels: Mapping[str, str], title: str = "", note: str | None = None) -> Path:
+    """The test presses' DV curves with the paper's Fig. 10 features marked on each press
+    (`trajectory.dv_features`: tactile bump in compress and release, button ground,
+    activation); ``labels`` names each feature in the legend."""
+    fig, ax = plt.subplots(figsize=(6.4, 5))
+    for tr in trajs:
+        s = _g(tr, "s_finger")
+        ax.plot((s[0] - s) * 1e3, -_g(tr, "v_finger"), lw=0.6, alpha=0.4, color="tab:blue")
+    for name, (marker, color) in _FEATURE_STYLE.items():
+        pts = [((_g(tr, "s_finger")[0] - _g(tr, "s_finger")[i]) * 1e3, -_g(tr, "v_finger")[i])
+               for tr, f in zip(trajs, features) if (i := f.get(name)) is not None]
+        if pts:
+            xs, ys = zip(*pts)
+            ax.scatter(xs, ys, s=14, marker=marker, color=color, zorder=3,
+                       label=f"{labels.get(name, name)} ({len(pts)} of {len(trajs)} presses)")
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set_xlabel("displacement (mm)")
+    ax.set_ylabel("velocity, down + (m/s)")
+    if ax.get_legend_handles_labels()[0]:  # below the axes: the curves fill every corner
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
+    head = "\n".join(x for x in (title, note) if x)
+    if head:
+        import textwrap
+
+        ax.set_title("\n".join(textwrap.fill(line, 80) for line in head.split("\n")), fontsize=8)
+    return _save(fig, path)
+
+
 def fd_curves(per_button: Mapping[str, Sequence], path: Path, note: str | None = None) -> Path:
     """Force–displacement curves traced by the test presses: contact force vs cap travel."""
     return _per_button_panels(per_button, path, lambda tr: (-_g(tr, "s_cap") * 1e3, _g(tr, "f_contact")),

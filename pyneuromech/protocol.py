@@ -35,7 +35,7 @@ from .cues import Percept, perceive
 from .neural import Command, Pacemaker, excitation
 from .objective import F_REF, OMEGA, AttemptCost, attempt_cost_from_trajectory, trial_score
 from .sensing import InputDevice, SensoryNoise, draw_start_height
-from .trajectory import Trajectory
+from .trajectory import Trajectory, dv_features
 
 BUTTONS = ("linear", "tactile", "touch", "midair")
 FUSED_FMU = {"linear": "LinearPress", "tactile": "TactilePress", "touch": "TouchPress", "midair": "MidAirPress"}
@@ -1299,7 +1299,10 @@ def _figures(outdir: Path, kind: str, result: dict, tests: list[Attempt], animat
     label = design_label(result)
     credit = result.get("credit")  # measured force curves: the credit goes on every figure
     sub = f"\n{credit}" if credit else ""
-    plots.dv_curves({label: trajs}, outdir / "dv.png", note=credit)
+    marks, labels = _dv_marks(kind, result)
+    feats = [dv_features(a.trajectory, **marks, activation_time=_activation_time(a)) for a in tests]
+    plots.dv_feature_curves(trajs, feats, outdir / "dv.png", labels, title=f"{label}: DV curves of the test presses",
+                            note=credit)
     plots.fd_curves({label: trajs}, outdir / "fd.png", note=credit)
     plots.pcenter_distributions(result["p_centers"], result["pc_o"], outdir / "p_centers.png", title=label + sub,
                                 pc_e=result["command"]["pc_e"])
@@ -1309,6 +1312,48 @@ def _figures(outdir: Path, kind: str, result: dict, tests: list[Attempt], animat
     if animations:
         animation.press_animation(trajs[0], outdir / ANIMATIONS[0], kind, _events(tests, result, 0),
                                   title=f"{label}: test press 1")
+
+
+def _activation_time(press) -> float | None:
+    """A test press's activation time, pressed now (`Attempt`) or read back (`_TestPress`)."""
+    if isinstance(press, Attempt):
+        return press.activation_time if press.activated else None
+    return press.activation_time
+
+
+def _dv_marks(kind: str, result: dict) -> tuple[dict, dict[str, str]]:
+    """Where paper Fig. 10's features lie on the run's button (`trajectory.dv_features`): the
+    tactile bumps of its FD table's press and release branches (`forcecurves.tactile_bump`)
+    and its bottom stop, from the FMU's declared parameters with the run's model and
+    force-curve parameters; none for a button without such a table. And the legend labels."""
+    from .forcecurves import tactile_bump
+
+    values: dict[str, float] = {}
+    try:
+        known = model_parameters(kind, path=result.get("path", "fused"), button_fmu=result.get("button_fmu"),
+                                 press_fmu=result.get("press_fmu"))
+        values = {k: p.value for k, p in known.items() if p.value is not None}
+    except (FMUError, ProtocolError, OSError):
+        pass  # an FMU gone since the run: no marks but the activation
+    values.update(result.get("inputs", {}).get("button_parameters", {}))
+    values.update(result.get("settings", {}).get("model", {}))
+    table: dict[str, dict[int, float]] = {}
+    for k, v in values.items():
+        m = re.fullmatch(r"(?:button\.)?(x_tab|f_press|f_release)\[(\d+)\]", k)
+        if m:
+            table.setdefault(m[1], {})[int(m[2])] = float(v)
+    marks: dict[str, float | None] = {"tbc": None, "tbr": None, "x_bottom": None}
+    if {"x_tab", "f_press", "f_release"} <= set(table) and len({len(c) for c in table.values()}) == 1:
+        x, fp, fr = ([c[i] for i in sorted(c)] for c in (table["x_tab"], table["f_press"], table["f_release"]))
+        marks["tbc"], marks["tbr"] = tactile_bump(x, fp), tactile_bump(x, fr)
+        bottom = values.get("button.x_bottom", values.get("x_bottom"))
+        marks["x_bottom"] = float(bottom) if bottom is not None else None
+    mm = lambda v: f"{v * 1e3:.2f} mm of travel"  # noqa: E731
+    labels = {"TBC": f"TBC: tactile bump, compress ({mm(marks['tbc'])})" if marks["tbc"] is not None else "TBC",
+              "TBR": f"TBR: tactile bump, release ({mm(marks['tbr'])})" if marks["tbr"] is not None else "TBR",
+              "G": f"G: button ground ({mm(marks['x_bottom'])})" if marks["x_bottom"] is not None else "G",
+              "make": "activation (make)"}
+    return marks, labels
 
 
 def _events(tests: list, result: dict, i: int):

@@ -111,3 +111,31 @@ class Trajectory:
         header, body = rows[0], np.array(rows[1:], dtype=float)
         arrays = {name: body[:, i] for i, name in enumerate(header)}
         return cls(**arrays, **scalars)
+
+
+#: The features of a press on its DV curve (paper Fig. 10): the tactile bump in the compress
+#: (TBC) and release (TBR) phases, the button ground (G), and the activation (make).
+DV_FEATURES = ("TBC", "TBR", "G", "make")
+
+
+def dv_features(tr: Trajectory, *, tbc: float | None = None, tbr: float | None = None,
+                x_bottom: float | None = None, activation_time: float | None = None) -> dict[str, int]:
+    """Sample indices of the paper's Fig. 10 features on one press (those it has): TBC, the
+    cap first passing the press branch's bump travel ``tbc`` (m) on the way down; TBR, the cap
+    passing the release branch's bump ``tbr`` on the way up after its deepest point; G, that
+    deepest point, if the cap reached the bottom stop ``x_bottom``; make, the activation."""
+    out: dict[str, int] = {}
+    if tr.s_cap is not None:
+        travel = -np.asarray(tr.s_cap, float)
+        deepest = int(np.argmax(travel))
+        if tbc is not None and travel[deepest] >= tbc:
+            out["TBC"] = int(np.argmax(travel[:deepest + 1] >= tbc))
+        if tbr is not None and travel[deepest] >= tbr:
+            up = np.flatnonzero(travel[deepest:] <= tbr)
+            if up.size:
+                out["TBR"] = deepest + int(up[0])
+        if x_bottom is not None and travel[deepest] >= x_bottom:
+            out["G"] = deepest
+    if activation_time is not None and np.isfinite(activation_time):
+        out["make"] = min(tr.n - 1, int(np.searchsorted(tr.t, activation_time - 1e-12)))
+    return out

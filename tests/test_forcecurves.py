@@ -278,3 +278,35 @@ def test_quasi_static_press_reproduces_measured_curve(fmu_dir, name):
         assert 0.62 <= F[i] <= 0.67 and X[i] == pytest.approx(1.75e-3 - tab.x_contact, abs=0.15e-3)
         j = np.argmin(np.abs(np.where(down, X, np.inf) - (2.2e-3 - tab.x_contact)))
         assert F[j] < 0.5
+
+
+#: The measured switches their makers sell as linear (the rest are tactile or clicky)
+LINEAR = {"cherry-mx-black", "cherry-mx-hyperglide-black-3-pin", "cherry-mx-linear-grey", "cherry-mx-red",
+          "cherry-mx2a-rgb-red", "cherry-mx2a-rgb-silent-red", "cherry-mx2a-rgb-speed-silver", "kailh-box-v2-red",
+          "ktt-low-profile-red", "ttc-razer-dustproof-yellow"}
+
+
+@needs_data
+@pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
+def test_the_tactile_bump_is_found_on_tactile_switches_only(path):
+    """forcecurves.tactile_bump on each measured switch's FD table (paper Fig. 10's TBC and
+    TBR): none on a linear switch, a press bump within the pre-travel on every tactile or
+    clicky one, its release bump no deeper than it (the click jacket returns higher)."""
+    _, p = fc.load_parameters(path)
+    x, fp, fr = _table(p)
+    tbc, tbr = fc.tactile_bump(x, fp), fc.tactile_bump(x, fr)
+    if path.stem in LINEAR:
+        assert tbc is None and tbr is None
+    else:
+        assert tbc is not None and 0.3e-3 <= tbc <= 2.5e-3 and tbc < p["button.x_bottom"]
+        assert tbr is not None and tbr <= tbc
+
+
+def test_tactile_bump_on_synthetic_branches():
+    x = np.linspace(0, 4e-3, 9)
+    assert fc.tactile_bump(x, 0.3 + 100 * x) is None  # linear
+    f = np.array([0.3, 0.4, 0.5, 0.62, 0.45, 0.5, 0.6, 0.7, 0.8])
+    assert fc.tactile_bump(x, f) == x[3]  # the peak before the snap
+    small = np.array([0.3, 0.4, 0.5, 0.52, 0.5, 0.55, 0.6, 0.7, 0.8])  # a 0.02 N ripple
+    assert fc.tactile_bump(x, small) is None and fc.tactile_bump(x, small, min_drop=0.01) == x[3]
+    assert fc.tactile_bump(x, 0.8 - 100 * x) is None  # falling from the start: no peak to pass

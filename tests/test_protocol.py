@@ -578,3 +578,51 @@ def test_csv_tables_leave_a_missing_measure_empty_and_quote_names(tmp_path):
     rows = list(csv.reader((tmp_path / "t.csv").open()))
     assert rows == [["design", "perceptual_error_ms", "activation_time_sd_ms"],
                     ["switch, heavy", "51.2346", ""], ["linear", "49", "61.5"]]
+
+
+def test_dv_features_of_a_synthetic_press_lie_where_defined():
+    """trajectory.dv_features on a cap that goes down to 4.2 mm and back at 0.2 m/s."""
+    from pyneuromech.trajectory import Trajectory, dv_features
+
+    t = np.arange(0, 0.06, 1e-3)
+    travel = np.maximum(0.0, 0.0042 - 0.2 * np.abs(t - 0.021))  # peak 4.2 mm at 21 ms
+    z = np.zeros_like(t)
+    tr = Trajectory(t=t, s_finger=-travel, v_finger=np.gradient(-travel, t), delta=z, f_contact=z, x_b=travel,
+                    f_ag=z, x_make=0.002, x_break=0.0015, s_cap=-travel)
+    f = dv_features(tr, tbc=1.75e-3, tbr=1.1e-3, x_bottom=4e-3, activation_time=0.0105)
+    assert f == {"TBC": 9, "TBR": 37, "G": 21, "make": 11}  # 1.8 mm down at 9 ms; 1.0 mm up at 37 ms
+    assert dv_features(tr, tbc=5e-3, tbr=5e-3, x_bottom=5e-3) == {}  # never that deep
+    assert "G" not in dv_features(tr, x_bottom=4.5e-3)  # not at the bottom stop
+
+
+def test_the_tactile_bump_shows_on_the_dv_curve_in_both_phases(fmu_dir):
+    """Paper Fig. 10: the tactile bump is visible in the compress and the release phase.
+    Where the press branch's force falls past its bump (TBC), the finger's downward
+    acceleration jumps up in a tactile press, while a linear switch at the same travel goes on
+    braking it; where the release branch recovers from its dip (TBR), the tactile finger is
+    pushed up faster, while a linear one's upward acceleration fades. Over the 3 ms after
+    the feature against the 3 ms before, in at least 10 of 12 presses each."""
+    from pyneuromech.neural import Command
+    from pyneuromech.protocol import DEFAULT_COMMANDS, Presser, _dv_marks
+    from pyneuromech.trajectory import dv_features
+
+    marks, _ = _dv_marks("tactile", {"path": "fused"})
+    assert marks == {"tbc": 1.75e-3, "tbr": 1.0e-3, "x_bottom": 4e-3}  # Components.TactileButton's table
+    change = {}
+    for kind in ("tactile", "linear"):
+        presser = Presser(kind)
+        try:
+            presses = [presser.press(Command(*DEFAULT_COMMANDS["tactile"]), 0.3, np.random.default_rng([7, i]))
+                       for i in range(12)]
+        finally:
+            presser.close()
+        for name in ("TBC", "TBR"):
+            d = []
+            for a in presses:
+                tr = a.trajectory
+                i = dv_features(tr, **marks)[name]
+                v = -tr.v_finger
+                d.append((v[i + 3] - v[i]) / (3 * tr.dt) - (v[i - 1] - v[i - 4]) / (3 * tr.dt))
+            change[kind, name] = np.array(d)
+    assert (change["tactile", "TBC"] > 0).sum() >= 10 and (change["linear", "TBC"] < 0).sum() >= 10, change
+    assert (change["tactile", "TBR"] < 0).sum() >= 10 and (change["linear", "TBR"] > 0).sum() >= 10, change
