@@ -62,9 +62,13 @@ def press_timeseries(tr, path: Path, title: str = "") -> Path:
 
 
 def _per_button_panels(per_button: Mapping[str, Sequence], path: Path, xy, xlabel: str,
-                       ylabel: str, zero_line: bool = False, empty=None, note: str | None = None) -> Path:
+                       ylabel: str, zero_line: bool = False, empty=None, note: str | None = None,
+                       features: Mapping[str, Sequence[Mapping[str, int]]] | None = None) -> Path:
+    """One panel per case; ``features``: per case, each press's `trajectory.dv_features`,
+    marked on its curve (a figure legend names them)."""
     names = list(per_button)
     fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3.2), squeeze=False)
+    shown: dict[str, object] = {}
     for ax, name in zip(axes[0], names):
         if empty is not None and empty(per_button[name]):
             ax.text(0.5, 0.5, "no contact:\nno force curve", ha="center", va="center", transform=ax.transAxes)
@@ -74,29 +78,44 @@ def _per_button_panels(per_button: Mapping[str, Sequence], path: Path, xy, xlabe
             continue
         for tr in per_button[name]:
             ax.plot(*xy(tr), lw=0.6, alpha=0.5)
+        for feat, (marker, color) in _FEATURE_STYLE.items():
+            pts = [(x[i], y[i]) for tr, f in zip(per_button[name], (features or {}).get(name, ()))
+                   if (i := f.get(feat)) is not None for x, y in [xy(tr)]]
+            if pts:
+                shown[feat] = ax.scatter(*zip(*pts), s=8, marker=marker, color=color, zorder=3)
         ax.set_title(name)
         ax.set_xlabel(xlabel)
         if zero_line:
             ax.axhline(0, color="k", lw=0.5)
     axes[0][0].set_ylabel(ylabel)
+    rect = None
+    if shown:
+        order = [k for k in _FEATURE_STYLE if k in shown]
+        fig.legend([shown[k] for k in order], [FEATURE_LABELS[k] for k in order], loc="lower center",
+                   ncol=len(shown), fontsize=7, frameon=False)
+        rect = (0, 0.07, 1, 1)
     if note:
         import textwrap
 
         fig.suptitle("\n".join(textwrap.wrap(note, 45 * len(names))), fontsize=7)
-    return _save(fig, path)
+    return _save(fig, path, rect=rect)
 
 
-def dv_curves(per_button: Mapping[str, Sequence], path: Path, note: str | None = None) -> Path:
-    """Displacement–velocity curves of the test presses, one panel per button (Fig. 8)."""
+#: Marker and colour of each DV feature (paper Fig. 10's labels), and its short legend label
+_FEATURE_STYLE = {"TBC": ("v", "tab:red"), "TBR": ("^", "tab:purple"), "G": ("s", "k"), "make": ("o", "tab:green")}
+FEATURE_LABELS = {"TBC": "TBC: tactile bump, compress", "TBR": "TBR: tactile bump, release",
+                  "G": "G: button ground", "make": "activation (make)"}
+
+
+def dv_curves(per_button: Mapping[str, Sequence], path: Path, note: str | None = None,
+              features: Mapping[str, Sequence[Mapping[str, int]]] | None = None) -> Path:
+    """Displacement–velocity curves of the test presses, one panel per button (Fig. 8), with
+    Fig. 10's features (``features``: per button, `trajectory.dv_features` of each press)."""
     def xy(tr):
         s = _g(tr, "s_finger")
         return (s[0] - s) * 1e3, -_g(tr, "v_finger")
     return _per_button_panels(per_button, path, xy, "displacement (mm)", "velocity, down + (m/s)",
-                              zero_line=True, note=note)
-
-
-#: Marker and colour of each DV feature (paper Fig. 10's labels)
-_FEATURE_STYLE = {"TBC": ("v", "tab:red"), "TBR": ("^", "tab:purple"), "G": ("s", "k"), "make": ("o", "tab:green")}
+                              zero_line=True, note=note, features=features)
 
 
 def dv_feature_curves(trajs: Sequence, features: Sequence[Mapping[str, int]], path: Path,

@@ -1299,8 +1299,7 @@ def _figures(outdir: Path, kind: str, result: dict, tests: list[Attempt], animat
     label = design_label(result)
     credit = result.get("credit")  # measured force curves: the credit goes on every figure
     sub = f"\n{credit}" if credit else ""
-    marks, labels = _dv_marks(kind, result)
-    feats = [dv_features(a.trajectory, **marks, activation_time=_activation_time(a)) for a in tests]
+    feats, labels = _press_features(kind, result, tests)
     plots.dv_feature_curves(trajs, feats, outdir / "dv.png", labels, title=f"{label}: DV curves of the test presses",
                             note=credit)
     plots.fd_curves({label: trajs}, outdir / "fd.png", note=credit)
@@ -1312,6 +1311,13 @@ def _figures(outdir: Path, kind: str, result: dict, tests: list[Attempt], animat
     if animations:
         animation.press_animation(trajs[0], outdir / ANIMATIONS[0], kind, _events(tests, result, 0),
                                   title=f"{label}: test press 1")
+
+
+def _press_features(kind: str, result: dict, tests: list) -> tuple[list[dict[str, int]], dict[str, str]]:
+    """Each test press's Fig. 10 features (`trajectory.dv_features` at `_dv_marks`), and
+    their legend labels."""
+    marks, labels = _dv_marks(kind, result)
+    return [dv_features(a.trajectory, **marks, activation_time=_activation_time(a)) for a in tests], labels
 
 
 def _activation_time(press) -> float | None:
@@ -1471,7 +1477,8 @@ def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/
     drawn = _figures_wanted(done)
     with _interrupt_as_flag() as late:  # a Ctrl-C while the figures are drawn: after them, said
         if drawn:
-            plots.dv_curves({b: [a.trajectory for a in t] for b, t in tests.items()}, outdir / "dv_curves.png")
+            plots.dv_curves({b: [a.trajectory for a in t] for b, t in tests.items()}, outdir / "dv_curves.png",
+                            features={b: _press_features(b, results[b], t)[0] for b, t in tests.items()})
             plots.fd_curves({b: [a.trajectory for a in t] for b, t in tests.items()}, outdir / "fd_curves.png")
         if drawn and done:
             head = f"{trials} trials per button, seed {seed}"
@@ -1799,7 +1806,8 @@ def _curve_figures(outdir: Path, tests: dict, note: str | None = None, *, result
     from . import animation, plots
 
     per_case = {n: [a.trajectory for a in t] for n, t in tests.items()}
-    plots.dv_curves(per_case, outdir / "dv_curves.png", note=note)
+    plots.dv_curves(per_case, outdir / "dv_curves.png", note=note,
+                    features={n: _press_features(kinds[n], results[n], t)[0] for n, t in tests.items()})
     plots.fd_curves(per_case, outdir / "fd_curves.png", note=note)
     shown = [n for n in tests if tests[n] and n in results][:MAX_SIDE_BY_SIDE]
     if shown and animations:

@@ -626,3 +626,34 @@ def test_the_tactile_bump_shows_on_the_dv_curve_in_both_phases(fmu_dir):
             change[kind, name] = np.array(d)
     assert (change["tactile", "TBC"] > 0).sum() >= 10 and (change["linear", "TBC"] < 0).sum() >= 10, change
     assert (change["tactile", "TBR"] < 0).sum() >= 10 and (change["linear", "TBR"] > 0).sum() >= 10, change
+
+
+def test_a_comparison_marks_the_bump_of_a_measured_tactile_curve_but_not_of_a_linear_one(fmu_dir, tmp_path):
+    """compare's DV panels carry each design's own Fig. 10 features: a measured MX Blue curve
+    on the table button has its bumps (from its own FD table, not the shipped linear one),
+    linear has none, and both have their activations and ground."""
+    from pyneuromech import forcecurves
+    from pyneuromech.protocol import Design, _press_features, compare
+
+    blue = Path(__file__).resolve().parents[2] / "shared" / "data" / "force-curves" / "cherry-mx-blue.csv"
+    if not blue.is_file():
+        pytest.skip(f"measured force curves not found at {blue.parent}")
+    _, params = forcecurves.load_parameters(blue)
+    designs = [Design("linear", "linear"), Design("mx-blue", "linear", button_parameters=params,
+                                                  credit=forcecurves.CREDIT)]
+    compare(designs, trials=2, seed=1, out=tmp_path, settings=Settings(test_presses=6), progress=None,
+            animations=False)
+    assert (tmp_path / "dv_curves.png").is_file()
+    from pyneuromech.protocol import _load_tests
+
+    feats = {}
+    for name in ("linear", "mx-blue"):
+        res = json.loads((tmp_path / name / "result.json").read_text())
+        tests = _load_tests(tmp_path / name)
+        feats[name], labels = _press_features("linear", res, tests)
+        if name == "mx-blue":
+            assert "1.70 mm" in labels["TBC"]  # the measured curve's own bump
+        for f, tp in zip(feats[name], tests):  # an activation marked where the press activated
+            assert ("make" in f) == (tp.activation_time is not None and bool(np.isfinite(tp.activation_time)))
+    assert not any("TBC" in f or "TBR" in f for f in feats["linear"])
+    assert all({"TBC", "TBR"} <= set(f) for f in feats["mx-blue"])
