@@ -28,6 +28,7 @@ to change.
 from __future__ import annotations
 
 import math
+import re
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -306,7 +307,26 @@ def check_button(md_or_path, label: str | None = None) -> None:
     problems = button_problems(md)
     if problems:
         where = label or getattr(md, "modelName", "button")
-        raise FMUError(f"{where} does not meet the button contract: " + "; ".join(problems))
+        raise FMUError(f"{where} does not meet the button contract: " + one_line(problems))
+
+
+def one_line(problems: list[str]) -> str:
+    """`button_problems` for one line: the variables it lacks named together (the full
+    sentences, with each variable's meaning, are `check-button`'s lines), the rest as they are."""
+    lacks: dict[str, list[str]] = {}
+    rest = []
+    for p in problems:
+        m = re.match(r"it lacks the (input|output|parameter) '([^']+)' ", p)
+        if m:
+            lacks.setdefault(m[1], []).append(m[2])
+        else:
+            rest.append(p)
+    if sum(map(len, lacks.values())) < 2:
+        return "; ".join(problems)
+    groups = [f"the {kind}{'s' if len(names) > 1 else ''} {', '.join(names)}" for kind, names in lacks.items()]
+    head = ("it lacks " + (", ".join(groups[:-1]) + " and " if len(groups) > 1 else "") + groups[-1]
+            + " (declare each as the contract's table in fmus/README.md says and re-export)")
+    return "; ".join([head, *rest])
 
 
 # ------------------------------------------------------------------------------ the press test

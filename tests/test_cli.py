@@ -154,8 +154,7 @@ def test_button_fmu_zip_without_model_description(env, tmp_path, bad_files):
 def test_button_fmu_that_is_not_a_button(env, tmp_path, fmu_dir):
     line = one_line_error(cli(env, "press", "--button-fmu", fmu_dir / "Finger.fmu", "--out", "o", cwd=tmp_path),
                           "Finger.fmu", "does not meet the button contract")
-    for lacking in ("lacks the output 'x_b'", "lacks the parameter 'x_make'", "lacks the parameter 'x_break'",
-                    "'s_cap' has causality 'input'"):
+    for lacking in ("lacks the output x_b and the parameters x_make, x_break", "'s_cap' has causality 'input'"):
         assert lacking in line
 
 

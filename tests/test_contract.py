@@ -486,3 +486,18 @@ def test_an_x_b_of_another_type_is_one_line(toy_fmus, tmp_path):
 
     p = only_problem(edited_copy(toy_fmus["button"], tmp_path / "StringXb.fmu", to_string))
     assert "'x_b' is String" in p and "output Real x_b" in p and "output Boolean x_b" in p
+
+
+def test_the_one_line_names_every_lacking_variable_together(toy_fmus, fmu_dir):
+    """check_button's one line: two or more lacking variables named together by causality,
+    every other problem as check-button words it, one lacking variable in full."""
+    from pyneuromech.contract import one_line
+
+    full = button_problems(describe(fmu_dir / "Finger.fmu"))  # the finger: no button at all
+    line = one_line(full)
+    assert line.startswith("it lacks the output x_b and the parameters x_make, x_break (")
+    others = [p for p in full if not p.startswith("it lacks the ")]
+    assert others and all(p in line for p in others)
+    assert len(line) < len("; ".join(full))
+    single = button_problems(describe(toy_fmus["no_make"]))
+    assert one_line(single) == "; ".join(single)  # one lacking variable: its full sentence
