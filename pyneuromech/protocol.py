@@ -35,7 +35,7 @@ from .cues import Percept, perceive
 from .neural import Command, Pacemaker, excitation
 from .objective import F_REF, OMEGA, AttemptCost, attempt_cost_from_trajectory, trial_score
 from .sensing import InputDevice, SensoryNoise, draw_start_height
-from .trajectory import Trajectory, dv_features
+from .trajectory import Trajectory, dv_feature_summary, dv_features
 
 BUTTONS = ("linear", "tactile", "touch", "midair")
 FUSED_FMU = {"linear": "LinearPress", "tactile": "TactilePress", "touch": "TouchPress", "midair": "MidAirPress"}
@@ -1178,6 +1178,8 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
         "cue_weights_mean": {k: float(np.mean([a.percept.weights.get(k, 0.0) for a in tests]))
                              for k in sensing.CUE_NAMES},
     })
+    # where the test presses meet paper Fig. 10's features, and how fast the finger is there
+    result["dv_features"] = dv_feature_summary([a.trajectory for a in tests], _press_features(kind, result, tests)[0])
     if outdir:  # the trajectories first: a result.json on disk means its test presses are there too
         # a Ctrl-C while the presses measured are written (0.13 s per 100 presses, compressed) is
         # taken after them, so that nothing measured is lost; then out, without figures

@@ -139,3 +139,21 @@ def dv_features(tr: Trajectory, *, tbc: float | None = None, tbr: float | None =
     if activation_time is not None and np.isfinite(activation_time):
         out["make"] = min(tr.n - 1, int(np.searchsorted(tr.t, activation_time - 1e-12)))
     return out
+
+
+def dv_feature_summary(trajs, features) -> dict[str, dict[str, float]]:
+    """Per Fig. 10 feature (`dv_features` of each press): in how many presses it occurs, and
+    the mean time (ms from the command), finger displacement from its start (mm) and finger
+    velocity (m/s, down +, with its SD) there; what a DV curve of human presses is compared at."""
+    out: dict[str, dict[str, float]] = {}
+    for name in DV_FEATURES:
+        at = [(tr, f[name]) for tr, f in zip(trajs, features) if name in f]
+        if not at:
+            continue
+        v = np.array([-tr.v_finger[i] for tr, i in at])
+        out[name] = {"presses": len(at),
+                     "time_ms": float(np.mean([tr.t[i] for tr, i in at]) * 1e3),
+                     "displacement_mm": float(np.mean([tr.s_finger[0] - tr.s_finger[i] for tr, i in at]) * 1e3),
+                     "velocity_m_s": float(np.mean(v)),
+                     "velocity_sd_m_s": float(np.std(v, ddof=1)) if v.size > 1 else float("nan")}
+    return out

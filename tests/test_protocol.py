@@ -657,3 +657,25 @@ def test_a_comparison_marks_the_bump_of_a_measured_tactile_curve_but_not_of_a_li
             assert ("make" in f) == (tp.activation_time is not None and bool(np.isfinite(tp.activation_time)))
     assert not any("TBC" in f or "TBR" in f for f in feats["linear"])
     assert all({"TBC", "TBR"} <= set(f) for f in feats["mx-blue"])
+
+
+def test_result_json_gives_where_and_how_fast_the_presses_meet_fig10s_features(fmu_dir, tmp_path):
+    """result.json's dv_features on a tactile button: the bump passed on the way down before
+    the make (1.75 mm of travel against 2.2 mm), the ground after it with the finger at rest
+    there (the cap stops at the bottom stop), the release bump on the way up last; the counts
+    are those of the saved trajectories."""
+    from pyneuromech.protocol import _dv_marks, _load_tests
+    from pyneuromech.trajectory import dv_features
+
+    r = train("tactile", trials=2, seed=2, out=tmp_path, settings=Settings(test_presses=8), progress=None,
+              animations=False)
+    f = json.loads((tmp_path / "result.json").read_text())["dv_features"]
+    assert set(f) == {"TBC", "make", "G", "TBR"}
+    assert f["TBC"]["velocity_m_s"] > 0.05 and f["TBR"]["velocity_m_s"] < -0.05
+    assert abs(f["G"]["velocity_m_s"]) < 0.01
+    assert f["TBC"]["time_ms"] < f["make"]["time_ms"] < f["G"]["time_ms"] < f["TBR"]["time_ms"]
+    marks, _ = _dv_marks("tactile", r)
+    tests = _load_tests(tmp_path)
+    for name in f:
+        assert f[name]["presses"] == sum(name in dv_features(t.trajectory, **marks, activation_time=t.activation_time)
+                                         for t in tests)
