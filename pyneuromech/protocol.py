@@ -1228,6 +1228,8 @@ def _save_trajectories(outdir: Path, tests: list[Attempt]) -> None:
     tests[0].trajectory.to_csv(outdir / "test_press_001.csv")
 
 
+#: The Fig. 10 features (`trajectory.DV_FEATURES`) as test_presses.csv names them
+FEATURE_COLUMNS = {"TBC": "bump_compress", "TBR": "bump_release", "G": "ground", "make": "activation"}
 #: One row per test press (`write_test_presses`), beside result.json
 TEST_PRESSES_CSV = "test_presses.csv"
 #: Its columns: times in ms from the command, heights in mm, forces in N; an empty cell is a
@@ -1235,7 +1237,9 @@ TEST_PRESSES_CSV = "test_presses.csv"
 TEST_PRESS_COLUMNS = ("press", "start_height_mm", "onset_ms", "activated", "activation_time_ms", "pc_e_ms",
                       "pc_o_ms", "perceptual_error_ms", "signed_error_ms",
                       *(f"pc_{c}_ms" for c in sensing.CUE_NAMES),
-                      "peak_muscle_force_n", "peak_velocity_m_s", "peak_contact_force_n", "contact")
+                      "peak_muscle_force_n", "peak_velocity_m_s", "peak_contact_force_n", "contact",
+                      # the finger's velocity (down +) where the press meets each Fig. 10 feature
+                      *(f"{FEATURE_COLUMNS[k]}_velocity_m_s" for k in FEATURE_COLUMNS))
 
 
 def write_test_presses(path: Path, runs: Mapping[str, tuple[dict, list]], column: str | None = None) -> None:
@@ -1262,6 +1266,7 @@ def write_test_presses(path: Path, runs: Mapping[str, tuple[dict, list]], column
             w.writerow(([column] if column else []) + list(TEST_PRESS_COLUMNS))
             for name, (result, tests) in runs.items():
                 pc_e = float(result["command"]["pc_e"])
+                features = _press_features(result["button"], result, tests)[0]
                 for i, a in enumerate(tests):
                     pco, pcs = float(result["pc_o"][i]), result["p_centers"][i]
                     act = a.activation_time
@@ -1270,7 +1275,9 @@ def write_test_presses(path: Path, runs: Mapping[str, tuple[dict, list]], column
                         i + 1, cell(a.start_height, 1e3), cell(a.onset, 1e3), int(act is not None),
                         cell(act, 1e3), cell(pc_e, 1e3), cell(pco, 1e3), cell(abs(pc_e - pco), 1e3),
                         cell(pco - pc_e, 1e3), *(cell(pcs.get(c), 1e3) for c in sensing.CUE_NAMES),
-                        cell(force), cell(velocity), cell(contact_force), int(contact)])
+                        cell(force), cell(velocity), cell(contact_force), int(contact),
+                        *(cell(-a.trajectory.v_finger[features[i][k]]) if k in features[i] else ""
+                          for k in FEATURE_COLUMNS)])
         tmp.replace(path)
     except BaseException:
         tmp.unlink(missing_ok=True)

@@ -339,6 +339,11 @@ def test_the_test_press_table_has_the_results_measures_as_its_means(fresh, tmp_p
     assert col("peak_muscle_force_n").mean() == pytest.approx(want["peak_muscle_force_n"], rel=1e-5)
     assert col("peak_velocity_m_s").mean() == pytest.approx(want["peak_velocity_m_s"], rel=1e-5)
     assert col("contact").mean() == pytest.approx(want["contact_rate"], abs=1e-12)
+    for feat, stem in (("TBC", "bump_compress"), ("TBR", "bump_release"), ("G", "ground"), ("make", "activation")):
+        v = col(f"{stem}_velocity_m_s")  # result.json's dv_features, press by press
+        assert v.size == want["dv_features"][feat]["presses"], feat
+        assert v.mean() == pytest.approx(want["dv_features"][feat]["velocity_m_s"], rel=1e-5, abs=1e-9), feat
+    assert col("activation_velocity_m_s").size == col("activated").sum()
     signed = col("signed_error_ms")
     assert np.allclose(np.abs(signed), err, rtol=1e-5, atol=1e-6)
     for x, a in zip(rows, r["_tests"]):
