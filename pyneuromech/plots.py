@@ -11,6 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .trajectory import DV_FEATURE_LABELS  # noqa: E402
+
 CUE_LABELS = {
     "mech_indent": "mechanoreception (indentation)",
     "mech_retract": "mechanoreception (retraction)",
@@ -78,11 +80,7 @@ def _per_button_panels(per_button: Mapping[str, Sequence], path: Path, xy, xlabe
             continue
         for tr in per_button[name]:
             ax.plot(*xy(tr), lw=0.6, alpha=0.5)
-        for feat, (marker, color) in _FEATURE_STYLE.items():
-            pts = [(x[i], y[i]) for tr, f in zip(per_button[name], (features or {}).get(name, ()))
-                   if (i := f.get(feat)) is not None for x, y in [xy(tr)]]
-            if pts:
-                shown[feat] = ax.scatter(*zip(*pts), s=8, marker=marker, color=color, zorder=3)
+        shown.update(_mark_features(ax, per_button[name], (features or {}).get(name, ()), xy, size=8))
         ax.set_title(name)
         ax.set_xlabel(xlabel)
         if zero_line:
@@ -91,7 +89,7 @@ def _per_button_panels(per_button: Mapping[str, Sequence], path: Path, xy, xlabe
     rect = None
     if shown:
         order = [k for k in _FEATURE_STYLE if k in shown]
-        fig.legend([shown[k] for k in order], [FEATURE_LABELS[k] for k in order], loc="lower center",
+        fig.legend([shown[k] for k in order], [DV_FEATURE_LABELS[k] for k in order], loc="lower center",
                    ncol=len(shown), fontsize=7, frameon=False)
         rect = (0, 0.07, 1, 1)
     if note:
@@ -101,20 +99,36 @@ def _per_button_panels(per_button: Mapping[str, Sequence], path: Path, xy, xlabe
     return _save(fig, path, rect=rect)
 
 
-#: Marker and colour of each DV feature (paper Fig. 10's labels), and its short legend label
+#: Marker and colour of each DV feature (paper Fig. 10's labels)
 _FEATURE_STYLE = {"TBC": ("v", "tab:red"), "TBR": ("^", "tab:purple"), "G": ("s", "k"), "make": ("o", "tab:green")}
-FEATURE_LABELS = {"TBC": "TBC: tactile bump, compress", "TBR": "TBR: tactile bump, release",
-                  "G": "G: button ground", "make": "activation (make)"}
+
+
+def _mark_features(ax, trajs: Sequence, features: Sequence[Mapping[str, int]], xy, size: float,
+                   labels: Mapping[str, str] | None = None) -> dict[str, object]:
+    """Each press's Fig. 10 features (`trajectory.dv_features`) as markers on its curve
+    ``xy(tr)``; the scatter of each feature present, by name (``labels``: legend entries,
+    with how many presses show it)."""
+    out = {}
+    for feat, (marker, color) in _FEATURE_STYLE.items():
+        pts = [(x[i], y[i]) for tr, f in zip(trajs, features) if (i := f.get(feat)) is not None
+               for x, y in [xy(tr)]]
+        if pts:
+            label = None if labels is None else f"{labels.get(feat, feat)} ({len(pts)} of {len(trajs)} presses)"
+            out[feat] = ax.scatter(*zip(*pts), s=size, marker=marker, color=color, zorder=3, label=label)
+    return out
+
+
+def _dv_xy(tr):
+    """A press's DV curve: finger displacement from its start (mm), velocity down + (m/s)."""
+    s = _g(tr, "s_finger")
+    return (s[0] - s) * 1e3, -_g(tr, "v_finger")
 
 
 def dv_curves(per_button: Mapping[str, Sequence], path: Path, note: str | None = None,
               features: Mapping[str, Sequence[Mapping[str, int]]] | None = None) -> Path:
     """Displacement–velocity curves of the test presses, one panel per button (Fig. 8), with
     Fig. 10's features (``features``: per button, `trajectory.dv_features` of each press)."""
-    def xy(tr):
-        s = _g(tr, "s_finger")
-        return (s[0] - s) * 1e3, -_g(tr, "v_finger")
-    return _per_button_panels(per_button, path, xy, "displacement (mm)", "velocity, down + (m/s)",
+    return _per_button_panels(per_button, path, _dv_xy, "displacement (mm)", "velocity, down + (m/s)",
                               zero_line=True, note=note, features=features)
 
 
@@ -123,22 +137,15 @@ def dv_feature_curves(trajs: Sequence, features: Sequence[Mapping[str, int]], pa
     """The test presses' DV curves with the paper's Fig. 10 features marked on each press
     (`trajectory.dv_features`: tactile bump in compress and release, button ground,
     activation); ``labels`` names each feature in the legend."""
-    fig, ax = plt.subplots(figsize=(6.4, 5))
+    fig, ax = plt.subplots(figsize=(6.4, 5.6))
     for tr in trajs:
-        s = _g(tr, "s_finger")
-        ax.plot((s[0] - s) * 1e3, -_g(tr, "v_finger"), lw=0.6, alpha=0.4, color="tab:blue")
-    for name, (marker, color) in _FEATURE_STYLE.items():
-        pts = [((_g(tr, "s_finger")[0] - _g(tr, "s_finger")[i]) * 1e3, -_g(tr, "v_finger")[i])
-               for tr, f in zip(trajs, features) if (i := f.get(name)) is not None]
-        if pts:
-            xs, ys = zip(*pts)
-            ax.scatter(xs, ys, s=14, marker=marker, color=color, zorder=3,
-                       label=f"{labels.get(name, name)} ({len(pts)} of {len(trajs)} presses)")
+        ax.plot(*_dv_xy(tr), lw=0.6, alpha=0.4, color="tab:blue")
+    _mark_features(ax, trajs, features, _dv_xy, size=14, labels=labels)
     ax.axhline(0, color="k", lw=0.5)
     ax.set_xlabel("displacement (mm)")
     ax.set_ylabel("velocity, down + (m/s)")
     if ax.get_legend_handles_labels()[0]:  # below the axes: the curves fill every corner
-        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=1, frameon=False)
     head = "\n".join(x for x in (title, note) if x)
     if head:
         import textwrap

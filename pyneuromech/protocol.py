@@ -35,7 +35,7 @@ from .cues import Percept, perceive
 from .neural import Command, Pacemaker, excitation
 from .objective import F_REF, OMEGA, AttemptCost, attempt_cost_from_trajectory, trial_score
 from .sensing import InputDevice, SensoryNoise, draw_start_height
-from .trajectory import Trajectory, dv_feature_summary, dv_features
+from .trajectory import DV_FEATURE_LABELS, Trajectory, dv_feature_summary, dv_features
 
 BUTTONS = ("linear", "tactile", "touch", "midair")
 FUSED_FMU = {"linear": "LinearPress", "tactile": "TactilePress", "touch": "TouchPress", "midair": "MidAirPress"}
@@ -1326,14 +1326,8 @@ def _press_features(kind: str, result: dict, tests: list) -> tuple[list[dict[str
     """Each test press's Fig. 10 features (`trajectory.dv_features` at `_dv_marks`), and
     their legend labels."""
     marks, labels = _dv_marks(kind, result)
-    return [dv_features(a.trajectory, **marks, activation_time=_activation_time(a)) for a in tests], labels
-
-
-def _activation_time(press) -> float | None:
-    """A test press's activation time, pressed now (`Attempt`) or read back (`_TestPress`)."""
-    if isinstance(press, Attempt):
-        return press.activation_time if press.activated else None
-    return press.activation_time
+    # activation_time: None where a press did not activate, pressed now or read back
+    return [dv_features(a.trajectory, **marks, activation_time=a.activation_time) for a in tests], labels
 
 
 def _dv_marks(kind: str, result: dict) -> tuple[dict, dict[str, str]]:
@@ -1363,11 +1357,9 @@ def _dv_marks(kind: str, result: dict) -> tuple[dict, dict[str, str]]:
         marks["tbc"], marks["tbr"] = tactile_bump(x, fp), tactile_bump(x, fr)
         bottom = values.get("button.x_bottom", values.get("x_bottom"))
         marks["x_bottom"] = float(bottom) if bottom is not None else None
-    mm = lambda v: f"{v * 1e3:.2f} mm of travel"  # noqa: E731
-    labels = {"TBC": f"TBC: tactile bump, compress ({mm(marks['tbc'])})" if marks["tbc"] is not None else "TBC",
-              "TBR": f"TBR: tactile bump, release ({mm(marks['tbr'])})" if marks["tbr"] is not None else "TBR",
-              "G": f"G: button ground ({mm(marks['x_bottom'])})" if marks["x_bottom"] is not None else "G",
-              "make": "activation (make)"}
+    travel = {"TBC": marks["tbc"], "TBR": marks["tbr"], "G": marks["x_bottom"]}
+    labels = {k: label + (f" ({travel[k] * 1e3:.2f} mm of travel)" if travel.get(k) is not None else "")
+              for k, label in DV_FEATURE_LABELS.items()}
     return marks, labels
 
 

@@ -116,6 +116,9 @@ class Trajectory:
 #: The features of a press on its DV curve (paper Fig. 10): the tactile bump in the compress
 #: (TBC) and release (TBR) phases, the button ground (G), and the activation (make).
 DV_FEATURES = ("TBC", "TBR", "G", "make")
+#: ... as a figure's legend names them
+DV_FEATURE_LABELS = {"TBC": "TBC: tactile bump, compress", "TBR": "TBR: tactile bump, release",
+                     "G": "G: button ground", "make": "activation (make)"}
 
 
 def dv_features(tr: Trajectory, *, tbc: float | None = None, tbr: float | None = None,
