@@ -63,40 +63,59 @@ def press_timeseries(tr, path: Path, title: str = "") -> Path:
     return _save(fig, path)
 
 
+#: Panels per row of a per-case figure (DV, FD curves): more cases wrap onto further rows.
+PANELS_PER_ROW = 6
+
+
+def _panel_grid(n: int, size: float = 3.2):
+    """A figure of ``n`` square panels, at most `PANELS_PER_ROW` to a row, and its axes in
+    reading order (panels past ``n`` are hidden)."""
+    cols = max(1, min(n, PANELS_PER_ROW))
+    rows = -(-max(n, 1) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(size * cols, size * rows), squeeze=False)
+    flat = list(axes.ravel())
+    for ax in flat[n:]:
+        ax.set_visible(False)
+    return fig, flat[:n], cols
+
+
 def _per_button_panels(per_button: Mapping[str, Sequence], path: Path, xy, xlabel: str,
                        ylabel: str, zero_line: bool = False, empty=None, note: str | None = None,
                        features: Mapping[str, Sequence[Mapping[str, int]]] | None = None) -> Path:
-    """One panel per case; ``features``: per case, each press's `trajectory.dv_features`,
-    marked on its curve (a figure legend names them)."""
+    """One panel per case, `PANELS_PER_ROW` to a row; ``features``: per case, each press's
+    `trajectory.dv_features`, marked on its curve (a figure legend names them)."""
     names = list(per_button)
-    fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3.2), squeeze=False)
+    fig, axes, cols = _panel_grid(len(names))
     shown: dict[str, object] = {}
-    for ax, name in zip(axes[0], names):
+    for i, (ax, name) in enumerate(zip(axes, names)):
+        ax.set_title(name, fontsize=9)
+        if i % cols == 0:
+            ax.set_ylabel(ylabel)
         if empty is not None and empty(per_button[name]):
             ax.text(0.5, 0.5, "no contact:\nno force curve", ha="center", va="center", transform=ax.transAxes)
-            ax.set_title(name)
             ax.set_xticks([])
             ax.set_yticks([])
             continue
         for tr in per_button[name]:
             ax.plot(*xy(tr), lw=0.6, alpha=0.5)
         shown.update(_mark_features(ax, per_button[name], (features or {}).get(name, ()), xy, size=8))
-        ax.set_title(name)
         ax.set_xlabel(xlabel)
         if zero_line:
             ax.axhline(0, color="k", lw=0.5)
-    axes[0][0].set_ylabel(ylabel)
-    rect = None
+    height = fig.get_figheight()
+    rect = [0, 0, 1, 1]
     if shown:
         order = [k for k in _FEATURE_STYLE if k in shown]
         fig.legend([shown[k] for k in order], [DV_FEATURE_LABELS[k] for k in order], loc="lower center",
                    ncol=len(shown), fontsize=7, frameon=False)
-        rect = (0, 0.07, 1, 1)
+        rect[1] = 0.25 / height
     if note:
         import textwrap
 
-        fig.suptitle("\n".join(textwrap.wrap(note, 45 * len(names))), fontsize=7)
-    return _save(fig, path, rect=rect)
+        lines = textwrap.wrap(note, 45 * cols)
+        fig.suptitle("\n".join(lines), fontsize=7)
+        rect[3] = 1 - 0.14 * len(lines) / height
+    return _save(fig, path, rect=tuple(rect))
 
 
 #: Marker and colour of each DV feature (paper Fig. 10's labels)
@@ -213,21 +232,38 @@ def convergence(scores: Sequence[float], path: Path, title: str = "",
     return _save(fig, path)
 
 
+def _case_rows(n: int, panels: int, rows: int = 1):
+    """A figure of ``rows`` x ``panels`` axes for ``n`` cases drawn as horizontal bars, one
+    case to a line (readable names, however many cases), the first at the top."""
+    line = 0.26  # inches per case
+    fig, axes = plt.subplots(rows, panels, figsize=(1.6 + 3.0 * panels, rows * (1.3 + line * max(n, 2))),
+                             squeeze=False)
+    for ax in axes.ravel():
+        ax.set_ylim(n - 0.5, -0.5)
+    return fig, axes
+
+
+def _case_ticks(ax, labels: Sequence[str], first: bool) -> None:
+    """The case names on a row of horizontal bars, on the row's first panel only."""
+    ax.set_yticks(np.arange(len(labels)), labels if first else [], fontsize=7)
+    ax.grid(axis="x", alpha=0.3)
+
+
 def design_comparison(results: Mapping[str, Mapping], path: Path, note: str | None = None) -> Path:
-    """Button designs side by side: perceptual error (mean, SD bar), activation success, peak
-    muscle force and the realised objective of the test presses."""
+    """Button designs side by side, one design to a line: perceptual error (mean, SD bar),
+    activation success, peak muscle force and the realised objective of the test presses."""
     names = list(results)
-    x = np.arange(len(names))
+    y = np.arange(len(names))
     panels = [("perceptual error (ms)", "perceptual_error_ms", "perceptual_error_sd_ms", 1.0),
               ("activation success (%)", "activation_success", None, 100.0),
               ("peak muscle force (N)", "peak_muscle_force_n", None, 1.0),
               ("test score (Eq. 2)", "test_score", None, 1.0)]
-    fig, axes = plt.subplots(1, len(panels), figsize=(max(8.0, 1.1 * len(names) * len(panels)), 3.6))
-    for ax, (label, key, err, k) in zip(axes, panels):
+    fig, axes = _case_rows(len(names), len(panels))
+    for i, (ax, (label, key, err, k)) in enumerate(zip(axes[0], panels)):
         vals = [results[n][key] * k for n in names]
-        yerr = [results[n][err] * k for n in names] if err else None
-        ax.bar(x, vals, yerr=yerr, capsize=3, color=[f"C{i % 10}" for i in range(len(names))])
-        ax.set_xticks(x, names, rotation=35, ha="right", fontsize=7)
+        xerr = [results[n][err] * k for n in names] if err else None
+        ax.barh(y, vals, xerr=xerr, capsize=2, color=[f"C{j % 10}" for j in range(len(names))], height=0.7)
+        _case_ticks(ax, names, i == 0)
         ax.set_title(label, fontsize=9)
     if note:
         import textwrap
@@ -283,48 +319,45 @@ def over_seeds(summary: Mapping[str, Mapping], path: Path, labels: Mapping[str, 
     difference, e.g. the paper's Table 2) drawn there as crosses."""
     names = list(summary)
     labels = labels or {n: n for n in names}
-    x = np.arange(len(names))
+    y = np.arange(len(names))
     panels = [("perceptual error (ms)", "perceptual_error_ms", 1.0, (0, None)),
               ("activation success (%)", "activation_success", 100.0, (0, 100)),
               ("peak muscle force (N)", "peak_muscle_force_n", 1.0, (0, None)),
               ("test score (Eq. 2)", "test_score", 1.0, (0, None))]
     others = [n for n in names if paired and n in paired]
     rows = 2 if others else 1
-    fig, axes = plt.subplots(rows, len(panels), figsize=(max(9.0, 1.1 * len(names) * len(panels)), 3.8 * rows),
-                             squeeze=False)
-    for ax, (label, key, k, (lo, hi)) in zip(axes[0], panels):
+    fig, axes = _case_rows(len(names), len(panels), rows)
+    for i, (ax, (label, key, k, (lo, hi))) in enumerate(zip(axes[0], panels)):
         mean = np.array([summary[n][key]["mean"] for n in names], dtype=float) * k
         sd = np.nan_to_num(np.array([summary[n][key]["sd"] for n in names], dtype=float) * k)
         below = np.minimum(sd, mean - lo) if lo is not None else sd
         above = np.minimum(sd, hi - mean) if hi is not None else sd
-        ax.bar(x, np.nan_to_num(mean), yerr=np.nan_to_num([below, above]).clip(0), capsize=3, alpha=0.45,
-               color=[f"C{i % 10}" for i in range(len(names))])
-        for i, n in enumerate(names):
+        ax.barh(y, np.nan_to_num(mean), xerr=np.nan_to_num([below, above]).clip(0), capsize=2, alpha=0.45,
+                height=0.7, color=[f"C{j % 10}" for j in range(len(names))])
+        for j, n in enumerate(names):
             v = np.array(summary[n][key]["values"], dtype=float) * k
             jitter = np.linspace(-0.18, 0.18, v.size) if v.size > 1 else np.zeros(v.size)
-            ax.plot(i + jitter, v, "k.", ms=4)
-        ax.set_xticks(x, [labels[n] for n in names], rotation=35, ha="right", fontsize=7)
+            ax.plot(v, j + jitter, "k.", ms=4)
+        _case_ticks(ax, [labels[n] for n in names], i == 0)
         ax.set_title(label + (" over seeds" if rows == 2 else ""), fontsize=9)
-        ax.grid(axis="y", alpha=0.3)
     if others:
-        xo = np.arange(len(others))
-        for ax, (label, key, k, _) in zip(axes[1], panels):
+        yo = np.arange(len(others))
+        for i, (ax, (label, key, k, _)) in enumerate(zip(axes[1], panels)):
             mean = np.array([paired[n][key]["mean"] for n in others], dtype=float) * k
             ci = np.array([paired[n][key]["ci95"] for n in others], dtype=float) * k
             err = np.nan_to_num(np.abs(ci.T - mean))
-            ax.axhline(0, color="0.4", lw=0.8)
-            ax.errorbar(xo, mean, yerr=err, fmt="o", capsize=4, color="C3")
+            ax.axvline(0, color="0.4", lw=0.8)
+            ax.errorbar(mean, yo, xerr=err, fmt="o", capsize=3, color="C3")
             if marks:
-                pts = [(i, marks[n][key] * k) for i, n in enumerate(others) if key in marks.get(n, {})]
+                pts = [(marks[n][key] * k, j) for j, n in enumerate(others) if key in marks.get(n, {})]
                 if pts:
                     ax.plot(*zip(*pts), "kx", ms=8, mew=2, label=marks_label)
-                    ax.legend(fontsize=7, loc="upper left")
-            ax.set_xticks(xo, [labels[n] for n in others], rotation=35, ha="right", fontsize=7)
-            ax.set_xlim(-0.6, len(others) - 0.4)
+                    ax.legend(fontsize=7, loc="best")
+            ax.set_ylim(len(others) - 0.5, -0.5)
+            _case_ticks(ax, [labels[n] for n in others], i == 0)
             ax.set_title(f"Δ {label} from {labels.get(reference, reference)}", fontsize=9)
-            if ax is axes[1][0]:
-                ax.set_ylabel("paired by seed, 95 % CI", fontsize=8)
-            ax.grid(axis="y", alpha=0.3)
+            if i == 0:
+                ax.set_xlabel("paired by seed, 95 % CI", fontsize=8)
     import textwrap
 
     head = [line for part in (title, note) if part for line in textwrap.wrap(part, 120)]

@@ -749,13 +749,20 @@ def _digest(path: Path) -> str:
     return h.hexdigest()[:16]
 
 
-def _code_digest() -> str:
-    """A hash of the orchestrator's modules (pyneuromech/*.py): a result made by other code is
-    not resumed."""
+#: Modules that only draw (figures, animations): a result does not depend on them, so a
+#: change to a figure keeps finished results for --resume, which then draws them anew.
+DRAWING_MODULES = ("animation.py", "plots.py")
+
+
+def _code_digest(package: Path | None = None) -> str:
+    """A hash of the orchestrator's modules (``package``/*.py but `DRAWING_MODULES`): a result
+    made by other code is not resumed."""
     import hashlib
 
     h = hashlib.sha256()
-    for p in sorted(Path(__file__).resolve().parent.glob("*.py")):
+    for p in sorted((package or Path(__file__).resolve().parent).glob("*.py")):
+        if p.name in DRAWING_MODULES:
+            continue
         h.update(p.name.encode())
         h.update(p.read_bytes())
     return h.hexdigest()[:16]
