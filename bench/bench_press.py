@@ -617,7 +617,7 @@ def section_training(trials: int, test_presses: int, calls: int, threads_calls: 
         d["gp_threads"] = (threads_calls, t1, tn)
 
     mb = lambda kb: f"{kb / 1024:7.1f} MiB"  # noqa: E731
-    out(f"\n4. Memory of the training child (Linux RSS)")
+    out("\n4. Memory of the training child (Linux RSS)")
     out(f"  RSS at start of the child (interpreter + numpy)               {mb(d['rss_start'])}")
     out(f"  RSS after importing pyneuromech/skopt, before train()         {mb(d['rss_before'])}")
     out(f"  peak RSS (getrusage) after the {d['trials']}-trial train              {mb(d['peak_after'])}"

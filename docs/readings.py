@@ -5,7 +5,7 @@ paper that the project has measured, and which of the paper's findings each repr
 
 Each reading is a set of `--set` assignments (protocol.Settings) run as
 `pyneuromech table2 --seed S --set ...` at the default budget; the findings are
-`protocol.SHAPE`, judged by `protocol.table2_shape` on each table. Writes OUT/readings.md
+`experiments.SHAPE`, judged by `experiments.table2_shape` on each table. Writes OUT/readings.md
 and OUT/readings.json (and one table2 folder per reading and seed); about a minute per
 reading and seed on 2 cores. An interrupted run keeps the readings finished.
 """
@@ -41,7 +41,8 @@ READINGS = (
 
 
 def main(argv=None) -> int:
-    from pyneuromech.protocol import BUTTONS, SHAPE, Settings, table2, table2_shape, to_json
+    from pyneuromech.protocol import BUTTONS, Settings, to_json
+    from pyneuromech.experiments import SHAPE, table2, table2_shape
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", default="1", help="comma-separated seeds (default 1)")
@@ -95,7 +96,7 @@ def main(argv=None) -> int:
              "forces in 1-3 N", "touch, mid-air force above"]
     mark = {True: "✓", False: "✗", None: "–"}
     md = [f"Table 2 under each reading (60 trials, seeds {args.seeds}); a finding per column "
-          f"(protocol.SHAPE: {'; '.join(name for name, _, _ in SHAPE)}).", "",
+          f"(experiments.SHAPE: {'; '.join(name for name, _, _ in SHAPE)}).", "",
           "| reading | seed | " + " | ".join(short) + " | error (ms) l/ta/to/m | success | force (N) |",
           "|---|---|" + "---|" * (len(short) + 3)]
     for d in done:

@@ -1,7 +1,8 @@
 """pyneuromech: neuromechanical simulation of a button press (Oulasvirta, Kim & Lee, CHI 2018).
 
-One-call functions: `simulate_press`, `train`, `table2`, `compare`, `sweep`, and
-`model_parameters` (what ``Settings.model`` may set); see `pyneuromech.protocol`;
+One-call functions: `simulate_press`, `train` and `model_parameters` (what
+``Settings.model`` may set; `pyneuromech.protocol`); `table2`, `compare` and `sweep`
+(`pyneuromech.experiments`);
 `compare_seeds` and `sweep_seeds` (over several seeds, paired differences;
 `pyneuromech.seeds`); and
 `build_button` (a button of your own in Modelica -> an FMU; `pyneuromech.build.all`);
@@ -25,11 +26,14 @@ def _line_buffered() -> None:
 
 
 def __getattr__(name):  # lazy: importing the package must not load fmpy/skopt
-    if name in {"simulate_press", "train", "table2", "compare", "sweep", "model_parameters", "Settings",
-                "recorded_press"}:
+    if name in {"simulate_press", "train", "model_parameters", "Settings", "recorded_press"}:
         from . import protocol
 
         return getattr(protocol, name)
+    if name in {"table2", "compare", "sweep", "Design"}:
+        from . import experiments
+
+        return getattr(experiments, name)
     if name in {"compare_seeds", "sweep_seeds"}:
         from . import seeds
 

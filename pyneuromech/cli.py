@@ -392,10 +392,10 @@ def cmd_train(args) -> int:
 
 
 def cmd_table2(args) -> int:
-    from .protocol import table2
+    from .experiments import table2
 
     if args.seeds:
-        from .protocol import table2_seeds
+        from .experiments import table2_seeds
 
         t = table2_seeds(args.seeds, trials=args.trials, out=args.out, omega=args.omega, buttons=args.buttons,
                          jobs=args.jobs, settings=_settings(args), resume=args.resume, animations=args.animations)
@@ -423,7 +423,8 @@ def _designs(args) -> list:
     parameters of the press model of its own, DESIGN:NAME=VALUE[:NAME=VALUE...]
     (linear:x_make=0.0015:button.m_cap=0.004)."""
     from . import forcecurves
-    from .protocol import BUTTONS, Design, ProtocolError
+    from .protocol import BUTTONS, ProtocolError
+    from .experiments import Design
 
     designs, seen = [], {}
     make_d, break_d = TABLE_BUTTONS[args.table_button]
@@ -496,7 +497,7 @@ def _is_press_fmu(path: Path) -> bool:
 
 
 def cmd_compare(args) -> int:
-    from .protocol import compare
+    from .experiments import compare
 
     designs = _designs(args)
     if args.seeds:
@@ -562,7 +563,7 @@ def _sweep_spec(text: str) -> tuple[str, list[str]]:
 
 
 def cmd_sweep(args) -> int:
-    from .protocol import sweep
+    from .experiments import sweep
 
     name, values = args.spec
     if args.button_fmu is not None and not Path(args.button_fmu).is_file():
@@ -630,7 +631,8 @@ def cmd_check(args) -> int:
 def cmd_run(args) -> int:
     from . import animation, plots
     from .paths import ensure_fmus
-    from .protocol import BUTTONS, DEFAULT_TRIALS, simulate_press, table2
+    from .protocol import BUTTONS, DEFAULT_TRIALS, simulate_press
+    from .experiments import table2
 
     d = ensure_fmus()
     print(f"FMUs: {d}")

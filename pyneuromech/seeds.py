@@ -23,8 +23,9 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from .fmi import FMUError
-from .protocol import (COMPARE_METRICS, DEFAULT_TRIALS, OMEGA, Design, ProtocolError, Settings, _check_seed,
-                       _interrupt_as_flag, _write_json, compare, sweep)
+from .experiments import Design, compare, sweep
+from .protocol import (COMPARE_METRICS, DEFAULT_TRIALS, OMEGA, ProtocolError, Settings, _check_seed,
+                       _interrupt_as_flag, _write_json)
 
 #: +1: higher is better, -1: lower is better, 0: neither (a trade-off, e.g. force against success)
 BETTER = {"perceptual_error_ms": -1, "perceptual_error_sd_ms": -1, "activation_time_sd_ms": -1,

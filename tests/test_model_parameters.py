@@ -8,7 +8,8 @@ import json
 import numpy as np
 import pytest
 
-from pyneuromech.protocol import ProtocolError, Settings, model_parameters, simulate_press, sweep, train
+from pyneuromech.protocol import ProtocolError, Settings, model_parameters, simulate_press, train
+from pyneuromech.experiments import sweep
 
 
 def _model(**kw) -> Settings:
@@ -102,7 +103,7 @@ def test_an_unknown_or_reserved_parameter_is_refused_with_the_names_that_exist(f
         simulate_press("linear", settings=_model(**{"button.m_cap": 0.0}))
     assert "button.s" in str(e.value) and "model.button.m_cap=0" in str(e.value)
     with pytest.raises(ProtocolError) as e:  # a mid-air button has no cap: refused before linear trains
-        from pyneuromech.protocol import table2
+        from pyneuromech.experiments import table2
 
         table2(trials=1, out=tmp_path / "t2", settings=_model(**{"button.m_cap": 0.004}), progress=None)
     assert "midair" in str(e.value) and "button.m_cap" in str(e.value)
@@ -160,7 +161,7 @@ def test_a_slave_refuses_a_parameter_outside_its_declared_range(fmu_dir):
 def test_a_design_with_parameters_of_its_own_is_compared_as_train_gives_it(fmu_dir, tmp_path):
     """compare's Design.model (the CLI's linear:x_make=0.0015:x_break=0.001): that design's row
     is `train` with those parameters, bit for bit, beside the unchanged button."""
-    from pyneuromech.protocol import Design, compare
+    from pyneuromech.experiments import Design, compare
 
     small = Settings(attempts=2, test_presses=3)
     shallow = (("x_make", 0.0015), ("x_break", 0.001))

@@ -166,7 +166,7 @@ def test_an_active_antagonist_pulls_the_finger_back_up(fmu_dir):
 def test_table2_in_worker_processes_gives_the_same_table(fmu_dir, tmp_path):
     """--jobs trains buttons in parallel processes; every press has its own seeded stream,
     so the table is the same bit for bit as the sequential one."""
-    from pyneuromech.protocol import table2
+    from pyneuromech.experiments import table2
 
     st = Settings(test_presses=8)
     one = table2(trials=6, seed=3, out=tmp_path / "one", buttons=("linear", "midair"), settings=st, progress=None)
@@ -184,7 +184,8 @@ def test_the_error_figure_draws_the_errors_the_table_reports(fmu_dir, tmp_path):
     second one histograms are those Table 2 summarises: their absolute values' mean and SD are
     the table's perceptual error and its SD."""
     from pyneuromech import plots
-    from pyneuromech.protocol import nan_for_null, table2
+    from pyneuromech.protocol import nan_for_null
+    from pyneuromech.experiments import table2
 
     table2(trials=3, seed=2, out=tmp_path, buttons=("tactile", "midair"), settings=Settings(test_presses=12),
            progress=None)
@@ -217,7 +218,8 @@ def test_parallel_jobs_write_whole_lines():
 
 
 def test_table2_over_seeds_summarises_the_per_seed_tables(fmu_dir, tmp_path):
-    from pyneuromech.protocol import METRICS, table2_seeds
+    from pyneuromech.protocol import METRICS
+    from pyneuromech.experiments import table2_seeds
 
     data = table2_seeds([1, 2], trials=3, out=tmp_path, settings=Settings(test_presses=5), progress=None, jobs=2)
     per = {s: json.loads((tmp_path / f"seed-{s}" / "table2.json").read_text())["buttons"] for s in (1, 2)}
@@ -245,7 +247,8 @@ def test_table2_over_seeds_summarises_the_per_seed_tables(fmu_dir, tmp_path):
 
 
 def test_table2_over_one_seed_shows_means_without_a_spread(fmu_dir, tmp_path):
-    from pyneuromech.protocol import METRICS, table2_seeds
+    from pyneuromech.protocol import METRICS
+    from pyneuromech.experiments import table2_seeds
 
     data = table2_seeds([3], trials=2, out=tmp_path, settings=Settings(test_presses=3), progress=None, jobs=2)
     assert all(math.isnan(row[m]["sd"]) for row in data["buttons"].values() for m in METRICS)
@@ -433,7 +436,8 @@ def test_compare_gives_each_design_the_result_train_gives_it(fmu_dir, tmp_path):
     train() runs bit for bit (a measured curve included), and the curve's credit is carried
     into compare.md; the measured MX Blue curve on the table button changes the presses."""
     from pyneuromech import forcecurves
-    from pyneuromech.protocol import METRICS, Design, compare
+    from pyneuromech.protocol import METRICS
+    from pyneuromech.experiments import Design, compare
 
     params = forcecurves.button_parameters(forcecurves.load(_CURVES / "cherry-mx-blue.csv",
                                                             n=forcecurves.LOAD_POINTS),
@@ -469,7 +473,8 @@ def test_sweep_gives_each_value_the_result_train_gives_it(fmu_dir, tmp_path):
     """`sweep` is `train` per value with the same seed streams: over ω its rows equal separate
     train() runs bit for bit, and ω = 0 (effort free) presses harder than ω = 0.33 (the
     paper's "Adapting use of force"); over a --set field the value reaches the settings."""
-    from pyneuromech.protocol import METRICS, sweep
+    from pyneuromech.protocol import METRICS
+    from pyneuromech.experiments import sweep
 
     st = Settings(test_presses=12)
     table = sweep("tactile", "omega", [0, "0.33"], trials=4, seed=3, out=tmp_path / "sw", settings=st, progress=None)
@@ -507,7 +512,8 @@ def test_sweep_gives_each_value_the_result_train_gives_it(fmu_dir, tmp_path):
     ("rest_pose", ["start", "floating"], ["Settings.rest_pose", "start, nominal"]),
 ])
 def test_a_bad_sweep_is_refused_before_anything_trains(tmp_path, name, values, words):
-    from pyneuromech.protocol import ProtocolError, sweep
+    from pyneuromech.protocol import ProtocolError
+    from pyneuromech.experiments import sweep
 
     with pytest.raises(ProtocolError) as e:
         sweep("linear", name, values, trials=2, out=tmp_path / "sw", progress=None)
@@ -571,7 +577,7 @@ def test_csv_tables_leave_a_missing_measure_empty_and_quote_names(tmp_path):
     pandas; 'nan' is text to most), and a case name with a comma stays one cell."""
     import csv
 
-    from pyneuromech.protocol import _write_csv
+    from pyneuromech.experiments import _write_csv
 
     _write_csv(tmp_path / "t.csv", ["design", "perceptual_error_ms", "activation_time_sd_ms"],
                [["switch, heavy", 51.23456789, math.nan], ["linear", 49.0, 61.5]])
@@ -633,7 +639,8 @@ def test_a_comparison_marks_the_bump_of_a_measured_tactile_curve_but_not_of_a_li
     on the table button has its bumps (from its own FD table, not the shipped linear one),
     linear has none, and both have their activations and ground."""
     from pyneuromech import forcecurves
-    from pyneuromech.protocol import Design, _press_features, compare
+    from pyneuromech.protocol import _press_features
+    from pyneuromech.experiments import Design, compare
 
     blue = Path(__file__).resolve().parents[2] / "shared" / "data" / "force-curves" / "cherry-mx-blue.csv"
     if not blue.is_file():

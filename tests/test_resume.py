@@ -7,7 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from pyneuromech.protocol import Settings, compare, Design, to_json, train
+from pyneuromech.protocol import Settings, to_json, train
+from pyneuromech.experiments import Design, compare, table2
 
 ST = Settings(test_presses=6)
 VOLATILE = ("seconds", "resumed_trials")
@@ -283,7 +284,7 @@ def test_a_ctrl_c_while_the_figures_are_drawn_finishes_them_and_stops_the_table(
         draw(outdir, kind, result, tests, *rest)
 
     monkeypatch.setattr(protocol, "_figures", interrupted_drawing)
-    t = protocol.table2(trials=2, seed=1, out=tmp_path, buttons=("linear", "tactile"), settings=ST, progress=None)
+    t = table2(trials=2, seed=1, out=tmp_path, buttons=("linear", "tactile"), settings=ST, progress=None)
     assert t["interrupted"] is True and list(t["buttons"]) == ["linear"]
     assert t["buttons"]["linear"]["interrupted"] is False and t["buttons"]["linear"]["trials"] == 2
     assert all((tmp_path / "linear" / f).is_file() for f in protocol.figure_files())
@@ -365,8 +366,6 @@ def test_a_case_whose_tests_were_cut_short_leaves_the_tables_without_figures_unt
     import os
     import signal
 
-    from pyneuromech import protocol
-
     def ctrl_c_in_the_tests(msg):
         if msg.startswith("[linear] testing the best command"):
             os.kill(os.getpid(), signal.SIGINT)  # as a Ctrl-C lands here
@@ -377,8 +376,8 @@ def test_a_case_whose_tests_were_cut_short_leaves_the_tables_without_figures_unt
 
     def run(progress, resume=False):
         if kind == "table2":
-            return protocol.table2(trials=2, seed=1, out=tmp_path, buttons=("linear", "tactile"), settings=ST,
-                                   progress=progress, resume=resume)
+            return table2(trials=2, seed=1, out=tmp_path, buttons=("linear", "tactile"), settings=ST,
+                          progress=progress, resume=resume)
         return compare([Design("linear", "linear"), Design("tactile", "tactile")], trials=2, seed=1, out=tmp_path,
                        settings=ST, progress=progress, resume=resume)
 

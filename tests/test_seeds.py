@@ -11,7 +11,8 @@ import pytest
 from scipy import stats
 
 from pyneuromech import seeds as seeds_mod
-from pyneuromech.protocol import COMPARE_METRICS, Design, ProtocolError, Settings, compare
+from pyneuromech.protocol import COMPARE_METRICS, ProtocolError, Settings
+from pyneuromech.experiments import Design, compare
 from pyneuromech.seeds import compare_seeds, paired, summarise, sweep_seeds
 
 

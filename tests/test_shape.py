@@ -1,4 +1,4 @@
-"""table2_shape: the paper's Table 2 findings checked on a table (protocol.SHAPE)."""
+"""table2_shape: the paper's Table 2 findings checked on a table (experiments.SHAPE)."""
 from __future__ import annotations
 
 import copy
@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from pyneuromech.protocol import PAPER_TABLE2, SHAPE, table2_shape
+from pyneuromech.experiments import PAPER_TABLE2, SHAPE, table2_shape
 
 
 def holds(rows):

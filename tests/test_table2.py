@@ -12,7 +12,8 @@ import json
 
 import pytest
 
-from pyneuromech.protocol import BUTTONS, DEFAULT_TRIALS, table2, table2_shape
+from pyneuromech.protocol import BUTTONS, DEFAULT_TRIALS
+from pyneuromech.experiments import table2, table2_shape
 
 
 @pytest.fixture(scope="module")

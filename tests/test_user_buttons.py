@@ -258,5 +258,5 @@ def test_a_real_expression_for_an_integer_or_boolean_output_is_refused(tmp_path,
     with pytest.raises(BuildError) as err:
         build_button([src], "Wrong.CountingDome", tmp_path / "o", progress=lambda s: None)
     msg = str(err.value)
-    assert msg.startswith(f"{src}:{line}: {words}") and f"or declare 'x_b' Real" in msg, msg
+    assert msg.startswith(f"{src}:{line}: {words}") and "or declare 'x_b' Real" in msg, msg
     assert "\n" not in msg

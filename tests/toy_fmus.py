@@ -9,7 +9,6 @@
 from __future__ import annotations
 
 import math
-import shutil
 import zipfile
 from pathlib import Path
 

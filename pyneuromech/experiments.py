@@ -1,0 +1,602 @@
+"""Experiments over several trainings (paper "Simulating Button Presses", "Results"): each
+case trained and tested as `protocol.train` does, then put side by side.
+
+One-call functions:
+
+- `table2(trials=60, seed=1, out=...)`: all four buttons, the paper's Table 2, judged
+  against its findings (`SHAPE`); `table2_seeds` the same over several seeds.
+- `compare(designs, ...)`: button designs (shipped buttons, measured force curves, button
+  FMUs, press models of one's own) with the same budget and seed.
+- `sweep(button, name, values, ...)`: one button for each value of one setting (e.g. ω).
+"""
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Mapping
+
+import numpy as np
+
+from .fmi import FMUError
+from .objective import OMEGA
+from .protocol import (BUTTONS, COMPARE_METRICS, DEFAULT_TRIALS, MAX_OMEGA, METRICS, TEST_PRESSES_CSV, Attempt,
+                       Presser, ProtocolError, Settings, _check_seed, _events, _interrupt_as_flag, _kind, _preflight,
+                       _press_features, _train_all, _write_json, check_model_parameters, metrics, model_parameters,
+                       simulate_press, train, write_test_presses)
+
+#: Table 2 of the paper (reproduction target).
+PAPER_TABLE2 = {
+    "linear": dict(perceptual_error_ms=47, perceptual_error_sd_ms=31, activation_time_sd_ms=52,
+                   activation_success=0.92, peak_muscle_force_n=1.65),
+    "tactile": dict(perceptual_error_ms=40, perceptual_error_sd_ms=26, activation_time_sd_ms=43,
+                    activation_success=0.82, peak_muscle_force_n=1.41),
+    "touch": dict(perceptual_error_ms=34, perceptual_error_sd_ms=76, activation_time_sd_ms=90,
+                  activation_success=0.94, peak_muscle_force_n=2.6),
+    "midair": dict(perceptual_error_ms=178, perceptual_error_sd_ms=47, activation_time_sd_ms=51,
+                   activation_success=0.54, peak_muscle_force_n=2.9),
+}
+#: Table 2's row labels
+METRIC_LABELS = {"perceptual_error_ms": "Perceptual error", "perceptual_error_sd_ms": "SD of perc. error",
+                 "activation_time_sd_ms": "SD of activation time", "activation_success": "Activation success",
+                 "peak_muscle_force_n": "Peak muscle force"}
+
+
+def _public(result: dict) -> dict:
+    return {k: v for k, v in result.items() if not k.startswith("_")}
+
+
+def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/table2", *,
+           omega: float = OMEGA, buttons=BUTTONS, settings: Settings | None = None, jobs: int = 1,
+           resume: bool = False, animations: bool = True,
+           progress: Callable[[str], None] | None = print) -> dict:
+    """Train and test every button; write table2.json/.csv/.md and the figures to ``out``.
+
+    ``jobs`` > 1 trains that many buttons at once in worker processes (results are the same
+    bit for bit: every press draws from its own seeded stream). ``resume``: each button as
+    `train` resumes it from out/<button>/."""
+    from . import plots
+
+    if jobs < 1:
+        raise ProtocolError(f"--jobs must be at least 1 (got {jobs})")
+    from .paths import ensure_fmus
+
+    ensure_fmus()  # build once here, not in every worker
+    for b in buttons:  # a model parameter one button lacks stops the table before any button trains
+        check_model_parameters(b, settings)
+    outdir = Path(out)
+    outdir.mkdir(parents=True, exist_ok=True)
+    results, tests = {}, {}
+    jobs_kw = {b: dict(button=b, trials=trials, omega=omega, seed=seed, out=outdir / b, settings=settings,
+                       resume=resume, animations=animations, progress=progress) for b in buttons}
+
+    def collect(b, r):
+        tests[b] = r.pop("_tests")
+        results[b] = r
+        _write_table(outdir, {k: results[k] for k in buttons if k in results}, trials, seed)
+
+    hit = _train_all(jobs_kw, jobs, collect)
+    write_test_presses(outdir / TEST_PRESSES_CSV, {b: (results[b], tests[b]) for b in buttons if b in results},
+                       column="button")
+    done = {k: results[k] for k in buttons if k in results}
+    drawn = _figures_wanted(done)
+    with _interrupt_as_flag() as late:  # a Ctrl-C while the figures are drawn: after them, said
+        if drawn:
+            plots.dv_curves({b: [a.trajectory for a in t] for b, t in tests.items()}, outdir / "dv_curves.png",
+                            features={b: _press_features(b, results[b], t)[0] for b, t in tests.items()})
+            plots.fd_curves({b: [a.trajectory for a in t] for b, t in tests.items()}, outdir / "fd_curves.png")
+        if drawn and done:
+            head = f"{trials} trials per button, seed {seed}"
+            plots.table2_figure(done, PAPER_TABLE2, outdir / "table2.png", title=f"Table 2: {head}")
+            plots.error_distributions(done, outdir / "p_center_errors.png", paper=PAPER_TABLE2,
+                                      title=f"Signed perceptual error of the test presses: {head}")
+    table = _write_table(outdir, done, trials, seed, drawn)
+    table["interrupted"] = bool(hit or late["hit"])
+    return table
+
+
+def table2_seeds(seeds, trials: int = DEFAULT_TRIALS, out: str | Path = "runs/table2", *,
+                 omega: float = OMEGA, buttons=BUTTONS, settings: Settings | None = None, jobs: int = 1,
+                 resume: bool = False, animations: bool = True,
+                 progress: Callable[[str], None] | None = print) -> dict:
+    """Table 2 for several seeds (out/seed-S/...) and their mean ± SD: how much of a cell is
+    the learner's luck. Writes out/table2_seeds.json and out/table2_seeds.md."""
+    from .seeds import _run, check_seeds
+
+    seeds = check_seeds(seeds)
+    outdir = Path(out)
+
+    def one(sd):
+        t = table2(trials, sd, outdir / f"seed-{sd}", omega=omega, buttons=buttons, settings=settings, jobs=jobs,
+                   resume=resume, animations=animations, progress=progress)
+        rows = t["buttons"]
+        return rows, not t["interrupted"] and not any(r.get("interrupted") for r in rows.values())
+
+    return _run(seeds, one, lambda per_seed, complete: _write_table_seeds(outdir, per_seed, complete, trials,
+                                                                           buttons), progress)
+
+
+def _write_table_seeds(outdir: Path, per_seed: dict, complete: bool, trials: int, buttons=BUTTONS) -> dict:
+    from . import plots
+    from .seeds import SHOWN, _cell, _paired_cell, paired, summarise
+
+    cols = tuple(buttons)
+    full = summarise(per_seed, cols, COMPARE_METRICS)  # the table's measures, and the figure's
+    ran = [b for b in cols if any(b in per_seed[sd] for sd in per_seed)]
+    # Table 2's criteria compare buttons: each against linear, paired by seed (pyneuromech.seeds)
+    pairs = {b: {m: paired(per_seed, b, "linear", m) for m in COMPARE_METRICS} for b in ran if b != "linear"} \
+        if "linear" in ran else {}
+    paper_diff = {b: {m: PAPER_TABLE2[b][m] - PAPER_TABLE2["linear"][m] for m in METRICS} for b in pairs}
+    shapes = {sd: table2_shape(per_seed[sd]) for sd in per_seed}
+    shape = [{"finding": name, "seeds_holding": [sd for sd in per_seed if shapes[sd][i]["holds"]],
+              "seeds_judged": [sd for sd in per_seed if shapes[sd][i]["holds"] is not None]}
+             for i, (name, _, _) in enumerate(SHAPE)]
+    data = {"seeds": list(per_seed), "trials": trials,
+            "buttons": {b: {m: full[b][m] for m in METRICS} for b in cols},
+            "paired_vs_linear": {b: {m: pairs[b][m] for m in METRICS} for b in pairs},
+            "paper": PAPER_TABLE2, "shape": shape, "complete": complete}
+    _write_json(outdir / "table2_seeds.json", data)
+    md = [f"Table 2 over seeds {list(per_seed)}: {trials} trials per button; mean ± SD (paper).", "",
+          "| | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
+    for m in METRICS:  # an SD needs two seeds with the measure: without, the mean alone
+        k, _, digits = SHOWN[m]
+        md.append(f"| {METRIC_LABELS[m]} | " + " | ".join(
+            f"{_cell(m, full[b][m])} ({PAPER_TABLE2[b][m] * k:.{digits}f})" for b in cols) + " |")
+    if pairs and len(per_seed) > 1:  # one seed gives no interval: the table above says it all
+        md += ["", "Against linear, paired by seed: mean difference [95 % CI, Student's t; * where it excludes 0] "
+                   "(seeds in which it is better):", "",
+               "| | " + " | ".join(pairs) + " |", "|---|" + "---|" * len(pairs)]
+        for m in METRICS:
+            k, _, digits = SHOWN[m]
+            md.append(f"| {METRIC_LABELS[m]} | " + " | ".join(
+                f"{_paired_cell(m, pairs[b][m])} (paper {paper_diff[b][m] * k:+.{digits}f})" for b in pairs) + " |")
+    if any(c["seeds_judged"] for c in shape):
+        md += ["", "The paper's findings (Table 2's shape): on how many seeds each is reproduced:", "",
+               "| finding | seeds | which |", "|---|---|---|"]
+        md += [f"| {c['finding']} | {len(c['seeds_holding'])} of {len(c['seeds_judged'])} | "
+               f"{', '.join(map(str, c['seeds_holding'])) or '-'} |" for c in shape]
+    (outdir / "table2_seeds.md").write_text("\n".join(md) + "\n")
+    plots.over_seeds({b: full[b] for b in ran}, outdir / "table2_seeds.png", paired=pairs or None, reference="linear",
+                     title=f"Table 2: {trials} trials per button, seeds {list(per_seed)}", marks=paper_diff)
+    return data
+
+
+def _others(vals: dict, not_b: str, pick=max) -> tuple[str, float]:
+    """The other button with the largest (``pick=min``: smallest) value (its name as the
+    paper writes it), and the value."""
+    b = pick((k for k in vals if k != not_b), key=lambda k: vals[k])
+    return ("mid-air" if b == "midair" else b), vals[b]
+
+
+def _midair_error(v):
+    b, x = _others(v["perceptual_error_ms"], "midair")
+    m = v["perceptual_error_ms"]["midair"]
+    return m > 1.5 * x, f"mid-air {m:.0f} ms, {b} {x:.0f} ms"
+
+
+def _midair_success(v):
+    b, x = _others(v["activation_success"], "midair", min)
+    m = v["activation_success"]["midair"]
+    return m < x, f"mid-air {m:.0%}, {b} {x:.0%}"
+
+
+def _touch_sd(v):
+    b, x = _others(v["perceptual_error_sd_ms"], "touch")
+    t = v["perceptual_error_sd_ms"]["touch"]
+    return t > x, f"touch {t:.0f} ms, {b} {x:.0f} ms"
+
+
+def _tactile_error(v):
+    e = v["perceptual_error_ms"]
+    return e["tactile"] < e["linear"], f"tactile {e['tactile']:.0f} ms, linear {e['linear']:.0f} ms"
+
+
+def _force_range(v):
+    f = v["peak_muscle_force_n"]
+    return all(1.0 <= x <= 3.0 for x in f.values()), ", ".join(f"{x:.2f}" for x in f.values()) + " N"
+
+
+def _force_order(v):
+    f = v["peak_muscle_force_n"]
+    return (min(f["touch"], f["midair"]) > max(f["linear"], f["tactile"]),
+            f"touch {f['touch']:.2f}, mid-air {f['midair']:.2f} N; linear {f['linear']:.2f}, tactile {f['tactile']:.2f} N")
+
+
+#: The paper's findings that shape its Table 2 (its "Simulations" section, the issue's list):
+#: each a name, the measure it compares and a check of a whole table: (holds, the numbers).
+SHAPE = (
+    ("mid-air has by far the largest perceptual error (1.5x any other)", "perceptual_error_ms", _midair_error),
+    ("mid-air has the lowest activation success", "activation_success", _midair_success),
+    ("touch has the largest SD of perceptual error", "perceptual_error_sd_ms", _touch_sd),
+    ("tactile's perceptual error is below linear's", "perceptual_error_ms", _tactile_error),
+    ("every peak muscle force lies in 1-3 N (linear, tactile, touch, mid-air)", "peak_muscle_force_n", _force_range),
+    ("touch and mid-air need more force than linear and tactile", "peak_muscle_force_n", _force_order),
+)
+
+
+def table2_shape(rows: Mapping[str, Mapping]) -> list[dict]:
+    """Which of the paper's Table 2 findings (`SHAPE`) a table's rows reproduce: for each,
+    ``holds`` and our numbers beside the paper's; ``holds`` is None unless all four buttons
+    have the measure it compares (a table of some buttons, a button without a p-center)."""
+    values = {m: {b: rows.get(b, {}).get(m) for b in BUTTONS} for m in METRICS}
+    paper_values = {m: {b: PAPER_TABLE2[b][m] for b in BUTTONS} for m in METRICS}
+    out = []
+    for name, metric, check in SHAPE:
+        full = all(isinstance(x, (int, float)) and math.isfinite(x) for x in values[metric].values())
+        holds, ours = check(values) if full else (None, "")
+        paper = check(paper_values)[1]
+        out.append({"finding": name, "holds": None if holds is None else bool(holds), "ours": ours, "paper": paper})
+    return out
+
+
+def _shape_lines(shape: list[dict]) -> list[str]:
+    mark = {True: "yes", False: "**no**", None: "n/a"}
+    return (["", "The paper's findings (Table 2's shape): reproduced here?", "",
+             "| finding | here | ours | paper |", "|---|---|---|---|"]
+            + [f"| {c['finding']} | {mark[c['holds']]} | {c['ours']} | {c['paper']} |" for c in shape])
+
+
+def _write_table(outdir: Path, results: dict, trials: int, seed: int, drawn: bool = True) -> dict:
+    table = {"buttons": {b: _row(r) for b, r in results.items()},
+             "trials": trials, "seed": seed, "paper": PAPER_TABLE2, "shape": table2_shape(results)}
+    _write_json(outdir / "table2.json", table)
+    cols = list(results)
+    _write_csv(outdir / "table2.csv", ["metric", *cols], [[m, *(results[b][m] for b in cols)] for m in METRICS])
+    fmt = {"perceptual_error_ms": "{:.0f} ms", "perceptual_error_sd_ms": "{:.0f} ms",
+           "activation_time_sd_ms": "{:.0f} ms", "activation_success": "{:.0%}",
+           "peak_muscle_force_n": "{:.2f} N"}
+    label = METRIC_LABELS
+    attempts, presses = _protocol_sizes(results)
+    md = [f"Table 2 reproduced: {trials} trials x {attempts} attempts per button, {presses} test presses, "
+          f"seed {seed}.",
+          "Each cell: pyneuromech (paper).", "",
+          "| | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
+    for m in METRICS:
+        cells = []
+        for b in cols:
+            v = results[b][m]
+            ours = "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else fmt[m].format(v)
+            cells.append(f"{ours} ({fmt[m].format(PAPER_TABLE2[b][m])})")
+        md.append(f"| {label[m]} | " + " | ".join(cells) + " |")
+    if set(BUTTONS) <= set(cols):
+        md += _shape_lines(table["shape"])
+    md += ["", _figure_links(["table2.png", "p_center_errors.png", "dv_curves.png", "fd_curves.png"],
+                             "each button's folder has its own", drawn)]
+    (outdir / "table2.md").write_text("\n".join(md) + "\n")
+    return table
+
+
+def _figure_links(names: list[str], more: str, drawn: bool = True) -> str:
+    """A line of links to a table's figures (they open from the .md in a Markdown viewer);
+    ``drawn=False``: why there are none (`_figures_wanted`)."""
+    if not drawn:
+        return (f"Figures: not drawn, since a case's test presses were cut short by Ctrl-C (the same command "
+                f"with --resume tests it again and draws them); {more}, but the one cut short.")
+    return "Figures: " + ", ".join(f"[{n}]({n})" for n in names) + f"; {more}."
+
+
+def _figures_wanted(results: dict) -> bool:
+    """Whether a table's own figures are drawn: not when a case's test presses were cut short
+    (a Ctrl-C during them, or a second one), which means "stop now", as in `train`; the
+    tables and test_presses.csv are written all the same."""
+    return not any(r.get("tests_interrupted") for r in results.values())
+
+
+@dataclass(frozen=True)
+class Design:
+    """One button design of a comparison: a shipped button kind, optionally with a measured
+    FD curve on its table (`button_parameters`, with the data's `credit`) or replaced by a
+    third-party button FMU (`button_fmu`, coupled path; `button` then names the start-height
+    convention: on the cap for linear/tactile, hovering for touch/midair) or by a press model
+    of the user's own (`press_fmu`, fused path, the same conventions)."""
+
+    name: str
+    button: str = "linear"
+    button_fmu: str | None = None
+    #: a whole press model of the user's own as one FMU (fused path; `button` names its
+    #: start-height and make/break conventions), e.g. from `pyneuromech build-press`
+    press_fmu: str | None = None
+    button_parameters: dict | None = None
+    credit: str | None = None
+    #: the design's own parameters of the press model, (name, value) pairs as in Settings.model,
+    #: on top of the comparison's settings (e.g. a shallower make point: (("x_make", 0.0015),))
+    model: tuple[tuple[str, float], ...] = ()
+
+    def settings(self, base: Settings | None) -> Settings:
+        """``base`` with this design's model parameters added (ProtocolError if both set one)."""
+        base = base or Settings()
+        both = sorted(set(dict(base.model)) & set(dict(self.model)))
+        if both:
+            raise ProtocolError(f"design {self.name}: model.{both[0]} is set for it and by --set too; set it in one place")
+        return base.with_(model=tuple(base.model) + tuple(self.model)) if self.model else base
+
+
+def compare(designs: list[Design], trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/compare",
+            *, omega: float = OMEGA, settings: Settings | None = None, jobs: int = 1, resume: bool = False,
+            animations: bool = True, progress: Callable[[str], None] | None = print) -> dict:
+    """Train and test each design with the same budget, seed and settings (paper "Training
+    and testing"), side by side: out/<name>/ as `train` writes it, plus compare.json/.csv/.md
+    and compare.png (perceptual error ± SD, success, force, test score per design),
+    dv_curves.png and fd_curves.png. Same seed streams as `train`: a design's row equals
+    `train` of that design with that seed, bit for bit."""
+    from . import plots
+
+    if jobs < 1:
+        raise ProtocolError(f"--jobs must be at least 1 (got {jobs})")
+    names = [d.name for d in designs]
+    if not designs or len(set(names)) != len(names):
+        raise ProtocolError(f"compare needs one or more designs with distinct names (got {names})")
+    for d in designs:
+        _kind(d.button)
+    from .paths import ensure_fmus
+
+    ensure_fmus()
+    # every button FMU is checked and pressed once before any design is trained: a bad one
+    # stops the comparison now, not after the designs before it (train presses it again)
+    for d in designs:
+        if d.button_fmu is not None and d.press_fmu is not None:
+            raise ProtocolError(f"design {d.name}: a button FMU or a press FMU, not both")
+        try:
+            check_model_parameters(d.button, d.settings(settings), button_fmu=d.button_fmu, press_fmu=d.press_fmu)
+        except ProtocolError as exc:
+            raise ProtocolError(str(exc) if str(exc).startswith("design ") else f"design {d.name}: {exc}") from None
+    for d in designs:
+        if d.button_fmu is not None:
+            _preflight(d.button_fmu, lambda msg: None, d.name)
+        if d.press_fmu is not None:
+            from .contract import check_press
+
+            check_press(d.press_fmu, d.button)
+    outdir = Path(out)
+    outdir.mkdir(parents=True, exist_ok=True)
+    jobs_kw = {d.name: dict(button=d.button, trials=trials, omega=omega, seed=seed, out=outdir / d.name,
+                            settings=d.settings(settings) if d.model else settings,
+                            progress=_named(progress, d.name) if d.name != d.button else progress,
+                            button_fmu=d.button_fmu, press_fmu=d.press_fmu, button_parameters=d.button_parameters,
+                            credit=d.credit, resume=resume, animations=animations)
+               for d in designs}
+    credits = sorted({d.credit for d in designs if d.credit})
+    done, tests, hit = _train_cases(jobs_kw, jobs,
+                                    lambda d: _write_comparison(outdir, d, trials, seed, credits, animations))
+    write_test_presses(outdir / TEST_PRESSES_CSV, {n: (done[n], tests[n]) for n in done}, column="design")
+    note = "; ".join(credits) or None
+    drawn = _figures_wanted(done)
+    with _interrupt_as_flag() as late:
+        if drawn:
+            plots.design_comparison(done, outdir / "compare.png", note=note)
+            _curve_figures(outdir, tests, note, results=done, kinds={d.name: d.button for d in designs},
+                           stem="compare", animations=animations)
+    data = _write_comparison(outdir, done, trials, seed, credits, animations, drawn)
+    data["interrupted"] = bool(hit or late["hit"])
+    return data
+
+
+def _train_cases(jobs_kw: dict[str, dict], jobs: int, write: Callable[[dict], object]) -> tuple[dict, dict, bool]:
+    """`train` per named case (`_train_all`), `write(results so far)` after each one ends;
+    (results, test presses) of the cases done, in the order of ``jobs_kw``, and whether a
+    Ctrl-C came."""
+    results, tests = {}, {}
+
+    def done() -> dict:
+        return {k: results[k] for k in jobs_kw if k in results}
+
+    def collect(name, r):
+        tests[name] = r.pop("_tests")
+        results[name] = r
+        write(done())
+
+    try:
+        hit = _train_all(jobs_kw, jobs, collect)
+    except (FMUError, ProtocolError) as exc:  # say what the table holds, not only what failed
+        if not results:
+            raise
+        kept = ", ".join(done())
+        raise type(exc)(f"{exc} (the table holds the cases finished before: {kept})") from None
+    return done(), tests, hit
+
+
+#: At most this many cases go side by side into one animation (compare.gif, sweep.gif).
+MAX_SIDE_BY_SIDE = 6
+
+
+def _curve_figures(outdir: Path, tests: dict, note: str | None = None, *, results: dict, kinds: dict,
+                   stem: str, animations: bool = True) -> None:
+    """dv_curves.png and fd_curves.png of the test presses, one panel per case, and
+    ``stem``.gif: each case's first test press side by side on one clock (the first
+    `MAX_SIDE_BY_SIDE` cases)."""
+    from . import animation, plots
+
+    per_case = {n: [a.trajectory for a in t] for n, t in tests.items()}
+    plots.dv_curves(per_case, outdir / "dv_curves.png", note=note,
+                    features={n: _press_features(kinds[n], results[n], t)[0] for n, t in tests.items()})
+    plots.fd_curves(per_case, outdir / "fd_curves.png", note=note)
+    shown = [n for n in tests if tests[n] and n in results][:MAX_SIDE_BY_SIDE]
+    if shown and animations:
+        more = f", the first {len(shown)} of {len(tests)}" if len(tests) > len(shown) else ""
+        animation.compare_animation([(n, tests[n][0].trajectory, kinds[n], _events(tests[n], results[n], 0))
+                                     for n in shown], outdir / f"{stem}.gif",
+                                    title=f"test press 1 of each case{more}")
+
+
+@dataclass(frozen=True)
+class _Prefixed:
+    """A design's progress lines prefixed with its name (train prefixes its button kind);
+    a plain class, so it pickles into --jobs workers."""
+
+    progress: Callable[[str], None]
+    name: str
+
+    def __call__(self, msg: str) -> None:
+        self.progress(f"{self.name}: {msg}")
+
+
+def _named(progress, name: str):
+    return None if progress is None else _Prefixed(progress, name)
+
+
+def _protocol_sizes(results: dict) -> tuple[str, str]:
+    """Attempts per trial and test presses of the results, for a table's caption."""
+    st = [r.get("settings", {}) for r in results.values()]
+    attempts = sorted({str(x.get("attempts", "?")) for x in st}) or ["?"]
+    presses = sorted({str(r.get("presses", "?")) for r in results.values()}) or ["?"]
+    return "/".join(attempts), "/".join(presses)
+
+
+def _row(r: dict) -> dict:
+    """A result as a row of a table's JSON: without its per-trial and per-press arrays."""
+    return {k: v for k, v in _public(r).items() if k not in ("history", "p_centers", "pc_o")}
+
+
+def _write_cases(outdir: Path, stem: str, column: str, rows: dict[str, dict], caption: str,
+                 tail: list[str] | None = None) -> None:
+    """<stem>.csv and <stem>.md: one line per case (its label in ``column``), COMPARE_METRICS;
+    ``tail``: lines after the table (e.g. the data credits)."""
+    _write_csv(outdir / f"{stem}.csv", [column, *COMPARE_METRICS],
+               [[n, *(r[m] for m in COMPARE_METRICS)] for n, r in rows.items()])
+    md = [caption, "",
+          f"| {column} | perceptual error | SD | SD of activation time | success | peak force | peak velocity "
+          "| test score |", "|---|---|---|---|---|---|---|---|"]
+    for n, r in rows.items():
+        md.append(f"| {n} | {_ms(r['perceptual_error_ms'])} | {_ms(r['perceptual_error_sd_ms'])} | "
+                  f"{_ms(r['activation_time_sd_ms'])} | {r['activation_success']:.0%} | "
+                  f"{r['peak_muscle_force_n']:.2f} N | {r['peak_velocity_m_s']:.2f} m/s | {r['test_score']:.3f} |")
+    if tail is not None:
+        md += [""] + list(tail)
+    (outdir / f"{stem}.md").write_text("\n".join(md) + "\n")
+
+
+def _write_csv(path: Path, header: list, rows: list[list]) -> None:
+    """A CSV table (quoted where a name needs it); a number to 6 significant digits, a measure
+    there is none of (NaN) as an empty cell, which spreadsheets, R and pandas read as missing."""
+    import csv
+    import io
+
+    def cell(v):
+        if isinstance(v, (float, np.floating)):
+            return f"{v:.6g}" if math.isfinite(v) else ""
+        return v
+
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    w.writerows([cell(v) for v in row] for row in rows)
+    path.write_text(buf.getvalue())
+
+
+def _ms(v: float) -> str:
+    return f"{v:.0f} ms" if math.isfinite(v) else "n/a"
+
+
+def _write_comparison(outdir: Path, results: dict, trials: int, seed: int, credits: list[str],
+                      animations: bool = True, drawn: bool = True) -> dict:
+    data = {"designs": {n: _row(r) for n, r in results.items()}, "trials": trials, "seed": seed, "credit": credits}
+    _write_json(outdir / "compare.json", data)
+    attempts, presses = _protocol_sizes(results)
+    _write_cases(outdir, "compare", "design", results,
+                 f"Button designs compared: {trials} trials x {attempts} attempts each, {presses} test presses, "
+                 f"seed {seed}.", tail=[*credits, _figure_links(["compare.png", "dv_curves.png", "fd_curves.png"]
+                                                                + ["compare.gif"] * animations,
+                                                                "each design's folder has its own", drawn)])
+    return data
+
+
+def _sweep_values(name: str, values, settings: Settings | None, omega: float) -> list[tuple[str, Settings, float]]:
+    """(label, settings, ω) per value of the swept setting, each validated before anything runs."""
+    base = settings or Settings()
+    vals = [v if isinstance(v, str) else repr(v) for v in values]
+    if not vals or len({v.strip() for v in vals}) != len(vals):
+        raise ProtocolError(f"a sweep needs one or more distinct values of {name} (got {list(values)})")
+    runs = []
+    for text in vals:
+        text = text.strip()
+        if name == "omega":
+            try:
+                w = float(text)
+            except ValueError:
+                w = math.nan
+            if not (math.isfinite(w) and 0 <= w <= MAX_OMEGA):
+                raise ProtocolError(f"sweep omega={text!r}: ω must be a number in 0..{MAX_OMEGA:g}")
+            runs.append((f"omega={text}", base, w))
+        else:
+            if name.startswith("model.") and name[len("model."):] in dict(base.model):
+                raise ProtocolError(f"sweep {name}: --set {name} gives it too; sweep it or set it, not both")
+            try:
+                st = Settings.from_assignments([f"{name}={text}"], base=base)
+            except ProtocolError as exc:  # worded for --set: say it is the sweep's
+                msg = re.sub(r"^--set(: | '[^']*': )", "", str(exc))
+                raise ProtocolError(f"sweep {name}={text}: {msg}") from None
+            runs.append((f"{name}={text}", st, omega))
+    return runs
+
+
+def sweep(button: str, name: str, values, trials: int = DEFAULT_TRIALS, seed: int = 1,
+          out: str | Path = "runs/sweep", *, omega: float = OMEGA, settings: Settings | None = None,
+          jobs: int = 1, button_fmu=None, press_fmu=None, resume: bool = False, animations: bool = True,
+          progress: Callable[[str], None] | None = print) -> dict:
+    """Train and test ``button`` once per value of one setting, same budget and seed: ω (the
+    paper's "Adapting use of force to the task" and Fig. 9) or any field ``--set`` takes
+    (e.g. ``noise.sigma_v``, ``device.latency``, ``rest_pose``). Writes out/<name>=<value>/ as
+    `train` writes it, sweep.json/.csv/.md, sweep.png (perceptual error ± SD, success, peak
+    force and peak velocity against the value), dv_curves.png and fd_curves.png. A row equals
+    `train` with that value and seed, bit for bit. With ``button_fmu`` the button is that FMU
+    (coupled path; ``button`` names its start-height convention), checked and pressed once
+    before the first value trains."""
+    from . import plots
+
+    _kind(button)
+    _check_seed(seed)
+    if jobs < 1:
+        raise ProtocolError(f"--jobs must be at least 1 (got {jobs})")
+    runs = _sweep_values(name, values, settings, omega)
+    from .paths import ensure_fmus
+
+    ensure_fmus()
+    for _, st, _ in runs:
+        check_model_parameters(button, st, button_fmu=button_fmu, press_fmu=press_fmu)
+    if button_fmu is not None:
+        _preflight(button_fmu, lambda msg: None, button)
+    if press_fmu is not None:
+        from .contract import check_press
+
+        check_press(press_fmu, button)
+    own = button_fmu if button_fmu is not None else press_fmu
+    label_of = Path(own).stem if own is not None else button
+    outdir = Path(out)
+    outdir.mkdir(parents=True, exist_ok=True)
+    jobs_kw = {label: dict(button=button, trials=trials, omega=w, seed=seed, out=outdir / label, settings=st,
+                           progress=_named(progress, label), button_fmu=button_fmu, press_fmu=press_fmu,
+                           resume=resume, animations=animations)
+               for label, st, w in runs}
+    done, tests, hit = _train_cases(jobs_kw, jobs,
+                                    lambda d: _write_sweep(outdir, label_of, name, d, trials, seed, animations))
+    write_test_presses(outdir / TEST_PRESSES_CSV, {n.partition("=")[2]: (done[n], tests[n]) for n in done},
+                       column=name)
+    drawn = _figures_wanted(done)
+    with _interrupt_as_flag() as late:
+        if drawn:
+            plots.sweep_figure(done, [k.partition("=")[2] for k in done], name, outdir / "sweep.png",
+                               title=f"{label_of}: {trials} trials per value, seed {seed}")
+            _curve_figures(outdir, tests, results=done, kinds={n: button for n in tests}, stem="sweep",
+                           animations=animations)
+    data = _write_sweep(outdir, label_of, name, done, trials, seed, animations, drawn)
+    data["interrupted"] = bool(hit or late["hit"])
+    return data
+
+
+def _write_sweep(outdir: Path, button: str, name: str, results: dict, trials: int, seed: int,
+                 animations: bool = True, drawn: bool = True) -> dict:
+    rows = {n: _row(r) for n, r in results.items()}
+    data = {"button": button, "setting": name, "values": [n.partition("=")[2] for n in rows], "rows": rows,
+            "trials": trials, "seed": seed}
+    _write_json(outdir / "sweep.json", data)
+    attempts, presses = _protocol_sizes(results)
+    _write_cases(outdir, "sweep", name, {n.partition("=")[2]: r for n, r in results.items()},
+                 f"{button} for each value of {name}: {trials} trials x {attempts} attempts, {presses} test presses, "
+                 f"seed {seed}.", tail=[_figure_links(["sweep.png", "dv_curves.png", "fd_curves.png"] + ["sweep.gif"] * animations,
+                                                      "each value's folder has its own", drawn)])
+    return data
+
+
+__all__ = ["simulate_press", "train", "table2", "table2_seeds", "compare", "sweep", "model_parameters", "Design",
+           "Settings", "Presser", "Attempt", "metrics", "ProtocolError", "BUTTONS", "PAPER_TABLE2"]
