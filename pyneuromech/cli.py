@@ -869,12 +869,30 @@ def _oserror(exc: OSError) -> str:
             if where else f"{what}; check the paths and their permissions")
 
 
+#: Set by `_sigint` (the supervised child's SIGINT handler) at the first Ctrl-C.
+_SIGINT_SEEN = False
+
+
+def _sigint(signum, frame) -> None:  # noqa: ARG001
+    """SIGINT as Python's default handler takes it (KeyboardInterrupt), remembered: a C
+    extension's initialisation turns the KeyboardInterrupt into an ImportError (numpy's:
+    "PyCapsule_Import could not import module datetime"), which `main` then knows for one."""
+    global _SIGINT_SEEN
+    _SIGINT_SEEN = True
+    raise KeyboardInterrupt
+
+
 def main(argv=None) -> int:
     _line_buffered()  # progress shows at once through a pipe or into a log file
     try:
         return _main(argv)
     except KeyboardInterrupt:  # outside a command (e.g. while importing): nothing computed yet
         print("pyneuromech: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPT
+    except ImportError:
+        if not _SIGINT_SEEN:  # a broken installation: its traceback is the report
+            raise
+        print("pyneuromech: interrupted; results written so far are kept", file=sys.stderr)
         return EXIT_INTERRUPT
 
 
@@ -928,8 +946,9 @@ def _main(argv=None) -> int:
 
 
 def _child(argv: list[str], signal) -> int:
-    """The supervised child: take SIGINT (it started ignored), tell the parent, run `main`."""
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    """The supervised child: take SIGINT (it started ignored; `_sigint`), tell the parent,
+    run `main`."""
+    signal.signal(signal.SIGINT, _sigint)
     fd = os.environ.pop(_READY_ENV, None)
     try:
         if fd is not None:

@@ -797,6 +797,36 @@ def test_an_interrupt_while_a_command_starts_is_one_line(env, tmp_path):
         assert len(err.splitlines()) == 1 and err.startswith("pyneuromech: interrupted"), (delay, err)
 
 
+def test_an_interrupt_that_a_c_extension_turns_into_an_import_error_is_one_line(monkeypatch, capsys):
+    """A Ctrl-C inside a C extension's initialisation comes out of the import as an ImportError
+    (numpy's "PyCapsule_Import could not import module datetime", seen under load by the test
+    above): with the child's SIGINT handler it is an interrupt, one line and exit 130; an
+    ImportError with no Ctrl-C before it is still raised."""
+    def importing_numpy(args):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(5)
+        except KeyboardInterrupt:  # what numpy's C code does with it
+            raise ImportError("PyCapsule_Import could not import module \"datetime\"") from None
+        return 0
+
+    def broken_install(args):
+        raise ImportError("No module named 'fmpy'")
+
+    old = signal.signal(signal.SIGINT, cli_module._sigint)
+    monkeypatch.setattr(cli_module, "_SIGINT_SEEN", False)
+    try:
+        monkeypatch.setattr(cli_module, "cmd_parameters", broken_install)
+        with pytest.raises(ImportError, match="fmpy"):
+            cli_module.main(["parameters"])
+        monkeypatch.setattr(cli_module, "cmd_parameters", importing_numpy)
+        assert cli_module.main(["parameters"]) == cli_module.EXIT_INTERRUPT
+    finally:
+        signal.signal(signal.SIGINT, old)
+    err = capsys.readouterr().err
+    assert err.splitlines() == ["pyneuromech: interrupted; results written so far are kept"]
+
+
 def test_a_third_interrupt_kills_a_simulation_hung_in_native_code(env, tmp_path, fmu_dir):
     """A button FMU that hangs in fmi2DoStep (from its 115 000th call: the exercise press and
     trial 1 are done) cannot take a signal: two Ctrl-C do not stop it; the supervisor says so
