@@ -265,11 +265,14 @@ def design_comparison(results: Mapping[str, Mapping], path: Path, note: str | No
         ax.barh(y, vals, xerr=xerr, capsize=2, color=[f"C{j % 10}" for j in range(len(names))], height=0.7)
         _case_ticks(ax, names, i == 0)
         ax.set_title(label, fontsize=9)
+    rect = None
     if note:
         import textwrap
 
-        fig.suptitle("\n".join(textwrap.wrap(note, 120)), fontsize=7)
-    return _save(fig, path)
+        lines = textwrap.wrap(note, 120)
+        fig.suptitle("\n".join(lines), fontsize=7)
+        rect = (0, 0, 1, 1 - 0.12 * len(lines) / fig.get_figheight())
+    return _save(fig, path, rect=rect)
 
 
 def sweep_figure(results: Mapping[str, Mapping], values: Sequence[str], name: str, path: Path,
@@ -355,7 +358,7 @@ def over_seeds(summary: Mapping[str, Mapping], path: Path, labels: Mapping[str, 
                     ax.legend(fontsize=7, loc="best")
             ax.set_ylim(len(others) - 0.5, -0.5)
             _case_ticks(ax, [labels[n] for n in others], i == 0)
-            ax.set_title(f"Δ {label} from {labels.get(reference, reference)}", fontsize=9)
+            ax.set_title(f"Δ {label}\nfrom {labels.get(reference, reference)}", fontsize=9)
             if i == 0:
                 ax.set_xlabel("paired by seed, 95 % CI", fontsize=8)
     import textwrap
@@ -363,7 +366,7 @@ def over_seeds(summary: Mapping[str, Mapping], path: Path, labels: Mapping[str, 
     head = [line for part in (title, note) if part for line in textwrap.wrap(part, 120)]
     if head:
         fig.suptitle("\n".join(head), fontsize=8)
-    return _save(fig, path)
+    return _save(fig, path, rect=(0, 0, 1, 1 - 0.12 * len(head) / fig.get_figheight()))
 
 
 #: Table 2's measures, as the table figure draws them: label, key, scale.
