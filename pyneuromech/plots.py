@@ -36,6 +36,18 @@ def _save(fig, path: Path, rect=None) -> Path:
     return path
 
 
+def _heading(fig, parts: Sequence[str | None], width: int, fontsize: float = 7) -> float:
+    """The non-empty ``parts`` (title, credit note) as the figure's heading, wrapped at
+    ``width`` characters; the top of the room left for the panels (figure fraction)."""
+    import textwrap
+
+    lines = [line for part in parts if part for line in textwrap.wrap(part, width)]
+    if not lines:
+        return 1.0
+    fig.suptitle("\n".join(lines), fontsize=fontsize)
+    return 1 - 0.12 * len(lines) / fig.get_figheight()
+
+
 def press_timeseries(tr, path: Path, title: str = "") -> Path:
     """Displacement, velocity, pulp compression, muscle and contact forces over time."""
     t = _g(tr, "t") * 1e3
@@ -109,12 +121,7 @@ def _per_button_panels(per_button: Mapping[str, Sequence], path: Path, xy, xlabe
         fig.legend([shown[k] for k in order], [DV_FEATURE_LABELS[k] for k in order], loc="lower center",
                    ncol=len(shown), fontsize=7, frameon=False)
         rect[1] = 0.25 / height
-    if note:
-        import textwrap
-
-        lines = textwrap.wrap(note, 45 * cols)
-        fig.suptitle("\n".join(lines), fontsize=7)
-        rect[3] = 1 - 0.14 * len(lines) / height
+    rect[3] = _heading(fig, [note], 45 * cols)
     return _save(fig, path, rect=tuple(rect))
 
 
@@ -265,14 +272,7 @@ def design_comparison(results: Mapping[str, Mapping], path: Path, note: str | No
         ax.barh(y, vals, xerr=xerr, capsize=2, color=[f"C{j % 10}" for j in range(len(names))], height=0.7)
         _case_ticks(ax, names, i == 0)
         ax.set_title(label, fontsize=9)
-    rect = None
-    if note:
-        import textwrap
-
-        lines = textwrap.wrap(note, 120)
-        fig.suptitle("\n".join(lines), fontsize=7)
-        rect = (0, 0, 1, 1 - 0.12 * len(lines) / fig.get_figheight())
-    return _save(fig, path, rect=rect)
+    return _save(fig, path, rect=(0, 0, 1, _heading(fig, [note], 120)))
 
 
 def sweep_figure(results: Mapping[str, Mapping], values: Sequence[str], name: str, path: Path,
@@ -361,12 +361,7 @@ def over_seeds(summary: Mapping[str, Mapping], path: Path, labels: Mapping[str, 
             ax.set_title(f"Δ {label}\nfrom {labels.get(reference, reference)}", fontsize=9)
             if i == 0:
                 ax.set_xlabel("paired by seed, 95 % CI", fontsize=8)
-    import textwrap
-
-    head = [line for part in (title, note) if part for line in textwrap.wrap(part, 120)]
-    if head:
-        fig.suptitle("\n".join(head), fontsize=8)
-    return _save(fig, path, rect=(0, 0, 1, 1 - 0.12 * len(head) / fig.get_figheight()))
+    return _save(fig, path, rect=(0, 0, 1, _heading(fig, [title, note], 120, fontsize=8)))
 
 
 #: Table 2's measures, as the table figure draws them: label, key, scale.
