@@ -37,6 +37,8 @@ READINGS = (
      "noise is in x_b's units, and touch's x_b is a compression of micrometres)", ("midair",)),
     ("a weaker agonist", ("model.agonist.k_max=50",),
      "F_l(L0) = 5 N at full activation instead of 10 N, so the noise on τ spreads the force half as much"),
+    ("proprioception alone, no p-center", ("proprio_alone=window_start",),
+     "a press with no contact and no activation has its pc_o at the window start"),
 )
 
 

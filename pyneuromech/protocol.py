@@ -24,7 +24,7 @@ import re
 import signal
 import time
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Callable, Mapping
 
@@ -99,6 +99,11 @@ class Settings:
     # the surface), so a press that starts elsewhere begins off its rest pose (DESIGN.md §3)
     rest_pose: str = "start"
     cue_variances: str = "sensor"  # MLE σ_i: the senses' own timing variance, or "table1" (cues.py)
+    # a press whose only cue is proprioception (no contact, no activation: a touch press short
+    # of the surface, a mid-air press short of the plane): "cue", its p-center is the
+    # proprioceptive peak; or "window_start", it has none and pc_o falls at t = 0, as a peak
+    # search over the empty signals would put it (a reading of the paper, DESIGN.md §7)
+    proprio_alone: str = "cue"
     mean_start_hover: float = 30e-3
     start_sd_on_cap: float = 1e-3
     start_sd_hover: float = 7e-3
@@ -130,7 +135,8 @@ class Settings:
 
         choices = {"noise_model": NOISE_MODELS, "midair_plane": ("fixed", "start"),
                    "rest_pose": ("start", "nominal"),
-                   "cue_variances": ("sensor", "table1"), "best": BEST_CRITERIA,
+                   "cue_variances": ("sensor", "table1"), "proprio_alone": ("cue", "window_start"),
+                   "best": BEST_CRITERIA,
                    "pc_e_search": ("lag", "absolute")}
         for name, allowed in choices.items():
             if getattr(self, name) not in allowed:
@@ -302,6 +308,12 @@ def _kind(button: str) -> str:
     return button
 
 
+def _proprio_alone(percept: Percept) -> bool:
+    """True if proprioception is the press's only cue (every other p-center missing)."""
+    found = [k for k, v in percept.pcs.items() if v is not None and math.isfinite(v)]
+    return found == ["proprio"]
+
+
 class Presser:
     """Owns the FMU instance(s) of one button and simulates attempts with them."""
 
@@ -407,6 +419,8 @@ class Presser:
         traj = Trajectory.from_mapping(out)
         t_act = self.device.activation_time(traj, rng)  # the ideal device: detect_activation, no draws
         percept = perceive(traj, t_act, rng, st.noise, variances=st.cue_variances)
+        if st.proprio_alone == "window_start" and _proprio_alone(percept):
+            percept = replace(percept, pc_o=0.0)
         cost = attempt_cost_from_trajectory(traj, pc_e, percept.pc_o, t_act, button_kind=self.kind,
                                             include_antagonist=command.has_antagonist, omega=st.omega,
                                             f_max=st.f_ref)

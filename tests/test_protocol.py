@@ -260,6 +260,32 @@ def test_table2_over_one_seed_shows_means_without_a_spread(fmu_dir, tmp_path):
     assert md.count("n/a") == absent  # e.g. no SD of activation time without two activations
 
 
+def test_a_press_with_proprioception_alone_has_its_p_center_at_the_window_start_if_read_so(fmu_dir):
+    """Settings.proprio_alone = "window_start" (a reading, DESIGN.md §7): a touch press short
+    of the surface has only the proprioceptive cue, so no p-center, and pc_o falls at t = 0
+    (E_P = pc_e); a press that reaches the surface is the same press under either reading."""
+    from pyneuromech.neural import Command
+    from pyneuromech.protocol import Presser
+
+    pc_e = 0.35
+    out = {}
+    for reading in ("cue", "window_start"):
+        p = Presser("touch", settings=Settings(proprio_alone=reading))
+        try:
+            out[reading] = [p.press(Command(0.2, tau, 0.15), pc_e, np.random.default_rng([3, i]))
+                            for i, tau in enumerate((0.05, 0.9))]
+        finally:
+            p.close()
+    for reading, (short, reached) in out.items():
+        assert short.activation_time is None and short.cost.e_c == 1.0  # never touched the surface
+        assert reached.activation_time is not None and reached.cost.e_c == 0.0
+    short_cue, short_ws = out["cue"][0], out["window_start"][0]
+    assert 0.2 < short_cue.percept.pc_o < 1.0  # the proprioceptive peak, after the onset
+    assert short_ws.percept.pc_o == 0.0 and short_ws.cost.e_p == pytest.approx(pc_e)
+    assert out["cue"][1].percept == out["window_start"][1].percept
+    assert out["cue"][1].cost == out["window_start"][1].cost
+
+
 def test_midair_basins_not_pressing_twitching_and_pressing_half_the_time(fmu_dir):
     """Mid-air's objective landscape (docs/DESIGN.md §7), each command with the best pc_e for
     it (the median of its p-centers), 200 presses:
