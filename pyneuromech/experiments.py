@@ -24,7 +24,7 @@ from .objective import OMEGA
 from .protocol import (BUTTONS, COMPARE_METRICS, DEFAULT_TRIALS, MAX_OMEGA, METRICS, TEST_PRESSES_CSV, Attempt,
                        Presser, ProtocolError, Settings, _check_seed, _events, _interrupt_as_flag, _kind, _preflight,
                        _press_features, _train_all, _write_json, check_model_parameters, metrics, model_parameters,
-                       simulate_press, train, write_test_presses)
+                       simulate_press, test_press_rows, train, write_test_presses)
 
 #: Table 2 of the paper (reproduction target).
 PAPER_TABLE2 = {
@@ -357,9 +357,9 @@ def compare(designs: list[Design], trials: int = DEFAULT_TRIALS, seed: int = 1, 
                             credit=d.credit, resume=resume, animations=animations)
                for d in designs}
     credits = sorted({d.credit for d in designs if d.credit})
-    done, tests, hit = _train_cases(jobs_kw, jobs,
-                                    lambda d: _write_comparison(outdir, d, trials, seed, credits, animations))
-    write_test_presses(outdir / TEST_PRESSES_CSV, {n: (done[n], tests[n]) for n in done}, column="design")
+    done, rows, tests, hit = _train_cases(jobs_kw, jobs,
+                                          lambda d: _write_comparison(outdir, d, trials, seed, credits, animations))
+    write_test_presses(outdir / TEST_PRESSES_CSV, rows, column="design")
     note = "; ".join(credits) or None
     drawn = _figures_wanted(done)
     with _interrupt_as_flag() as late:
@@ -372,17 +372,24 @@ def compare(designs: list[Design], trials: int = DEFAULT_TRIALS, seed: int = 1, 
     return data
 
 
-def _train_cases(jobs_kw: dict[str, dict], jobs: int, write: Callable[[dict], object]) -> tuple[dict, dict, bool]:
+def _train_cases(jobs_kw: dict[str, dict], jobs: int,
+                 write: Callable[[dict], object]) -> tuple[dict, dict, dict, bool]:
     """`train` per named case (`_train_all`), `write(results so far)` after each one ends;
-    (results, test presses) of the cases done, in the order of ``jobs_kw``, and whether a
-    Ctrl-C came."""
-    results, tests = {}, {}
+    the results of the cases done (in the order of ``jobs_kw``), their `test_press_rows`,
+    the test presses of the first `MAX_PANELS` cases (what the figures draw: a case's
+    trajectories take ~10 MB, so a batch of hundreds keeps only those), and whether a Ctrl-C
+    came."""
+    results, rows, tests = {}, {}, {}
+    first = list(jobs_kw)[:MAX_PANELS]
 
     def done() -> dict:
         return {k: results[k] for k in jobs_kw if k in results}
 
     def collect(name, r):
-        tests[name] = r.pop("_tests")
+        t = r.pop("_tests")
+        rows[name] = test_press_rows(r, t)
+        if name in first:
+            tests[name] = t
         results[name] = r
         write(done())
 
@@ -393,27 +400,33 @@ def _train_cases(jobs_kw: dict[str, dict], jobs: int, write: Callable[[dict], ob
             raise
         kept = ", ".join(done())
         raise type(exc)(f"{exc} (the table holds the cases finished before: {kept})") from None
-    return done(), tests, hit
+    return done(), {k: rows[k] for k in jobs_kw if k in rows}, {k: tests[k] for k in first if k in tests}, hit
 
 
 #: At most this many cases go side by side into one animation (compare.gif, sweep.gif).
 MAX_SIDE_BY_SIDE = 6
+#: At most this many cases get a panel in dv_curves.png and fd_curves.png (six rows of six);
+#: every case's folder has its own dv.png and fd.png.
+MAX_PANELS = 36
 
 
 def _curve_figures(outdir: Path, tests: dict, note: str | None = None, *, results: dict, kinds: dict,
                    stem: str, animations: bool = True) -> None:
-    """dv_curves.png and fd_curves.png of the test presses, one panel per case, and
-    ``stem``.gif: each case's first test press side by side on one clock (the first
-    `MAX_SIDE_BY_SIDE` cases)."""
+    """dv_curves.png and fd_curves.png of the test presses, one panel per case (the first
+    `MAX_PANELS`), and ``stem``.gif: each case's first test press side by side on one clock
+    (the first `MAX_SIDE_BY_SIDE` cases)."""
     from . import animation, plots
 
-    per_case = {n: [a.trajectory for a in t] for n, t in tests.items()}
+    per_case = {n: [a.trajectory for a in t] for n, t in list(tests.items())[:MAX_PANELS]}
+    if len(results) > len(per_case):  # a batch: its first cases, the others in their folders
+        more = f"the first {len(per_case)} of {len(results)} cases (each case's folder has its own)"
+        note = f"{note}; {more}" if note else more
     plots.dv_curves(per_case, outdir / "dv_curves.png", note=note,
-                    features={n: _press_features(kinds[n], results[n], t)[0] for n, t in tests.items()})
+                    features={n: _press_features(kinds[n], results[n], tests[n])[0] for n in per_case})
     plots.fd_curves(per_case, outdir / "fd_curves.png", note=note)
     shown = [n for n in tests if tests[n] and n in results][:MAX_SIDE_BY_SIDE]
     if shown and animations:
-        more = f", the first {len(shown)} of {len(tests)}" if len(tests) > len(shown) else ""
+        more = f", the first {len(shown)} of {len(results)}" if len(results) > len(shown) else ""
         animation.compare_animation([(n, tests[n][0].trajectory, kinds[n], _events(tests[n], results[n], 0))
                                      for n in shown], outdir / f"{stem}.gif",
                                     title=f"test press 1 of each case{more}")
@@ -568,10 +581,9 @@ def sweep(button: str, name: str, values, trials: int = DEFAULT_TRIALS, seed: in
                            progress=_named(progress, label), button_fmu=button_fmu, press_fmu=press_fmu,
                            resume=resume, animations=animations)
                for label, st, w in runs}
-    done, tests, hit = _train_cases(jobs_kw, jobs,
-                                    lambda d: _write_sweep(outdir, label_of, name, d, trials, seed, animations))
-    write_test_presses(outdir / TEST_PRESSES_CSV, {n.partition("=")[2]: (done[n], tests[n]) for n in done},
-                       column=name)
+    done, rows, tests, hit = _train_cases(jobs_kw, jobs,
+                                          lambda d: _write_sweep(outdir, label_of, name, d, trials, seed, animations))
+    write_test_presses(outdir / TEST_PRESSES_CSV, {n.partition("=")[2]: r for n, r in rows.items()}, column=name)
     drawn = _figures_wanted(done)
     with _interrupt_as_flag() as late:
         if drawn:

@@ -1250,42 +1250,53 @@ TEST_PRESS_COLUMNS = ("press", "start_height_mm", "onset_ms", "activated", "acti
                       *(f"{FEATURE_COLUMNS[k]}_velocity_m_s" for k in FEATURE_COLUMNS))
 
 
-def write_test_presses(path: Path, runs: Mapping[str, tuple[dict, list]], column: str | None = None) -> None:
-    """The test presses of each run (name -> (result, its test presses)) as one table for R,
-    MATLAB or a spreadsheet: each press's start height, gated onset, activation, p-centers
-    (each cue's and the integrated pc_o, Eq. 6), perceptual error (Eq. 3; signed: pc_o - pc_e)
-    and the peaks Table 2 averages; a run's column means are its result.json's measures
-    (tests/test_resume.py checks it). ``column``: a first column naming each row's run (a
-    table's button, a comparison's design, a sweep's value); None for a single run."""
-    import csv
-
-    if column is None and len(runs) != 1:
-        raise ValueError("several runs need a column that names them")
-
+def test_press_rows(result: dict, tests: list) -> list[list[str]]:
+    """The rows of `write_test_presses` for one run (its result and test presses), without
+    the column naming the run: small enough to keep when the presses' trajectories are not."""
     def cell(v, scale=1.0, digits=6):
         if v is None or not math.isfinite(float(v)):
             return ""
         return f"{float(v) * scale:.{digits}g}"
 
+    pc_e = float(result["command"]["pc_e"])
+    features = _press_features(result["button"], result, tests)[0]
+    rows = []
+    for i, a in enumerate(tests):
+        pco, pcs = float(result["pc_o"][i]), result["p_centers"][i]
+        act = a.activation_time
+        force, velocity, contact_force, contact = press_peaks(a.trajectory)
+        rows.append([
+            i + 1, cell(a.start_height, 1e3), cell(a.onset, 1e3), int(act is not None),
+            cell(act, 1e3), cell(pc_e, 1e3), cell(pco, 1e3), cell(abs(pc_e - pco), 1e3),
+            cell(pco - pc_e, 1e3), *(cell(pcs.get(c), 1e3) for c in sensing.CUE_NAMES),
+            cell(force), cell(velocity), cell(contact_force), int(contact),
+            *(cell(-a.trajectory.v_finger[features[i][k]]) if k in features[i] else ""
+              for k in FEATURE_COLUMNS)])
+    return rows
+
+
+def write_test_presses(path: Path, runs: Mapping[str, tuple[dict, list] | list[list[str]]],
+                       column: str | None = None) -> None:
+    """The test presses of each run (name -> (result, its test presses), or the run's
+    `test_press_rows`) as one table for R, MATLAB or a spreadsheet: each press's start height,
+    gated onset, activation, p-centers (each cue's and the integrated pc_o, Eq. 6), perceptual
+    error (Eq. 3; signed: pc_o - pc_e) and the peaks Table 2 averages; a run's column means are
+    its result.json's measures (tests/test_resume.py checks it). ``column``: a first column
+    naming each row's run (a table's button, a comparison's design, a sweep's value); None
+    for a single run."""
+    import csv
+
+    if column is None and len(runs) != 1:
+        raise ValueError("several runs need a column that names them")
     tmp = path.with_name(path.name + ".tmp")
     try:
         with open(tmp, "w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(([column] if column else []) + list(TEST_PRESS_COLUMNS))
-            for name, (result, tests) in runs.items():
-                pc_e = float(result["command"]["pc_e"])
-                features = _press_features(result["button"], result, tests)[0]
-                for i, a in enumerate(tests):
-                    pco, pcs = float(result["pc_o"][i]), result["p_centers"][i]
-                    act = a.activation_time
-                    force, velocity, contact_force, contact = press_peaks(a.trajectory)
-                    w.writerow(([name] if column else []) + [
-                        i + 1, cell(a.start_height, 1e3), cell(a.onset, 1e3), int(act is not None),
-                        cell(act, 1e3), cell(pc_e, 1e3), cell(pco, 1e3), cell(abs(pc_e - pco), 1e3),
-                        cell(pco - pc_e, 1e3), *(cell(pcs.get(c), 1e3) for c in sensing.CUE_NAMES),
-                        cell(force), cell(velocity), cell(contact_force), int(contact),
-                        *(cell(-a.trajectory.v_finger[features[i][k]]) if k in features[i] else ""
-                          for k in FEATURE_COLUMNS)])
+            for name, run in runs.items():
+                rows = test_press_rows(*run) if isinstance(run, tuple) else run
+                for row in rows:
+                    w.writerow(([name] if column else []) + row)
         tmp.replace(path)
     except BaseException:
         tmp.unlink(missing_ok=True)

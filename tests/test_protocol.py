@@ -457,6 +457,39 @@ _CURVES = Path(__file__).resolve().parents[2] / "shared" / "data" / "force-curve
 
 
 @pytest.mark.skipif(not _CURVES.is_dir(), reason="the measured force curves (../shared/data/force-curves) are absent")
+def test_a_batch_keeps_the_trajectories_of_its_first_cases_only(fmu_dir, tmp_path, monkeypatch):
+    """A comparison keeps each design's test-press rows but the trajectories (~10 MB a
+    design) of the first `MAX_PANELS` designs only, which its DV and FD panels draw (here 1
+    of 3): test_presses.csv still holds every press of every design, row for row what each
+    design's own folder holds; dv_curves.png has one panel, and its heading says so."""
+    import csv
+
+    import matplotlib.image as mpimg
+
+    from pyneuromech import experiments
+    from pyneuromech.experiments import Design, compare
+
+    monkeypatch.setattr(experiments, "MAX_PANELS", 1)
+    st = Settings(test_presses=4)
+    compare([Design("linear"), Design("tactile"), Design("touch", "touch")], trials=2, seed=2, out=tmp_path,
+            settings=st, progress=None, animations=False)
+    with open(tmp_path / "test_presses.csv") as fh:
+        table = list(csv.reader(fh))
+    for name in ("linear", "tactile", "touch"):
+        with open(tmp_path / name / "test_presses.csv") as fh:
+            own = list(csv.reader(fh))[1:]
+        assert [r[1:] for r in table[1:] if r[0] == name] == own and len(own) == 4
+    h, w = mpimg.imread(tmp_path / "dv_curves.png").shape[:2]
+    assert w == round(3.2 * 110) and h == round(3.2 * 110)  # one panel, not three
+    kept = []
+    real = experiments._curve_figures
+    monkeypatch.setattr(experiments, "_curve_figures", lambda out, tests, *a, **k: kept.append(list(tests))
+                        or real(out, tests, *a, **k))
+    compare([Design("linear"), Design("tactile"), Design("touch", "touch")], trials=2, seed=2, out=tmp_path,
+            settings=st, progress=None, animations=False, resume=True)
+    assert kept == [["linear"]]
+
+
 def test_compare_gives_each_design_the_result_train_gives_it(fmu_dir, tmp_path):
     """`compare` is `train` per design with the same seed streams: its rows equal separate
     train() runs bit for bit (a measured curve included), and the curve's credit is carried
