@@ -377,8 +377,8 @@ def _train_cases(jobs_kw: dict[str, dict], jobs: int,
     """`train` per named case (`_train_all`), `write(results so far)` after each one ends;
     the results of the cases done (in the order of ``jobs_kw``), their `test_press_rows`,
     the test presses of the first `MAX_PANELS` cases (what the figures draw: a case's
-    trajectories take ~10 MB, so a batch of hundreds keeps only those), and whether a Ctrl-C
-    came."""
+    trajectories take about 17 MB of the process, so a batch of hundreds keeps only those),
+    and whether a Ctrl-C came."""
     results, rows, tests = {}, {}, {}
     first = list(jobs_kw)[:MAX_PANELS]
 
