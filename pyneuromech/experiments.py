@@ -417,7 +417,7 @@ def _curve_figures(outdir: Path, tests: dict, note: str | None = None, *, result
     (the first `MAX_SIDE_BY_SIDE` cases)."""
     from . import animation, plots
 
-    per_case = {n: [a.trajectory for a in t] for n, t in list(tests.items())[:MAX_PANELS]}
+    per_case = {n: [a.trajectory for a in t] for n, t in tests.items()}  # `_train_cases` kept MAX_PANELS
     if len(results) > len(per_case):  # a batch: its first cases, the others in their folders
         more = f"the first {len(per_case)} of {len(results)} cases (each case's folder has its own)"
         note = f"{note}; {more}" if note else more

@@ -18,6 +18,7 @@ neural channel, the input device (only a non-ideal one: scan phase, reading nois
 """
 from __future__ import annotations
 
+import functools
 import json
 import math
 import re
@@ -1353,18 +1354,31 @@ def _dv_marks(kind: str, result: dict) -> tuple[dict, dict[str, str]]:
     """Where paper Fig. 10's features lie on the run's button (`trajectory.dv_features`): the
     tactile bumps of its FD table's press and release branches (`forcecurves.tactile_bump`)
     and its bottom stop, from the FMU's declared parameters with the run's model and
-    force-curve parameters; none for a button without such a table. And the legend labels."""
+    force-curve parameters; none for a button without such a table. And the legend labels.
+    Worked out once per run (`_dv_marks_of`): a run's result.json, its test_presses.csv, its
+    figures and a table's panels all ask, and each answer reads the FMU's model description."""
+    key = {k: result.get(k) for k in ("path", "button_fmu", "press_fmu", "inputs")}
+    key["model"] = result.get("settings", {}).get("model", {})  # inputs hold the FMUs' digests
+    marks, labels = _dv_marks_of(kind, _canonical(key))
+    return dict(marks), dict(labels)
+
+
+@functools.lru_cache(maxsize=64)
+def _dv_marks_of(kind: str, key: str) -> tuple[dict, dict[str, str]]:
+    """`_dv_marks` of the run that ``key`` (canonical JSON of its path, FMUs, inputs and model
+    parameters) names."""
     from .forcecurves import tactile_bump
 
+    run = json.loads(key)
     values: dict[str, float] = {}
     try:
-        known = model_parameters(kind, path=result.get("path", "fused"), button_fmu=result.get("button_fmu"),
-                                 press_fmu=result.get("press_fmu"))
+        known = model_parameters(kind, path=run["path"] or "fused", button_fmu=run["button_fmu"],
+                                 press_fmu=run["press_fmu"])
         values = {k: p.value for k, p in known.items() if p.value is not None}
     except (FMUError, ProtocolError, OSError):
         pass  # an FMU gone since the run: no marks but the activation
-    values.update(result.get("inputs", {}).get("button_parameters", {}))
-    values.update(result.get("settings", {}).get("model", {}))
+    values.update((run["inputs"] or {}).get("button_parameters", {}))
+    values.update(run["model"])
     table: dict[str, dict[int, float]] = {}
     for k, v in values.items():
         m = re.fullmatch(r"(?:button\.)?(x_tab|f_press|f_release)\[(\d+)\]", k)
