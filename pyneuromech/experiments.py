@@ -119,7 +119,7 @@ def table2_seeds(seeds, trials: int = DEFAULT_TRIALS, out: str | Path = "runs/ta
 
 def _write_table_seeds(outdir: Path, per_seed: dict, complete: bool, trials: int, buttons=BUTTONS) -> dict:
     from . import plots
-    from .seeds import SHOWN, _cell, _paired_cell, paired, summarise
+    from .seeds import MARKS, SHOWN, _cell, _paired_cell, adjust, paired, summarise
 
     cols = tuple(buttons)
     full = summarise(per_seed, cols, COMPARE_METRICS)  # the table's measures, and the figure's
@@ -127,6 +127,7 @@ def _write_table_seeds(outdir: Path, per_seed: dict, complete: bool, trials: int
     # Table 2's criteria compare buttons: each against linear, paired by seed (pyneuromech.seeds)
     pairs = {b: {m: paired(per_seed, b, "linear", m) for m in COMPARE_METRICS} for b in ran if b != "linear"} \
         if "linear" in ran else {}
+    adjust(pairs)
     paper_diff = {b: {m: PAPER_TABLE2[b][m] - PAPER_TABLE2["linear"][m] for m in METRICS} for b in pairs}
     shapes = {sd: table2_shape(per_seed[sd]) for sd in per_seed}
     shape = [{"finding": name, "seeds_holding": [sd for sd in per_seed if shapes[sd][i]["holds"]],
@@ -144,8 +145,7 @@ def _write_table_seeds(outdir: Path, per_seed: dict, complete: bool, trials: int
         md.append(f"| {METRIC_LABELS[m]} | " + " | ".join(
             f"{_cell(m, full[b][m])} ({PAPER_TABLE2[b][m] * k:.{digits}f})" for b in cols) + " |")
     if pairs and len(per_seed) > 1:  # one seed gives no interval: the table above says it all
-        md += ["", "Against linear, paired by seed: mean difference [95 % CI, Student's t; * where it excludes 0] "
-                   "(seeds in which it is better):", "",
+        md += ["", f"Against linear, paired by seed: {MARKS} (seeds in which it is better):", "",
                "| | " + " | ".join(pairs) + " |", "|---|" + "---|" * len(pairs)]
         for m in METRICS:
             k, _, digits = SHOWN[m]

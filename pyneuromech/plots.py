@@ -318,8 +318,11 @@ def over_seeds(summary: Mapping[str, Mapping], path: Path, labels: Mapping[str, 
     perceptual error, success, peak muscle force and the realised objective. Top row: each
     seed's value as a dot, the mean over the seeds as a bar with ± 1 SD (clipped to the
     measure's range). Bottom row, with ``paired``: each case's difference from ``reference``,
-    paired by seed, with its 95 % confidence interval; ``marks`` (case -> measure -> a
-    difference, e.g. the paper's Table 2) drawn there as crosses."""
+    paired by seed, with its 95 % confidence interval, the dot filled where the difference
+    holds after Holm's correction over the cases (`pyneuromech.seeds.holm`); ``marks`` (case
+    -> measure -> a difference, e.g. the paper's Table 2) drawn there as crosses."""
+    from .seeds import holds_after_holm
+
     names = list(summary)
     labels = labels or {n: n for n in names}
     y = np.arange(len(names))
@@ -350,12 +353,18 @@ def over_seeds(summary: Mapping[str, Mapping], path: Path, labels: Mapping[str, 
             ci = np.array([paired[n][key]["ci95"] for n in others], dtype=float) * k
             err = np.nan_to_num(np.abs(ci.T - mean))
             ax.axvline(0, color="0.4", lw=0.8)
-            ax.errorbar(mean, yo, xerr=err, fmt="o", capsize=3, color="C3")
+            ax.errorbar(mean, yo, xerr=err, fmt="none", capsize=3, ecolor="C3")
+            # filled: the difference holds after Holm's correction over the column (seeds.holm)
+            held = np.array([holds_after_holm(paired[n][key]) for n in others], dtype=bool)
+            ax.plot(mean[~held], yo[~held], "o", color="C3", mfc="white")
+            if held.any():
+                ax.plot(mean[held], yo[held], "o", color="C3", label="holds after Holm")
             if marks:
                 pts = [(marks[n][key] * k, j) for j, n in enumerate(others) if key in marks.get(n, {})]
                 if pts:
                     ax.plot(*zip(*pts), "kx", ms=8, mew=2, label=marks_label)
-                    ax.legend(fontsize=7, loc="best")
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=7, loc="best")
             ax.set_ylim(len(others) - 0.5, -0.5)
             _case_ticks(ax, [labels[n] for n in others], i == 0)
             ax.set_title(f"Δ {label}\nfrom {labels.get(reference, reference)}", fontsize=9)

@@ -13,6 +13,13 @@ difference from the reference (the first design, or the first value) is therefor
 confidence interval from Student's t with n - 1 degrees of freedom, and in how many seeds
 the design was better. Paired differences cancel what the designs share and are tighter
 than the difference of two means over the same seeds.
+
+A comparison of many designs against one reference asks many questions at once: thirty
+designs at 95 % each give one or two intervals that exclude 0 by chance. Each difference
+therefore also has its two-sided p-value (the paired t-test the interval inverts) and, per
+measure, Holm's step-down adjustment over the designs compared (`holm`): a difference whose
+adjusted p is below 5 % holds at a family-wise error of 5 % over that measure's column,
+marked † beside the interval's *.
 """
 from __future__ import annotations
 
@@ -108,7 +115,59 @@ def paired(per_seed: Mapping[int, Mapping[str, Mapping]], case: str, reference: 
         lo, hi = max(lo, -span), min(hi, span)
     return {"n": int(n), "differences": d.tolist(), "mean": mean, "se": se,
             "ci95": [lo, hi], "clipped": clipped, "tolerance": float(tol.max()) if n else 0.0,
-            "better_in": int(np.sum(sign * d > tol)) if sign else None}
+            "better_in": int(np.sum(sign * d > tol)) if sign else None, "p": _p_value(d, tol)}
+
+
+def _p_value(d: np.ndarray, tol: np.ndarray) -> float:
+    """Two-sided p of the paired t-test of mean ``d`` = 0 (n - 1 degrees of freedom; NaN
+    below two pairs). Differences all within rounding (``tol``) are none: p = 1; differences
+    equal and beyond it have no spread: p = 0."""
+    from scipy import stats
+
+    if d.size < 2:
+        return math.nan
+    if np.all(np.abs(d) <= tol):
+        return 1.0
+    if np.ptp(d) == 0.0:
+        return 0.0
+    return float(stats.ttest_1samp(d, 0.0).pvalue)
+
+
+def holm(p_values: Sequence[float]) -> list[float]:
+    """Holm's step-down adjusted p-values (Holm 1979), in the order given: the k-th smallest
+    of m p-values is multiplied by m - k + 1, kept from falling below the one before it, and
+    capped at 1. Rejecting where the adjusted p < α holds the family-wise error at α. NaN
+    (no test) stays NaN and does not count in m."""
+    p = np.asarray(p_values, dtype=float)
+    out = np.full(p.shape, math.nan)
+    idx = np.flatnonzero(np.isfinite(p))
+    order = idx[np.argsort(p[idx], kind="stable")]
+    m, running = order.size, 0.0
+    for k, i in enumerate(order):
+        running = max(running, min(1.0, (m - k) * p[i]))
+        out[i] = running
+    return out.tolist()
+
+
+def adjust(diffs: Mapping[str, Mapping[str, dict]]) -> None:
+    """Give every paired difference of ``diffs`` (case -> measure -> `paired`'s dict) its
+    Holm-adjusted p, "p_holm", over the cases, one family per measure, and "family", how many
+    tests that family holds."""
+    cases = list(diffs)
+    for m in {m for c in cases for m in diffs[c]}:
+        have = [c for c in cases if m in diffs[c]]
+        adjusted = holm([diffs[c][m].get("p", math.nan) for c in have])
+        family = sum(math.isfinite(diffs[c][m].get("p", math.nan)) for c in have)
+        for c, q in zip(have, adjusted):
+            diffs[c][m]["p_holm"], diffs[c][m]["family"] = q, family
+
+
+#: The family-wise error rate that † marks
+ALPHA = 0.05
+
+#: What * and † mean, for a table's caption
+MARKS = ("mean difference [95 % CI, Student's t; * where it excludes 0; † where it still does after Holm's "
+         "correction over the column's comparisons, family-wise 5 %]")
 
 
 def _fmt(m: str, v: float, signed: bool = False) -> str:
@@ -140,10 +199,17 @@ def _paired_cell(m: str, p: Mapping) -> str:
     if math.isfinite(lo):
         tol = p.get("tolerance", 0.0)
         text += (f" [{_fmt(m, lo, True).removesuffix(u)}, {_fmt(m, hi, True).removesuffix(u)}]"
-                 + ("*" if lo > tol or hi < -tol else ""))
+                 + ("*" if lo > tol or hi < -tol else "") + ("†" if holds_after_holm(p) else ""))
     if p["better_in"] is not None:
         text += f" ({p['better_in']}/{p['n']})"
     return text
+
+
+def holds_after_holm(p: Mapping) -> bool:
+    """Does this paired difference hold after Holm's correction over its family (of more than
+    one comparison: alone, † would say what * says)?"""
+    q = p.get("p_holm", math.nan)
+    return p.get("family", 0) > 1 and math.isfinite(q) and q < ALPHA
 
 
 _LABEL = {"perceptual_error_ms": "perceptual error", "perceptual_error_sd_ms": "SD",
@@ -160,6 +226,7 @@ def _write(outdir: Path, stem: str, column: str, per_seed: dict, cases: list[str
     summary = summarise(per_seed, done, COMPARE_METRICS)
     ref = done[0] if done else None
     diffs = {c: {m: paired(per_seed, c, ref, m) for m in COMPARE_METRICS} for c in done[1:]}
+    adjust(diffs)
     data = {"seeds": list(per_seed), "cases": summary, "reference": ref, "paired": diffs, **(extra or {})}
     outdir.mkdir(parents=True, exist_ok=True)
     _write_json(outdir / f"{stem}.json", data)
@@ -170,7 +237,7 @@ def _write(outdir: Path, stem: str, column: str, per_seed: dict, cases: list[str
         md.append(f"| {labels[c]} | " + " | ".join(_cell(m, summary[c][m]) for m in COMPARE_METRICS) + " |")
     if diffs:
         md += ["", f"Against {labels[ref]}, paired by seed (every {column} draws the same noise in a seed): "
-                   "mean difference [95 % CI, Student's t; * where it excludes 0] (seeds in which it is better):",
+                   f"{MARKS} (seeds in which it is better):",
                "", f"| {column} | " + " | ".join(_LABEL[m] for m in PAIRED_METRICS) + " |",
                "|---|" + "---|" * len(PAIRED_METRICS)]
         for c in diffs:
@@ -276,4 +343,4 @@ def sweep_seeds(button: str, name: str, values, seeds, trials: int = DEFAULT_TRI
     return _run(seeds, one, write, progress)
 
 
-__all__ = ["compare_seeds", "sweep_seeds", "summarise", "paired", "check_seeds", "BETTER"]
+__all__ = ["compare_seeds", "sweep_seeds", "summarise", "paired", "holm", "adjust", "check_seeds", "BETTER"]

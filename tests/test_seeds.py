@@ -67,6 +67,55 @@ def test_pairing_by_seed_removes_the_shared_seed_effect():
     assert np.median(ratio) < 0.2
 
 
+def test_the_p_value_is_the_test_the_interval_inverts():
+    """Two paths to one answer: over 500 synthetic 5-seed differences, the paired t-test's
+    p is below 5 % exactly when the 95 % CI excludes 0, and p equals scipy's ttest_rel."""
+    rng = np.random.default_rng(3)
+    for _ in range(500):
+        a = rng.normal(50, 10, 5)
+        b = a + rng.normal(rng.uniform(-8, 8), 5, 5)
+        p = paired(_rows(ref=a, case=b), "case", "ref", "perceptual_error_ms")
+        lo, hi = p["ci95"]
+        assert (p["p"] < 0.05) == (lo > 0 or hi < 0)
+        assert p["p"] == pytest.approx(stats.ttest_rel(b, a).pvalue, rel=1e-10)
+    # no spread: every seed 1 ms better, p = 0; all within rounding: no difference, p = 1
+    assert paired(_rows(ref=[50.0, 51.0, 52.0], case=[49.0, 50.0, 51.0]), "case", "ref", "perceptual_error_ms")["p"] == 0.0
+    assert paired(_rows(ref=[50.0, 51.0], case=[50.0, 51.0]), "case", "ref", "perceptual_error_ms")["p"] == 1.0
+    assert math.isnan(paired(_rows(ref=[50.0], case=[49.0]), "case", "ref", "perceptual_error_ms")["p"])
+
+
+def test_holm_adjustment_matches_the_worked_example_and_keeps_nan_out():
+    """Holm (1979) step-down by hand: sorted 0.005, 0.01, 0.03, 0.04 times 4, 3, 2, 1 are
+    0.02, 0.03, 0.06, 0.04, the last raised to 0.06 (monotone), returned in the order given;
+    a NaN is no test (m = 4, not 5); one p is its own adjustment; none exceeds 1."""
+    from pyneuromech.seeds import holm
+
+    np.testing.assert_allclose(holm([0.01, 0.04, math.nan, 0.03, 0.005]), [0.03, 0.06, math.nan, 0.06, 0.02])
+    assert holm([0.2]) == [0.2]
+    assert holm([0.6, 0.7, 0.9]) == [1.0, 1.0, 1.0]
+
+
+def test_holm_holds_the_familywise_error_that_unadjusted_intervals_lose():
+    """Thirty designs no different from the reference, five seeds each (4000 synthetic
+    comparisons, the paired t-test's p of each): unadjusted, some p < 5 % in most
+    comparisons (1 - 0.95^30 = 79 %); after Holm's correction some adjusted p < 5 % in at
+    most 5 % of them (binomial SE 0.35 %). Through `adjust`, a real difference, 10 SD of the
+    seed noise, still holds beside a null one."""
+    from pyneuromech.seeds import adjust, holds_after_holm, holm
+
+    rng = np.random.default_rng(11)
+    d = rng.normal(0.0, 1.0, size=(4000, 30, 5))
+    p = 2 * stats.t.sf(np.abs(d.mean(-1) / (d.std(-1, ddof=1) / np.sqrt(5))), 4)
+    assert (p < 0.05).any(axis=1).mean() > 0.7
+    assert np.mean([min(holm(row)) < 0.05 for row in p]) < 0.05 + 0.01
+    per_seed = {sd: {"ref": {"test_score": 0.0}, "real": {"test_score": -10.0 + rng.normal(0, 1)},
+                     "null": {"test_score": rng.normal(0, 1)}} for sd in range(1, 6)}
+    diffs = {c: {"test_score": paired(per_seed, c, "ref", "test_score")} for c in ("real", "null")}
+    adjust(diffs)
+    assert holds_after_holm(diffs["real"]["test_score"]) and diffs["real"]["test_score"]["family"] == 2
+    assert not holds_after_holm(diffs["null"]["test_score"])
+
+
 def test_summary_skips_missing_measures_and_pairing_needs_both():
     per_seed = _rows(ref=[1.0, 2.0, math.nan], case=[1.5, math.nan, 4.0])
     s = summarise(per_seed, ["ref", "case"], ["test_score"])
