@@ -279,7 +279,7 @@ def _build_ir(class_name: str, model, source_files: list[str], lib: _Library) ->
     out_names = list(decl_out)
 
     # ---- parameters: free (literal) vs dependent (expression) -------------------------
-    free_syms, free_vars, dep = [], [], []  # dep: (mx symbol, value expr, var)
+    free_vars, dep = [], []  # free: (var, value array); dep: parameters bound to an expression
     for v in model.parameters:
         n = v.symbol.numel()
         arr = _numeric_array(v.value, n)
