@@ -357,8 +357,7 @@ def over_seeds(summary: Mapping[str, Mapping], path: Path, labels: Mapping[str, 
             # filled: the difference holds after Holm's correction over the column (seeds.holm)
             held = np.array([holds_after_holm(paired[n][key]) for n in others], dtype=bool)
             ax.plot(mean[~held], yo[~held], "o", color="C3", mfc="white")
-            if held.any():
-                ax.plot(mean[held], yo[held], "o", color="C3", label="holds after Holm")
+            ax.plot(mean[held], yo[held], "o", color="C3")
             if marks:
                 pts = [(marks[n][key] * k, j) for j, n in enumerate(others) if key in marks.get(n, {})]
                 if pts:
@@ -369,7 +368,7 @@ def over_seeds(summary: Mapping[str, Mapping], path: Path, labels: Mapping[str, 
             _case_ticks(ax, [labels[n] for n in others], i == 0)
             ax.set_title(f"Δ {label}\nfrom {labels.get(reference, reference)}", fontsize=9)
             if i == 0:
-                ax.set_xlabel("paired by seed, 95 % CI", fontsize=8)
+                ax.set_xlabel("paired by seed, 95 % CI\n(filled: holds after Holm's correction)", fontsize=8)
     return _save(fig, path, rect=(0, 0, 1, _heading(fig, [title, note], 120, fontsize=8)))
 
 
