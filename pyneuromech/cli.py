@@ -609,8 +609,9 @@ def cmd_check(args) -> int:
         for note in button_notes(describe(args.fmu)):
             print(f"{args.fmu}: note: {note}")
     if not problems and not args.no_press:  # a conforming table: press it (contract.exercise_button)
-        version = describe(args.fmu).fmiVersion
-        print(f"{args.fmu}: meets the contract's table (FMI {version} co-simulation); pressing it with the shipped "
+        md = describe(args.fmu)
+        kind = "co-simulation" if md.coSimulation is not None else "model exchange"
+        print(f"{args.fmu}: meets the contract's table (FMI {md.fmiVersion} {kind}); pressing it with the shipped "
               f"finger and muscles (one {EXERCISE_WINDOW:g} s press window)", flush=True)
         pressed = exercise_button(args.fmu, push=args.push)
         problems = pressed.problems
@@ -1141,7 +1142,7 @@ def entry(argv: list[str] | None = None) -> int:
         return EXIT_CRASH
     if argv[:1] == ["check-button"]:
         print(f"pyneuromech: error: the FMU crashed ({sig_name}) in its native code while being checked: it "
-              "does not run as an FMI co-simulation FMU; see its exporter's log or rebuild it", file=sys.stderr)
+              "does not run as an FMI FMU here; see its exporter's log or rebuild it", file=sys.stderr)
         return EXIT_CRASH
     hint = ("check the button FMU with 'pyneuromech check-button FILE' and its exporter's log"
             if any(a == "--button-fmu" or a.startswith("--button-fmu=") or a.endswith(".fmu") for a in argv)

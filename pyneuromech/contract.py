@@ -1,7 +1,8 @@
 """The button FMU contract (fmus/README.md) and its checker.
 
-Any FMI 2.0 or 3.0 co-simulation FMU with these variables can replace a shipped button
-(FMI 3.0: Real is Float64, Integer is Int32; every variable a scalar):
+Any FMI 2.0 or 3.0 co-simulation FMU, or FMI 2.0 Model Exchange FMU (which the master
+integrates, `fmi.SlaveME`), with these variables can replace a shipped button (FMI 3.0: Real
+is Float64, Integer is Int32; every variable a scalar):
 
 | name | causality | unit | meaning |
 |---|---|---|---|
@@ -37,6 +38,7 @@ from .cosim import SIGNALS
 from .fmi import FMUError, binary_problem, describe, fmi2_names, fmi_type, fmi_type_names
 
 _EXPORT = "export it as an FMI 2.0 or 3.0 co-simulation FMU"
+_EXPORT_BUTTON = "export it as an FMI 2.0 or 3.0 co-simulation FMU, or as FMI 2.0 model exchange"
 
 
 def _types(md, names) -> str:
@@ -138,11 +140,26 @@ def x_b_type(md) -> str | None:
     return None if xb is None else xb.type
 
 
+def model_exchange_only(md) -> bool:
+    """An FMI 2.0 FMU with a ModelExchange interface and no CoSimulation one: a button the
+    master integrates itself (`fmi.SlaveME`)."""
+    return md.coSimulation is None and md.modelExchange is not None and not str(md.fmiVersion).startswith("3")
+
+
 def button_notes(md) -> list[str]:
     """What a conforming button FMU is taken as, beyond the contract's table, one line each:
-    the variables converted by its UnitDefinitions, a contact's own x_make / x_break."""
+    the variables converted by its UnitDefinitions, a contact's own x_make / x_break, a Model
+    Exchange FMU's integration."""
     declared = {v.name: v for v in md.modelVariables}
     notes = []
+    if model_exchange_only(md):
+        from .fmi import ME_STEP
+
+        nz = int(md.numberOfEventIndicators or 0)
+        notes.append(f"Model Exchange only: the master integrates it with fixed-step RK4 at {ME_STEP * 1e3:g} ms "
+                     f"(pnm_master.so)" + (f", its {nz} event indicator{'s' if nz != 1 else ''} checked after every "
+                                           f"step (a state event is taken at the step's end, at most "
+                                           f"{ME_STEP * 1e3:g} ms late)" if nz else ""))
     for name, (f, o) in unit_conversions(md).items():
         unit, want = _unit(declared[name]), {**REQUIRED, **OPTIONAL}[name][1]
         notes.append(f"{name} is in {unit}, converted to {want} as {f:g} {want} per {unit}"
@@ -158,8 +175,8 @@ def button_notes(md) -> list[str]:
 def button_problems(md) -> list[str]:
     """Everything that keeps an FMU (its model description) from being a button, one line each."""
     problems: list[str] = []
-    if md.coSimulation is None:
-        problems.append(f"it has no CoSimulation interface: {_EXPORT}")
+    if md.coSimulation is None and not model_exchange_only(md):
+        problems.append(f"it has no CoSimulation interface: {_EXPORT_BUTTON}")
     variables = {v.name: v for v in md.modelVariables}
     xb, xb_type = variables.get("x_b"), x_b_type(md)
     # thresholds belong to a Real or Integer x_b: a contact (Boolean) has none, and of an x_b of
@@ -243,12 +260,12 @@ def check_button_file(path) -> list[str]:
                 f"and re-export)" for p in found]
     if md is None:
         return problems
-    if md.coSimulation is None:
+    if md.coSimulation is None and not model_exchange_only(md):
         kinds = " and ".join(k for k, i in (("model exchange", md.modelExchange),
                                              ("scheduled execution", getattr(md, "scheduledExecution", None)))
                              if i is not None)
         kinds = f"{kinds} only" if kinds else "no interface"
-        problems.append(f"it has no CoSimulation interface ({kinds}): {_EXPORT}")
+        problems.append(f"it has no CoSimulation interface ({kinds}): {_EXPORT_BUTTON}")
     try:
         binary = binary_problem(path, md)
     except FMUError as exc:

@@ -47,7 +47,7 @@ _AS_FMI2 = {"Float64": "Real", "Int32": "Integer"}
 _AS_FMI3 = {v: k for k, v in _AS_FMI2.items()}
 _EXPORT = "re-export it as FMI 2.0 or 3.0 co-simulation"
 
-__all__ = ["FMUError", "Slave", "Slave3", "Port", "binary_problem", "describe", "fmi2_names", "fmi_version", "fmi_type",
+__all__ = ["FMUError", "Slave", "Slave3", "SlaveME", "Port", "binary_problem", "describe", "fmi2_names", "fmi_version", "fmi_type",
            "fmi_type_names"]
 
 
@@ -218,16 +218,20 @@ def _check_dimensions(path: Path, root: ET.Element) -> None:
 def describe(path: str | os.PathLike, *, need_cosimulation: bool = True):
     """Read and check an FMU's modelDescription; raise `FMUError` if it is unusable.
 
-    With ``need_cosimulation=False`` a model-exchange-only FMU is read too (for checkers that
-    report every problem at once).
+    A Slave runs a co-simulation FMU, or an FMI 2.0 Model Exchange one (`SlaveME`); with
+    ``need_cosimulation=False`` an FMU with neither (FMI 3.0 model exchange or scheduled
+    execution only) is read too (for checkers that report every problem at once).
     """
     path = Path(path)
     root = _raw_root(path)
     _check_dimensions(path, root)
-    if need_cosimulation and root.find("CoSimulation") is None:
+    runnable = root.find("CoSimulation") is not None or (
+        root.get("fmiVersion") == "2.0" and root.find("ModelExchange") is not None)
+    if need_cosimulation and not runnable:
         kinds = " and ".join(k for k in ("ModelExchange", "ScheduledExecution") if root.find(k) is not None)
         raise FMUError(f"{path}: no CoSimulation interface ({f'{kinds} interface only' if kinds else 'no interface'}); "
-                       f"export it as an FMI {root.get('fmiVersion')} co-simulation FMU")
+                       f"export it as an FMI {root.get('fmiVersion')} co-simulation FMU"
+                       + (" (or as FMI 2.0 model exchange)" if root.get("fmiVersion") == "3.0" else ""))
     try:
         md = read_model_description(str(path))
     except ValidationError as exc:
@@ -259,30 +263,36 @@ def _library(version: str, identifier: str) -> tuple[str, str]:
     return f"binaries/{plat}/{identifier}{sharedLibraryExtension}", plat
 
 
-def _functions(version: str) -> list[str]:
-    """The fmi2* / fmi3* functions fmpy binds when it loads a binary (every one must be there)."""
+def _functions(version: str, model_exchange: bool = False) -> list[str]:
+    """The fmi2* / fmi3* functions fmpy binds when it loads a binary (every one must be there):
+    an FMI 2.0 Model Exchange binary's (``model_exchange``) or a co-simulation one's."""
+    from fmpy.fmi2 import FMU2Model
     from fmpy.fmi3 import FMU3Slave
 
-    cls, prefix = (FMU3Slave, "fmi3") if str(version).startswith("3") else (FMU2Slave, "fmi2")
+    cls, prefix = ((FMU3Slave, "fmi3") if str(version).startswith("3") else
+                   (FMU2Model if model_exchange else FMU2Slave, "fmi2"))
     return sorted(n for n in dir(cls) if n.startswith(prefix))
 
 
 def binary_problem(path: str | os.PathLike, md, unzipdir: str | None = None) -> str | None:
-    """Why the co-simulation binary of the FMU ``path`` (its model description ``md``) cannot
+    """Why the binary (co-simulation, else FMI 2.0 model exchange) of the FMU ``path`` (its model description ``md``) cannot
     be loaded here, one line that says what to do, or None: absent for this platform (FMI 3.0's
     folder is binaries/x86_64-linux, FMI 2.0's binaries/linux64), not loadable, a binary of the
     other FMI version, or lacking a function of its version (fmpy binds them all at load)."""
     path = Path(path)
-    if md.coSimulation is None:
-        return None
     version = "3" if str(md.fmiVersion).startswith("3") else "2"
-    member, plat = _library(version, md.coSimulation.modelIdentifier)
+    # the interface a Slave runs: co-simulation, else (FMI 2.0) model exchange (SlaveME)
+    me = md.coSimulation is None and version == "2" and md.modelExchange is not None
+    interface = md.modelExchange if me else md.coSimulation
+    if interface is None:
+        return None
+    member, plat = _library(version, interface.modelIdentifier)
     with zipfile.ZipFile(path) as zf:
         names = zf.namelist()
     sources = any(n.startswith("sources/") and n.endswith(".c") for n in names)
     rebuild = f"'fmpy compile {path.name}' rebuilds it from its sources" if sources else f"re-export it for {plat}"
     if member not in names:
-        other_member, _ = _library(str(5 - int(version)), md.coSimulation.modelIdentifier)
+        other_member, _ = _library(str(5 - int(version)), interface.modelIdentifier)
         there = (f"; {other_member} is there, in FMI {5 - int(version)}.0's folder: an FMI {version}.0 FMU "
                  f"keeps its binary in binaries/{plat}/" if other_member in names else "")
         if sources:
@@ -295,7 +305,7 @@ def binary_problem(path: str | os.PathLike, md, unzipdir: str | None = None) -> 
         why = _one_line(exc).replace(lib_file + ": ", "").replace(lib_file, member)
         return f"its binary {member} cannot be loaded here ({why}): {rebuild}"
     try:
-        missing = [n for n in _functions(version) if not hasattr(lib, n)]
+        missing = [n for n in _functions(version, me) if not hasattr(lib, n)]
         own, other = f"fmi{version}GetVersion", f"fmi{5 - int(version)}GetVersion"
         if own in missing and hasattr(lib, other):
             return (f"its binary {member} is an FMI {5 - int(version)}.0 binary (it exports {other}, not {own}), but "
@@ -413,14 +423,18 @@ class Slave:
     TOKEN = "GUID"  # the modelDescription attribute the binary checks at instantiation
 
     def __new__(cls, path: str | os.PathLike, *args, **kwargs):
-        if cls is Slave and fmi_version(path) == "3.0":
-            cls = Slave3
+        if cls is Slave:
+            root = _raw_root(Path(path))
+            if root.get("fmiVersion") == "3.0":
+                cls = Slave3
+            elif root.find("CoSimulation") is None and root.find("ModelExchange") is not None:
+                cls = SlaveME
         return super().__new__(cls)
 
     def __init__(self, path: str | os.PathLike, instance_name: str | None = None, *, logging_on: bool = False):
         self.path = Path(path)
-        self.md = describe(self.path)
-        self.name = instance_name or self.md.coSimulation.modelIdentifier
+        self.md = self._describe()
+        self.name = instance_name or self._interface().modelIdentifier
         self.records: list[tuple[int, str, str]] = []  # (status, category, message)
         self.variables = {v.name: v for v in self.md.modelVariables}
         self._vr = {v.name: v.valueReference for v in self.md.modelVariables if v.type == "Real"}
@@ -436,7 +450,7 @@ class Slave:
         # canBeInstantiatedOnlyOncePerProcess (e.g. an exporter's solver in global variables):
         # a master that runs a second instance, or re-creates one while another lives (the
         # check press beside the training's), gives each its own copy of the binary
-        once = bool(getattr(self.md.coSimulation, "canBeInstantiatedOnlyOncePerProcess", False))
+        once = bool(getattr(self._interface(), "canBeInstantiatedOnlyOncePerProcess", False))
         unzipdir = _unzipped(self.path, private=once)
         self._private_dir = unzipdir if once else None
         cwd = os.getcwd()
@@ -463,6 +477,13 @@ class Slave:
             raise
 
     # -- what differs between FMI 2.0 and 3.0 (Slave3 overrides these) ----------------------
+    def _describe(self):
+        return describe(self.path)
+
+    def _interface(self):
+        """The modelDescription's interface element this Slave runs (CoSimulation)."""
+        return self.md.coSimulation
+
     def _platform(self) -> str:
         """The platform folder of this FMU's FMI version (binaries/<it>/)."""
         return _library(self.md.fmiVersion, "")[1]
@@ -989,3 +1010,194 @@ class Slave3(Slave):
             return st
 
         return get_boolean
+
+
+class _MEAdapter(ctypes.Structure):
+    """pnm_master.c's pnm_me: an FMI 2.0 Model Exchange instance, its functions, the RK4 step
+    and the buffers the pnm_me_* adapters integrate it with."""
+
+    _fields_ = [(n, ctypes.c_void_p) for n in ("instance", "set", "get", "get_int", "get_bool", "set_time", "get_x",
+                                               "get_dx", "get_z", "set_x", "completed", "enter_event", "enter_cont",
+                                               "new_discrete")] + [
+        ("nx", ctypes.c_size_t), ("nz", ctypes.c_size_t), ("h_int", ctypes.c_double), ("work", ctypes.c_void_p),
+        ("z", ctypes.c_void_p), ("z_prev", ctypes.c_void_p), ("time", ctypes.c_double), ("time_event", ctypes.c_int),
+        ("next_time", ctypes.c_double), ("events", ctypes.c_long), ("failed_call", ctypes.c_int),
+        ("failed_time", ctypes.c_double)]
+
+
+#: pnm_master.c's PNM_ME_* codes: what failed in a Model Exchange step
+_ME_FAILURES = {1: "fmi2SetTime", 2: "fmi2GetContinuousStates", 3: "fmi2SetContinuousStates",
+                4: "fmi2GetDerivatives", 5: "fmi2CompletedIntegratorStep", 6: "fmi2GetEventIndicators",
+                7: "fmi2EnterEventMode", 8: "fmi2NewDiscreteStates", 9: "fmi2EnterContinuousTimeMode"}
+_ME_ENDS = {  # code: (what happened, what to do)
+    10: ("a continuous state became NaN or infinite", "the RK4 step (0.1 ms) may be too large for this model's "
+         "stiffness: export it for co-simulation with an implicit solver, or check its parameters"),
+    11: ("the FMU asked to end the simulation (terminateSimulation)", "the master needs every step of the press "
+         "window: check the FMU's parameters or its model's terminate() conditions"),
+    12: ("its event iteration did not settle in 100 calls of fmi2NewDiscreteStates",
+         "check the model's discrete equations (an event that triggers itself)"),
+    13: ("it set its next time event at or before the current time", "check the model's time events"),
+    14: ("the step size is not a positive number of RK4 steps", "pass a positive communication step"),
+}
+
+#: the RK4 step the master integrates a Model Exchange FMU with (s): the shipped buttons'
+#: internal step, so a button exported both ways presses alike
+ME_STEP = 1e-4
+
+
+def _me_adapters(lib):
+    """``lib`` (pnm_master.so) with the argtypes of its pnm_me_* adapters set, or None when it
+    is a build without them."""
+    try:
+        step, init = lib.pnm_me_do_step, lib.pnm_me_initialize
+    except AttributeError:
+        return None
+    for name, arg in (("pnm_me_set_real", ctypes.POINTER(ctypes.c_double)),
+                      ("pnm_me_get_real", ctypes.POINTER(ctypes.c_double)),
+                      ("pnm_me_get_integer", ctypes.POINTER(ctypes.c_int)),
+                      ("pnm_me_get_boolean", ctypes.POINTER(ctypes.c_int))):
+        fn = getattr(lib, name)
+        fn.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t, arg]
+        fn.restype = ctypes.c_int
+    step.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
+    step.restype = ctypes.c_int
+    init.argtypes = [ctypes.c_void_p, ctypes.c_double]
+    init.restype = ctypes.c_int
+    return lib
+
+
+class SlaveME(Slave):
+    """One instance of an FMI 2.0 Model Exchange FMU (fmpy's FMU2Model) as a co-simulation
+    slave: `do_step` integrates it with the fixed-step RK4 of pnm_master.so's pnm_me_*
+    adapters (the co-simulation runtime's method and arithmetic, at ``ME_STEP``; events by
+    event indicators, time events and step events, FMI 2.0 section 3.2). `Slave(path)` of an
+    FMU with a ModelExchange interface and no CoSimulation one is a SlaveME; an FMU with both
+    runs its own co-simulation solver. The C loop and the Python loop call the same adapters.
+    """
+
+    FN = {**Slave.FN, "step": "the master's RK4 step of the Model Exchange FMU"}
+
+    def __init__(self, path: str | os.PathLike, instance_name: str | None = None, *, logging_on: bool = False,
+                 h_int: float = ME_STEP):
+        if not (h_int > 0 and math.isfinite(h_int)):
+            raise FMUError(f"the Model Exchange RK4 step must be a positive number of seconds (got {h_int!r})")
+        self._h_int = float(h_int)
+        self._adapter: _MEAdapter | None = None
+        self._lib = None
+        self._buffers = ()
+        super().__init__(path, instance_name, logging_on=logging_on)
+        from .paths import fmu_dir
+
+        self.use_adapters(_master_library(fmu_dir()))
+
+    def _interface(self):
+        return self.md.modelExchange
+
+    def _load(self, unzipdir: str):
+        from fmpy.fmi2 import FMU2Model
+
+        return FMU2Model(guid=self.md.guid, unzipDirectory=unzipdir,
+                         modelIdentifier=self.md.modelExchange.modelIdentifier, instanceName=self.name)
+
+    def use_adapters(self, lib) -> None:
+        """Integrate with the pnm_me_* adapters of ``lib`` (pnm_master.so); FMUError if it has
+        none (the FMUs were built before Model Exchange support: rebuild them)."""
+        if lib is None:
+            return
+        me = _me_adapters(lib)
+        if me is None:
+            raise FMUError(f"{self.name} ({self.path.name}): a Model Exchange FMU is integrated by pnm_master.so, "
+                           f"and the one built with the FMUs predates it; run 'pyneuromech build-fmus'")
+        self._lib = me
+        self._instance_changed()
+
+    def _instance_changed(self) -> None:
+        if self._lib is None or self._fmu is None or self._fmu.component is None:
+            self._adapter = None
+            return
+        addr = lambda f: ctypes.cast(f, ctypes.c_void_p).value  # noqa: E731
+        nx = int(self.md.numberOfContinuousStates or 0)
+        nz = int(self.md.numberOfEventIndicators or 0)
+        work, z, z_prev = ((ctypes.c_double * max(1, k))() for k in (6 * nx, nz, nz))
+        self._buffers = (work, z, z_prev)  # kept alive with the adapter
+        comp = self._fmu.component
+        fns = [addr(self._raw(f"fmi2{n}")) for n in (
+            "SetReal", "GetReal", "GetInteger", "GetBoolean", "SetTime", "GetContinuousStates", "GetDerivatives",
+            "GetEventIndicators", "SetContinuousStates", "CompletedIntegratorStep", "EnterEventMode",
+            "EnterContinuousTimeMode", "NewDiscreteStates")]
+        self._adapter = _MEAdapter(comp.value if hasattr(comp, "value") else comp, *fns, nx, nz, self._h_int,
+                                   addr(work), addr(z), addr(z_prev), 0.0, 0, 0.0, 0, 0, 0.0)
+
+    def _ptr(self):
+        if self._adapter is None:
+            raise FMUError(f"{self.name} ({self.path.name}): a Model Exchange FMU needs pnm_master.so beside the "
+                           f"FMUs to integrate it; run 'pyneuromech build-fmus'")
+        return ctypes.c_void_p(ctypes.addressof(self._adapter))
+
+    def start(self, parameters: dict[str, float] | None = None, start_time: float = 0.0) -> None:
+        """`Slave.start`, then the event iteration that ends initialization and continuous-time mode."""
+        super().start(parameters, start_time)
+        n = len(self.records)
+        st = self._lib.pnm_me_initialize(self._ptr(), float(start_time))
+        if st > 1:
+            raise self._me_failure("the event iteration after initialization", n, st,
+                                   "check the parameter values")
+
+    @property
+    def events(self) -> int:
+        """Events handled since `start()` (state, time and step events)."""
+        return int(self._adapter.events) if self._adapter is not None else 0
+
+    def _step(self, t: float, h: float) -> None:
+        n = len(self.records)
+        st = self._lib.pnm_me_do_step(self._ptr(), t, h, 1)
+        if st > 1:
+            raise self.failed("step", st, n, t=t, h=h)
+
+    def _me_failure(self, what: str, n_before: int, status: int, hint: str) -> FMUError:
+        a = self._adapter
+        code = int(a.failed_call) if a is not None else 0
+        when = f" at t = {a.failed_time:.6g} s" if a is not None else ""
+        if code in _ME_ENDS:
+            new = self.records[n_before:] if n_before <= len(self.records) else self.records
+            said = [m for _, _, m in new if m]
+            reason, fix = _ME_ENDS[code]
+            return FMUError(f"{self.name} ({self.path.name}): {what}{when}: {reason}"
+                            + (f": {said[-1].rstrip('.')}" if said else "") + f"; {fix}")
+        call = _ME_FAILURES.get(code, "a call")
+        return self._failure(f"{what}: {call}{when}", n_before, None, hint, status)
+
+    def failed(self, call: str, status: int | None, n_before: int, *, port: Port | None = None,
+               t: float = 0.0, h: float = 0.0, exc: BaseException | None = None) -> FMUError:
+        if call == "step" and exc is None:
+            return self._me_failure(f"{self.FN['step']} from t = {t:.6g} s (h = {h:.3g} s)", n_before, status or 3,
+                                    "lower the inputs or the step, or check the parameters")
+        return super().failed(call, status, n_before, port=port, t=t, h=h, exc=exc)
+
+    def raw_calls(self) -> RawCalls:
+        """The pnm_me_* adapters with the signatures of fmi2SetReal, fmi2DoStep and fmi2GetReal."""
+        if self._fmu is None or self._fmu.component is None:
+            raise self._closed("raw_calls()")
+        lib = self._lib
+        return RawCalls(self._ptr(), lib.pnm_me_set_real, lib.pnm_me_do_step, lib.pnm_me_get_real)
+
+    def raw_typed_get(self, port: TypedPort) -> Callable:
+        if self._fmu is None or self._fmu.component is None:
+            raise self._closed("raw_typed_get()")
+        self._ptr()
+        return self._lib.pnm_me_get_integer if port.type == "Integer" else self._lib.pnm_me_get_boolean
+
+
+_MASTER_LIBS: dict[str, object] = {}
+
+
+def _master_library(folder: Path):
+    """pnm_master.so of ``folder`` as a ctypes.CDLL (loaded once per process), or None."""
+    path = Path(folder) / "pnm_master.so"
+    key = str(path)
+    if key not in _MASTER_LIBS:
+        try:
+            _MASTER_LIBS[key] = ctypes.CDLL(key) if path.is_file() else None
+        except OSError:
+            _MASTER_LIBS[key] = None
+    return _MASTER_LIBS[key]

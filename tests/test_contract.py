@@ -137,11 +137,14 @@ def test_fmi2_description_labelled_3_is_one_problem_not_a_schema_dump(toy_fmus, 
     assert problems and all(p.startswith("fmpy validation:") for p in problems)
 
 
-def test_model_exchange_only(toy_fmus, tmp_path):
+def test_model_exchange_only_with_a_co_simulation_binary(toy_fmus, tmp_path):
+    """An FMI 2.0 FMU that declares Model Exchange only is a button the master integrates
+    itself (tests/test_me_buttons.py), so its binary must be a Model Exchange one: a
+    co-simulation binary relabelled so lacks the ME functions, named in one line."""
     f = edited_copy(toy_fmus["button"], tmp_path / "MeOnly.fmu", model_exchange_only)
     p = only_problem(f)
-    assert "no CoSimulation interface (model exchange only)" in p and "co-simulation" in p
-    with pytest.raises(FMUError, match="no CoSimulation interface") as e:
+    assert "does not export fmi2CompletedIntegratorStep" in p and "fmpy compile MeOnly.fmu" in p
+    with pytest.raises(FMUError, match="does not export fmi2CompletedIntegratorStep") as e:
         Slave(f)
     assert "\n" not in str(e.value)
 

@@ -13,7 +13,9 @@
  * the error from the buffers, which hold the values of that moment. An FMI 3.0 button comes
  * in through the pnm3_* adapters below, with the same signatures.
  */
+#include <math.h>
 #include <stddef.h>
+#include <string.h>
 
 #define PNM_EXPORT __attribute__((visibility("default")))
 
@@ -124,6 +126,204 @@ PNM_EXPORT int pnm3_do_step(void *c, double t, double h, int no_set_prior)
         return 3;
     }
     return st;
+}
+
+/* ---- FMI 2.0 Model Exchange instances as co-simulation slaves ------------------------------
+ *
+ * A button exported for Model Exchange only (no solver of its own) is stepped by these
+ * adapters: pnm_me_do_step integrates it from t to t + h with the classical fixed-step RK4
+ * of this project's co-simulation runtime (pnm_solver.c: sub-steps of h_int, the inputs held
+ * over the step, the same arithmetic), calls fmi2CompletedIntegratorStep after every
+ * sub-step, and handles events the FMI 2.0 way: a state event when an event indicator
+ * changes sign over a sub-step (taken at the sub-step's end, so at most h_int late), a time
+ * event at nextEventTime (the sub-step is cut there), and a step event when the FMU asks for
+ * one; each is fmi2EnterEventMode, fmi2NewDiscreteStates until no new discrete states are
+ * needed, fmi2EnterContinuousTimeMode. Set and get pass through unchanged, so the C loop and
+ * the Python loop (through ctypes) make one kind of call. The caller owns every buffer. */
+
+typedef struct {
+    int new_discrete_states_needed, terminate_simulation, nominals_changed, values_changed,
+        next_event_time_defined;
+    double next_event_time;
+} pnm_event_info; /* fmi2EventInfo (fmi2Boolean is int) */
+
+typedef int (*pnm_me_time_fn)(void *, double);
+typedef int (*pnm_me_vec_fn)(void *, double *, size_t);
+typedef int (*pnm_me_set_vec_fn)(void *, const double *, size_t);
+typedef int (*pnm_me_completed_fn)(void *, int, int *, int *);
+typedef int (*pnm_me_mode_fn)(void *);
+typedef int (*pnm_me_discrete_fn)(void *, pnm_event_info *);
+
+/* Which call failed (pnm_me.failed_call), as cosim/fmi word it. */
+enum { PNM_ME_OK = 0, PNM_ME_SET_TIME, PNM_ME_GET_X, PNM_ME_SET_X, PNM_ME_GET_DX, PNM_ME_COMPLETED,
+       PNM_ME_GET_Z, PNM_ME_ENTER_EVENT, PNM_ME_NEW_DISCRETE, PNM_ME_ENTER_CONT, PNM_ME_NONFINITE,
+       PNM_ME_TERMINATED, PNM_ME_ITERATIONS, PNM_ME_PAST_EVENT, PNM_ME_BAD_STEP };
+
+#define PNM_ME_MAX_ITERATIONS 100
+
+typedef struct {
+    void *instance;
+    pnm_set_fn set;
+    pnm_get_fn get;
+    pnm_get_int_fn get_int;
+    pnm_get_int_fn get_bool;
+    pnm_me_time_fn set_time;
+    pnm_me_vec_fn get_x, get_dx, get_z;
+    pnm_me_set_vec_fn set_x;
+    pnm_me_completed_fn completed;
+    pnm_me_mode_fn enter_event, enter_cont;
+    pnm_me_discrete_fn new_discrete;
+    size_t nx, nz;
+    double h_int;     /* the RK4 step */
+    double *work;     /* 6 nx doubles: x, k1, k2, k3, k4, xs */
+    double *z, *z_prev;
+    double time;      /* the FMU's time (the last fmi2SetTime) */
+    int time_event;   /* nextEventTimeDefined, and when */
+    double next_time;
+    long events;      /* events handled since initialization */
+    int failed_call;  /* PNM_ME_*: what failed, at failed_time */
+    double failed_time;
+} pnm_me;
+
+static int me_fail(pnm_me *f, int call, int st)
+{
+    f->failed_call = call;
+    f->failed_time = f->time;
+    return st > 1 ? st : 3;
+}
+
+/* Event iteration from event mode: fmi2NewDiscreteStates until settled, then continuous-time
+ * mode and the event indicators afresh. */
+static int me_settle(pnm_me *f)
+{
+    pnm_event_info info;
+    int st, i;
+    for (i = 0;; i++) {
+        if (i == PNM_ME_MAX_ITERATIONS) return me_fail(f, PNM_ME_ITERATIONS, 3);
+        memset(&info, 0, sizeof(info));
+        if ((st = f->new_discrete(f->instance, &info)) > 1) return me_fail(f, PNM_ME_NEW_DISCRETE, st);
+        if (info.terminate_simulation) return me_fail(f, PNM_ME_TERMINATED, 3);
+        if (!info.new_discrete_states_needed) break;
+    }
+    if ((st = f->enter_cont(f->instance)) > 1) return me_fail(f, PNM_ME_ENTER_CONT, st);
+    f->time_event = info.next_event_time_defined != 0;
+    f->next_time = info.next_event_time;
+    if (f->time_event && !(f->next_time > f->time)) return me_fail(f, PNM_ME_PAST_EVENT, 3);
+    if (f->nz > 0 && (st = f->get_z(f->instance, f->z_prev, f->nz)) > 1) return me_fail(f, PNM_ME_GET_Z, st);
+    f->events++;
+    return 0;
+}
+
+/* After fmi2ExitInitializationMode (the FMU is in event mode): settle at time t. */
+PNM_EXPORT int pnm_me_initialize(void *c, double t)
+{
+    pnm_me *f = (pnm_me *)c;
+    f->time = t;
+    f->events = -1; /* the initial event iteration is not an event of the run */
+    f->failed_call = PNM_ME_OK;
+    return me_settle(f);
+}
+
+/* One RK4 step from f->time to t1 (pnm_solver.c's rk4, the same operations). */
+static int me_rk4(pnm_me *f, double t1)
+{
+    const size_t nx = f->nx;
+    double *x = f->work, *k1 = x + nx, *k2 = k1 + nx, *k3 = k2 + nx, *k4 = k3 + nx, *xs = k4 + nx;
+    double t0 = f->time, hs = t1 - t0;
+    size_t i;
+    int st;
+    if ((st = f->get_x(f->instance, x, nx)) > 1) return me_fail(f, PNM_ME_GET_X, st);
+    if ((st = f->set_time(f->instance, t0)) > 1) return me_fail(f, PNM_ME_SET_TIME, st);
+    if ((st = f->get_dx(f->instance, k1, nx)) > 1) return me_fail(f, PNM_ME_GET_DX, st);
+    for (i = 0; i < nx; i++) xs[i] = x[i] + 0.5 * hs * k1[i];
+    f->time = t0 + 0.5 * hs;
+    if ((st = f->set_time(f->instance, f->time)) > 1) return me_fail(f, PNM_ME_SET_TIME, st);
+    if ((st = f->set_x(f->instance, xs, nx)) > 1) return me_fail(f, PNM_ME_SET_X, st);
+    if ((st = f->get_dx(f->instance, k2, nx)) > 1) return me_fail(f, PNM_ME_GET_DX, st);
+    for (i = 0; i < nx; i++) xs[i] = x[i] + 0.5 * hs * k2[i];
+    if ((st = f->set_x(f->instance, xs, nx)) > 1) return me_fail(f, PNM_ME_SET_X, st);
+    if ((st = f->get_dx(f->instance, k3, nx)) > 1) return me_fail(f, PNM_ME_GET_DX, st);
+    for (i = 0; i < nx; i++) xs[i] = x[i] + hs * k3[i];
+    f->time = t1;
+    if ((st = f->set_time(f->instance, t1)) > 1) return me_fail(f, PNM_ME_SET_TIME, st);
+    if ((st = f->set_x(f->instance, xs, nx)) > 1) return me_fail(f, PNM_ME_SET_X, st);
+    if ((st = f->get_dx(f->instance, k4, nx)) > 1) return me_fail(f, PNM_ME_GET_DX, st);
+    for (i = 0; i < nx; i++) {
+        x[i] += hs / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        if (!isfinite(x[i])) return me_fail(f, PNM_ME_NONFINITE, 3);
+    }
+    if ((st = f->set_x(f->instance, x, nx)) > 1) return me_fail(f, PNM_ME_SET_X, st);
+    return 0;
+}
+
+/* From f->time to t1: RK4, fmi2CompletedIntegratorStep, then any event at t1. */
+static int me_advance(pnm_me *f, double t1, int no_set_prior)
+{
+    int st, enter = 0, terminate = 0, event;
+    size_t i;
+    if (f->nx > 0 && t1 > f->time) {
+        if ((st = me_rk4(f, t1)) != 0) return st;
+    } else {
+        if ((st = f->set_time(f->instance, t1)) > 1) return me_fail(f, PNM_ME_SET_TIME, st);
+        f->time = t1;
+    }
+    if ((st = f->completed(f->instance, no_set_prior, &enter, &terminate)) > 1) return me_fail(f, PNM_ME_COMPLETED, st);
+    if (terminate) return me_fail(f, PNM_ME_TERMINATED, 3);
+    event = enter || (f->time_event && f->next_time <= t1);
+    if (f->nz > 0) {
+        if ((st = f->get_z(f->instance, f->z, f->nz)) > 1) return me_fail(f, PNM_ME_GET_Z, st);
+        for (i = 0; i < f->nz; i++) {
+            if ((f->z[i] > 0.0) != (f->z_prev[i] > 0.0)) event = 1;
+            f->z_prev[i] = f->z[i];
+        }
+    }
+    if (!event) return 0;
+    if ((st = f->enter_event(f->instance)) > 1) return me_fail(f, PNM_ME_ENTER_EVENT, st);
+    return me_settle(f);
+}
+
+PNM_EXPORT int pnm_me_do_step(void *c, double t, double h, int no_set_prior)
+{
+    pnm_me *f = (pnm_me *)c;
+    double ratio = h / f->h_int, nd = ceil(ratio - 1e-9 * ratio), hs, t_end;
+    unsigned long long n, i;
+    int st;
+    if (!(h > 0.0) || !(nd < 1e15)) { f->time = t; return me_fail(f, PNM_ME_BAD_STEP, 3); }
+    n = nd < 1.0 ? 1u : (unsigned long long)nd;
+    hs = fabs((double)n * f->h_int - h) <= 1e-9 * h ? f->h_int : h / (double)n;
+    f->time = t;
+    for (i = 0; i < n; i++) {
+        t_end = i + 1 == n ? t + h : t + (double)(i + 1) * hs;
+        while (f->time_event && f->next_time < t_end) { /* a time event inside the sub-step */
+            if ((st = me_advance(f, f->next_time, no_set_prior)) != 0) return st;
+        }
+        if ((st = me_advance(f, t_end, no_set_prior)) != 0) return st;
+    }
+    return 0;
+}
+
+PNM_EXPORT int pnm_me_set_real(void *c, const unsigned int *vr, size_t n, const double *v)
+{
+    pnm_me *f = (pnm_me *)c;
+    return f->set(f->instance, vr, n, v);
+}
+
+PNM_EXPORT int pnm_me_get_real(void *c, const unsigned int *vr, size_t n, double *v)
+{
+    pnm_me *f = (pnm_me *)c;
+    return f->get(f->instance, vr, n, v);
+}
+
+PNM_EXPORT int pnm_me_get_integer(void *c, const unsigned int *vr, size_t n, int *v)
+{
+    pnm_me *f = (pnm_me *)c;
+    return f->get_int(f->instance, vr, n, v);
+}
+
+PNM_EXPORT int pnm_me_get_boolean(void *c, const unsigned int *vr, size_t n, int *v)
+{
+    pnm_me *f = (pnm_me *)c;
+    return f->get_bool(f->instance, vr, n, v);
 }
 
 /* Present from the build whose pnm_coupled_loop takes muscle_every: the caller uses no older one. */

@@ -1,0 +1,75 @@
+"""What a Model Exchange button costs against the same button as co-simulation, as ratios
+measured in one run.
+
+The toy button of the tests (a 10 g cap on 400 N/m and 2 N.s/m) exists both ways: built
+for co-simulation by this project's runtime (its RK4 inside fmi2DoStep; tests/toy_fmus.py)
+and hand-written for Model Exchange (tests/toy_me.py), which the master integrates with the
+same RK4 through pnm_master.so's pnm_me_* adapters (fmi.SlaveME). One press window (1 s,
+h = 0.1 ms) on the separate-FMU path, in the C loop and in the Python loop, the variants
+interleaved so a burst of load hits all alike; each ME press is also compared with the
+co-simulation press of the same loop (largest difference of the finger's position).
+
+    PYTHONPATH=. python bench/bench_me.py [--n 7]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--n", type=int, default=7, help="presses per variant (default 7)")
+    a = ap.parse_args(argv)
+    from pyneuromech.build.fmu import build_fmus
+    from pyneuromech.cosim import CoupledPress
+    from pyneuromech.paths import ensure_fmus
+    from toy_fmus import button_ir
+    from toy_me import build_me_button
+
+    d = ensure_fmus(progress=lambda s: None)
+    print(f"bench_me  {time.strftime('%Y-%m-%d %H:%M:%S')}  load average {os.getloadavg()[0]:.2f}")
+    n = 1000
+    t = np.arange(n) * 1e-3
+    u_ag = np.where((t >= 0.1) & (t < 0.4), 0.35, 0.0)
+    with tempfile.TemporaryDirectory() as tmp:
+        (cs,) = build_fmus([button_ir("ToyButton")], Path(tmp) / "cs")
+        me = build_me_button(Path(tmp) / "MeButton.fmu")
+        sims = {(v, loop): CoupledPress(d / "Finger.fmu", d / "HillMuscle.fmu", f, native=loop == "C")
+                for v, f in (("CS", cs), ("ME", me)) for loop in ("C", "Python")}
+        times = {k: [] for k in sims}
+        diff = {loop: 0.0 for loop in ("C", "Python")}
+        try:
+            for i in range(a.n + 1):
+                outs = {}
+                for k, sim in sims.items():
+                    t0 = time.perf_counter()
+                    outs[k] = sim.run(0.0, u_ag, np.zeros(n), duration=1.0, h=1e-4)
+                    if i:  # the first round warms up
+                        times[k].append(time.perf_counter() - t0)
+                for loop in diff:
+                    diff[loop] = max(diff[loop], float(np.max(np.abs(outs[("ME", loop)]["s_finger"]
+                                                                     - outs[("CS", loop)]["s_finger"]))))
+        finally:
+            for sim in sims.values():
+                sim.close()
+    print(f"{'loop':7s} {'CS ms':>8s} {'ME ms':>8s} {'ME/CS':>6s}  max |s_finger ME - CS| (m)")
+    for loop in ("C", "Python"):
+        c, m = (statistics.median(times[(v, loop)]) * 1e3 for v in ("CS", "ME"))
+        print(f"{loop:7s} {c:8.1f} {m:8.1f} {m / c:6.2f}  {diff[loop]:.2e}")
+    print(f"load average at the end {os.getloadavg()[0]:.2f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,194 @@
+"""Model Exchange buttons (`fmi.SlaveME`): an FMI 2.0 FMU without a solver of its own, which
+the master integrates with the co-simulation runtime's fixed-step RK4 (pnm_master.c's
+pnm_me_* adapters), events by event indicators.
+
+The ME toys (tests/toy_me.py, hand-written C) are the mass-spring-damper of the co-simulation
+toy button (tests/toy_fmus.py `button_ir`, built by this project's runtime): the same
+equations integrated by the same method at the same step must press alike."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pyneuromech.contract import button_notes, check_button_file
+from pyneuromech.cosim import SIGNALS, CoupledPress
+from pyneuromech.fmi import FMUError, Slave, SlaveME, describe
+from pyneuromech.sensing import ActivationDetector
+from toy_fmus import K, M, X_BREAK, X_MAKE
+from toy_me import build_me_button
+
+
+@pytest.fixture(scope="module")
+def me_toys(tmp_path_factory):
+    d = tmp_path_factory.mktemp("me")
+    return {v: build_me_button(d / f"Me_{v}.fmu", v) for v in ("real", "switch")}
+
+
+def _press(fmu_dir, button, native=None, amplitude=0.5, duration=0.6, h=1e-4, parameters=None):
+    n = int(round(duration / 1e-3))
+    t = np.arange(n) * 1e-3
+    u_ag = np.where((t >= 0.05) & (t < 0.3), amplitude, 0.0)
+    sim = CoupledPress(fmu_dir / "Finger.fmu", fmu_dir / "HillMuscle.fmu", button, native=native)
+    try:
+        out = sim.run(0.0, u_ag, np.zeros(n), duration=duration, h=h, parameters=parameters)
+        return out, sim.button
+    finally:
+        sim.close()
+
+
+def test_a_model_exchange_button_presses_as_its_co_simulation_twin(me_toys, toy_fmus, fmu_dir):
+    """Two paths to one press: the ME toy integrated by the master and the co-simulation toy
+    integrated inside its FMU (the same RK4 at the same 0.1 ms step) give the same press, every
+    signal within 1e-12 of its range, through the C loop and through the Python loop; the press
+    makes and releases, so the comparison is not of a button at rest."""
+    ref, b = _press(fmu_dir, toy_fmus["button"])
+    assert type(b) is Slave
+    ev = ActivationDetector(ref["x_make"], ref["x_break"]).events(ref["t"], ref["x_b"])
+    assert ev and ev[0][1] is not None
+    for native in (None, False):
+        out, b = _press(fmu_dir, me_toys["real"], native)
+        assert type(b) is SlaveME
+        for name in SIGNALS:
+            scale = max(1e-12, float(np.max(np.abs(ref[name]))))
+            np.testing.assert_allclose(out[name], ref[name], rtol=0, atol=1e-12 * scale, err_msg=f"{name}, {native}")
+        got = ActivationDetector(out["x_make"], out["x_break"]).events(out["t"], out["x_b"])
+        np.testing.assert_allclose(np.array(got, dtype=float), np.array(ev, dtype=float), rtol=0, atol=1e-9)
+    c_loop, _ = _press(fmu_dir, me_toys["real"], None)
+    py_loop, _ = _press(fmu_dir, me_toys["real"], False)
+    for name in SIGNALS:  # the same adapters from C and from Python: bit for bit
+        np.testing.assert_array_equal(c_loop[name], py_loop[name], err_msg=name)
+
+
+def test_the_static_deflection_of_the_integrated_button_is_f_over_k(me_toys):
+    """Physics through the Slave methods alone: 1 N held on the ME toy settles at
+    s_cap = -1 N / k (its damping ratio 0.5 decays in well under 0.2 s), v_cap at 0."""
+    with Slave(me_toys["real"], "b") as b:
+        b.start()
+        pin, pout = b.port(["f_contact", "s_finger"]), b.port(["s_cap", "v_cap"])
+        h = 1e-4
+        for k in range(3000):
+            b.set(pin, (1.0, 0.01))
+            b.do_step(k * h, h)
+        s, v = b.get(pout)
+    assert s == pytest.approx(-1.0 / K, rel=1e-6) and abs(v) < 1e-8
+
+
+def test_a_switch_with_event_indicators_makes_and_breaks_at_its_travel(me_toys):
+    """The Boolean contact of the switch toy changes only in event mode, found by its event
+    indicators: driven by a slow force ramp (0 -> 1.6 N -> 0 over 0.8 s), it closes where the
+    travel reaches x_make = 2 mm and opens where it falls to x_break = 1.2 mm, each at most one
+    0.1 ms RK4 step after the crossing of the integrated travel, and the master counts the two
+    events."""
+    h = 1e-4
+    n = 8000
+    t = np.arange(n) * h
+    force = 1.6 * np.minimum(t, 0.8 - t).clip(0) / 0.4
+    travel, closed = [], []
+    with Slave(me_toys["switch"], "b") as b:
+        b.start()
+        assert type(b) is SlaveME
+        pin, pout, pxb = b.port(["f_contact", "s_finger"]), b.port(["s_cap"]), b.typed_port(["x_b"])
+        for k in range(n):
+            b.set(pin, (force[k], 0.01))
+            b.do_step(t[k], h)
+            travel.append(-float(b.get(pout)[0]))
+            closed.append(b.get_typed(pxb)[0] == 1.0)
+        events = b.events
+    travel, closed, t_end = np.array(travel), np.array(closed), t + h
+    make = np.flatnonzero(closed)[0]
+    brk = make + np.flatnonzero(~closed[make:])[0]
+    first_over = np.flatnonzero(travel >= X_MAKE)[0]
+    first_under = first_over + np.flatnonzero(travel[first_over:] <= X_BREAK)[0]
+    assert make == first_over and brk == first_under  # taken at the end of the step that crosses
+    assert t_end[make] - t_end[first_over] <= h and travel[make - 1] < X_MAKE <= travel[make]
+    assert closed[make:brk].all() and not closed[:make].any() and not closed[brk:].any()
+    assert events == 2
+    # the hysteresis is the FMU's: between break and make travel the contact stays as it was
+    between = (travel > X_BREAK) & (travel < X_MAKE)
+    assert closed[between & (t_end > t_end[make])].any() and not closed[between & (t_end < t_end[make])].any()
+
+
+def test_a_switch_presses_like_the_real_transducer_within_one_sample(me_toys, fmu_dir):
+    """The press of the switch toy makes where the Real toy's interpolated x_b reaches x_make,
+    within the 1 ms at which a Boolean contact is recorded (fmus/README.md)."""
+    real, _ = _press(fmu_dir, me_toys["real"])
+    switch, _ = _press(fmu_dir, me_toys["switch"])
+    ev_r = ActivationDetector(real["x_make"], real["x_break"]).events(real["t"], real["x_b"])
+    ev_s = ActivationDetector(switch["x_make"], switch["x_break"]).events(switch["t"], switch["x_b"])
+    assert ev_r and ev_s and ev_s[0][1] is not None
+    assert 0 <= ev_s[0][0] - ev_r[0][0] <= 1e-3 + 1e-12
+    np.testing.assert_allclose(switch["s_finger"], real["s_finger"], rtol=0, atol=1e-12)
+
+
+def test_an_me_button_meets_the_contract_and_says_how_it_is_integrated(me_toys):
+    for v, fmu in me_toys.items():
+        assert check_button_file(fmu) == [], v
+        notes = button_notes(describe(fmu))
+        assert any(n.startswith("Model Exchange only: the master integrates it with fixed-step RK4 at 0.1 ms")
+                   for n in notes), notes
+    assert any("2 event indicators" in n for n in button_notes(describe(me_toys["switch"])))
+
+
+@pytest.mark.parametrize("param, words", [("t_fail", "fmi2GetDerivatives"),
+                                          ("t_terminate", "asked to end the simulation")])
+def test_a_failure_inside_the_integration_is_one_line_naming_the_call_and_time(me_toys, fmu_dir, param, words):
+    """The ME toy fails its derivatives, or asks to terminate, from t = 0.2 s: the press stops
+    with one line naming the FMU, the failing call and the time, and the instance is usable
+    again for the next press (reset)."""
+    with pytest.raises(FMUError) as e:
+        _press(fmu_dir, me_toys["real"], parameters={param: 0.2})
+    msg = str(e.value)
+    assert "\n" not in msg and words in msg and "Me_real.fmu" in msg and "t = 0.2" in msg, msg
+    sim = CoupledPress(fmu_dir / "Finger.fmu", fmu_dir / "HillMuscle.fmu", me_toys["real"])
+    try:
+        n = 600
+        u = np.where((np.arange(n) >= 50) & (np.arange(n) < 300), 0.5, 0.0)
+        with pytest.raises(FMUError, match=words):
+            sim.run(0.0, u, np.zeros(n), duration=0.6, parameters={param: 0.2})
+        out = sim.run(0.0, u, np.zeros(n), duration=0.6)  # the same instance, after fmi2Reset
+        assert np.all(np.isfinite(out["s_finger"])) and out["x_b"].max() > X_MAKE
+    finally:
+        sim.close()
+
+
+def test_an_unstable_rk4_step_is_named(me_toys):
+    """A button too stiff for the 0.1 ms RK4 step (k 1e8 N/m on a 10 g cap: omega h = 10, past
+    RK4's stability limit of 2.8) blows up within a few hundred steps: one line saying the state
+    became non-finite and what to change, not a NaN carried on."""
+    assert (1e8 / M) ** 0.5 * 1e-4 > 2.8
+    with Slave(me_toys["real"], "b") as b:
+        b.start({"k": 1e8})
+        pin = b.port(["f_contact", "s_finger"])
+        with pytest.raises(FMUError) as e:
+            for k in range(2000):
+                b.set(pin, (1.0, 0.01))
+                b.do_step(k * 1e-4, 1e-4)
+    msg = str(e.value)
+    assert "became NaN or infinite" in msg and "RK4 step (0.1 ms)" in msg and "\n" not in msg, msg
+
+
+def test_check_button_and_train_take_a_model_exchange_fmu(me_toys, fmu_dir, tmp_path):
+    """The CLI, as a user runs it: check-button says the FMU is Model Exchange and how it is
+    integrated, then presses it (makes and releases); train learns on it and writes its result."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]), PYNEUROMECH_FMU_DIR=str(fmu_dir),
+               PYNEUROMECH_NO_BUILD="1")
+
+    def cli(*args):
+        return subprocess.run([sys.executable, "-m", "pyneuromech.cli", *map(str, args)], env=env, cwd=tmp_path,
+                              capture_output=True, text=True, timeout=300)
+
+    r = cli("check-button", me_toys["switch"])
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "(FMI 2.0 model exchange)" in r.stdout and "2 event indicators" in r.stdout
+    assert "activates at" in r.stdout and "releases at" in r.stdout and "Traceback" not in r.stderr
+    r = cli("train", "--button-fmu", me_toys["real"], "--trials", 2, "--set", "test_presses=3", "--out", "me",
+            "--no-animations")
+    assert r.returncode == 0, r.stdout + r.stderr
+    res = json.loads((tmp_path / "me" / "result.json").read_text())
+    assert res["trials"] == 2 and 0.0 <= res["activation_success"] <= 1.0 and res["peak_muscle_force_n"] > 0

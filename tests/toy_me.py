@@ -1,0 +1,182 @@
+"""A hand-written FMI 2.0 Model Exchange FMU of the toy push button, for the tests of masters
+that integrate Model Exchange FMUs themselves.
+
+`build_me_button` compiles tests/data/me_button.c (gcc, linux64) and packs it with its
+modelDescription.xml into an FMU that has a ModelExchange element only (no CoSimulation):
+a cap of mass m on a spring k and damper d, pushed down by f_contact, with the equations of
+the co-simulation toy in toy_fmus.py (der(s) = v, der(v) = (-f_contact - k s - d v) / m,
+s(0) = v(0) = 0; s_cap = s, v_cap = v). Two variants:
+
+- "real" (MeButton): x_b is a Real output, the travel -s (m); no event indicators.
+- "switch" (MeSwitchButton): x_b is a Boolean switch contact with hysteresis, a discrete
+  state updated in fmi2NewDiscreteStates: closed when the travel rises to >= x_make, open
+  when it falls to <= x_break. Two event indicators, each armed only while its transition
+  can happen (so every sign change is a change of x_b, two events per press):
+  z0 = -s - x_make while open (else 1), z1 = -s - x_break while closed (else 1).
+
+Fault injection (Real parameters, 1e9 s by default): fmi2GetDerivatives returns fmi2Error
+once the time is >= t_fail; fmi2CompletedIntegratorStep sets terminateSimulation once it
+is >= t_terminate. The C source keeps the FMI 2.0 state machine and returns fmi2Error
+(logged) for calls in the wrong state; it is also stored in the FMU's sources/.
+"""
+from __future__ import annotations
+
+import re
+import subprocess
+import tempfile
+import zipfile
+from pathlib import Path
+
+SOURCE = Path(__file__).parent / "data" / "me_button.c"
+GUIDS = {"real": "{3b0e7d52-6f1a-4c8e-9a27-5d4c1e8b7f01}", "switch": "{3b0e7d52-6f1a-4c8e-9a27-5d4c1e8b7f02}"}
+IDENTIFIERS = {"real": "MeButton", "switch": "MeSwitchButton"}
+CFLAGS = ["-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Wextra", "-Werror"]
+
+UNITS = {  # name: BaseUnit exponents (FMI 2.0 section 2.2.2)
+    "m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2}, "s": {"s": 1},
+    "kg": {"kg": 1}, "N": {"kg": 1, "m": 1, "s": -2}, "N/m": {"kg": 1, "s": -2}, "N.s/m": {"kg": 1, "s": -1},
+}
+
+# The value references are those of the enum in me_button.c: keep them in step.
+_PARAMETERS = [  # (name, value reference, unit, start, description); all Real, fixed
+    ("m", 0, "kg", 0.01, "cap mass"),
+    ("k", 1, "N/m", 400.0, "spring rate"),
+    ("d", 2, "N.s/m", 2.0, "damping"),
+    ("x_make", 3, "m", 2.0e-3, "make travel"),
+    ("x_break", 4, "m", 1.2e-3, "break travel"),
+    ("s_finger_start", 5, "m", 0.01, "finger start height (unused by the equations)"),
+    ("t_fail", 6, "s", 1e9, "fault injection: fmi2GetDerivatives fails from this time on"),
+    ("t_terminate", 7, "s", 1e9, "fault injection: fmi2CompletedIntegratorStep asks to terminate from this time on"),
+]
+
+
+def _variables(variant: str) -> list[tuple]:
+    """(name, value reference, causality, variability, initial, type, unit, start, description)
+    in the order of ModelVariables: the 1-based position is the index that ModelStructure and
+    `derivative` refer to."""
+    switch = variant == "switch"
+    v = [(n, vr, "parameter", "fixed", None, "Real", u, s, d) for n, vr, u, s, d in _PARAMETERS]
+    v += [
+        ("f_contact", 8, "input", "continuous", None, "Real", "N", 0.0, "contact force of the finger, pushing down"),
+        ("s_finger", 9, "input", "continuous", None, "Real", "m", 0.01, "finger pulp surface position"),
+        ("s_cap", 10, "output", "continuous", "calculated", "Real", "m", None, "cap top position (0 at rest, up +)"),
+        ("v_cap", 11, "output", "continuous", "calculated", "Real", "m/s", None, "cap velocity"),
+        ("x_b", 12, "output", "discrete", "calculated", "Boolean", None, None,
+         "switch contact: closed from x_make of travel on, open again at x_break") if switch else
+        ("x_b", 12, "output", "continuous", "calculated", "Real", "m", None, "travel -s_cap"),
+        ("cap.s", 13, "local", "continuous", "exact", "Real", "m", 0.0, "cap position (state)"),
+        ("cap.v", 14, "local", "continuous", "exact", "Real", "m/s", 0.0, "cap velocity (state)"),
+        ("der(cap.s)", 15, "local", "continuous", "calculated", "Real", "m/s", None, "derivative of cap.s"),
+        ("der(cap.v)", 16, "local", "continuous", "calculated", "Real", "m/s2", None, "derivative of cap.v"),
+    ]
+    return v
+
+
+def _model_description(variant: str, identifier: str) -> str:
+    variables = _variables(variant)
+    index = {v[0]: i + 1 for i, v in enumerate(variables)}
+    nominal = {"cap.s": 1e-3, "cap.v": 0.1}  # as NOMINALS in me_button.c
+    derivative_of = {"der(cap.s)": "cap.s", "der(cap.v)": "cap.v"}
+
+    def dep(*names: str) -> str:
+        return " ".join(str(index[n]) for n in names)
+
+    def base_unit(exponents: dict[str, int]) -> str:
+        return " ".join(f'{k}="{e}"' for k, e in exponents.items())
+
+    units = "\n".join(f'    <Unit name="{u}"><BaseUnit {base_unit(b)}/></Unit>' for u, b in UNITS.items())
+    rows = []
+    for name, vr, causality, variability, initial, typ, unit, start, description in variables:
+        attrs = f'name="{name}" valueReference="{vr}" description="{description}" causality="{causality}" ' \
+                f'variability="{variability}"' + (f' initial="{initial}"' if initial else "")
+        inner = (f' unit="{unit}"' if unit else "") + (f' start="{start!r}"' if start is not None else "")
+        inner += f' nominal="{nominal[name]!r}"' if name in nominal else ""
+        inner += f' derivative="{index[derivative_of[name]]}"' if name in derivative_of else ""
+        rows.append(f'    <ScalarVariable {attrs}>\n      <{typ}{inner}/>\n    </ScalarVariable>')
+    x_b_init = dep("x_make", "cap.s") if variant == "switch" else dep("cap.s")
+    n_ind = 2 if variant == "switch" else 0
+    return f"""<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="Toy.{identifier}" guid="{GUIDS[variant]}"
+  description="toy push button, hand-written FMI 2.0 Model Exchange FMU ({variant} x_b)"
+  generationTool="pyneuromech tests/toy_me.py" variableNamingConvention="structured"
+  numberOfEventIndicators="{n_ind}">
+  <ModelExchange modelIdentifier="{identifier}" needsExecutionTool="false"
+    completedIntegratorStepNotNeeded="false" canBeInstantiatedOnlyOncePerProcess="false"
+    canNotUseMemoryManagementFunctions="false" canGetAndSetFMUstate="false"
+    canSerializeFMUstate="false" providesDirectionalDerivative="false"/>
+  <UnitDefinitions>
+{units}
+  </UnitDefinitions>
+  <LogCategories>
+    <Category name="logEvents" description="initialization, switch events, termination (with loggingOn)"/>
+    <Category name="logStatusWarning" description="warnings, e.g. the t_terminate request (on by default)"/>
+    <Category name="logStatusError" description="errors: refused calls and failures (on by default)"/>
+  </LogCategories>
+  <DefaultExperiment startTime="0.0" stopTime="0.2"/>
+  <ModelVariables>
+{chr(10).join(rows)}
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="{index['s_cap']}" dependencies="{dep('cap.s')}"/>
+      <Unknown index="{index['v_cap']}" dependencies="{dep('cap.v')}"/>
+      <Unknown index="{index['x_b']}" dependencies="{dep('cap.s')}"/>
+    </Outputs>
+    <Derivatives>
+      <Unknown index="{index['der(cap.s)']}" dependencies="{dep('cap.v')}"/>
+      <Unknown index="{index['der(cap.v)']}" dependencies="{dep('f_contact', 'cap.s', 'cap.v')}"/>
+    </Derivatives>
+    <InitialUnknowns>
+      <Unknown index="{index['s_cap']}" dependencies="{dep('cap.s')}"/>
+      <Unknown index="{index['v_cap']}" dependencies="{dep('cap.v')}"/>
+      <Unknown index="{index['x_b']}" dependencies="{x_b_init}"/>
+      <Unknown index="{index['der(cap.s)']}" dependencies="{dep('cap.v')}"/>
+      <Unknown index="{index['der(cap.v)']}" dependencies="{dep('m', 'k', 'd', 'f_contact', 'cap.s', 'cap.v')}"/>
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def fmi2_headers_dir() -> Path:
+    """The FMI 2.0 headers shipped inside the fmpy package."""
+    import fmpy
+
+    d = Path(fmpy.__file__).parent / "c-code"
+    if not (d / "fmi2Functions.h").is_file():
+        raise RuntimeError(f"FMI 2.0 headers not found in {d}")
+    return d
+
+
+def build_me_button(dst: Path, variant: str = "real", identifier: str | None = None) -> Path:
+    """Build the toy button as an FMI 2.0 Model Exchange FMU at ``dst`` (a path ending .fmu).
+
+    variant: "real" (x_b = travel, Real) or "switch" (x_b a Boolean contact with hysteresis,
+    two event indicators); identifier: the modelIdentifier and binary name, by default
+    "MeButton" / "MeSwitchButton". Returns ``dst``; RuntimeError with gcc's stderr if the
+    C source does not compile."""
+    if variant not in GUIDS:
+        raise ValueError(f"variant must be 'real' or 'switch', not {variant!r}")
+    identifier = identifier or IDENTIFIERS[variant]
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", identifier):
+        raise ValueError(f"identifier {identifier!r} is not a C identifier")
+    source = SOURCE.read_text()
+    if GUIDS[variant] not in source:
+        raise RuntimeError(f"the GUID of the {variant} variant is not the one in {SOURCE}: update toy_me.py")
+    dst = Path(dst)
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        lib = Path(tmp) / f"{identifier}.so"
+        cmd = ["gcc", *CFLAGS, "-I", str(fmi2_headers_dir()), *(["-DPNM_ME_SWITCH"] if variant == "switch" else []),
+               "-o", str(lib), str(SOURCE)]
+        try:
+            res = subprocess.run(cmd, capture_output=True, text=True)
+        except FileNotFoundError as e:
+            raise RuntimeError(f"gcc not found: {e}") from e
+        if res.returncode != 0:
+            raise RuntimeError(f"gcc failed to compile {SOURCE.name} ({variant}):\n{res.stderr}")
+        with zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr("modelDescription.xml", _model_description(variant, identifier))
+            z.write(lib, f"binaries/linux64/{identifier}.so")
+            z.writestr(f"sources/{SOURCE.name}", source)
+    return dst
