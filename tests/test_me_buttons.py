@@ -108,6 +108,41 @@ def test_a_switch_with_event_indicators_makes_and_breaks_at_its_travel(me_toys):
     assert closed[between & (t_end > t_end[make])].any() and not closed[between & (t_end < t_end[make])].any()
 
 
+def test_a_time_event_cuts_the_rk4_step_where_it_falls(me_toys):
+    """The ME toy's spring doubles at t_stiffen = 50.03 ms, between two 0.1 ms steps, a time
+    event it announces as nextEventTime: the master integrates up to it, handles it, and goes
+    on, so a 1 N press follows the exact piecewise solution (scipy, rtol 1e-12) within 2e-9 m
+    at every step, where taking the event at the end of its step instead would be 3e-8 m off
+    (the premise, from the same reference); one event is counted, and the cap settles at the
+    stiffer spring's -1 N / 2k."""
+    from scipy.integrate import solve_ivp
+
+    t_ev, h, n = 0.05003, 1e-4, 1500
+
+    def exact(t_switch, t_out):
+        def rhs(k):
+            return lambda t, y: [y[1], (-1.0 - k * y[0] - 2.0 * y[1]) / M]
+        a = solve_ivp(rhs(K), (0, t_switch), [0, 0], rtol=1e-12, atol=1e-15, dense_output=True)
+        b = solve_ivp(rhs(2 * K), (t_switch, t_out[-1]), a.y[:, -1], rtol=1e-12, atol=1e-15, dense_output=True)
+        return np.where(t_out < t_switch, a.sol(np.minimum(t_out, t_switch))[0], b.sol(np.maximum(t_out, t_switch))[0])
+
+    t_end = (np.arange(n) + 1) * h
+    ref, late = exact(t_ev, t_end), exact(0.0501, t_end)
+    assert np.max(np.abs(late - ref)) > 3e-8
+    s = []
+    with Slave(me_toys["real"], "b") as b:
+        b.start({"t_stiffen": t_ev})
+        pin, pout = b.port(["f_contact", "s_finger"]), b.port(["s_cap"])
+        for k in range(n):
+            b.set(pin, (1.0, 0.01))
+            b.do_step(k * h, h)
+            s.append(float(b.get(pout)[0]))
+        events = b.events
+    assert np.max(np.abs(np.array(s) - ref)) < 2e-9
+    assert events == 1
+    assert s[-1] == pytest.approx(-1.0 / (2 * K), rel=1e-4)
+
+
 def test_a_switch_presses_like_the_real_transducer_within_one_sample(me_toys, fmu_dir):
     """The press of the switch toy makes where the Real toy's interpolated x_b reaches x_make,
     within the 1 ms at which a Boolean contact is recorded (fmus/README.md)."""

@@ -14,7 +14,9 @@ s(0) = v(0) = 0; s_cap = s, v_cap = v). Two variants:
   can happen (so every sign change is a change of x_b, two events per press):
   z0 = -s - x_make while open (else 1), z1 = -s - x_break while closed (else 1).
 
-Fault injection (Real parameters, 1e9 s by default): fmi2GetDerivatives returns fmi2Error
+A time event (Real parameter t_stiffen, s; none while >= 1e8, the default 1e9): the spring
+rate doubles at that time, announced as nextEventTime. Fault injection (Real parameters, 1e9
+s by default): fmi2GetDerivatives returns fmi2Error
 once the time is >= t_fail; fmi2CompletedIntegratorStep sets terminateSimulation once it
 is >= t_terminate. The C source keeps the FMI 2.0 state machine and returns fmi2Error
 (logged) for calls in the wrong state; it is also stored in the FMU's sources/.
@@ -47,6 +49,7 @@ _PARAMETERS = [  # (name, value reference, unit, start, description); all Real, 
     ("s_finger_start", 5, "m", 0.01, "finger start height (unused by the equations)"),
     ("t_fail", 6, "s", 1e9, "fault injection: fmi2GetDerivatives fails from this time on"),
     ("t_terminate", 7, "s", 1e9, "fault injection: fmi2CompletedIntegratorStep asks to terminate from this time on"),
+    ("t_stiffen", 17, "s", 1e9, "time event: the spring rate doubles at this time (none if >= 1e8)"),
 ]
 
 

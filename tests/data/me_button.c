@@ -17,7 +17,9 @@
  *         z[1] = closed ? -s - x_break : 1   (break: falls through 0 at x_break)
  *     They depend on the contact, so they jump at the events that change it (FMI 2.0 allows
  *     it: a master reads the indicators afresh after event mode).
- * No time events (nextEventTimeDefined is always fmi2False).
+ *
+ * A time event: at t_stiffen (s; none while it is >= 1e8, the default 1e9) the spring rate
+ * doubles, a discrete change announced by nextEventTime and made in fmi2NewDiscreteStates.
  *
  * Fault injection: fmi2GetDerivatives fails (fmi2Error) once the time set by fmi2SetTime is
  * >= t_fail; fmi2CompletedIntegratorStep asks to terminate the simulation once it is
@@ -55,6 +57,7 @@ enum {
     VR_S_CAP, VR_V_CAP, VR_X_B,                                                           /* outputs */
     VR_CAP_S, VR_CAP_V,                                                                   /* states */
     VR_DER_CAP_S, VR_DER_CAP_V,                                                           /* derivatives */
+    VR_T_STIFFEN,                                                                         /* parameter */
     N_REALS
 };
 #define VR_BOOL_X_B 12
@@ -80,7 +83,10 @@ static const struct {
 #endif
     {"cap.s", K_STATE, 0.0},        {"cap.v", K_STATE, 0.0},
     {"der(cap.s)", K_DERIV, 0.0},   {"der(cap.v)", K_DERIV, 0.0},
+    {"t_stiffen", K_PARAM, 1e9},
 };
+
+#define NO_TIME_EVENT 1e8 /* t_stiffen at or beyond it: no time event */
 
 static const double NOMINALS[N_STATES] = {1e-3, 0.1}; /* m, m/s */
 
@@ -108,6 +114,7 @@ typedef struct {
     double start_time, time;
     double r[N_REALS];   /* parameters, inputs and states by value reference */
     fmi2Boolean closed;  /* the switch contact (switch build only) */
+    fmi2Boolean stiffened; /* the spring rate doubled (from t_stiffen on) */
 } Instance;
 
 static const char *state_name(State s)
@@ -202,8 +209,9 @@ static double travel(const Instance *inst) { return -inst->r[VR_CAP_S]; }
 static void derivatives(const Instance *inst, double dx[N_STATES])
 {
     const double *r = inst->r;
+    const double k = inst->stiffened ? 2.0 * r[VR_K] : r[VR_K];
     dx[0] = r[VR_CAP_V];
-    dx[1] = (-r[VR_F_CONTACT] - r[VR_K] * r[VR_CAP_S] - r[VR_D] * r[VR_CAP_V]) / r[VR_M];
+    dx[1] = (-r[VR_F_CONTACT] - k * r[VR_CAP_S] - r[VR_D] * r[VR_CAP_V]) / r[VR_M];
 }
 
 #ifdef PNM_ME_SWITCH
@@ -246,6 +254,17 @@ static void set_start_values(Instance *inst)
     for (i = 0; i < N_REALS; i++) inst->r[i] = REALS[i].start;
     inst->start_time = inst->time = 0.0;
     inst->closed = fmi2False;
+    inst->stiffened = fmi2False;
+}
+
+/* The time event: the spring stiffens once the time reaches t_stiffen; 1 if it did now. */
+static int update_spring(Instance *inst)
+{
+    if (!inst->stiffened && inst->r[VR_T_STIFFEN] < NO_TIME_EVENT && inst->time >= inst->r[VR_T_STIFFEN]) {
+        inst->stiffened = fmi2True;
+        return 1;
+    }
+    return 0;
 }
 
 static double real_value(Instance *inst, fmi2ValueReference vr)
@@ -573,12 +592,13 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eventInfo)
     if (update_switch(inst))
         log_msg(inst, fmi2OK, "switch %s at t = %.12g (travel %.6g m)", inst->closed ? "closed" : "opened",
                 inst->time, travel(inst));
+    if (update_spring(inst)) log_msg(inst, fmi2OK, "spring stiffened at t = %.12g", inst->time);
     eventInfo->newDiscreteStatesNeeded = fmi2False; /* the hysteresis settles in one pass */
     eventInfo->terminateSimulation = fmi2False;
     eventInfo->nominalsOfContinuousStatesChanged = fmi2False;
     eventInfo->valuesOfContinuousStatesChanged = fmi2False;
-    eventInfo->nextEventTimeDefined = fmi2False;
-    eventInfo->nextEventTime = 0.0;
+    eventInfo->nextEventTimeDefined = !inst->stiffened && inst->r[VR_T_STIFFEN] < NO_TIME_EVENT;
+    eventInfo->nextEventTime = eventInfo->nextEventTimeDefined ? inst->r[VR_T_STIFFEN] : 0.0;
     return fmi2OK;
 }
 
