@@ -227,3 +227,11 @@ def test_check_button_and_train_take_a_model_exchange_fmu(me_toys, fmu_dir, tmp_
     assert r.returncode == 0, r.stdout + r.stderr
     res = json.loads((tmp_path / "me" / "result.json").read_text())
     assert res["trials"] == 2 and 0.0 <= res["activation_success"] <= 1.0 and res["peak_muscle_force_n"] > 0
+
+
+@pytest.mark.parametrize("h", [0.0, -1e-4, float("nan")])
+def test_a_step_that_is_no_step_is_refused(me_toys, h):
+    with Slave(me_toys["real"], "b") as b:
+        b.start()
+        with pytest.raises(FMUError, match="not a positive number of RK4 steps"):
+            b.do_step(0.0, h)
