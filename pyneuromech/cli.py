@@ -150,11 +150,12 @@ def cmd_build(args) -> int:
     from .paths import fmu_dir, sources_digest
     from .protocol import ProtocolError
 
-    if args.fmi_version != "2.0" and not args.out:
-        raise ProtocolError(f"--fmi-version {args.fmi_version} builds the set beside the project's: give --out DIR "
-                            f"(fmus/ keeps the FMI 2.0 set the commands use; PYNEUROMECH_FMU_DIR=DIR runs on yours)")
+    if (args.fmi_version != "2.0" or args.fmi_type != "cs") and not args.out:
+        what = f"--fmi-version {args.fmi_version}" if args.fmi_version != "2.0" else f"--fmi-type {args.fmi_type}"
+        raise ProtocolError(f"{what} builds the set beside the project's: give --out DIR (fmus/ keeps the FMI 2.0 "
+                            f"co-simulation set the commands use; PYNEUROMECH_FMU_DIR=DIR runs on yours)")
     out = Path(args.out) if args.out else fmu_dir()
-    build_all(out, args.only or None, fmi_version=args.fmi_version)
+    build_all(out, args.only or None, fmi_version=args.fmi_version, fmi_type=args.fmi_type)
     if not args.only and not args.out:
         (out / ".stamp").write_text(sources_digest() + "\n")
     return 0
@@ -166,9 +167,9 @@ def cmd_build_button(args) -> int:
 
     from .build.all import build_button
 
-    path = build_button(args.files, args.cls, args.out, fmi_version=args.fmi_version,
+    path = build_button(args.files, args.cls, args.out, fmi_version=args.fmi_version, fmi_type=args.fmi_type,
                         progress=lambda m: print(m, flush=True))
-    return cmd_check(types.SimpleNamespace(fmu=str(path), no_press=args.no_press, push=args.push))
+    return cmd_check(types.SimpleNamespace(fmu=str(path), no_press=args.no_press, push=args.push, me_step=None))
 
 
 def cmd_build_press(args) -> int:
@@ -177,7 +178,7 @@ def cmd_build_press(args) -> int:
     from .contract import check_press
     from .protocol import simulate_press
 
-    path = build_model(args.files, args.cls, args.out, fmi_version=args.fmi_version,
+    path = build_model(args.files, args.cls, args.out, fmi_version=args.fmi_version, fmi_type=args.fmi_type,
                        progress=lambda m: print(m, flush=True))
     check_press(path, args.button)
     a = simulate_press(args.button, seed=1, press_fmu=path)
@@ -553,6 +554,17 @@ def _excitation(text: str) -> float:
     return v
 
 
+def _me_step(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not (0 < v <= 1e-4):
+        raise argparse.ArgumentTypeError(f"{text!r}: give the RK4 step in seconds, above 0 and at most the "
+                                         f"exercise's 1e-4 s communication step")
+    return v
+
+
 def _sweep_spec(text: str) -> tuple[str, list[str]]:
     name, sep, values = text.partition("=")
     vals = [v.strip() for v in values.split(",")]
@@ -613,7 +625,7 @@ def cmd_check(args) -> int:
         kind = "co-simulation" if md.coSimulation is not None else "model exchange"
         print(f"{args.fmu}: meets the contract's table (FMI {md.fmiVersion} {kind}); pressing it with the shipped "
               f"finger and muscles (one {EXERCISE_WINDOW:g} s press window)", flush=True)
-        pressed = exercise_button(args.fmu, push=args.push)
+        pressed = exercise_button(args.fmu, push=args.push, me_step=args.me_step)
         problems = pressed.problems
     if problems:
         for p in problems:
@@ -661,8 +673,11 @@ def cmd_run(args) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
+    from .build import FMI_TYPES
     from .protocol import BUTTONS, DEFAULT_TRIALS
 
+    type_help = ('"cs" co-simulation (RK4 inside fmi2DoStep; default), "me" FMI 2.0 model exchange (the '
+                 'importer integrates it), "me_cs" both, as OpenModelica\'s fmuType')
     p = _Parser(prog="pyneuromech", description=__doc__)
     sub = p.add_subparsers(dest="cmd", required=True, metavar="COMMAND")
 
@@ -671,6 +686,8 @@ def parser() -> argparse.ArgumentParser:
     b.add_argument("--only", nargs="*", help="Modelica class names to build")
     b.add_argument("--fmi-version", choices=("2.0", "3.0"), default="2.0",
                    help="the FMI version of the co-simulation FMUs (default 2.0; 3.0 needs --out)")
+    b.add_argument("--fmi-type", choices=FMI_TYPES, default="cs",
+                   help=type_help + " (not cs: needs --out)")
     b.set_defaults(fn=cmd_build)
 
     def curve_options(sp):
@@ -791,6 +808,7 @@ def parser() -> argparse.ArgumentParser:
                     help="agonist excitation of the exercise press (default 0.5)")
     bb.add_argument("--fmi-version", choices=("2.0", "3.0"), default="2.0",
                     help="the FMI version of the co-simulation FMU (default 2.0; 3.0 for tools that want it)")
+    bb.add_argument("--fmi-type", choices=FMI_TYPES, default="cs", help=type_help)
     bb.set_defaults(fn=cmd_build_button)
 
     bp = sub.add_parser("build-press", help="build a whole press model of your own (finger, muscles and button, "
@@ -803,6 +821,7 @@ def parser() -> argparse.ArgumentParser:
                     help="whose start heights its check press uses (default linear)")
     bp.add_argument("--fmi-version", choices=("2.0", "3.0"), default="2.0",
                     help="the FMI version of the co-simulation FMU (default 2.0)")
+    bp.add_argument("--fmi-type", choices=FMI_TYPES, default="cs", help=type_help)
     bp.set_defaults(fn=cmd_build_press)
 
     pa = sub.add_parser("parameters", help="the press model's parameters that --set model.NAME=VALUE sets")
@@ -821,6 +840,9 @@ def parser() -> argparse.ArgumentParser:
     ck.add_argument("--push", type=_excitation, default=None, metavar="LEVEL",
                     help="agonist excitation of the exercise press, above 0 and at most 1 (default 0.5, about "
                          "5 N against a key switch): more for a heavier button")
+    ck.add_argument("--me-step", type=_me_step, default=None, metavar="S",
+                    help="a Model Exchange FMU's RK4 step in s (default 1e-4; smaller for a stiff button, as "
+                         "--set me_step=S of train)")
     ck.set_defaults(fn=cmd_check)
 
     an = sub.add_parser("animate", help="animate a test press of a finished run (train, or one button of "

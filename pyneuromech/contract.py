@@ -37,8 +37,7 @@ from .build.units import DIMENSIONS, base_unit, conversion
 from .cosim import SIGNALS
 from .fmi import FMUError, binary_problem, describe, fmi2_names, fmi_type, fmi_type_names
 
-_EXPORT = "export it as an FMI 2.0 or 3.0 co-simulation FMU"
-_EXPORT_BUTTON = "export it as an FMI 2.0 or 3.0 co-simulation FMU, or as FMI 2.0 model exchange"
+_EXPORT = "export it as an FMI 2.0 or 3.0 co-simulation FMU, or as FMI 2.0 model exchange"
 
 
 def _types(md, names) -> str:
@@ -157,9 +156,9 @@ def button_notes(md) -> list[str]:
 
         nz = int(md.numberOfEventIndicators or 0)
         notes.append(f"Model Exchange only: the master integrates it with fixed-step RK4 at {ME_STEP * 1e3:g} ms "
-                     f"(pnm_master.so)" + (f", its {nz} event indicator{'s' if nz != 1 else ''} checked after every "
-                                           f"step (a state event is taken at the step's end, at most "
-                                           f"{ME_STEP * 1e3:g} ms late)" if nz else ""))
+                     f"(pnm_master.so; --set me_step=S changes it)"
+                     + (f", its {nz} event indicator{'s' if nz != 1 else ''} checked after every step (a state "
+                        f"event is taken at the step's end, at most one RK4 step late)" if nz else ""))
     for name, (f, o) in unit_conversions(md).items():
         unit, want = _unit(declared[name]), {**REQUIRED, **OPTIONAL}[name][1]
         notes.append(f"{name} is in {unit}, converted to {want} as {f:g} {want} per {unit}"
@@ -176,7 +175,7 @@ def button_problems(md) -> list[str]:
     """Everything that keeps an FMU (its model description) from being a button, one line each."""
     problems: list[str] = []
     if md.coSimulation is None and not model_exchange_only(md):
-        problems.append(f"it has no CoSimulation interface: {_EXPORT_BUTTON}")
+        problems.append(f"it has no CoSimulation interface: {_EXPORT}")
     variables = {v.name: v for v in md.modelVariables}
     xb, xb_type = variables.get("x_b"), x_b_type(md)
     # thresholds belong to a Real or Integer x_b: a contact (Boolean) has none, and of an x_b of
@@ -265,7 +264,7 @@ def check_button_file(path) -> list[str]:
                                              ("scheduled execution", getattr(md, "scheduledExecution", None)))
                              if i is not None)
         kinds = f"{kinds} only" if kinds else "no interface"
-        problems.append(f"it has no CoSimulation interface ({kinds}): {_EXPORT_BUTTON}")
+        problems.append(f"it has no CoSimulation interface ({kinds}): {_EXPORT}")
     try:
         binary = binary_problem(path, md)
     except FMUError as exc:
@@ -285,7 +284,7 @@ PRESS_REQUIRED = {"u_ag": "input", "u_an": "input", "s_start": "parameter", "x_m
 def press_problems(md) -> list[str]:
     """Everything that keeps an FMU (its model description) from being a press model, one line each."""
     problems = []
-    if md.coSimulation is None:
+    if md.coSimulation is None and not model_exchange_only(md):
         problems.append(f"it has no CoSimulation interface: {_EXPORT}")
     variables = {v.name: v for v in md.modelVariables}
     switch = x_b_type(md) == "Boolean"  # a contact, as a button's x_b may be
@@ -410,13 +409,14 @@ class PressCheck:
                 f"{self.activated_at:.3f} s, {rel}; {surface}")
 
 
-def exercise_button(path, *, fmu_dir=None, push: float | None = None) -> PressCheck:
+def exercise_button(path, *, fmu_dir=None, push: float | None = None, me_step: float | None = None) -> PressCheck:
     """Press a button FMU that meets the contract's table with the shipped finger and muscles
     (the separate-FMU path, 0.1 ms steps, one whole 1 s press window, finger starting on the
     cap top) and list what the table cannot show: the cap at rest at 0 and moving down when
     pushed; x_b below x_make at rest, reaching it when pressed, back below x_break after the
     finger lets go; every step finite. A failing step is one problem line. The same press is
-    then made at COARSE_STEP too, for `coarse_step_error`."""
+    then made at COARSE_STEP too, for `coarse_step_error`. ``me_step``: the RK4 step of a
+    Model Exchange button (default fmi.ME_STEP)."""
     import numpy as np
 
     from .cosim import CoupledPress
@@ -434,7 +434,7 @@ def exercise_button(path, *, fmu_dir=None, push: float | None = None) -> PressCh
     u_ag = np.where((t_u >= onset) & (t_u < onset + duration), level, 0.0)
     sim = None
     try:
-        sim = CoupledPress(d / "Finger.fmu", d / "HillMuscle.fmu", path)
+        sim = CoupledPress(d / "Finger.fmu", d / "HillMuscle.fmu", path, me_step=me_step)
         switch = sim.x_b_type == "Boolean"  # a contact: say closed / open, not thresholds
         # the master sets a button's s_finger_start to the start height, here 0 (on the cap)
         out = sim.run(0.0, u_ag, np.zeros(n), duration=EXERCISE_WINDOW, dt_neural=1e-3, h=1e-4, record_every=10)

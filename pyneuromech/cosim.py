@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .fmi import FMUError, Slave, TypedPort, bound, refusal
+from .fmi import FMUError, Slave, SlaveME, TypedPort, bound, refusal
 
 #: Signals recorded for every press (names as in the composite FMUs and fmus/README.md).
 SIGNALS = ("s_finger", "v_finger", "f_contact", "delta", "s_cap", "v_cap", "x_b",
@@ -319,9 +319,11 @@ def _load_native(folder: Path):
 class CoupledPress:
     """Separate finger, muscle (x2) and button FMUs coupled at a fixed communication step."""
 
-    def __init__(self, finger: str | Path, muscle: str | Path, button: str | Path, *, native: bool | None = None):
+    def __init__(self, finger: str | Path, muscle: str | Path, button: str | Path, *, native: bool | None = None,
+                 me_step: float | None = None):
         """`native`: run the loop in C (pnm_master.so beside the finger FMU, built with the
-        FMUs); None: in C when it is there, else in Python; False: in Python (the reference)."""
+        FMUs); None: in C when it is there, else in Python; False: in Python (the reference).
+        `me_step`: the RK4 step of a Model Exchange button (`fmi.SlaveME`; default fmi.ME_STEP)."""
         from .contract import check_button
 
         check_button(button, str(button))  # before any instance exists: nothing to leak
@@ -331,6 +333,8 @@ class CoupledPress:
             self.agonist = Slave(muscle, "agonist")
             self.antagonist = Slave(muscle, "antagonist")
             self.button = Slave(button, "button")
+            if me_step is not None and isinstance(self.button, SlaveME):
+                self.button.set_step(me_step)
         except Exception:
             self.close()
             raise

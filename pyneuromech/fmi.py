@@ -1030,8 +1030,9 @@ _ME_FAILURES = {1: "fmi2SetTime", 2: "fmi2GetContinuousStates", 3: "fmi2SetConti
                 4: "fmi2GetDerivatives", 5: "fmi2CompletedIntegratorStep", 6: "fmi2GetEventIndicators",
                 7: "fmi2EnterEventMode", 8: "fmi2NewDiscreteStates", 9: "fmi2EnterContinuousTimeMode"}
 _ME_ENDS = {  # code: (what happened, what to do)
-    10: ("a continuous state became NaN or infinite", "the RK4 step (0.1 ms) may be too large for this model's "
-         "stiffness: export it for co-simulation with an implicit solver, or check its parameters"),
+    10: ("a continuous state became NaN or infinite", "the RK4 step ({step}) may be too large for this model's stiffness: "
+         "make it smaller (--set me_step=1e-6; check-button --me-step 1e-6), export the button for co-simulation "
+         "with an implicit solver, or check its parameters"),
     11: ("the FMU asked to end the simulation (terminateSimulation)", "the master needs every step of the press "
          "window: check the FMU's parameters or its model's terminate() conditions"),
     12: ("its event iteration did not settle in 100 calls of fmi2NewDiscreteStates",
@@ -1128,6 +1129,14 @@ class SlaveME(Slave):
         self._adapter = _MEAdapter(comp.value if hasattr(comp, "value") else comp, *fns, nx, nz, self._h_int,
                                    addr(work), addr(z), addr(z_prev), 0.0, 0, 0.0, 0, 0, 0.0)
 
+    def set_step(self, h_int: float) -> None:
+        """Integrate with RK4 steps of ``h_int`` seconds from the next `start()` on."""
+        if not (isinstance(h_int, (int, float)) and math.isfinite(h_int) and h_int > 0):
+            raise FMUError(f"the Model Exchange RK4 step must be a positive number of seconds (got {h_int!r})")
+        self._h_int = float(h_int)
+        if self._adapter is not None:
+            self._adapter.h_int = self._h_int
+
     def _ptr(self):
         if self._adapter is None:
             raise FMUError(f"{self.name} ({self.path.name}): a Model Exchange FMU needs pnm_master.so beside the "
@@ -1163,7 +1172,8 @@ class SlaveME(Slave):
             said = [m for _, _, m in new if m]
             reason, fix = _ME_ENDS[code]
             return FMUError(f"{self.name} ({self.path.name}): {what}{when}: {reason}"
-                            + (f": {said[-1].rstrip('.')}" if said else "") + f"; {fix}")
+                            + (f": {said[-1].rstrip('.')}" if said else "")
+                            + f"; {fix.format(step=f'{self._h_int * 1e3:g} ms')}")
         call = _ME_FAILURES.get(code, "a call")
         return self._failure(f"{what}: {call}{when}", n_before, None, hint, status)
 

@@ -78,6 +78,9 @@ class Settings:
     # the muscles step once every this many steps h_coupled on that path, over that many
     # (a multirate master: finger and button still at h_coupled; DESIGN.md §6)
     muscle_steps: int = 1
+    # s, the RK4 step the master integrates a Model Exchange button FMU with (fmi.SlaveME;
+    # fmus/README.md): the shipped buttons' internal step; a stiffer button needs a smaller one
+    me_step: float = 1e-4
     dt_neural: float = 1e-3  # s, sample period of the neural channel
     attempts: int = 10  # attempts per trial (paper)
     test_presses: int = 100  # independent test presses of the best command (paper)
@@ -149,6 +152,13 @@ class Settings:
             if name != "window" and v > self.window / 10:
                 raise ProtocolError(f"Settings.{name} = {v!r} s is more than a tenth of the {self.window} s "
                                     f"press window; use a smaller step")
+        # (a communication step shorter than me_step is one RK4 step of its own length)
+        if not (isinstance(self.me_step, (int, float)) and math.isfinite(self.me_step) and 0 < self.me_step <= 1e-3):
+            raise ProtocolError(f"Settings.me_step = {self.me_step!r} must be a positive number of seconds, at most "
+                                f"1e-3 (the default 1e-4 is the shipped buttons' RK4 step)")
+        if self.window / self.me_step > MAX_STEPS * 10:
+            raise ProtocolError(f"Settings.me_step = {self.me_step:g} s makes {self.window / self.me_step:.3g} RK4 "
+                                f"steps per press, more than {MAX_STEPS * 10:.0e}; use a larger step")
         m = self.muscle_steps
         if not (isinstance(m, (int, np.integer)) and not isinstance(m, bool) and m >= 1):
             raise ProtocolError(f"Settings.muscle_steps = {m!r} must be a whole number >= 1")
@@ -351,7 +361,7 @@ class Presser:
             else:
                 bfmu = Path(button_fmu) if button_fmu else d / shipped[2]
                 self.fmus = [d / "Finger.fmu", d / "HillMuscle.fmu", bfmu]
-                self.sim = CoupledPress(*self.fmus)
+                self.sim = CoupledPress(*self.fmus, me_step=self.settings.me_step)
                 self.h = self.settings.h_coupled
                 self.extra = {"record_every": max(1, int(round(self.settings.h / self.settings.h_coupled))),
                               "muscle_every": self.settings.muscle_steps}
@@ -720,7 +730,8 @@ def nan_for_null(result: dict) -> dict:
     return result
 
 
-def _preflight(button_fmu, say: Callable[[str], None], kind: str, h_coupled: float | None = None) -> None:
+def _preflight(button_fmu, say: Callable[[str], None], kind: str, h_coupled: float | None = None,
+               me_step: float | None = None) -> None:
     """One exercise press of a third-party button FMU before it is trained
     (`contract.exercise_button`): a problem that makes every result meaningless stops here in
     one line; no make or no release (a button heavier or slower than the exercise) is a
@@ -728,7 +739,7 @@ def _preflight(button_fmu, say: Callable[[str], None], kind: str, h_coupled: flo
     from .contract import COARSE_STEP, exercise_button
 
     name = Path(button_fmu).name
-    check = exercise_button(button_fmu)
+    check = exercise_button(button_fmu, me_step=me_step)
     if check.blocking:
         more = f" (and {len(check.problems) - 1} more)" if len(check.problems) > 1 else ""
         first = check.blocking[0]
@@ -772,7 +783,7 @@ def _code_digest(package: Path | None = None) -> str:
 
 #: Settings a press path never reads (the fused FMU steps at ``h`` alone), left out of a
 #: result's inputs so that changing them does not make --resume train that path again.
-PATH_UNUSED_SETTINGS = {"fused": ("h_coupled", "muscle_steps")}
+PATH_UNUSED_SETTINGS = {"fused": ("h_coupled", "muscle_steps", "me_step")}
 
 
 def _inputs(presser: "Presser", kind: str, seed: int, antagonist: bool, st: Settings,
@@ -1068,7 +1079,7 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
                       button_parameters=button_parameters, press_fmu=press_fmu)
     try:
         if button_fmu is not None:
-            _preflight(button_fmu, say, kind, st.h_coupled)
+            _preflight(button_fmu, say, kind, st.h_coupled, st.me_step)
         _warn_false_activations(presser, say)
         if outdir:  # only once the button is known to work: a bad one leaves no empty folder
             outdir.mkdir(parents=True, exist_ok=True)

@@ -199,7 +199,7 @@ def test_an_unstable_rk4_step_is_named(me_toys):
                 b.set(pin, (1.0, 0.01))
                 b.do_step(k * 1e-4, 1e-4)
     msg = str(e.value)
-    assert "became NaN or infinite" in msg and "RK4 step (0.1 ms)" in msg and "\n" not in msg, msg
+    assert "became NaN or infinite" in msg and "RK4 step (0.1 ms)" in msg and "--set me_step" in msg and "\n" not in msg, msg
 
 
 def test_check_button_and_train_take_a_model_exchange_fmu(me_toys, fmu_dir, tmp_path):
@@ -235,3 +235,38 @@ def test_a_step_that_is_no_step_is_refused(me_toys, h):
         b.start()
         with pytest.raises(FMUError, match="not a positive number of RK4 steps"):
             b.do_step(0.0, h)
+
+
+def test_a_stiff_button_presses_with_a_smaller_rk4_step(me_toys, fmu_dir, tmp_path):
+    """The same 1e8 N/m toy with me_step = 1 us (omega h = 0.1): the coupled press runs, the cap
+    deflects by the quasi-static contact force over k within 1 % once it is pressed (it barely
+    moves, as a touch surface), and the train CLI takes the step as --set me_step, its
+    exercise press included; a step above 1 ms is refused in one line."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from pyneuromech.protocol import ProtocolError, Settings
+
+    n = 600
+    u = np.where((np.arange(n) >= 50) & (np.arange(n) < 300), 0.5, 0.0)
+    sim = CoupledPress(fmu_dir / "Finger.fmu", fmu_dir / "HillMuscle.fmu", me_toys["real"], me_step=1e-6)
+    try:
+        out = sim.run(0.0, u, np.zeros(n), duration=0.6, parameters={"k": 1e8})
+    finally:
+        sim.close()
+    pressed = out["f_contact"] > 0.5
+    assert pressed.sum() > 50
+    np.testing.assert_allclose(out["s_cap"][pressed], -out["f_contact"][pressed] / 1e8, rtol=0.01)
+    with pytest.raises(ProtocolError, match="me_step"):
+        Settings(me_step=2e-3)
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]), PYNEUROMECH_FMU_DIR=str(fmu_dir),
+               PYNEUROMECH_NO_BUILD="1")
+    r = subprocess.run([sys.executable, "-m", "pyneuromech.cli", "train", "--button-fmu", str(me_toys["real"]),
+                        "--trials", "1", "--set", "test_presses=2", "--set", "model.k=1e8", "--set", "me_step=1e-6",
+                        "--out", "stiff", "--no-animations"], env=env, cwd=tmp_path, capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert json.loads((tmp_path / "stiff" / "result.json").read_text())["settings"]["me_step"] == 1e-6

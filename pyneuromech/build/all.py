@@ -13,10 +13,11 @@ from .models import FMU_MODELS
 
 def build_all(out_dir: Path, models: list[str] | None = None, *, jobs: int | None = None,
               modelica_dir: Path | None = None, extra: tuple[Path, ...] = (), master: bool = True,
-              fmi_version: str = "2.0", progress=print) -> list[Path]:
+              fmi_version: str = "2.0", fmi_type: str = "cs", progress=print) -> list[Path]:
     """Build ``models`` (default: every FMU of the project) into ``out_dir``; ``extra`` .mo
     files join the package (a user's own models); ``master``: also the coupled loop in C;
-    ``fmi_version``: "2.0" or "3.0" (co-simulation either way)."""
+    ``fmi_version``: "2.0" or "3.0"; ``fmi_type``: "cs" (co-simulation), "me" (FMI 2.0 model
+    exchange) or "me_cs" (both; fmu.FMI_TYPES)."""
     from ..paths import MODELICA_DIR
     from .fmu import build_fmu
 
@@ -30,7 +31,7 @@ def build_all(out_dir: Path, models: list[str] | None = None, *, jobs: int | Non
         progress(f"  flattened {name}")
     jobs = jobs or max(1, min(len(irs), os.cpu_count() or 1))
     with ThreadPoolExecutor(max_workers=jobs) as pool:
-        paths = list(pool.map(lambda ir: build_fmu(ir, out_dir, fmi_version=fmi_version), irs))
+        paths = list(pool.map(lambda ir: build_fmu(ir, out_dir, fmi_version=fmi_version, fmi_type=fmi_type), irs))
     for p in paths:
         progress(f"  built {p}")
     if master:
@@ -42,10 +43,11 @@ def build_all(out_dir: Path, models: list[str] | None = None, *, jobs: int | Non
 
 
 def build_model(files, cls: str | None = None, out: Path | None = None, *, fmi_version: str = "2.0",
-                progress=print) -> Path:
+                fmi_type: str = "cs", progress=print) -> Path:
     """A model of the user's own (a button, or a whole press model), in the Modelica ``files``
     (which may use the NeuroMechanic package's classes), built into ``out/<Identifier>.fmu``
-    (default: beside the first file) as an FMI ``fmi_version`` ("2.0" or "3.0") co-simulation FMU. ``cls``: its class; default the one non-partial model
+    (default: beside the first file) as an FMI ``fmi_version`` ("2.0" or "3.0") co-simulation FMU
+    (``fmi_type`` "me": FMI 2.0 model exchange, "me_cs": both). ``cls``: its class; default the one non-partial model
     the files define. Check a button with `contract.exercise_button` (the CLI's build-button
     does), a press model with `contract.check_press` (build-press)."""
     from ..paths import fmu_dir
@@ -90,7 +92,7 @@ def build_model(files, cls: str | None = None, out: Path | None = None, *, fmi_v
                          f"give another --out")
     progress(f"building {cls} from {named} (with the NeuroMechanic package)")
     return build_all(out, [cls], extra=tuple(files), master=False, jobs=1, fmi_version=fmi_version,
-                     progress=progress)[0]
+                     fmi_type=fmi_type, progress=progress)[0]
 
 
 #: the name the CLI's build-button and the package export

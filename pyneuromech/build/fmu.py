@@ -52,6 +52,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from . import FMI_TYPES
 from .errors import BuildError
 from .ir import ModelIR, Variable
 from .units import base_unit
@@ -228,8 +229,9 @@ def _variable_attrs(v: _Var) -> dict:
 
 
 def _model_description_2(ir: ModelIR, units: list[str], variables: list[_Var], structure: _Structure,
-                         sources: list[str]) -> ET.Element:
-    """FMI 2.0: ScalarVariable elements; the ModelStructure refers to variables by index (vr + 1)."""
+                         sources: list[str], fmi_type: str = "cs") -> ET.Element:
+    """FMI 2.0: ScalarVariable elements; the ModelStructure refers to variables by index (vr + 1);
+    a ModelExchange and/or CoSimulation element by ``fmi_type`` (FMI_TYPES)."""
     root = ET.Element("fmiModelDescription", {
         "fmiVersion": "2.0",
         "modelName": ir.name,
@@ -239,22 +241,31 @@ def _model_description_2(ir: ModelIR, units: list[str], variables: list[_Var], s
         "variableNamingConvention": "structured",
         "numberOfEventIndicators": "0",
     })
-    cs = ET.SubElement(root, "CoSimulation", {
-        "modelIdentifier": ir.identifier,
-        "needsExecutionTool": "false",
-        "canHandleVariableCommunicationStepSize": "true",
-        "canInterpolateInputs": "false",
-        "maxOutputDerivativeOrder": "0",
-        "canRunAsynchronuously": "false",
-        "canBeInstantiatedOnlyOncePerProcess": "false",
-        "canNotUseMemoryManagementFunctions": "false",
-        "canGetAndSetFMUstate": "true",
-        "canSerializeFMUstate": "true",
-        "providesDirectionalDerivative": "false",
-    })
-    sf = ET.SubElement(cs, "SourceFiles")
-    for s in sources:
-        ET.SubElement(sf, "File", {"name": s})
+    common = {"canBeInstantiatedOnlyOncePerProcess": "false", "canNotUseMemoryManagementFunctions": "false",
+              "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false"}
+    if "me" in fmi_type:  # FMI 2.0 puts ModelExchange before CoSimulation
+        me = ET.SubElement(root, "ModelExchange", {
+            "modelIdentifier": ir.identifier,
+            "needsExecutionTool": "false",
+            "completedIntegratorStepNotNeeded": "true",
+            **common,
+        })
+        sf = ET.SubElement(me, "SourceFiles")
+        for src_file in sources:
+            ET.SubElement(sf, "File", {"name": src_file})
+    if "cs" in fmi_type:
+        cs = ET.SubElement(root, "CoSimulation", {
+            "modelIdentifier": ir.identifier,
+            "needsExecutionTool": "false",
+            "canHandleVariableCommunicationStepSize": "true",
+            "canInterpolateInputs": "false",
+            "maxOutputDerivativeOrder": "0",
+            "canRunAsynchronuously": "false",
+            **common,
+        })
+        sf = ET.SubElement(cs, "SourceFiles")
+        for src_file in sources:
+            ET.SubElement(sf, "File", {"name": src_file})
     _common_elements(root, units)
     mv = ET.SubElement(root, "ModelVariables")
     for v in variables:
@@ -374,10 +385,16 @@ def _check_ir(ir: ModelIR) -> None:
             raise BuildError(f"{ir.identifier}: parameter {v.name!r} has the non-finite start {v.start}")
 
 
-def _prepare(ir: ModelIR, out_dir: Path, internal_step: float, stage_root: Path, fmi_version: str = "2.0") -> _Job:
+def _prepare(ir: ModelIR, out_dir: Path, internal_step: float, stage_root: Path, fmi_version: str = "2.0",
+             fmi_type: str = "cs") -> _Job:
     _check_ir(ir)
     if fmi_version not in FMI_VERSIONS:
         raise BuildError(f"fmi_version must be one of {', '.join(FMI_VERSIONS)}, not {fmi_version!r}")
+    if fmi_type not in FMI_TYPES:
+        raise BuildError(f"fmi_type must be one of {', '.join(FMI_TYPES)}, not {fmi_type!r}")
+    if fmi_version == "3.0" and fmi_type != "cs":
+        raise BuildError(f"an FMI 3.0 FMU is built for co-simulation only (fmi_type 'cs', not {fmi_type!r}); "
+                         f"model exchange is built as FMI 2.0")
     if not (internal_step > 0 and math.isfinite(internal_step)):
         raise BuildError(f"internal_step must be positive, not {internal_step}")
     mid = ir.identifier
@@ -445,6 +462,8 @@ def _prepare(ir: ModelIR, out_dir: Path, internal_step: float, stage_root: Path,
 #define PNM_NP {np_}
 #define PNM_N_TYPED {sum(1 for v in ir.parameters + ir.outputs if v.type != "Real")} /* Integer and Boolean parameters and outputs */
 #define PNM_INTERNAL_STEP {_c_double(internal_step)}
+#define PNM_CO_SIMULATION {int("cs" in fmi_type)}
+#define PNM_MODEL_EXCHANGE {int("me" in fmi_type)}
 /* work array sizes of the CasADi functions (maximum over f_ode, f_out, f_init) */
 #define PNM_SZ_ARG {sz['arg']}
 #define PNM_SZ_RES {sz['res']}
@@ -535,8 +554,10 @@ int pnm_eval_init(const double *p, double *x0, PnmWork *w)
         variables.append(_Var(vr_p + i, v.name, v.description, "parameter", "fixed", "exact", "Real",
                               {"unit": v.unit, **bounds, "start": _xml_double(p0[i])}))
     do_step = "fmi3DoStep" if fmi_version == "3.0" else "fmi2DoStep"
-    variables.append(_Var(vr_h, INTERNAL_STEP_NAME, f"Fixed RK4 step inside {do_step} (a step h uses "
-                          "ceil(h/_internalStep) sub-steps)", "parameter", "fixed", "exact", "Real",
+    h_text = (f"Fixed RK4 step inside {do_step} (a step h uses ceil(h/_internalStep) sub-steps)"
+              + ("; unused by model exchange, which its importer integrates" if "me" in fmi_type else "")
+              if "cs" in fmi_type else "Unused: a model exchange FMU is integrated by its importer")
+    variables.append(_Var(vr_h, INTERNAL_STEP_NAME, h_text, "parameter", "fixed", "exact", "Real",
                           {"unit": "s", "start": _xml_double(internal_step), "min": "0.0"}))
     assert [v.name for v in variables] == names and [v.vr for v in variables] == list(range(len(names)))
 
@@ -563,7 +584,7 @@ int pnm_eval_init(const double *p, double *x0, PnmWork *w)
         token_attr = "instantiationToken"
     else:
         sources = ["pnm_fmi2.c", "pnm_solver.c", f"model_{mid}.c", f"{casadi_name}.c"]
-        root = _model_description_2(ir, units, variables, structure, sources)
+        root = _model_description_2(ir, units, variables, structure, sources, fmi_type)
         token_attr = "guid"
     ET.indent(root, space="  ")
     xml_text = '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
@@ -614,10 +635,12 @@ def _package(job: _Job) -> Path:
     return job.out_fmu
 
 
-def build_fmu(ir: ModelIR, out_dir: Path, *, internal_step: float = 1e-4, fmi_version: str = "2.0") -> Path:
+def build_fmu(ir: ModelIR, out_dir: Path, *, internal_step: float = 1e-4, fmi_version: str = "2.0",
+              fmi_type: str = "cs") -> Path:
     """Build ``out_dir/<ir.identifier>.fmu`` and return its path: an FMI 2.0 co-simulation FMU
     (binaries/linux64) or, with ``fmi_version="3.0"``, an FMI 3.0 one (binaries/x86_64-linux) of
-    the same model with the same numerics.
+    the same model with the same numerics; ``fmi_type`` "me" (FMI 2.0 model exchange only) or
+    "me_cs" (both interfaces in one binary) instead of "cs".
 
     Raises BuildError for an inconsistent ModelIR or a failed gcc (with gcc's first errors).
     Thread-safe: CasADi code generation is serialised, gcc runs concurrently.
@@ -627,13 +650,13 @@ def build_fmu(ir: ModelIR, out_dir: Path, *, internal_step: float = 1e-4, fmi_ve
     if fmi_version not in FMI_VERSIONS:
         raise BuildError(f"fmi_version must be one of {', '.join(FMI_VERSIONS)}, not {fmi_version!r}")
     with tempfile.TemporaryDirectory(prefix=f"pnm_{ir.identifier}_") as tmp:
-        job = _prepare(ir, Path(out_dir), internal_step, Path(tmp), fmi_version)
+        job = _prepare(ir, Path(out_dir), internal_step, Path(tmp), fmi_version, fmi_type)
         _compile(job)
         return _package(job)
 
 
 def build_fmus(irs: list[ModelIR], out_dir: Path, *, internal_step: float = 1e-4,
-               jobs: int | None = None, fmi_version: str = "2.0") -> list[Path]:
+               jobs: int | None = None, fmi_version: str = "2.0", fmi_type: str = "cs") -> list[Path]:
     """Build several FMUs (all of one FMI version); gcc runs in ``jobs`` parallel processes
     (default: CPU count)."""
     import os
@@ -641,7 +664,8 @@ def build_fmus(irs: list[ModelIR], out_dir: Path, *, internal_step: float = 1e-4
     jobs = jobs or max(1, os.cpu_count() or 1)
     with ThreadPoolExecutor(max_workers=jobs) as pool:
         return list(pool.map(lambda ir: build_fmu(ir, out_dir, internal_step=internal_step,
-                                                  fmi_version=fmi_version), irs))
+                                                  fmi_version=fmi_version, fmi_type=fmi_type), irs))
 
 
-__all__ = ["build_fmu", "build_fmus", "BuildError", "fmi_headers_dir", "INTERNAL_STEP_NAME", "FMI_VERSIONS"]
+__all__ = ["build_fmu", "build_fmus", "BuildError", "fmi_headers_dir", "INTERNAL_STEP_NAME", "FMI_VERSIONS",
+           "FMI_TYPES"]

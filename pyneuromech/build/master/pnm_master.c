@@ -224,12 +224,13 @@ PNM_EXPORT int pnm_me_initialize(void *c, double t)
     return me_settle(f);
 }
 
-/* One RK4 step from f->time to t1 (pnm_solver.c's rk4, the same operations). */
-static int me_rk4(pnm_me *f, double t1)
+/* One RK4 step of size hs from f->time, ending at t1 (pnm_solver.c's rk4, the same
+ * operations: hs is the sub-step itself, not t1 - t0, which rounds). */
+static int me_rk4(pnm_me *f, double t1, double hs)
 {
     const size_t nx = f->nx;
     double *x = f->work, *k1 = x + nx, *k2 = k1 + nx, *k3 = k2 + nx, *k4 = k3 + nx, *xs = k4 + nx;
-    double t0 = f->time, hs = t1 - t0;
+    double t0 = f->time;
     size_t i;
     int st;
     if ((st = f->get_x(f->instance, x, nx)) > 1) return me_fail(f, PNM_ME_GET_X, st);
@@ -256,13 +257,13 @@ static int me_rk4(pnm_me *f, double t1)
     return 0;
 }
 
-/* From f->time to t1: RK4, fmi2CompletedIntegratorStep, then any event at t1. */
-static int me_advance(pnm_me *f, double t1, int no_set_prior)
+/* From f->time to t1 (a step of hs): RK4, fmi2CompletedIntegratorStep, then any event at t1. */
+static int me_advance(pnm_me *f, double t1, double hs, int no_set_prior)
 {
     int st, enter = 0, terminate = 0, event;
     size_t i;
-    if (f->nx > 0 && t1 > f->time) {
-        if ((st = me_rk4(f, t1)) != 0) return st;
+    if (f->nx > 0 && hs > 0.0) {
+        if ((st = me_rk4(f, t1, hs)) != 0) return st;
     } else {
         if ((st = f->set_time(f->instance, t1)) > 1) return me_fail(f, PNM_ME_SET_TIME, st);
         f->time = t1;
@@ -293,11 +294,13 @@ PNM_EXPORT int pnm_me_do_step(void *c, double t, double h, int no_set_prior)
     hs = fabs((double)n * f->h_int - h) <= 1e-9 * h ? f->h_int : h / (double)n;
     f->time = t;
     for (i = 0; i < n; i++) {
+        int cut = 0;
         t_end = i + 1 == n ? t + h : t + (double)(i + 1) * hs;
         while (f->time_event && f->next_time < t_end) { /* a time event inside the sub-step */
-            if ((st = me_advance(f, f->next_time, no_set_prior)) != 0) return st;
+            if ((st = me_advance(f, f->next_time, f->next_time - f->time, no_set_prior)) != 0) return st;
+            cut = 1;
         }
-        if ((st = me_advance(f, t_end, no_set_prior)) != 0) return st;
+        if ((st = me_advance(f, t_end, cut ? t_end - f->time : hs, no_set_prior)) != 0) return st;
     }
     return 0;
 }

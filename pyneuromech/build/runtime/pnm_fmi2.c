@@ -1,5 +1,6 @@
 /*
- * pyneuromech FMI 2.0 runtime: the FMI 2.0 co-simulation entry points.
+ * pyneuromech FMI 2.0 runtime: the FMI 2.0 co-simulation entry points, and the model
+ * exchange ones when the model header asks for them (PNM_MODEL_EXCHANGE).
  *
  * Every entry point checks the instance pointer, the calling sequence (the phase of
  * the instance) and its arguments, and reports problems through the fmi2CallbackLogger.
@@ -20,9 +21,11 @@
 
 #include "pnm_runtime.h"
 
-#define ALL_PHASES (PNM_INSTANTIATED | PNM_INIT_MODE | PNM_STEP_COMPLETE | PNM_STEP_FAILED | PNM_TERMINATED | PNM_ERROR)
-#define GET_PHASES (PNM_INIT_MODE | PNM_STEP_COMPLETE | PNM_STEP_FAILED | PNM_TERMINATED | PNM_ERROR)
-#define SET_PHASES (PNM_INSTANTIATED | PNM_INIT_MODE | PNM_STEP_COMPLETE)
+#define ME_PHASES (PNM_EVENT_MODE | PNM_CONT_MODE)
+#define ALL_PHASES (PNM_INSTANTIATED | PNM_INIT_MODE | PNM_STEP_COMPLETE | PNM_STEP_FAILED | PNM_TERMINATED | PNM_ERROR \
+                    | ME_PHASES)
+#define GET_PHASES (PNM_INIT_MODE | PNM_STEP_COMPLETE | PNM_STEP_FAILED | PNM_TERMINATED | PNM_ERROR | ME_PHASES)
+#define SET_PHASES (PNM_INSTANTIATED | PNM_INIT_MODE | PNM_STEP_COMPLETE | ME_PHASES)
 #define STATE_PHASES ALL_PHASES
 
 #define SERIAL_MAGIC "PNMFMUS1"
@@ -77,6 +80,8 @@ static const char *phase_name(int phase)
     case PNM_STEP_FAILED: return "step failed";
     case PNM_TERMINATED: return "terminated";
     case PNM_ERROR: return "error";
+    case PNM_EVENT_MODE: return "event mode";
+    case PNM_CONT_MODE: return "continuous-time mode";
     default: return "unknown";
     }
 }
@@ -194,9 +199,11 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                           "fmi2Instantiate: instanceName must be a non-empty string.");
         return NULL;
     }
-    if (fmuType != fmi2CoSimulation) {
+    if (!((fmuType == fmi2CoSimulation && PNM_CO_SIMULATION) || (fmuType == fmi2ModelExchange && PNM_MODEL_EXCHANGE))) {
         functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "logStatusError",
-                          "fmi2Instantiate: this FMU supports co-simulation only.");
+                          PNM_MODEL_EXCHANGE && PNM_CO_SIMULATION ? "fmi2Instantiate: unknown fmuType."
+                          : PNM_MODEL_EXCHANGE ? "fmi2Instantiate: this FMU supports model exchange only."
+                          : "fmi2Instantiate: this FMU supports co-simulation only.");
         return NULL;
     }
     if (!fmuGUID || strcmp(fmuGUID, PNM_GUID) != 0) {
@@ -219,6 +226,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     memcpy(inst->instance_name, instanceName, len + 1);
+    inst->model_exchange = fmuType == fmi2ModelExchange;
     inst->logger = functions->logger;
     inst->allocate_memory = functions->allocateMemory;
     inst->free_memory = functions->freeMemory;
@@ -304,14 +312,14 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     inst->s.grid_origin = inst->s.time;
     inst->s.steps = 0;
     inst->s.last_successful_time = inst->s.time;
-    inst->s.phase = PNM_STEP_COMPLETE;
+    inst->s.phase = inst->model_exchange ? PNM_EVENT_MODE : PNM_STEP_COMPLETE;
     pnm_log(inst, fmi2OK, "logEvents", "Initialized at t = %.17g (internal step %g s).", inst->s.time, inst->s.h_int);
     return fmi2OK;
 }
 
 fmi2Status fmi2Terminate(fmi2Component c)
 {
-    CHECK_CALL("fmi2Terminate", PNM_STEP_COMPLETE | PNM_STEP_FAILED);
+    CHECK_CALL("fmi2Terminate", PNM_STEP_COMPLETE | PNM_STEP_FAILED | ME_PHASES);
     inst->s.phase = PNM_TERMINATED;
     pnm_log(inst, fmi2OK, "logEvents", "Terminated at t = %.17g.", inst->s.time);
     return fmi2OK;
@@ -767,6 +775,11 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
 {
     PnmState *s;
     double tol;
+    if (c != NULL && ((PnmInstance *)c)->model_exchange) {
+        pnm_log_error((PnmInstance *)c, "fmi2DoStep: this instance was instantiated for model exchange; "
+                      "its importer integrates it (fmi2SetTime, fmi2SetContinuousStates, fmi2GetDerivatives).");
+        return fmi2Error;
+    }
     CHECK_CALL("fmi2DoStep", PNM_STEP_COMPLETE);
     (void)noSetFMUStatePriorToCurrentPoint;
     s = &inst->s;
@@ -855,6 +868,144 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
     return fmi2Discard;
 }
 
-/* ------------------------------------------ model exchange (not provided) ----
- * This is a co-simulation-only FMU: fmi2Instantiate refuses fmi2ModelExchange, so the
- * model-exchange functions are not exported. */
+/* ----------------------------------------------------------------- model exchange
+ * Compiled when the model header defines PNM_MODEL_EXCHANGE 1 (a co-simulation-only FMU
+ * refuses fmi2ModelExchange in fmi2Instantiate and does not export these). The model has no
+ * event indicators and no time events: its importer's event iteration settles at once. */
+#if PNM_MODEL_EXCHANGE
+
+static fmi2Status check_nx(PnmInstance *inst, const char *function, size_t nx, const void *values)
+{
+    if (nx != (size_t)PNM_NX) {
+        pnm_log_error(inst, "%s: nx = %u, but the model has %u continuous states.", function, (unsigned)nx,
+                      (unsigned)PNM_NX);
+        return fmi2Error;
+    }
+    if (nx > 0 && values == NULL) {
+        pnm_log_error(inst, "%s: the array of %u values must not be NULL.", function, (unsigned)nx);
+        return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterEventMode(fmi2Component c)
+{
+    CHECK_CALL("fmi2EnterEventMode", ME_PHASES);
+    inst->s.phase = PNM_EVENT_MODE;
+    return fmi2OK;
+}
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eventInfo)
+{
+    CHECK_CALL("fmi2NewDiscreteStates", PNM_EVENT_MODE);
+    CHECK_NOT_NULL("fmi2NewDiscreteStates", eventInfo);
+    eventInfo->newDiscreteStatesNeeded = fmi2False;
+    eventInfo->terminateSimulation = fmi2False;
+    eventInfo->nominalsOfContinuousStatesChanged = fmi2False;
+    eventInfo->valuesOfContinuousStatesChanged = fmi2False;
+    eventInfo->nextEventTimeDefined = fmi2False;
+    eventInfo->nextEventTime = 0.0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c)
+{
+    CHECK_CALL("fmi2EnterContinuousTimeMode", PNM_EVENT_MODE);
+    inst->s.phase = PNM_CONT_MODE;
+    return fmi2OK;
+}
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation)
+{
+    CHECK_CALL("fmi2CompletedIntegratorStep", PNM_CONT_MODE);
+    CHECK_NOT_NULL("fmi2CompletedIntegratorStep", enterEventMode);
+    CHECK_NOT_NULL("fmi2CompletedIntegratorStep", terminateSimulation);
+    (void)noSetFMUStatePriorToCurrentPoint;
+    *enterEventMode = fmi2False;
+    *terminateSimulation = fmi2False;
+    inst->s.last_successful_time = inst->s.time;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
+{
+    CHECK_CALL("fmi2SetTime", ME_PHASES);
+    if (!isfinite(time)) {
+        pnm_log_error(inst, "fmi2SetTime: time = %g is not finite.", time);
+        return fmi2Error;
+    }
+    inst->s.time = time;
+    inst->s.outputs_valid = 0;
+    inst->s.derivatives_valid = 0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
+{
+    size_t i;
+    CHECK_CALL("fmi2SetContinuousStates", PNM_CONT_MODE);
+    if (check_nx(inst, "fmi2SetContinuousStates", nx, x) != fmi2OK) return fmi2Error;
+    for (i = 0; i < nx; i++) {
+        if (!isfinite(x[i])) {
+            pnm_log_error(inst, "fmi2SetContinuousStates: the state \"%s\" would be %g at t = %.17g.",
+                          pnm_variable_names[PNM_VR_X + (unsigned)i], x[i], inst->s.time);
+            return fmi2Error;
+        }
+    }
+#if PNM_NX > 0
+    memcpy(inst->s.x, x, nx * sizeof(double));
+#endif
+    inst->s.outputs_valid = 0;
+    inst->s.derivatives_valid = 0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx)
+{
+    size_t i;
+    CHECK_CALL("fmi2GetDerivatives", ME_PHASES | PNM_TERMINATED | PNM_ERROR);
+    if (check_nx(inst, "fmi2GetDerivatives", nx, derivatives) != fmi2OK) return fmi2Error;
+    if (pnm_update_derivatives(inst) != fmi2OK) return fmi2Error;
+    for (i = 0; i < nx; i++) {
+        if (!isfinite(inst->s.dx[i])) {
+            pnm_log_error(inst, "The derivative of \"%s\" is %g at t = %.17g.",
+                          pnm_variable_names[PNM_VR_X + (unsigned)i], inst->s.dx[i], inst->s.time);
+            return fmi2Error;
+        }
+        derivatives[i] = inst->s.dx[i];
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni)
+{
+    CHECK_CALL("fmi2GetEventIndicators", ME_PHASES | PNM_TERMINATED | PNM_ERROR);
+    (void)eventIndicators;
+    if (ni != 0) {
+        pnm_log_error(inst, "fmi2GetEventIndicators: ni = %u, but the model has no event indicators.", (unsigned)ni);
+        return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
+{
+    CHECK_CALL("fmi2GetContinuousStates", ME_PHASES | PNM_TERMINATED | PNM_ERROR);
+    if (check_nx(inst, "fmi2GetContinuousStates", nx, x) != fmi2OK) return fmi2Error;
+#if PNM_NX > 0
+    memcpy(x, inst->s.x, nx * sizeof(double));
+#endif
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx)
+{
+    size_t i;
+    CHECK_CALL("fmi2GetNominalsOfContinuousStates", PNM_INSTANTIATED | ME_PHASES | PNM_TERMINATED | PNM_ERROR);
+    if (check_nx(inst, "fmi2GetNominalsOfContinuousStates", nx, x_nominal) != fmi2OK) return fmi2Error;
+    for (i = 0; i < nx; i++) x_nominal[i] = 1.0;
+    return fmi2OK;
+}
+
+#endif /* PNM_MODEL_EXCHANGE */

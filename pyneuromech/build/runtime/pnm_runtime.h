@@ -51,8 +51,20 @@ typedef enum {
     PNM_STEP_COMPLETE = 1 << 2,
     PNM_STEP_FAILED = 1 << 3,
     PNM_TERMINATED = 1 << 4,
-    PNM_ERROR = 1 << 5
+    PNM_ERROR = 1 << 5,
+    PNM_EVENT_MODE = 1 << 6, /* model exchange */
+    PNM_CONT_MODE = 1 << 7   /* model exchange: continuous-time mode */
 } PnmPhase;
+
+/* The interfaces the binary provides (the generated model header defines them; by default
+ * co-simulation only). A Model Exchange instance is integrated by its importer: fmi2SetTime,
+ * fmi2SetContinuousStates and fmi2GetDerivatives on the same model functions RK4 calls. */
+#ifndef PNM_CO_SIMULATION
+#define PNM_CO_SIMULATION 1
+#endif
+#ifndef PNM_MODEL_EXCHANGE
+#define PNM_MODEL_EXCHANGE 0
+#endif
 
 /* Everything that makes up the FMU state: plain data, copied with memcpy. */
 typedef struct {
@@ -91,6 +103,7 @@ typedef struct {
     PnmState s;
     PnmWork work;
     char *instance_name;
+    int model_exchange;           /* instantiated as fmi2ModelExchange */
     fmi2CallbackLogger logger;
     fmi2CallbackAllocateMemory allocate_memory;
     fmi2CallbackFreeMemory free_memory;
