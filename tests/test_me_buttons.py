@@ -4,7 +4,7 @@ pnm_me_* adapters), events by event indicators.
 
 The ME toys (tests/toy_me.py, hand-written C) are the mass-spring-damper of the co-simulation
 toy button (tests/toy_fmus.py `button_ir`, built by this project's runtime): the same
-equations integrated by the same method at the same step must press alike."""
+equations integrated by the same method at the same step press alike, bit for bit."""
 from __future__ import annotations
 
 import numpy as np
@@ -37,10 +37,10 @@ def _press(fmu_dir, button, native=None, amplitude=0.5, duration=0.6, h=1e-4, pa
 
 
 def test_a_model_exchange_button_presses_as_its_co_simulation_twin(me_toys, toy_fmus, fmu_dir):
-    """Two paths to one press: the ME toy integrated by the master and the co-simulation toy
-    integrated inside its FMU (the same RK4 at the same 0.1 ms step) give the same press, every
-    signal within 1e-12 of its range, through the C loop and through the Python loop; the press
-    makes and releases, so the comparison is not of a button at rest."""
+    """Two paths to one press: the ME toy (hand-written C) integrated by the master and the
+    co-simulation toy (CasADi-generated, integrated inside its FMU; the same RK4 at the same
+    0.1 ms step) give the same press, every signal bit for bit, through the C loop and through
+    the Python loop; the press makes and releases, so the comparison is not of a button at rest."""
     ref, b = _press(fmu_dir, toy_fmus["button"])
     assert type(b) is Slave
     ev = ActivationDetector(ref["x_make"], ref["x_break"]).events(ref["t"], ref["x_b"])
@@ -49,14 +49,7 @@ def test_a_model_exchange_button_presses_as_its_co_simulation_twin(me_toys, toy_
         out, b = _press(fmu_dir, me_toys["real"], native)
         assert type(b) is SlaveME
         for name in SIGNALS:
-            scale = max(1e-12, float(np.max(np.abs(ref[name]))))
-            np.testing.assert_allclose(out[name], ref[name], rtol=0, atol=1e-12 * scale, err_msg=f"{name}, {native}")
-        got = ActivationDetector(out["x_make"], out["x_break"]).events(out["t"], out["x_b"])
-        np.testing.assert_allclose(np.array(got, dtype=float), np.array(ev, dtype=float), rtol=0, atol=1e-9)
-    c_loop, _ = _press(fmu_dir, me_toys["real"], None)
-    py_loop, _ = _press(fmu_dir, me_toys["real"], False)
-    for name in SIGNALS:  # the same adapters from C and from Python: bit for bit
-        np.testing.assert_array_equal(c_loop[name], py_loop[name], err_msg=name)
+            np.testing.assert_array_equal(out[name], ref[name], err_msg=f"{name}, native={native}")
 
 
 def test_the_static_deflection_of_the_integrated_button_is_f_over_k(me_toys):
