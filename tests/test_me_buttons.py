@@ -136,6 +136,30 @@ def test_a_time_event_cuts_the_rk4_step_where_it_falls(me_toys):
     assert s[-1] == pytest.approx(-1.0 / (2 * K), rel=1e-4)
 
 
+def test_a_step_event_is_handled_and_an_endless_event_iteration_is_named(me_toys):
+    """fmi2CompletedIntegratorStep asks for event mode once at 30 ms (a step event that changes
+    nothing): the master handles it (one event) and the press is the one without it, bit for
+    bit. An event iteration that never settles (from 30 ms on) ends the step in one line."""
+    def run(params):
+        with Slave(me_toys["real"], "b") as b:
+            b.start(params)
+            pin, pout = b.port(["f_contact", "s_finger"]), b.port(["s_cap", "v_cap"])
+            out = []
+            for k in range(600):
+                b.set(pin, (1.0, 0.01))
+                b.do_step(k * 1e-4, 1e-4)
+                out.append(b.get(pout).copy())
+            return np.array(out), b.events
+
+    plain, n0 = run({})
+    stepped, n1 = run({"t_step_event": 0.03})
+    assert (n0, n1) == (0, 1)
+    np.testing.assert_array_equal(stepped, plain)
+    with pytest.raises(FMUError) as e:
+        run({"t_chatter": 0.03, "t_step_event": 0.03})
+    assert "did not settle in 100 calls of fmi2NewDiscreteStates" in str(e.value) and "\n" not in str(e.value)
+
+
 def test_a_switch_presses_like_the_real_transducer_within_one_sample(me_toys, fmu_dir):
     """The press of the switch toy makes where the Real toy's interpolated x_b reaches x_make,
     within the 1 ms at which a Boolean contact is recorded (fmus/README.md)."""

@@ -16,10 +16,11 @@ s(0) = v(0) = 0; s_cap = s, v_cap = v). Two variants:
 
 A time event (Real parameter t_stiffen, s; none while >= 1e8, the default 1e9): the spring
 rate doubles at that time, announced as nextEventTime. Fault injection (Real parameters, 1e9
-s by default): fmi2GetDerivatives returns fmi2Error
+s by default): a step event once from t_step_event; fmi2GetDerivatives returns fmi2Error
 once the time is >= t_fail; fmi2CompletedIntegratorStep sets terminateSimulation once it
-is >= t_terminate. The C source keeps the FMI 2.0 state machine and returns fmi2Error
-(logged) for calls in the wrong state; it is also stored in the FMU's sources/.
+is >= t_terminate; the event iteration never settles once it is >= t_chatter. The C
+source keeps the FMI 2.0 state machine and returns fmi2Error (logged) for calls in the wrong
+state; it is also stored in the FMU's sources/.
 """
 from __future__ import annotations
 
@@ -50,6 +51,8 @@ _PARAMETERS = [  # (name, value reference, unit, start, description); all Real, 
     ("t_fail", 6, "s", 1e9, "fault injection: fmi2GetDerivatives fails from this time on"),
     ("t_terminate", 7, "s", 1e9, "fault injection: fmi2CompletedIntegratorStep asks to terminate from this time on"),
     ("t_stiffen", 17, "s", 1e9, "time event: the spring rate doubles at this time (none if >= 1e8)"),
+    ("t_step_event", 18, "s", 1e9, "step event: fmi2CompletedIntegratorStep asks for event mode once from this time"),
+    ("t_chatter", 19, "s", 1e9, "fault injection: the event iteration never settles from this time on"),
 ]
 
 

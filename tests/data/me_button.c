@@ -21,9 +21,13 @@
  * A time event: at t_stiffen (s; none while it is >= 1e8, the default 1e9) the spring rate
  * doubles, a discrete change announced by nextEventTime and made in fmi2NewDiscreteStates.
  *
+ * A step event: once the time reaches t_step_event (s, default 1e9), fmi2CompletedIntegratorStep
+ * asks for event mode, once (the event changes nothing).
+ *
  * Fault injection: fmi2GetDerivatives fails (fmi2Error) once the time set by fmi2SetTime is
  * >= t_fail; fmi2CompletedIntegratorStep asks to terminate the simulation once it is
- * >= t_terminate.
+ * >= t_terminate; fmi2NewDiscreteStates asks for new discrete states forever (an event
+ * iteration that never settles) once it is >= t_chatter.
  *
  * Every entry point checks the instance, the calling sequence (the state machine of FMI 2.0
  * section 3.2.3) and its arguments. Every fmi2Error is logged (category logStatusError) and
@@ -57,7 +61,7 @@ enum {
     VR_S_CAP, VR_V_CAP, VR_X_B,                                                           /* outputs */
     VR_CAP_S, VR_CAP_V,                                                                   /* states */
     VR_DER_CAP_S, VR_DER_CAP_V,                                                           /* derivatives */
-    VR_T_STIFFEN,                                                                         /* parameter */
+    VR_T_STIFFEN, VR_T_STEP_EVENT, VR_T_CHATTER,                                          /* parameters */
     N_REALS
 };
 #define VR_BOOL_X_B 12
@@ -83,7 +87,8 @@ static const struct {
 #endif
     {"cap.s", K_STATE, 0.0},        {"cap.v", K_STATE, 0.0},
     {"der(cap.s)", K_DERIV, 0.0},   {"der(cap.v)", K_DERIV, 0.0},
-    {"t_stiffen", K_PARAM, 1e9},
+    {"t_stiffen", K_PARAM, 1e9},    {"t_step_event", K_PARAM, 1e9},
+    {"t_chatter", K_PARAM, 1e9},
 };
 
 #define NO_TIME_EVENT 1e8 /* t_stiffen at or beyond it: no time event */
@@ -115,6 +120,7 @@ typedef struct {
     double r[N_REALS];   /* parameters, inputs and states by value reference */
     fmi2Boolean closed;  /* the switch contact (switch build only) */
     fmi2Boolean stiffened; /* the spring rate doubled (from t_stiffen on) */
+    fmi2Boolean step_event_done; /* the step event at t_step_event was asked for */
 } Instance;
 
 static const char *state_name(State s)
@@ -255,6 +261,7 @@ static void set_start_values(Instance *inst)
     inst->start_time = inst->time = 0.0;
     inst->closed = fmi2False;
     inst->stiffened = fmi2False;
+    inst->step_event_done = fmi2False;
 }
 
 /* The time event: the spring stiffens once the time reaches t_stiffen; 1 if it did now. */
@@ -593,7 +600,8 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eventInfo)
         log_msg(inst, fmi2OK, "switch %s at t = %.12g (travel %.6g m)", inst->closed ? "closed" : "opened",
                 inst->time, travel(inst));
     if (update_spring(inst)) log_msg(inst, fmi2OK, "spring stiffened at t = %.12g", inst->time);
-    eventInfo->newDiscreteStatesNeeded = fmi2False; /* the hysteresis settles in one pass */
+    /* the hysteresis settles in one pass; t_chatter: never (fault injection) */
+    eventInfo->newDiscreteStatesNeeded = inst->time >= inst->r[VR_T_CHATTER] ? fmi2True : fmi2False;
     eventInfo->terminateSimulation = fmi2False;
     eventInfo->nominalsOfContinuousStatesChanged = fmi2False;
     eventInfo->valuesOfContinuousStatesChanged = fmi2False;
@@ -616,7 +624,11 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStat
     ENTER("fmi2CompletedIntegratorStep", ST_CONT);
     if (!enterEventMode || !terminateSimulation)
         return fail(inst, "fmi2CompletedIntegratorStep: enterEventMode or terminateSimulation is NULL");
-    *enterEventMode = fmi2False; /* no step events */
+    *enterEventMode = fmi2False;
+    if (!inst->step_event_done && inst->time >= inst->r[VR_T_STEP_EVENT]) { /* the one step event */
+        inst->step_event_done = fmi2True;
+        *enterEventMode = fmi2True;
+    }
     *terminateSimulation = inst->time >= inst->r[VR_T_TERMINATE] ? fmi2True : fmi2False;
     if (*terminateSimulation)
         log_msg(inst, fmi2Warning, "terminating at t = %.12g (t_terminate = %.12g)", inst->time,
