@@ -1087,9 +1087,10 @@ class SlaveME(Slave):
         self._lib = None
         self._buffers = ()
         super().__init__(path, instance_name, logging_on=logging_on)
+        from .cosim import _load_native  # the coupled loop's library, loaded once per process
         from .paths import fmu_dir
 
-        self.use_adapters(_master_library(fmu_dir()))
+        self.use_adapters(_load_native(fmu_dir())[1])
 
     def _interface(self):
         return self.md.modelExchange
@@ -1196,18 +1197,3 @@ class SlaveME(Slave):
             raise self._closed("raw_typed_get()")
         self._ptr()
         return self._lib.pnm_me_get_integer if port.type == "Integer" else self._lib.pnm_me_get_boolean
-
-
-_MASTER_LIBS: dict[str, object] = {}
-
-
-def _master_library(folder: Path):
-    """pnm_master.so of ``folder`` as a ctypes.CDLL (loaded once per process), or None."""
-    path = Path(folder) / "pnm_master.so"
-    key = str(path)
-    if key not in _MASTER_LIBS:
-        try:
-            _MASTER_LIBS[key] = ctypes.CDLL(key) if path.is_file() else None
-        except OSError:
-            _MASTER_LIBS[key] = None
-    return _MASTER_LIBS[key]

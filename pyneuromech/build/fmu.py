@@ -250,9 +250,7 @@ def _model_description_2(ir: ModelIR, units: list[str], variables: list[_Var], s
             "completedIntegratorStepNotNeeded": "true",
             **common,
         })
-        sf = ET.SubElement(me, "SourceFiles")
-        for src_file in sources:
-            ET.SubElement(sf, "File", {"name": src_file})
+        ET.SubElement(me, "SourceFiles").extend(ET.Element("File", {"name": f}) for f in sources)
     if "cs" in fmi_type:
         cs = ET.SubElement(root, "CoSimulation", {
             "modelIdentifier": ir.identifier,
@@ -263,9 +261,7 @@ def _model_description_2(ir: ModelIR, units: list[str], variables: list[_Var], s
             "canRunAsynchronuously": "false",
             **common,
         })
-        sf = ET.SubElement(cs, "SourceFiles")
-        for src_file in sources:
-            ET.SubElement(sf, "File", {"name": src_file})
+        ET.SubElement(cs, "SourceFiles").extend(ET.Element("File", {"name": f}) for f in sources)
     _common_elements(root, units)
     mv = ET.SubElement(root, "ModelVariables")
     for v in variables:
