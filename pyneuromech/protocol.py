@@ -156,9 +156,6 @@ class Settings:
         if not (isinstance(self.me_step, (int, float)) and math.isfinite(self.me_step) and 0 < self.me_step <= 1e-3):
             raise ProtocolError(f"Settings.me_step = {self.me_step!r} must be a positive number of seconds, at most "
                                 f"1e-3 (the default 1e-4 is the shipped buttons' RK4 step)")
-        if self.window / self.me_step > MAX_STEPS * 10:
-            raise ProtocolError(f"Settings.me_step = {self.me_step:g} s makes {self.window / self.me_step:.3g} RK4 "
-                                f"steps per press, more than {MAX_STEPS * 10:.0e}; use a larger step")
         m = self.muscle_steps
         if not (isinstance(m, (int, np.integer)) and not isinstance(m, bool) and m >= 1):
             raise ProtocolError(f"Settings.muscle_steps = {m!r} must be a whole number >= 1")
@@ -196,6 +193,9 @@ class Settings:
                 raise ProtocolError(f"Settings.window = {self.window:g} s with {name} = {v:g} "
                                     f"makes {n:.3g} samples per press, more than {MAX_STEPS:.0e}; use a shorter "
                                     f"window or a coarser step or rate")
+        if self.window / self.me_step > MAX_STEPS * 10:
+            raise ProtocolError(f"Settings.me_step = {self.me_step:g} s makes {self.window / self.me_step:.3g} RK4 "
+                                f"steps per press, more than {MAX_STEPS * 10:.0e}; use a larger step")
         for name in ("noise.mean_a", "noise.mean_v", "noise.sigma_a", "noise.sigma_v", "device.latency"):
             group, _, field_ = name.partition(".")
             v = getattr(getattr(self, group), field_)

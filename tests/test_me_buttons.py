@@ -279,6 +279,8 @@ def test_a_stiff_button_presses_with_a_smaller_rk4_step(me_toys, fmu_dir, tmp_pa
     np.testing.assert_allclose(out["s_cap"][pressed], -out["f_contact"][pressed] / 1e8, rtol=0.01)
     with pytest.raises(ProtocolError, match="me_step"):
         Settings(me_step=2e-3)
+    with pytest.raises(ProtocolError, match="RK4 steps per press"):
+        Settings(me_step=1e-9)
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]), PYNEUROMECH_FMU_DIR=str(fmu_dir),
                PYNEUROMECH_NO_BUILD="1")
     r = subprocess.run([sys.executable, "-m", "pyneuromech.cli", "train", "--button-fmu", str(me_toys["real"]),
