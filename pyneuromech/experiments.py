@@ -119,7 +119,7 @@ def table2_seeds(seeds, trials: int = DEFAULT_TRIALS, out: str | Path = "runs/ta
 
 def _write_table_seeds(outdir: Path, per_seed: dict, complete: bool, trials: int, buttons=BUTTONS) -> dict:
     from . import plots
-    from .seeds import MARKS, SHOWN, _cell, _paired_cell, adjust, paired, summarise
+    from .seeds import MARKS, SHOWN, _cell, _paired_cell, adjust, holm_summary, paired, summarise
 
     cols = tuple(buttons)
     full = summarise(per_seed, cols, COMPARE_METRICS)  # the table's measures, and the figure's
@@ -151,6 +151,8 @@ def _write_table_seeds(outdir: Path, per_seed: dict, complete: bool, trials: int
             k, _, digits = SHOWN[m]
             md.append(f"| {METRIC_LABELS[m]} | " + " | ".join(
                 f"{_paired_cell(m, pairs[b][m])} (paper {paper_diff[b][m] * k:+.{digits}f})" for b in pairs) + " |")
+        if len(pairs) > 1:
+            md += ["", holm_summary(pairs)]
     if any(c["seeds_judged"] for c in shape):
         md += ["", "The paper's findings (Table 2's shape): on how many seeds each is reproduced:", "",
                "| finding | seeds | which |", "|---|---|---|"]

@@ -212,6 +212,20 @@ def holds_after_holm(p: Mapping) -> bool:
     return p.get("family", 0) > 1 and math.isfinite(q) and q < ALPHA
 
 
+def holm_summary(diffs: Mapping[str, Mapping[str, Mapping]], labels: Mapping[str, str] | None = None) -> str:
+    """One sentence naming every paired difference of ``diffs`` (after `adjust`) that holds
+    after Holm's correction, with its adjusted p; or saying that none does."""
+    labels = labels or {c: c for c in diffs}
+    name = {**_LABEL, "perceptual_error_sd_ms": "SD of perceptual error"}
+    held = [f"{labels[c]} {name[m]} {_fmt(m, diffs[c][m]['mean'], signed=True)} (adjusted p = "
+            f"{diffs[c][m]['p_holm']:.2g})" for c in diffs for m in PAIRED_METRICS if holds_after_holm(diffs[c][m])]
+    if not held:
+        return (f"No difference holds after Holm's correction over the {len(diffs)} comparisons of a column "
+                f"(family-wise 5 %).")
+    return (f"Holding after Holm's correction over the {len(diffs)} comparisons of a column (family-wise 5 %): "
+            + "; ".join(held) + ".")
+
+
 _LABEL = {"perceptual_error_ms": "perceptual error", "perceptual_error_sd_ms": "SD",
           "activation_time_sd_ms": "SD of activation time", "activation_success": "success",
           "peak_muscle_force_n": "peak force", "peak_velocity_m_s": "peak velocity", "test_score": "test score"}
@@ -242,6 +256,7 @@ def _write(outdir: Path, stem: str, column: str, per_seed: dict, cases: list[str
                "|---|" + "---|" * len(PAIRED_METRICS)]
         for c in diffs:
             md.append(f"| {labels[c]} | " + " | ".join(_paired_cell(m, diffs[c][m]) for m in PAIRED_METRICS) + " |")
+        md += ["", holm_summary(diffs, labels)] if len(diffs) > 1 else []
     if tail:
         md += [""] + list(tail)
     (outdir / f"{stem}.md").write_text("\n".join(md) + "\n")

@@ -116,6 +116,29 @@ def test_holm_holds_the_familywise_error_that_unadjusted_intervals_lose():
     assert not holds_after_holm(diffs["null"]["test_score"])
 
 
+def test_the_summary_line_names_what_holds_after_holm_and_nothing_else(tmp_path):
+    """compare_seeds.md's closing line lists exactly the differences whose Holm-adjusted p is
+    below 5 %: of three designs against a reference over five seeds, the one 10 seed-SDs worse
+    in test score, not the two that differ by noise; with none holding it says so."""
+    rng = np.random.default_rng(5)
+    noise = lambda: rng.normal(0, 1)  # noqa: E731
+    per_seed = {sd: {"ref": {m: 50.0 for m in COMPARE_METRICS}} for sd in range(1, 6)}
+    for sd in per_seed:
+        for c, shift in (("worse", 10.0), ("same1", 0.0), ("same2", 0.0)):
+            per_seed[sd][c] = {m: 50.0 + (shift if m == "test_score" else 0.0) + noise() for m in COMPARE_METRICS}
+    data = seeds_mod._write(tmp_path, "x", "design", per_seed, ["ref", "worse", "same1", "same2"], "caption")
+    line = (tmp_path / "x.md").read_text().splitlines()[-1]
+    held = [(c, m) for c, ms in data["paired"].items() for m, p in ms.items()
+            if m in seeds_mod.PAIRED_METRICS and seeds_mod.holds_after_holm(p)]
+    assert held == [("worse", "test_score")]
+    assert line.startswith("Holding after Holm's correction over the 3 comparisons") and "worse test score +" in line
+    assert "same1" not in line and "same2" not in line
+    for sd in per_seed:
+        per_seed[sd]["worse"]["test_score"] = 50.0 + noise()
+    seeds_mod._write(tmp_path, "y", "design", per_seed, ["ref", "worse", "same1", "same2"], "caption")
+    assert (tmp_path / "y.md").read_text().splitlines()[-1].startswith("No difference holds after Holm's correction")
+
+
 def test_summary_skips_missing_measures_and_pairing_needs_both():
     per_seed = _rows(ref=[1.0, 2.0, math.nan], case=[1.5, math.nan, 4.0])
     s = summarise(per_seed, ["ref", "case"], ["test_score"])
