@@ -139,7 +139,8 @@ def test_a_time_event_cuts_the_rk4_step_where_it_falls(me_toys):
 def test_a_step_event_is_handled_and_an_endless_event_iteration_is_named(me_toys):
     """fmi2CompletedIntegratorStep asks for event mode once at 30 ms (a step event that changes
     nothing): the master handles it (one event) and the press is the one without it, bit for
-    bit. An event iteration that never settles (from 30 ms on) ends the step in one line."""
+    bit. An event iteration that never settles, or a time event announced at the current time
+    (from 30 ms on), ends the step in one line."""
     def run(params):
         with Slave(me_toys["real"], "b") as b:
             b.start(params)
@@ -158,6 +159,9 @@ def test_a_step_event_is_handled_and_an_endless_event_iteration_is_named(me_toys
     with pytest.raises(FMUError) as e:
         run({"t_chatter": 0.03, "t_step_event": 0.03})
     assert "did not settle in 100 calls of fmi2NewDiscreteStates" in str(e.value) and "\n" not in str(e.value)
+    with pytest.raises(FMUError) as e:  # a time event announced at the current time would never be passed
+        run({"t_past_event": 0.03, "t_step_event": 0.03})
+    assert "next time event at or before the current time" in str(e.value) and "at t = 0.03" in str(e.value)
 
 
 def test_a_switch_presses_like_the_real_transducer_within_one_sample(me_toys, fmu_dir):

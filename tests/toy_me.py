@@ -18,7 +18,8 @@ A time event (Real parameter t_stiffen, s; none while >= 1e8, the default 1e9): 
 rate doubles at that time, announced as nextEventTime. Fault injection (Real parameters, 1e9
 s by default): a step event once from t_step_event; fmi2GetDerivatives returns fmi2Error
 once the time is >= t_fail; fmi2CompletedIntegratorStep sets terminateSimulation once it
-is >= t_terminate; the event iteration never settles once it is >= t_chatter. The C
+is >= t_terminate; the event iteration never settles once it is >= t_chatter; a time event is announced at the
+current time (not ahead of it) once it is >= t_past_event. The C
 source keeps the FMI 2.0 state machine and returns fmi2Error (logged) for calls in the wrong
 state; it is also stored in the FMU's sources/.
 """
@@ -53,6 +54,7 @@ _PARAMETERS = [  # (name, value reference, unit, start, description); all Real, 
     ("t_stiffen", 17, "s", 1e9, "time event: the spring rate doubles at this time (none if >= 1e8)"),
     ("t_step_event", 18, "s", 1e9, "step event: fmi2CompletedIntegratorStep asks for event mode once from this time"),
     ("t_chatter", 19, "s", 1e9, "fault injection: the event iteration never settles from this time on"),
+    ("t_past_event", 20, "s", 1e9, "fault injection: a time event announced at the current time from this time on"),
 ]
 
 

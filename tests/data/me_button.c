@@ -27,7 +27,8 @@
  * Fault injection: fmi2GetDerivatives fails (fmi2Error) once the time set by fmi2SetTime is
  * >= t_fail; fmi2CompletedIntegratorStep asks to terminate the simulation once it is
  * >= t_terminate; fmi2NewDiscreteStates asks for new discrete states forever (an event
- * iteration that never settles) once it is >= t_chatter.
+ * iteration that never settles) once it is >= t_chatter, and announces a time event at the
+ * current time (not in the future, which FMI 2.0 forbids) once it is >= t_past_event.
  *
  * Every entry point checks the instance, the calling sequence (the state machine of FMI 2.0
  * section 3.2.3) and its arguments. Every fmi2Error is logged (category logStatusError) and
@@ -61,7 +62,7 @@ enum {
     VR_S_CAP, VR_V_CAP, VR_X_B,                                                           /* outputs */
     VR_CAP_S, VR_CAP_V,                                                                   /* states */
     VR_DER_CAP_S, VR_DER_CAP_V,                                                           /* derivatives */
-    VR_T_STIFFEN, VR_T_STEP_EVENT, VR_T_CHATTER,                                          /* parameters */
+    VR_T_STIFFEN, VR_T_STEP_EVENT, VR_T_CHATTER, VR_T_PAST_EVENT,                         /* parameters */
     N_REALS
 };
 #define VR_BOOL_X_B 12
@@ -88,7 +89,7 @@ static const struct {
     {"cap.s", K_STATE, 0.0},        {"cap.v", K_STATE, 0.0},
     {"der(cap.s)", K_DERIV, 0.0},   {"der(cap.v)", K_DERIV, 0.0},
     {"t_stiffen", K_PARAM, 1e9},    {"t_step_event", K_PARAM, 1e9},
-    {"t_chatter", K_PARAM, 1e9},
+    {"t_chatter", K_PARAM, 1e9},    {"t_past_event", K_PARAM, 1e9},
 };
 
 #define NO_TIME_EVENT 1e8 /* t_stiffen at or beyond it: no time event */
@@ -607,6 +608,10 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eventInfo)
     eventInfo->valuesOfContinuousStatesChanged = fmi2False;
     eventInfo->nextEventTimeDefined = !inst->stiffened && inst->r[VR_T_STIFFEN] < NO_TIME_EVENT;
     eventInfo->nextEventTime = eventInfo->nextEventTimeDefined ? inst->r[VR_T_STIFFEN] : 0.0;
+    if (inst->time >= inst->r[VR_T_PAST_EVENT]) { /* fault injection: a time event that is not ahead */
+        eventInfo->nextEventTimeDefined = fmi2True;
+        eventInfo->nextEventTime = inst->time;
+    }
     return fmi2OK;
 }
 
