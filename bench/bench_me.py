@@ -26,44 +26,32 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT / "bench"))
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--n", type=int, default=7, help="presses per variant (default 7)")
     a = ap.parse_args(argv)
+    from bench_fmi3 import interleaved_presses
     from pyneuromech.build.fmu import build_fmus
-    from pyneuromech.cosim import CoupledPress
     from pyneuromech.paths import ensure_fmus
     from toy_fmus import button_ir
     from toy_me import build_me_button
 
     d = ensure_fmus(progress=lambda s: None)
     print(f"bench_me  {time.strftime('%Y-%m-%d %H:%M:%S')}  load average {os.getloadavg()[0]:.2f}")
-    n = 1000
-    t = np.arange(n) * 1e-3
-    u_ag = np.where((t >= 0.1) & (t < 0.4), 0.35, 0.0)
+    diff = {loop: 0.0 for loop in ("C", "Python")}
+
+    def compare(outs):
+        for loop in diff:
+            diff[loop] = max(diff[loop], float(np.max(np.abs(outs[("ME", loop)]["s_finger"]
+                                                             - outs[("CS", loop)]["s_finger"]))))
+
     with tempfile.TemporaryDirectory() as tmp:
         (cs,) = build_fmus([button_ir("ToyButton")], Path(tmp) / "cs")
         me = build_me_button(Path(tmp) / "MeButton.fmu")
-        sims = {(v, loop): CoupledPress(d / "Finger.fmu", d / "HillMuscle.fmu", f, native=loop == "C")
-                for v, f in (("CS", cs), ("ME", me)) for loop in ("C", "Python")}
-        times = {k: [] for k in sims}
-        diff = {loop: 0.0 for loop in ("C", "Python")}
-        try:
-            for i in range(a.n + 1):
-                outs = {}
-                for k, sim in sims.items():
-                    t0 = time.perf_counter()
-                    outs[k] = sim.run(0.0, u_ag, np.zeros(n), duration=1.0, h=1e-4)
-                    if i:  # the first round warms up
-                        times[k].append(time.perf_counter() - t0)
-                for loop in diff:
-                    diff[loop] = max(diff[loop], float(np.max(np.abs(outs[("ME", loop)]["s_finger"]
-                                                                     - outs[("CS", loop)]["s_finger"]))))
-        finally:
-            for sim in sims.values():
-                sim.close()
+        times = interleaved_presses(d, {"CS": cs, "ME": me}, a.n, compare)
     print(f"{'loop':7s} {'CS ms':>8s} {'ME ms':>8s} {'ME/CS':>6s}  max |s_finger ME - CS| (m)")
     for loop in ("C", "Python"):
         c, m = (statistics.median(times[(v, loop)]) * 1e3 for v in ("CS", "ME"))

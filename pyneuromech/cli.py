@@ -544,25 +544,21 @@ def _report_cases(out: Path, stem: str, t: dict, key: str, expected: int, case: 
     return 0
 
 
-def _excitation(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        v = math.nan
-    if not (0 < v <= 1):
-        raise argparse.ArgumentTypeError(f"{text!r}: give an excitation above 0 and at most 1")
-    return v
+def _in_range(hi: float, what: str):
+    """An argparse type: a number above 0 and at most ``hi``, else one line asking for ``what``."""
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            v = math.nan
+        if not (0 < v <= hi):
+            raise argparse.ArgumentTypeError(f"{text!r}: give {what}")
+        return v
+    return parse
 
 
-def _me_step(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        v = math.nan
-    if not (0 < v <= 1e-4):
-        raise argparse.ArgumentTypeError(f"{text!r}: give the RK4 step in seconds, above 0 and at most the "
-                                         f"exercise's 1e-4 s communication step")
-    return v
+_excitation = _in_range(1.0, "an excitation above 0 and at most 1")
+_me_step = _in_range(1e-4, "the RK4 step in seconds, above 0 and at most the exercise's 1e-4 s communication step")
 
 
 def _sweep_spec(text: str) -> tuple[str, list[str]]:

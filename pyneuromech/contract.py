@@ -35,7 +35,7 @@ from pathlib import Path
 
 from .build.units import DIMENSIONS, base_unit, conversion
 from .cosim import SIGNALS
-from .fmi import FMUError, binary_problem, describe, fmi2_names, fmi_type, fmi_type_names
+from .fmi import FMUError, binary_problem, describe, fmi2_names, fmi_type, fmi_type_names, model_exchange_only
 
 _EXPORT = "export it as an FMI 2.0 or 3.0 co-simulation FMU, or as FMI 2.0 model exchange"
 
@@ -137,12 +137,6 @@ def x_b_type(md) -> str | None:
     """The FMI type of an FMU's transducer x_b (a Boolean one is a switch contact), or None."""
     xb = next((v for v in md.modelVariables if v.name == "x_b"), None)
     return None if xb is None else xb.type
-
-
-def model_exchange_only(md) -> bool:
-    """An FMI 2.0 FMU with a ModelExchange interface and no CoSimulation one: a button the
-    master integrates itself (`fmi.SlaveME`)."""
-    return md.coSimulation is None and md.modelExchange is not None and not str(md.fmiVersion).startswith("3")
 
 
 def button_notes(md) -> list[str]:

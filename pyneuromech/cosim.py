@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .fmi import FMUError, Slave, SlaveME, TypedPort, bound, refusal
+from .fmi import FMUError, Slave, SlaveME, TypedPort, address, bound, refusal
 
 #: Signals recorded for every press (names as in the composite FMUs and fmus/README.md).
 SIGNALS = ("s_finger", "v_finger", "f_contact", "delta", "s_cap", "v_cap", "x_b",
@@ -283,12 +283,11 @@ class _NativeFMU(ctypes.Structure):
     @classmethod
     def of(cls, slave: Slave, pin, pout, typed: TypedPort | None = None, units=None) -> "_NativeFMU":
         comp, set_real, do_step, get_real = slave.raw_calls()
-        addr = lambda x: ctypes.cast(x, ctypes.c_void_p).value  # noqa: E731
-        more = ((addr(slave.raw_typed_get(typed)), addr(typed._vr), typed._n, addr(typed._val),
+        more = ((address(slave.raw_typed_get(typed)), address(typed._vr), typed._n, address(typed._val),
                  int(typed.type == "Boolean")) if typed is not None else (None, None, 0, None, 0))
-        scale = tuple(addr(a) for a in units) if units is not None else (None,) * 4
-        return cls(comp.value if hasattr(comp, "value") else comp, addr(set_real), addr(do_step), addr(get_real),
-                   addr(pin._vr), pin._n, addr(pin._val), addr(pout._vr), pout._n, addr(pout._val), *more,
+        scale = tuple(address(a) for a in units) if units is not None else (None,) * 4
+        return cls(comp.value if hasattr(comp, "value") else comp, address(set_real), address(do_step), address(get_real),
+                   address(pin._vr), pin._n, address(pin._val), address(pout._vr), pout._n, address(pout._val), *more,
                    *scale)
 
 

@@ -345,7 +345,7 @@ def compare(designs: list[Design], trials: int = DEFAULT_TRIALS, seed: int = 1, 
             raise ProtocolError(str(exc) if str(exc).startswith("design ") else f"design {d.name}: {exc}") from None
     for d in designs:
         if d.button_fmu is not None:
-            _preflight(d.button_fmu, lambda msg: None, d.name)
+            _preflight(d.button_fmu, lambda msg: None, d.name, d.settings(settings))
         if d.press_fmu is not None:
             from .contract import check_press
 
@@ -569,8 +569,8 @@ def sweep(button: str, name: str, values, trials: int = DEFAULT_TRIALS, seed: in
     ensure_fmus()
     for _, st, _ in runs:
         check_model_parameters(button, st, button_fmu=button_fmu, press_fmu=press_fmu)
-    if button_fmu is not None:
-        _preflight(button_fmu, lambda msg: None, button)
+    if button_fmu is not None:  # at the smallest RK4 step the sweep gives a Model Exchange button
+        _preflight(button_fmu, lambda msg: None, button, min((st for _, st, _ in runs), key=lambda st: st.me_step))
     if press_fmu is not None:
         from .contract import check_press
 

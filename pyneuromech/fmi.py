@@ -47,7 +47,7 @@ _AS_FMI2 = {"Float64": "Real", "Int32": "Integer"}
 _AS_FMI3 = {v: k for k, v in _AS_FMI2.items()}
 _EXPORT = "re-export it as FMI 2.0 or 3.0 co-simulation"
 
-__all__ = ["FMUError", "Slave", "Slave3", "SlaveME", "Port", "binary_problem", "describe", "fmi2_names", "fmi_version", "fmi_type",
+__all__ = ["FMUError", "Slave", "Slave3", "SlaveME", "Port", "model_exchange_only", "binary_problem", "describe", "fmi2_names", "fmi_version", "fmi_type",
            "fmi_type_names"]
 
 
@@ -274,6 +274,12 @@ def _functions(version: str, model_exchange: bool = False) -> list[str]:
     return sorted(n for n in dir(cls) if n.startswith(prefix))
 
 
+def model_exchange_only(md) -> bool:
+    """An FMI 2.0 FMU (its model description) with a ModelExchange interface and no
+    CoSimulation one: what `SlaveME` runs, integrating it itself."""
+    return md.coSimulation is None and md.modelExchange is not None and not str(md.fmiVersion).startswith("3")
+
+
 def binary_problem(path: str | os.PathLike, md, unzipdir: str | None = None) -> str | None:
     """Why the binary (co-simulation, else FMI 2.0 model exchange) of the FMU ``path`` (its model description ``md``) cannot
     be loaded here, one line that says what to do, or None: absent for this platform (FMI 3.0's
@@ -281,8 +287,7 @@ def binary_problem(path: str | os.PathLike, md, unzipdir: str | None = None) -> 
     other FMI version, or lacking a function of its version (fmpy binds them all at load)."""
     path = Path(path)
     version = "3" if str(md.fmiVersion).startswith("3") else "2"
-    # the interface a Slave runs: co-simulation, else (FMI 2.0) model exchange (SlaveME)
-    me = md.coSimulation is None and version == "2" and md.modelExchange is not None
+    me = model_exchange_only(md)  # the interface a Slave runs: co-simulation, else model exchange (SlaveME)
     interface = md.modelExchange if me else md.coSimulation
     if interface is None:
         return None
@@ -818,6 +823,12 @@ class Slave:
         self.close()
 
 
+def address(f) -> int | None:
+    """The address of a ctypes function, array or pointer (None for NULL), as the masters'
+    structs of function pointers and buffers hold it."""
+    return ctypes.cast(f, ctypes.c_void_p).value
+
+
 class _Adapter(ctypes.Structure):
     """pnm_master.c's pnm_fmi3: an FMI 3.0 instance and its functions behind the FMI 2.0
     signatures of the master's loop (the pnm3_* adapters)."""
@@ -955,12 +966,11 @@ class Slave3(Slave):
         if self._lib is None or self._fmu is None or self._fmu.component is None:
             self._adapter = None
             return
-        addr = lambda f: ctypes.cast(f, ctypes.c_void_p).value  # noqa: E731
         comp = self._fmu.component
         self._adapter = _Adapter(comp.value if hasattr(comp, "value") else comp,
-                                 addr(self._raw("fmi3SetFloat64")), addr(self._raw("fmi3DoStep")),
-                                 addr(self._raw("fmi3GetFloat64")), addr(self._raw("fmi3GetInt32")),
-                                 addr(self._raw("fmi3GetBoolean")), 0, 0.0)
+                                 address(self._raw("fmi3SetFloat64")), address(self._raw("fmi3DoStep")),
+                                 address(self._raw("fmi3GetFloat64")), address(self._raw("fmi3GetInt32")),
+                                 address(self._raw("fmi3GetBoolean")), 0, 0.0)
 
     def raw_calls(self) -> RawCalls:
         """fmi3SetFloat64, fmi3DoStep and fmi3GetFloat64 with the signatures of fmi2SetReal,
@@ -1078,11 +1088,8 @@ class SlaveME(Slave):
 
     FN = {**Slave.FN, "step": "the master's RK4 step of the Model Exchange FMU"}
 
-    def __init__(self, path: str | os.PathLike, instance_name: str | None = None, *, logging_on: bool = False,
-                 h_int: float = ME_STEP):
-        if not (h_int > 0 and math.isfinite(h_int)):
-            raise FMUError(f"the Model Exchange RK4 step must be a positive number of seconds (got {h_int!r})")
-        self._h_int = float(h_int)
+    def __init__(self, path: str | os.PathLike, instance_name: str | None = None, *, logging_on: bool = False):
+        self._h_int = ME_STEP  # `set_step` changes it
         self._adapter: _MEAdapter | None = None
         self._lib = None
         self._buffers = ()
@@ -1117,18 +1124,17 @@ class SlaveME(Slave):
         if self._lib is None or self._fmu is None or self._fmu.component is None:
             self._adapter = None
             return
-        addr = lambda f: ctypes.cast(f, ctypes.c_void_p).value  # noqa: E731
         nx = int(self.md.numberOfContinuousStates or 0)
         nz = int(self.md.numberOfEventIndicators or 0)
         work, z, z_prev = ((ctypes.c_double * max(1, k))() for k in (6 * nx, nz, nz))
         self._buffers = (work, z, z_prev)  # kept alive with the adapter
         comp = self._fmu.component
-        fns = [addr(self._raw(f"fmi2{n}")) for n in (
+        fns = [address(self._raw(f"fmi2{n}")) for n in (
             "SetReal", "GetReal", "GetInteger", "GetBoolean", "SetTime", "GetContinuousStates", "GetDerivatives",
             "GetEventIndicators", "SetContinuousStates", "CompletedIntegratorStep", "EnterEventMode",
             "EnterContinuousTimeMode", "NewDiscreteStates")]
         self._adapter = _MEAdapter(comp.value if hasattr(comp, "value") else comp, *fns, nx, nz, self._h_int,
-                                   addr(work), addr(z), addr(z_prev), 0.0, 0, 0.0, 0, 0, 0.0)
+                                   address(work), address(z), address(z_prev), 0.0, 0, 0.0, 0, 0, 0.0)
 
     def set_step(self, h_int: float) -> None:
         """Integrate with RK4 steps of ``h_int`` seconds from the next `start()` on."""

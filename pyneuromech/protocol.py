@@ -730,16 +730,16 @@ def nan_for_null(result: dict) -> dict:
     return result
 
 
-def _preflight(button_fmu, say: Callable[[str], None], kind: str, h_coupled: float | None = None,
-               me_step: float | None = None) -> None:
+def _preflight(button_fmu, say: Callable[[str], None], kind: str, settings: Settings | None = None) -> None:
     """One exercise press of a third-party button FMU before it is trained
-    (`contract.exercise_button`): a problem that makes every result meaningless stops here in
-    one line; no make or no release (a button heavier or slower than the exercise) is a
-    warning line and training goes on."""
+    (`contract.exercise_button`, a Model Exchange FMU at the settings' me_step): a problem that
+    makes every result meaningless stops here in one line; no make or no release (a button
+    heavier or slower than the exercise) is a warning line and training goes on."""
     from .contract import COARSE_STEP, exercise_button
 
+    st = settings or Settings()
     name = Path(button_fmu).name
-    check = exercise_button(button_fmu, me_step=me_step)
+    check = exercise_button(button_fmu, me_step=st.me_step)
     if check.blocking:
         more = f" (and {len(check.problems) - 1} more)" if len(check.problems) > 1 else ""
         first = check.blocking[0]
@@ -748,7 +748,7 @@ def _preflight(button_fmu, say: Callable[[str], None], kind: str, h_coupled: flo
                             f"lists every problem")
     for p in check.problems:
         say(f"[{kind}] warning: {name}: {p}")
-    if h_coupled is not None and h_coupled < COARSE_STEP and check.coarse_step_ok:
+    if st.h_coupled < COARSE_STEP and check.coarse_step_ok:
         say(f"[{kind}] note: {name}: {check.step_advice()}")
 
 
@@ -1079,7 +1079,7 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
                       button_parameters=button_parameters, press_fmu=press_fmu)
     try:
         if button_fmu is not None:
-            _preflight(button_fmu, say, kind, st.h_coupled, st.me_step)
+            _preflight(button_fmu, say, kind, st)
         _warn_false_activations(presser, say)
         if outdir:  # only once the button is known to work: a bad one leaves no empty folder
             outdir.mkdir(parents=True, exist_ok=True)

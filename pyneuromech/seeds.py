@@ -115,22 +115,23 @@ def paired(per_seed: Mapping[int, Mapping[str, Mapping]], case: str, reference: 
         lo, hi = max(lo, -span), min(hi, span)
     return {"n": int(n), "differences": d.tolist(), "mean": mean, "se": se,
             "ci95": [lo, hi], "clipped": clipped, "tolerance": float(tol.max()) if n else 0.0,
-            "better_in": int(np.sum(sign * d > tol)) if sign else None, "p": _p_value(d, tol)}
+            "better_in": int(np.sum(sign * d > tol)) if sign else None, "p": _p_value(d, tol, mean, se)}
 
 
-def _p_value(d: np.ndarray, tol: np.ndarray) -> float:
-    """Two-sided p of the paired t-test of mean ``d`` = 0 (n - 1 degrees of freedom; NaN
-    below two pairs). Differences all within rounding (``tol``) are none: p = 1; differences
-    equal and beyond it have no spread: p = 0."""
+def _p_value(d: np.ndarray, tol: np.ndarray, mean: float, se: float) -> float:
+    """Two-sided p of the paired t-test of mean ``d`` = 0, from the ``mean`` and ``se`` that
+    `paired` took of ``d`` (n - 1 degrees of freedom; NaN below two pairs). Differences all
+    within rounding (``tol``) are none: p = 1; differences equal and beyond it have no
+    spread: p = 0."""
     from scipy import stats
 
     if d.size < 2:
         return math.nan
     if np.all(np.abs(d) <= tol):
         return 1.0
-    if np.ptp(d) == 0.0:
+    if se == 0.0:
         return 0.0
-    return float(stats.ttest_1samp(d, 0.0).pvalue)
+    return float(2.0 * stats.t.sf(abs(mean / se), d.size - 1))
 
 
 def holm(p_values: Sequence[float]) -> list[float]:
