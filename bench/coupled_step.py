@@ -19,7 +19,10 @@ run, so on the key switches it includes the sample at impact and does not shrink
 (their impact comes a fraction of a step early; on touch it is on time, see
 tests/test_physics.py::test_touch_impact_is_on_time).
 
-    PYNEUROMECH_FMU_DIR=/tmp/fmus PYTHONPATH=. python bench/coupled_step.py [--amplitude 0.5] [--fmu-dir DIR]
+``--held`` holds the finger's inputs over each step instead of interpolating them (the
+master before input interpolation, ``--set interpolate_inputs=false``; docs/DESIGN.md §6).
+
+    PYNEUROMECH_FMU_DIR=/tmp/fmus PYTHONPATH=. python bench/coupled_step.py [--amplitude 0.5] [--held] [--fmu-dir DIR]
 """
 from __future__ import annotations
 
@@ -49,14 +52,14 @@ def _tv(x: np.ndarray) -> float:
 
 
 def run(amplitude: float = 0.5, duration: float = 0.3, steps=STEPS, max_ds: float = 1e-4, out=print,
-        fmu_dir: Path | None = None) -> dict:
+        fmu_dir: Path | None = None, interpolate: bool = True) -> dict:
     """Print the table; return {button: (largest stable step, largest accurate step)} (None: none)."""
     d = Path(fmu_dir) if fmu_dir else ensure_fmus(progress=lambda s: None)
     u = excitation(duration, amplitude)
     z = np.zeros_like(u)
     largest = {}
     out(f"press: agonist pulse {amplitude} from 20 ms for 100 ms, {duration} s; reference: fused path, "
-        f"h = {H_FUSED:g} s")
+        f"h = {H_FUSED:g} s; the finger's inputs {'interpolated' if interpolate else 'held'} over each step")
     out(f"{'button':8s} {'h [s]':>7s} {'max|ds| [m]':>11s} {'max|df_c| [N]':>13s} {'max|df_ag| [N]':>14s} "
         f"{'TV(v) ratio':>11s} {'TV(s_cap) ratio':>15s} {'peak|v| ratio':>13s} {'run [s]':>7s}  verdict")
     for kind, (stem, s0) in BUTTONS.items():
@@ -71,7 +74,7 @@ def run(amplitude: float = 0.5, duration: float = 0.3, steps=STEPS, max_ds: floa
             for h in steps:
                 t0 = time.perf_counter()
                 try:
-                    r = cp.run(s0, u, z, duration=duration, h=h, record_every=1)
+                    r = cp.run(s0, u, z, duration=duration, h=h, record_every=1, interpolate=interpolate)
                     finite = True
                 except FMUError as exc:
                     finite, why = False, str(exc)
@@ -114,10 +117,11 @@ def main(argv=None) -> None:
     ap.add_argument("--duration", type=float, default=0.3, help="simulated time, s")
     ap.add_argument("--max-ds", type=float, default=1e-4, help="largest finger deviation still called accurate, m")
     ap.add_argument("--steps", type=float, nargs="+", default=list(STEPS), help="communication steps to try, s")
+    ap.add_argument("--held", action="store_true", help="hold the finger's inputs over each step (no interpolation)")
     ap.add_argument("--fmu-dir", type=Path, default=None,
                     help="use the FMUs in this folder as they are (default: build them if the sources changed)")
     a = ap.parse_args(argv)
-    run(a.amplitude, a.duration, a.steps, max_ds=a.max_ds, fmu_dir=a.fmu_dir)
+    run(a.amplitude, a.duration, a.steps, max_ds=a.max_ds, fmu_dir=a.fmu_dir, interpolate=not a.held)
 
 
 if __name__ == "__main__":

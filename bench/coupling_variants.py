@@ -7,8 +7,9 @@ on the stiff pulp, which lives in the finger FMU. Three couplings of that pair, 
 coupled as the master couples them (each given the finger state predicted at the step's end,
 the finger the trapezoid of their force):
 
-- "shipped": the master's Gauss-Seidel step (finger given the cap's state at the step's start,
-  button the trapezoid of the contact force and the finger's end position);
+- "shipped": the master's Gauss-Seidel step as it was before the finger interpolated its
+  inputs (finger given the cap's state at the step's start, held, button the trapezoid of the
+  contact force and the finger's end position; `interpolate=False` today);
 - "iterated": the same step repeated with rollback (fmi2GetFMUstate / fmi2SetFMUstate) until
   the cap's end position stops changing (at most 5 passes), the finger given the cap's
   mid-step state: the implicit (strong) coupling of the pair;

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .fmi import FMUError, Slave, SlaveME, TypedPort, address, bound, enumeration_items, refusal
+from .fmi import DerivativePort, FMUError, Slave, SlaveME, TypedPort, address, bound, enumeration_items, refusal
 
 #: Signals recorded for every press (names as in the composite FMUs and fmus/README.md).
 SIGNALS = ("s_finger", "v_finger", "f_contact", "delta", "s_cap", "v_cap", "x_b",
@@ -280,17 +280,21 @@ class _NativeFMU(ctypes.Structure):
                 ("out_val", ctypes.c_void_p), ("get_typed", ctypes.c_void_p), ("typed_vr", ctypes.c_void_p),
                 ("n_typed", ctypes.c_size_t), ("typed_val", ctypes.c_void_p), ("typed_boolean", ctypes.c_int),
                 ("in_a", ctypes.c_void_p), ("in_b", ctypes.c_void_p), ("out_a", ctypes.c_void_p),
-                ("out_b", ctypes.c_void_p)]
+                ("out_b", ctypes.c_void_p), ("set_der", ctypes.c_void_p), ("der_vr", ctypes.c_void_p),
+                ("der_order", ctypes.c_void_p), ("der_val", ctypes.c_void_p), ("n_der", ctypes.c_size_t)]
 
     @classmethod
-    def of(cls, slave: Slave, pin, pout, typed: TypedPort | None = None, units=None) -> "_NativeFMU":
+    def of(cls, slave: Slave, pin, pout, typed: TypedPort | None = None, units=None,
+           der: DerivativePort | None = None) -> "_NativeFMU":
         comp, set_real, do_step, get_real = slave.raw_calls()
         more = ((address(slave.raw_typed_get(typed)), address(typed._vr), typed._n, address(typed._val),
                  int(typed.type == "Boolean")) if typed is not None else (None, None, 0, None, 0))
         scale = tuple(address(a) for a in units) if units is not None else (None,) * 4
+        ders = ((address(slave.raw_set_input_derivatives()), address(der._vr), address(der._order),
+                 address(der._val), der._n) if der is not None else (None, None, None, None, 0))
         return cls(comp.value if hasattr(comp, "value") else comp, address(set_real), address(do_step), address(get_real),
                    address(pin._vr), pin._n, address(pin._val), address(pout._vr), pout._n, address(pout._val), *more,
-                   *scale)
+                   *scale, *ders)
 
 
 def _load_native(folder: Path):
@@ -305,7 +309,8 @@ def _load_native(folder: Path):
                 lib = ctypes.CDLL(key)
                 fn = lib.pnm_coupled_loop
                 lib.pnm3_do_step  # noqa: B018 (an older build without the FMI 3.0 adapters is not used,
-                lib.pnm_multirate  # noqa: B018  nor one whose loop has no muscle_every)
+                lib.pnm_multirate  # noqa: B018  nor one whose loop has no muscle_every,
+                lib.pnm_interpolating  # noqa: B018  nor one that cannot give the finger input derivatives)
             except (OSError, AttributeError):
                 fn = lib = None
         if fn is not None:
@@ -346,6 +351,10 @@ class CoupledPress:
         self.L0 = L0
         self._f_in = self.finger.port(["f_drive", "s_cap", "v_cap"])
         self._f_out = self.finger.port(["s_finger", "v_finger", "f_contact", "delta"])
+        #: the finger's inputs interpolated within each step (its canInterpolateInputs; DESIGN.md §6):
+        #: the muscles' force to first order, the cap's position to second and velocity to first
+        self._f_der = (self.finger.derivative_port(["f_drive", "s_cap", "s_cap", "v_cap"], [1, 1, 2, 1])
+                       if self.finger.interpolates_inputs else None)
         self._m_in = [m.port(["u", "l", "ldot"]) for m in (self.agonist, self.antagonist)]
         self._m_out = [m.port(["f", "a", "f_c"]) for m in (self.agonist, self.antagonist)]
         self._b_in = self.button.port(list(BUTTON_INPUTS))
@@ -381,10 +390,12 @@ class CoupledPress:
 
     def run(self, s_start: float, u_ag: np.ndarray, u_an: np.ndarray, *, duration: float,
             dt_neural: float = 1e-3, h: float = 1e-4, record_every: int = 10,
-            parameters: dict | None = None, muscle_every: int = 1) -> dict:
+            parameters: dict | None = None, muscle_every: int = 1, interpolate: bool = True) -> dict:
         """One press; ``parameters`` by the composite model's names (`model_parameters`), plus
         the protocol's ``s_rest_offset`` and (mid-air) ``s_finger_start``. ``muscle_every``:
-        the muscles step every that many steps h, over that many (multirate; DESIGN.md §6)."""
+        the muscles step every that many steps h, over that many (multirate; DESIGN.md §6).
+        ``interpolate``: give the finger its inputs' time derivatives over each step when its
+        FMU takes them (`interpolating`); False holds them over the step."""
         n = _check_run(duration, h, dt_neural, u_ag, u_an)
         if record_every < 1:
             raise FMUError(f"record_every must be >= 1 (got {record_every})")
@@ -451,13 +462,14 @@ class CoupledPress:
         # step's mean muscle force (trapezoid of the forces at t and t + h), the button the
         # step's mean contact force (trapezoid of the finger's f_contact at t and t + h)
         f_drive, fc, v_last = -f_m[0] + f_m[1], float(fo[2]), v
-        state = (s, v, v_last, f_drive, fc, b0, b1)
+        state = (s, v, v_last, f_drive, fc, b0, b1, b1)  # the last: the cap's velocity a step before
+        fd = self._f_der if interpolate else None
         if self.native is not None:
             rec = np.vstack((np.asarray(rows), self._native_loop(n, h, record_every, ua, un, L0, s_rest, state, n0,
-                                                                 muscle_every)))
+                                                                 muscle_every, fd)))
         else:
             rec = np.asarray(rows + self._python_loop(n, h, record_every, ua, un, L0, s_rest, state, n0, row,
-                                                      muscle_every))
+                                                      muscle_every, fd))
         if not np.all(np.isfinite(rec)):
             i, j = np.argwhere(~np.isfinite(rec))[0]
             src = self._source_of(SIGNALS[j])
@@ -503,11 +515,20 @@ class CoupledPress:
         return (arr([1.0 / f for f, _ in inv]), arr([-o / f for f, o in inv]),
                 arr([f for f, _ in out]), arr([o for _, o in out]))
 
-    def _python_loop(self, n, h, record_every, ua, un, L0, s_rest, state, n0, row, muscle_every=1) -> list:
+    @property
+    def interpolating(self) -> bool:
+        """The finger FMU takes its inputs' derivatives (FMI 2.0 canInterpolateInputs), so `run`
+        gives them by default: the cap's position and velocity extrapolated within the step
+        from the cap's velocity and last acceleration, the muscles' force interpolated to its
+        value at the step's end, instead of held (DESIGN.md §6)."""
+        return self._f_der is not None
+
+    def _python_loop(self, n, h, record_every, ua, un, L0, s_rest, state, n0, row, muscle_every=1,
+                     fd=None) -> list:
         """The Gauss-Seidel steps k = 0 .. n-1 (see `run`); the recorded rows. The muscles
         step every ``muscle_every`` steps over that many steps (a multirate master), the
         finger and button every step, given the muscles' force interpolated linearly over
-        the muscles' step."""
+        the muscles' step. ``fd``: the finger's `DerivativePort` (interpolated inputs), or None."""
         ag, an, fi, bu = self.agonist, self.antagonist, self.finger, self.button
         (ca, sa, da, ga), (cn, sn, dn, gn) = ag.raw_calls(), an.raw_calls()
         (cf, sf, df, gf), (cb, sb, db, gb) = fi.raw_calls(), bu.raw_calls()
@@ -515,7 +536,9 @@ class CoupledPress:
         pfi, pfo, pbi, pbo = self._f_in, self._f_out, self._b_in, self._b_out
         aiv, aov, niv, nov = pai._val, pao._val, pni._val, pno._val
         fiv, fov, biv, bov = pfi._val, pfo._val, pbi._val, pbo._val
-        s, v, v_last, f_drive, fc, b0, b1 = state
+        s, v, v_last, f_drive, fc, b0, b1, b1_prev = state
+        if fd is not None:
+            sd, fdv = fi.raw_set_input_derivatives(), fd._val
         xp = self._xb
         gx, x_bool = (bu.raw_typed_get(xp), xp.type == "Boolean") if xp is not None else (None, False)
         ia, ib, oa, ob = self._units if self._units is not None else (None,) * 4
@@ -556,11 +579,23 @@ class CoupledPress:
             # linear interpolation from f_start at the muscles' step's start to f_end at its end)
             fa = f_start + (f_end - f_start) * (j / m)
             fb = f_end if j + 1 == m else f_start + (f_end - f_start) * ((j + 1) / m)
-            fiv[0] = 0.5 * (fa + fb)
             fiv[1] = b0
             fiv[2] = b1
-            if (st := sf(cf, pfi._vr, pfi._n, fiv)) > 1:
-                raise self._fail(2, 0, st, n0, t, h, s, v, b0, b1)
+            if fd is None:  # held over the step: the mean force
+                fiv[0] = 0.5 * (fa + fb)
+                if (st := sf(cf, pfi._vr, pfi._n, fiv)) > 1:
+                    raise self._fail(2, 0, st, n0, t, h, s, v, b0, b1)
+            else:  # interpolated: the force from fa to fb, the cap on from its last acceleration
+                fiv[0] = fa
+                if (st := sf(cf, pfi._vr, pfi._n, fiv)) > 1:
+                    raise self._fail(2, 0, st, n0, t, h, s, v, b0, b1)
+                a_cap = (b1 - b1_prev) / h
+                fdv[0] = (fb - fa) / h
+                fdv[1] = b1
+                fdv[2] = a_cap
+                fdv[3] = a_cap
+                if (st := sd(cf, fd._vr, fd._n, fd._order, fdv)) > 1:
+                    raise self._fail(2, 4, st, n0, t, h, s, v, b0, b1)
             if (st := df(cf, t, h, 1)) > 1:
                 raise self._fail(2, 1, st, n0, t, h, s, v, b0, b1)
             if (st := gf(cf, pfo._vr, pfo._n, fov)) > 1:
@@ -587,26 +622,29 @@ class CoupledPress:
                     raise self._fail(3, 3, st, n0, t, h, s, v, b0, b1)
                 bov[2] = (1.0 if xp._val[0] else 0.0) if x_bool else float(xp._val[0])
             b0 = bov[0]
+            b1_prev = b1
             b1 = bov[1]
             if (k + 1) % record_every == 0:
                 rows.append(row())
         return rows
 
-    def _native_loop(self, n, h, record_every, ua, un, L0, s_rest, state, n0, muscle_every=1) -> np.ndarray:
+    def _native_loop(self, n, h, record_every, ua, un, L0, s_rest, state, n0, muscle_every=1,
+                     fd=None) -> np.ndarray:
         """The same steps in C (pnm_master.c); the recorded rows."""
-        fmus = [_NativeFMU.of(sl, pin, pout, *((self._xb, self._units) if sl is self.button else (None, None)))
+        fmus = [_NativeFMU.of(sl, pin, pout, *((self._xb, self._units) if sl is self.button else (None, None)),
+                              der=fd if sl is self.finger else None)
                 for sl, (pin, pout) in zip(self._slaves, self._ports)]
         times = np.ascontiguousarray(np.arange(n) * h)  # the floats of _times
         ua_a, un_a = np.ascontiguousarray(ua, dtype=float), np.ascontiguousarray(un, dtype=float)
         rec = np.empty((n // record_every, len(SIGNALS)))
-        st_buf = (ctypes.c_double * 7)(*state)
+        st_buf = (ctypes.c_double * 8)(*state)
         fail = (ctypes.c_long * 3)()
         dp = ctypes.POINTER(ctypes.c_double)
         st = self.native(*[ctypes.byref(f) for f in fmus], ua_a.ctypes.data_as(dp), un_a.ctypes.data_as(dp),
                          times.ctypes.data_as(dp), n, h, L0, s_rest, record_every, st_buf,
                          rec.ctypes.data_as(dp), fail, muscle_every)
         if st:
-            s, v, _, _, _, b0, b1 = st_buf
+            s, v, _, _, _, b0, b1, _ = st_buf
             hf = h * muscle_every if fail[1] < 2 else h  # the muscles step hm, the others h
             raise self._fail(fail[1], fail[2], st, n0, float(times[fail[0]]), hf,
                              s, v, b0, b1)
@@ -619,6 +657,9 @@ class CoupledPress:
         slave, (pin, pout) = self._slaves[who], self._ports[who]
         if call == 3:  # the button's Integer/Boolean x_b
             return slave.failed("get", st, n0[who], port=self._xb)
+        if call == 4:  # the finger's input derivatives
+            return self._upstream(t, ((b0, self.button, "s_cap"), (b1, self.button, "v_cap"))) or \
+                slave.failed("derivatives", st, n0[who], port=self._f_der)
         name = ("set", "step", "get")[call]
         if call == 2:
             return slave.failed("get", st, n0[who], port=pout)

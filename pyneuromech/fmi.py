@@ -451,6 +451,20 @@ class TypedPort:
         return [float(self._val[i]) for i in range(self._n)]
 
 
+@dataclass
+class DerivativePort:
+    """Preallocated value references, orders and values for a batch of
+    `fmi2SetRealInputDerivatives` (input interpolation, FMI 2.0 co-simulation section 4.2.1):
+    ``names[i]``'s derivative of order ``orders[i]`` (a name may appear once per order)."""
+
+    names: tuple[str, ...]
+    orders: tuple[int, ...]
+    _vr: ctypes.Array
+    _order: ctypes.Array
+    _val: ctypes.Array
+    _n: int
+
+
 _STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 
 
@@ -477,7 +491,8 @@ class Slave:
     #: the FMI functions by role, as errors name them
     FN = {"instantiate": "fmi2Instantiate", "set": "fmi2SetReal", "get": "fmi2GetReal", "step": "fmi2DoStep",
           "reset": "fmi2Reset", "Integer": "fmi2GetInteger", "Boolean": "fmi2GetBoolean",
-          "enter": "fmi2EnterInitializationMode", "exit": "fmi2ExitInitializationMode"}
+          "enter": "fmi2EnterInitializationMode", "exit": "fmi2ExitInitializationMode",
+          "derivatives": "fmi2SetRealInputDerivatives"}
     REAL = "Real"
     TOKEN = "GUID"  # the modelDescription attribute the binary checks at instantiation
 
@@ -668,6 +683,34 @@ class Slave:
     def use_adapters(self, lib) -> None:
         """FMI 3.0 only (`Slave3.use_adapters`): nothing to adapt for FMI 2.0."""
 
+    @property
+    def interpolates_inputs(self) -> bool:
+        """The FMU takes the time derivatives of its inputs for a step (FMI 2.0 co-simulation's
+        canInterpolateInputs, fmi2SetRealInputDerivatives); FMI 3.0 has no such call and a Model
+        Exchange FMU is given its inputs at each time by its importer."""
+        return bool(getattr(self._interface(), "canInterpolateInputs", False))
+
+    def derivative_port(self, names: list[str], orders: list[int]) -> DerivativePort:
+        """A batch of input derivatives, set with `raw_set_input_derivatives` (inputs only)."""
+        bad = [n for n in names if n not in self.variables or self.variables[n].causality != "input"]
+        if bad or len(names) != len(orders) or not all(int(k) >= 1 for k in orders):
+            raise FMUError(f"{self.name} ({self.path.name}): derivatives of {bad or list(names)} at orders "
+                           f"{list(orders)}: only inputs, at orders 1 and above")
+        n = len(names)
+        return DerivativePort(tuple(names), tuple(int(k) for k in orders),
+                              (fmi2ValueReference * n)(*[self.vr(x) for x in names]),
+                              (ctypes.c_int * n)(*[int(k) for k in orders]), (fmi2Real * n)(), n)
+
+    def raw_set_input_derivatives(self) -> Callable:
+        """This instance's bare fmi2SetRealInputDerivatives (see `raw_calls`); only of an FMU
+        that `interpolates_inputs`."""
+        if self._fmu is None or self._fmu.component is None:
+            raise self._closed("raw_set_input_derivatives()")
+        if not self.interpolates_inputs:
+            raise FMUError(f"{self.name} ({self.path.name}): does not interpolate its inputs "
+                           f"(canInterpolateInputs is not true)")
+        return self._raw(self.FN["derivatives"])
+
     def _raw(self, name: str) -> Callable:
         """The ctypes function fmpy loaded for ``name``, with its argtypes and restype."""
         fns = getattr(self._fmu, "_functions", None) or {}
@@ -682,6 +725,9 @@ class Slave:
         if call == "set":
             return self._failure(f"{self.FN['set']} of {', '.join(port.names)}", n_before, exc,
                                  "set only inputs, or parameters before start()", status)
+        if call == "derivatives":
+            return self._failure(f"{self.FN['derivatives']} of {', '.join(port.names)}", n_before, exc,
+                                 "check the inputs' derivatives are finite", status)
         if call == "get":
             which = self.FN[port.type] if isinstance(port, TypedPort) else self.FN["get"]
             return self._failure(f"{which} of {', '.join(port.names)}", n_before, exc,
@@ -921,6 +967,7 @@ class Slave3(Slave):
           "step": "fmi3DoStep", "reset": "fmi3Reset", "Integer": "fmi3GetInt32", "Boolean": "fmi3GetBoolean",
           "enter": "fmi3EnterInitializationMode", "exit": "fmi3ExitInitializationMode"}
     REAL = "Float64"
+    interpolates_inputs = False  # FMI 3.0 has no fmi2SetRealInputDerivatives
     TOKEN = "instantiationToken"
 
     def __init__(self, *args, **kwargs):

@@ -78,6 +78,11 @@ class Settings:
     # the muscles step once every this many steps h_coupled on that path, over that many
     # (a multirate master: finger and button still at h_coupled; DESIGN.md §6)
     muscle_steps: int = 1
+    # on that path, give the finger FMU its inputs' time derivatives over each step when it
+    # takes them (FMI 2.0 canInterpolateInputs; the project's Finger.fmu does): the cap's
+    # position and velocity extrapolated within the step, the muscles' force interpolated,
+    # instead of held (DESIGN.md §6: the key switches' coupling error falls tenfold)
+    interpolate_inputs: bool = True
     # s, the RK4 step the master integrates a Model Exchange button FMU with (fmi.SlaveME;
     # fmus/README.md): the shipped buttons' internal step; a stiffer button needs a smaller one
     me_step: float = 1e-4
@@ -367,7 +372,8 @@ class Presser:
                 self.sim = CoupledPress(*self.fmus, me_step=self.settings.me_step)
                 self.h = self.settings.h_coupled
                 self.extra = {"record_every": max(1, int(round(self.settings.h / self.settings.h_coupled))),
-                              "muscle_every": self.settings.muscle_steps}
+                              "muscle_every": self.settings.muscle_steps,
+                              "interpolate": self.settings.interpolate_inputs}
         except FMUError as exc:
             bad = next((n for n in shipped if str(exc).startswith(n) or f"({n})" in str(exc)
                         or str(d / n) in str(exc)), None)
@@ -815,7 +821,7 @@ def _code_digest(package: Path | None = None) -> str:
 
 #: Settings a press path never reads (the fused FMU steps at ``h`` alone), left out of a
 #: result's inputs so that changing them does not make --resume train that path again.
-PATH_UNUSED_SETTINGS = {"fused": ("h_coupled", "muscle_steps", "me_step")}
+PATH_UNUSED_SETTINGS = {"fused": ("h_coupled", "muscle_steps", "me_step", "interpolate_inputs")}
 
 
 def _inputs(presser: "Presser", kind: str, seed: int, antagonist: bool, st: Settings,

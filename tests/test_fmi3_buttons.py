@@ -224,7 +224,9 @@ def test_build_button_cli_writes_fmi3_on_request(fmu_dir, tmp_path):
 
 def test_every_fmu_of_the_coupled_press_may_be_fmi3(fmu_dir, tmp_path):
     """The finger, the muscle and the button all built as FMI 3.0 (with the C loop beside
-    them): the coupled press is the shipped FMI 2.0 one bit for bit, in C and in Python."""
+    them): the coupled press is the shipped FMI 2.0 one with the finger's inputs held bit for
+    bit, in C and in Python (FMI 3.0 has no input derivatives, so an FMI 3.0 finger's inputs
+    are held over the step)."""
     from pyneuromech.build.all import build_all
 
     names = ["Finger", "HillMuscle", "TactileButton"]
@@ -239,7 +241,8 @@ def test_every_fmu_of_the_coupled_press_may_be_fmi3(fmu_dir, tmp_path):
         sim = CoupledPress(d / "Finger.fmu", d / "HillMuscle.fmu", d / "TactileButton.fmu", native=native)
         try:
             assert all(isinstance(s, Slave3) for s in sim._slaves) == key.startswith("3.0")
-            outs[key] = sim.run(0.0, u_ag, np.zeros(n), duration=0.5, h=1e-4)
+            assert sim.interpolating is (key == "2.0")
+            outs[key] = sim.run(0.0, u_ag, np.zeros(n), duration=0.5, h=1e-4, interpolate=False)
         finally:
             sim.close()
     assert outs["2.0"]["x_b"].max() > outs["2.0"]["x_make"]  # the tactile switch is pressed through its make

@@ -507,3 +507,136 @@ def test_stateless_parameterless_model(tmp_path):
     sl.fmu.doStep(0.0, 0.1)
     assert sl.get("f", "time") == [pytest.approx(2.0), pytest.approx(0.1)]
     sl.close()
+
+
+# ------------------------------------------------- input interpolation (canInterpolateInputs)
+
+
+def msd_forced(t, coeffs, s0=0.0, v0=0.0, m=M, k=K, d=D):
+    """The MSD's exact response to F(t) = sum_j coeffs[j] t^j (j <= 3): the polynomial
+    particular solution plus the free response to what is left of the initial state."""
+    c = list(coeffs) + [0.0] * (4 - len(coeffs))
+    # m s'' + d s' + k s = F with s_p = sum_j a_j t^j, solved from the top coefficient down
+    a = [0.0] * 4
+    for j in (3, 2, 1, 0):
+        rhs = c[j] - (d * (j + 1) * a[j + 1] if j < 3 else 0.0) - (m * (j + 2) * (j + 1) * a[j + 2] if j < 2 else 0.0)
+        a[j] = rhs / k
+    sp = sum(a[j] * t ** j for j in range(4))
+    vp = sum(j * a[j] * t ** (j - 1) for j in range(1, 4))
+    sh, vh = msd_analytic(t, 0.0, s0 - a[0], v0 - a[1], m, k, d)
+    return sp + sh, vp + vh
+
+
+@pytest.mark.parametrize("order", [1, 2, 3])
+def test_input_derivatives_make_a_long_step_follow_a_polynomial_input(fmus, tmp_path, order):
+    """fmi2SetRealInputDerivatives (FMI 2.0 CS section 4.2.1): given the input's value and its
+    time derivatives at each communication point, a 20 ms step sees the input's Taylor
+    polynomial at every RK4 stage, so the MSD follows the exact response to a polynomial force
+    within RK4's error at the 0.1 ms internal step (measured 2e-15 m for a ramp); held over the
+    step the same input is 1e-3 m off and more."""
+    coeffs = {1: (0.0, 50.0), 2: (1.0, -20.0, 400.0), 3: (0.5, 10.0, -300.0, 3000.0)}[order]
+    assert read_model_description(str(fmus["msd"])).coSimulation.canInterpolateInputs
+
+    def deriv(t, q):  # the q-th derivative of the force at t
+        return sum(math.perm(j, q) * c * t ** (j - q) for j, c in enumerate(coeffs) if j >= q)
+
+    h, errs = 0.02, {}
+    for use in (False, True):
+        sl = Slave(fmus["msd"], tmp_path)
+        sl.init({"s0": 0.0, "v0": 0.0})
+        err = 0.0
+        for i in range(25):
+            t = i * h
+            sl.fmu.setReal([sl.vr["F"]], [deriv(t, 0)])
+            if use:
+                sl.fmu.setRealInputDerivatives([sl.vr["F"]] * order, list(range(1, order + 1)),
+                                               [deriv(t, q) for q in range(1, order + 1)])
+            sl.fmu.doStep(t, h)
+            s, v = sl.get("s", "v")
+            es, ev = msd_forced(t + h, coeffs)
+            err = max(err, abs(s - es))
+        errs[use] = err
+        sl.close()
+    assert errs[True] < 1e-10 and errs[False] > 1e-4, errs
+
+
+def test_input_derivatives_persist_until_set_and_are_part_of_the_fmu_state(fmus, tmp_path):
+    """A derivative stays in force until it is set again (0 ends it) and the step's Taylor
+    polynomial starts at each step's communication point from the input's set value; it is part
+    of the FMU state (get / set state), and fmi2Reset clears it. Outputs with direct feedthrough
+    are computed at the step's end from the interpolated input, then from the set value once
+    the input is set."""
+    sl = Slave(fmus["filter"], tmp_path)
+    f, vr = sl.fmu, sl.vr
+    sl.init()
+    f.setReal([vr["u"]], [1.0])
+    f.setRealInputDerivatives([vr["u"]], [1], [10.0])
+    f.doStep(0.0, 0.01)
+    y, yf = sl.get("y", "yPlusFeedthrough")
+    assert yf == pytest.approx(y + 0.5 * (1.0 + 10.0 * 0.01), abs=1e-15)  # u(t + h) = 1.1
+    f.setReal([vr["u"]], [1.0])
+    assert sl.get("yPlusFeedthrough")[0] == pytest.approx(y + 0.5 * 1.0, abs=1e-15)
+    state = f.getFMUstate()
+    f.doStep(0.01, 0.01)  # the derivative still holds: u = 1 + 10 (t - 0.01)
+    after = sl.get("y")
+    f.setFMUstate(state)
+    f.doStep(0.01, 0.01)
+    assert sl.get("y") == after  # restored with the state, bit for bit
+    f.setRealInputDerivatives([vr["u"]], [1], [0.0])
+    f.setFMUstate(state)
+    f.setRealInputDerivatives([vr["u"]], [1], [0.0])  # ended: the input is held at 1 again
+    f.doStep(0.01, 0.01)
+    held = sl.get("y")
+    assert held != after
+    # the same from a reset instance that never had a derivative
+    f.reset()
+    f.setupExperiment(startTime=0.0)
+    f.enterInitializationMode()
+    f.exitInitializationMode()
+    f.setReal([vr["u"]], [1.0])
+    f.doStep(0.0, 0.01)
+    plain = Slave(fmus["filter"], tmp_path)
+    plain.init()
+    plain.fmu.setReal([vr["u"]], [1.0])
+    plain.fmu.doStep(0.0, 0.01)
+    assert sl.get("y", "lp.dy") == plain.get("y", "lp.dy")  # fmi2Reset cleared the derivative
+    f.freeFMUstate(state)
+    sl.close()
+    plain.close()
+
+
+def test_input_derivatives_are_refused_where_fmi_forbids_them(fmus, tmp_path):
+    """Only inputs, orders 1-3, finite values, in initialization mode or between steps; a
+    refused call names the variable and changes nothing."""
+    sl = Slave(fmus["msd"], tmp_path)
+    f, vr, c = sl.fmu, sl.vr, sl.fmu.component
+    set_der = f.fmi2SetRealInputDerivatives
+    from ctypes import c_int, c_uint
+
+    def call(names, orders, values):
+        n = len(names)
+        return sl.status_of(set_der, c, (c_uint * n)(*[vr[x] for x in names]), n, (c_int * n)(*orders),
+                            (c_double * n)(*values))
+
+    assert call(["F"], [1], [1.0]) == 3 and "fmi2SetRealInputDerivatives must not be called" in sl.errors()[-1]
+    sl.init({"s0": 0.0, "v0": 0.0})
+    for names, orders, values, words in ((["s"], [1], [1.0], '"s" is not an input'),
+                                         (["k"], [1], [1.0], '"k" is not an input'),
+                                         (["F"], [0], [1.0], 'order 0 of "F" is not supported; this FMU takes orders 1 to 3'),
+                                         (["F"], [4], [1.0], "order 4"),
+                                         (["F", "F"], [1, 2], [1.0, math.nan], 'order-2 derivative of "F" is nan')):
+        assert call(names, orders, values) == 3, words
+        assert words in sl.errors()[-1], sl.errors()[-1]
+    f.doStep(0.0, 0.01)
+    s_held = sl.get("s")
+    # nothing of the refused calls took effect: the step held F at its start value 0, as a fresh instance does
+    ref = Slave(fmus["msd"], tmp_path)
+    ref.init({"s0": 0.0, "v0": 0.0})
+    ref.fmu.doStep(0.0, 0.01)
+    assert s_held == ref.get("s")
+    assert call(["F"], [1], [1.0]) == 0
+    f.terminate()
+    assert call(["F"], [1], [1.0]) == 3
+    sl.close()
+    ref.close()
+

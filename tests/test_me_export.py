@@ -50,11 +50,13 @@ def _u(n=600):
     return np.where((t >= 0.05) & (t < 0.3), 0.5, 0.0)
 
 
-def _coupled(folder, button, native=None, h=1e-4, env=None):
+def _coupled(folder, button, native=None, h=1e-4, env=None, interpolate=True):
     sim = CoupledPress(folder / "Finger.fmu", folder / "HillMuscle.fmu", button, native=native)
     try:
         kinds = {type(s) for s in (sim.finger, sim.agonist, sim.button)}
-        return sim.run(0.0, _u(), np.zeros(600), duration=0.6, h=h), kinds
+        # a Model Exchange finger takes no input derivatives: its inputs are held over the step
+        assert sim.interpolating is (type(sim.finger) is Slave)
+        return sim.run(0.0, _u(), np.zeros(600), duration=0.6, h=h, interpolate=interpolate), kinds
     finally:
         sim.close()
 
@@ -78,12 +80,13 @@ def test_the_exports_pass_fmpy_validation_and_declare_their_interfaces(exported,
 def test_a_model_exchange_set_presses_bit_for_bit_as_the_shipped_set(exported, fmu_dir, button, monkeypatch, version):
     """Every FMU of the coupled press (finger, both muscles, button) built for Model Exchange
     only, as FMI 2.0 or as FMI 3.0, and integrated by the master: the press is the shipped FMI
-    2.0 co-simulation set's, every signal bit for bit, in the C loop and the Python loop, at
-    0.1 ms and at 0.5 ms (five RK4 sub-steps per step)."""
+    2.0 co-simulation set's with the finger's inputs held (a Model Exchange finger takes no
+    input derivatives), every signal bit for bit, in the C loop and the Python loop, at 0.1 ms
+    and at 0.5 ms (five RK4 sub-steps per step)."""
     me = exported[version, "me"]
     monkeypatch.setenv("PYNEUROMECH_FMU_DIR", str(me))  # SlaveME's pnm_master.so: the set's own
     for h in (1e-4, 5e-4):
-        ref, kinds = _coupled(fmu_dir, fmu_dir / f"{button}.fmu", h=h)
+        ref, kinds = _coupled(fmu_dir, fmu_dir / f"{button}.fmu", h=h, interpolate=False)
         assert kinds == {Slave}
         for native in (None, False):
             out, kinds = _coupled(me, me / f"{button}.fmu", native=native, h=h)

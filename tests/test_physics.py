@@ -512,11 +512,13 @@ def _fused(fmu_dir, kind):
         fp.close()
 
 
-def _coupled(fmu_dir, kind, hs):
+def _coupled(fmu_dir, kind, hs, interpolate=True):
     u_ag, u_an = _excitation()
     cp = CoupledPress(fmu_dir / "Finger.fmu", fmu_dir / "HillMuscle.fmu", fmu_dir / f"{kind}Button.fmu")
     try:
-        return {h: cp.run(START[kind], u_ag, u_an, duration=FC_DURATION, h=h, record_every=1) for h in hs}
+        assert cp.interpolating  # the project's Finger.fmu takes its inputs' derivatives
+        return {h: cp.run(START[kind], u_ag, u_an, duration=FC_DURATION, h=h, record_every=1,
+                          interpolate=interpolate) for h in hs}
     finally:
         cp.close()
 
@@ -567,17 +569,20 @@ def test_fused_equals_coupled(fmu_dir, kind):
     """The fused press FMU (h = 1e-4) and the separate FMUs coupled by CoupledPress agree.
 
     Same excitation (agonist 0.5 from 20 ms for 100 ms) and start height. The master predicts
-    the muscles' inputs at the end of each step and holds trapezoid means of the forces
-    (DESIGN.md §6). Where no light cap rides on the pulp (touch, mid-air) that makes the
-    coupling second order: max |ds_finger| at h = 1e-4 is 1.7e-7 / 2.1e-7 m and grows 3.4-3.8x
-    from 1e-4 to 2e-4 (measured). The key switches keep a first-order error from the
-    pulp-cap coupling, 5.8e-5 / 5.0e-5 m (linear / tactile), doubling with h.
-    Tolerances at h = 1e-4: 1.5e-4 m (physical), 2e-6 m (touch, mid-air); 0.05 N (f_ag);
-    0.15 N (f_contact, outside +-1 ms of the jumps: impact, bottom-out, lift-off), contact
-    impulse within 0.5 %; s_cap, x_b, a_ag within 5 % of their range. From 2e-4 to 1e-4 the
-    finger error and the muscle-force error outside +-10 ms of the contact jumps must shrink
-    1.6-2.5x (key switches; measured 1.9-2.0) or at least 3x (touch, mid-air: second order),
-    and touch and mid-air must stay within 0.1 mm of the fused path at h = 1e-3.
+    the muscles' inputs at the end of each step and gives the finger its inputs' derivatives
+    (the cap's position and velocity extrapolated within the step, the muscles' force
+    interpolated; DESIGN.md §6). Where no light cap rides on the pulp (touch, mid-air) the
+    coupling is second order: max |ds_finger| at h = 1e-4 is 4.7e-8 / 2.0e-7 m and grows
+    more than 3x from 1e-4 to 2e-4. On the key switches the interpolated cap brings the
+    pulp-cap error from 5.8e-5 / 5.0e-5 m (inputs held, first order: doubling with h) to
+    6.1e-6 m (at 2e-4: 5.3e-6 / 1.1e-5 m), and 5.4e-5 / 3.2e-5 m at 1e-3 (linear / tactile).
+    Tolerances at h = 1e-4 and 2e-4: 2e-5 m (physical); at 1e-4: 2e-6 m (touch,
+    mid-air), held 1.5e-4 m; 0.05 N (f_ag); 0.15 N (f_contact, outside +-1 ms of the jumps:
+    impact, bottom-out, lift-off), contact impulse within 0.5 %; s_cap, x_b, a_ag within 5 % of
+    their range. From 2e-4 to 1e-4 the muscle-force error outside +-10 ms of the contact jumps
+    must shrink at least 1.6x (key switches; measured 1.9 / 3.5) or 3x (touch, mid-air, as their
+    finger error), held inputs' finger error 1.6-2.5x on the key switches, and every button
+    must stay within 0.1 mm of the fused path at h = 1e-3.
     """
     ref = _fused(fmu_dir, kind)
     runs = _coupled(fmu_dir, kind, (2e-4, 1e-4))
@@ -589,23 +594,35 @@ def test_fused_equals_coupled(fmu_dir, kind):
             m &= np.abs(t - te) > window
         return m
 
-    err = {}
-    for h, r in runs.items():
-        a, b, t = _on_grid(ref, r, h, "s_finger")
-        fa, fb, _ = _on_grid(ref, r, h, "f_ag")
-        # the muscle force follows the finger velocity (F_v), which jumps at an impact and rings
-        # with the touch surface (130 Hz, zeta 0.2) for a few ms: its order is measured 10 ms away
-        err[h] = (np.max(np.abs(a - b)), np.max(np.abs(fa - fb)[away_from(t, events, 1e-2)]),
-                  np.max(np.abs(fa - fb)))
+    def errors(runs):
+        err = {}
+        for h, r in runs.items():
+            a, b, t = _on_grid(ref, r, h, "s_finger")
+            fa, fb, _ = _on_grid(ref, r, h, "f_ag")
+            # the muscle force follows the finger velocity (F_v), which jumps at an impact and rings
+            # with the touch surface (130 Hz, zeta 0.2) for a few ms: its order is measured 10 ms away
+            err[h] = (np.max(np.abs(a - b)), np.max(np.abs(fa - fb)[away_from(t, events, 1e-2)]),
+                      np.max(np.abs(fa - fb)))
+        return err
+
+    err = errors(runs)
     r = runs[1e-4]
-    assert err[1e-4][0] < (1.5e-4 if kind in KEY_SWITCHES else 2e-6)
+    assert err[1e-4][0] < (2e-5 if kind in KEY_SWITCHES else 2e-6), err
     assert err[1e-4][2] < 0.05
     for i in range(2):
         ratio = err[2e-4][i] / err[1e-4][i]
-        assert (1.6 < ratio < 2.5) if kind in KEY_SWITCHES else ratio > 3.0, (i, err)
-    if kind not in KEY_SWITCHES:  # second order: a 10x longer step is still within 0.1 mm
-        a, b, _ = _on_grid(ref, _coupled(fmu_dir, kind, (1e-3,))[1e-3], 1e-3, "s_finger")
-        assert np.max(np.abs(a - b)) < 1e-4  # measured 1.6e-5 / 1.8e-5 m (zero-order hold: 5e-4)
+        if kind in KEY_SWITCHES:  # the finger near a floor at both steps; the muscle force at least first order
+            assert err[2e-4][0] < 2e-5 if i == 0 else ratio > 1.6, (i, err)
+        else:
+            assert ratio > 3.0, (i, err)
+    if kind in KEY_SWITCHES:  # the inputs held over the step: first order, ten times the error
+        held = errors(_coupled(fmu_dir, kind, (2e-4, 1e-4), interpolate=False))
+        assert 5e-6 < held[1e-4][0] < 1.5e-4 and held[1e-4][0] > 5 * err[1e-4][0], held
+        assert 1.6 < held[2e-4][0] / held[1e-4][0] < 2.5, held
+    # a 10x longer step is still within 0.1 mm (measured 5.4e-5 / 3.2e-5 / 4.5e-6 / 1.6e-5 m; held
+    # inputs: 6.2e-4 / 5.1e-4 m on the key switches)
+    a, b, _ = _on_grid(ref, _coupled(fmu_dir, kind, (1e-3,))[1e-3], 1e-3, "s_finger")
+    assert np.max(np.abs(a - b)) < 1e-4
     fa, fb, t = _on_grid(ref, r, 1e-4, "f_contact")
     assert np.max(np.abs(fa - fb)[away_from(t, events, 1e-3)], initial=0.0) < 0.15
     impulse_f = np.trapezoid(ref["f_contact"], ref["t"])
@@ -626,19 +643,24 @@ def test_fused_equals_coupled(fmu_dir, kind):
 def test_the_coupled_loop_in_c_is_the_python_loop_bit_for_bit(fmu_dir, kind):
     """CoupledPress runs its steps in C (pnm_master.c, built with the FMUs) or in Python
     (native=False): the same FMI calls with the same values, so every recorded sample is the
-    same double, at the default step with every 10th step recorded, at 1 ms with all, and with
-    the muscles stepping at 1 ms inside 0.1 ms steps of the finger and button (multirate)."""
+    same double, at the default step with every 10th step recorded, at 1 ms with all, with
+    the muscles stepping at 1 ms inside 0.1 ms steps of the finger and button (multirate), and
+    with the finger's inputs held over the step instead of interpolated."""
     u_ag, u_an = _excitation()
     paths = (fmu_dir / "Finger.fmu", fmu_dir / "HillMuscle.fmu", fmu_dir / f"{kind}Button.fmu")
     c, py = CoupledPress(*paths, native=True), CoupledPress(*paths, native=False)
     try:
         assert c.native is not None and py.native is None
-        for h, every, m in ((1e-4, 10, 1), (1e-3, 1, 1), (1e-4, 1, 10)):
-            a = c.run(START[kind], u_ag, u_an, duration=FC_DURATION, h=h, record_every=every, muscle_every=m)
-            b = py.run(START[kind], u_ag, u_an, duration=FC_DURATION, h=h, record_every=every, muscle_every=m)
+        assert c.interpolating and py.interpolating
+        for h, every, m, ip in ((1e-4, 10, 1, True), (1e-3, 1, 1, True), (1e-4, 1, 10, True), (1e-4, 1, 1, False),
+                                (1e-3, 1, 1, False)):
+            a = c.run(START[kind], u_ag, u_an, duration=FC_DURATION, h=h, record_every=every, muscle_every=m,
+                      interpolate=ip)
+            b = py.run(START[kind], u_ag, u_an, duration=FC_DURATION, h=h, record_every=every, muscle_every=m,
+                       interpolate=ip)
             assert a.keys() == b.keys()
             for name in a:
-                assert np.array_equal(a[name], b[name]), (h, m, name)
+                assert np.array_equal(a[name], b[name]), (h, m, ip, name)
             assert np.ptp(a["s_finger"]) > 1e-3  # a real press, not two idle runs
     finally:
         c.close()
@@ -648,10 +670,10 @@ def test_the_coupled_loop_in_c_is_the_python_loop_bit_for_bit(fmu_dir, kind):
 @pytest.mark.parametrize("kind", list(START))
 def test_multirate_muscles_keep_the_coupled_press_on_the_fused_one(fmu_dir, kind):
     """The muscles stepping every m-th 0.1 ms step over m steps (Settings.h_muscle = m x
-    h_coupled), the finger given their force interpolated linearly over that step: the key
-    switches' first-order pulp-cap error is the single-rate one within 10 % (measured 1-4 %)
-    at m = 10; on touch and mid-air the error the muscles' step adds is second order, 3-5x from
-    m = 5 to m = 10 (measured 4.0-4.2x), and below 0.05 mm (measured 1.5e-5 / 1.6e-5 m)."""
+    h_coupled), the finger given their force interpolated linearly over that step: the error
+    the muscles' step adds is second order, 3-5x from m = 5 to m = 10 (measured 3.9x on the key
+    switches, whose interpolated pulp-cap error is 6.1e-6 m at m = 1, 4.0-4.2x on touch and
+    mid-air), and below 0.05 mm (measured 2.3e-5 / 2.4e-5 / 1.5e-5 / 1.6e-5 m)."""
     ref = _fused(fmu_dir, kind)
     u_ag, u_an = _excitation()
     cp = CoupledPress(fmu_dir / "Finger.fmu", fmu_dir / "HillMuscle.fmu", fmu_dir / f"{kind}Button.fmu")
@@ -663,10 +685,7 @@ def test_multirate_muscles_keep_the_coupled_press_on_the_fused_one(fmu_dir, kind
     finally:
         cp.close()
     err = {m: np.max(np.abs(np.subtract(*_on_grid(ref, r, 1e-4, "s_finger")[:2]))) for m, r in runs.items()}
-    if kind in KEY_SWITCHES:
-        assert abs(err[10] - err[1]) < 0.1 * err[1], err
-    else:
-        assert 3.0 < err[10] / err[5] < 5.0 and err[10] < 5e-5, err
+    assert 3.0 < err[10] / err[5] < 5.0 and err[10] < 5e-5, err
     assert np.ptp(runs[10]["s_finger"]) > 1e-3
 
 
@@ -789,18 +808,20 @@ def test_rest_pose_fixed_in_space_pulls_the_finger_home_and_fixes_the_reach_cost
 
 def test_a_master_library_from_before_the_multirate_loop_is_not_used(tmp_path):
     """A pnm_master.so whose pnm_coupled_loop takes no muscle_every (no pnm_multirate) would
-    read a 16th argument that is not there: CoupledPress does not load it (and runs its
-    Python loop), while one that has it is loaded."""
+    read a 16th argument that is not there, and one whose pnm_fmu has no input derivatives (no
+    pnm_interpolating) would read the finger's struct short: CoupledPress loads neither (and
+    runs its Python loop), while one that has both is loaded."""
     import subprocess
 
     from pyneuromech.cosim import _load_native
 
     for name, symbols in (("old", ("pnm_coupled_loop", "pnm3_do_step")),
-                          ("new", ("pnm_coupled_loop", "pnm3_do_step", "pnm_multirate"))):
+                          ("multirate", ("pnm_coupled_loop", "pnm3_do_step", "pnm_multirate")),
+                          ("new", ("pnm_coupled_loop", "pnm3_do_step", "pnm_multirate", "pnm_interpolating"))):
         d = tmp_path / name
         d.mkdir()
         src = d / "stub.c"
         src.write_text("".join(f"int {s}(void) {{ return 0; }}\n" for s in symbols))
         subprocess.run(["gcc", "-shared", "-fPIC", "-o", str(d / "pnm_master.so"), str(src)], check=True)
         fn, lib = _load_native(d)
-        assert (fn is None and lib is None) if name == "old" else (fn is not None and lib is not None), name
+        assert (fn is None and lib is None) if name != "new" else (fn is not None and lib is not None), name

@@ -20,15 +20,18 @@ def test_fused_and_separate_fmus_give_the_same_press(fmu_dir, button):
     agree. At h = 0.1 ms (the default of the separate path): activation within 2 ms, finger
     position within 0.3 mm, pulp compression within 0.15 mm, proprioceptive/audio/visual
     p-centers within 3 ms, peak active muscle force within 3 %. The coupling converges: on the
-    key switches (first order) halving h to 0.05 ms must shrink the position and compression
-    errors by >= 1.6x; on touch and mid-air (second order, DESIGN.md §6) both steps are within
-    2 um of the fused path.
+    key switches, with the finger's inputs interpolated (the default, DESIGN.md §6), both steps
+    are within 10 um of the fused path (measured 1.9-5.4 um), and with them held (first order)
+    halving h to 0.05 ms must shrink the position and compression errors by >= 1.6x (measured
+    47-60 um at 0.1 ms); on touch and mid-air (second order) both steps are within 2 um.
     (The mechanoreceptive p-center is not compared: on the tactile button impact and snap
     give two near-equal rate peaks, and which one is the larger may flip between paths.)"""
     cmd = (0.08, 0.9 if button in ("touch", "midair") else 0.3, 0.15)
     a = simulate_press(button, cmd, seed=3, path="fused")
     b = simulate_press(button, cmd, seed=3, path="coupled")
     c = simulate_press(button, cmd, seed=3, path="coupled", settings=Settings(h_coupled=5e-5))
+    held = [simulate_press(button, cmd, seed=3, path="coupled", settings=Settings(h_coupled=h, interpolate_inputs=False))
+            for h in (1e-4, 5e-5)] if button in ("linear", "tactile") else None
     assert a.start_height == b.start_height and a.onset == b.onset
     assert a.activation_time is not None and b.activation_time is not None
     assert abs(a.activation_time - b.activation_time) < 2e-3
@@ -39,7 +42,9 @@ def test_fused_and_separate_fmus_give_the_same_press(fmu_dir, button):
         e2 = np.max(np.abs(getattr(ta, name) - getattr(tc, name)))
         assert e1 < tol, name
         if button in ("linear", "tactile"):
-            assert e2 < e1 / 1.6, name
+            assert e1 < 1e-5 and e2 < 1e-5, (name, e1, e2)
+            h1, h2 = (np.max(np.abs(getattr(ta, name) - getattr(p.trajectory, name))) for p in held)
+            assert 1e-5 < h1 < tol and h2 < h1 / 1.6, (name, h1, h2)
         else:  # second order: both steps agree within 2 um (measured <= 0.4 um), near the
             # fused path's own accuracy, so the error no longer halves with the step
             assert e1 < 2e-6 and e2 < 2e-6, name
@@ -386,6 +391,28 @@ def test_multirate_muscles_on_the_separate_path_press_as_the_single_rate_master(
     assert f10 == pytest.approx(f1, rel=0.01)
     fused = simulate_press(button, cmd, seed=3), simulate_press(button, cmd, seed=3, settings=st)
     assert np.array_equal(fused[0].trajectory.s_finger, fused[1].trajectory.s_finger)
+
+
+def test_the_fingers_interpolated_inputs_bring_a_key_switch_press_onto_the_fused_one(fmu_dir):
+    """--set interpolate_inputs=false holds the finger's inputs over each 0.1 ms step, as the
+    master did before: the separate path's linear-switch press then strays from the fused one
+    several times further than with the default interpolation (in this press 53 against
+    4.2 µm; DESIGN.md §6), and activates 0.21 ms early where the interpolated one activates
+    within 2 ns of the fused press; the fused path ignores the setting."""
+    cmd = (0.2, 0.3, 0.15)
+    held = Settings.from_assignments(["interpolate_inputs=false"])
+    assert held.interpolate_inputs is False and Settings().interpolate_inputs is True
+    fused = simulate_press("linear", cmd, seed=3)
+    on = simulate_press("linear", cmd, seed=3, path="coupled")
+    off = simulate_press("linear", cmd, seed=3, path="coupled", settings=held)
+    assert on.start_height == off.start_height == fused.start_height and on.onset == off.onset
+    n = min(len(fused.trajectory.s_finger), len(on.trajectory.s_finger))
+    err = {k: float(np.max(np.abs(p.trajectory.s_finger[:n] - fused.trajectory.s_finger[:n])))
+           for k, p in (("on", on), ("off", off))}
+    assert err["on"] < 2e-5 and err["off"] > 3 * err["on"], err
+    assert abs(on.activation_time - fused.activation_time) < 1e-5 < 1e-4 < abs(off.activation_time - fused.activation_time)
+    again = simulate_press("linear", cmd, seed=3, settings=held)
+    assert np.array_equal(again.trajectory.s_finger, fused.trajectory.s_finger)
 
 
 def test_a_device_behind_mid_air_only_leaves_the_other_buttons_presses_as_they_were(fmu_dir):

@@ -256,7 +256,7 @@ def _model_description_2(ir: ModelIR, units: list[str], variables: list[_Var], s
             "modelIdentifier": ir.identifier,
             "needsExecutionTool": "false",
             "canHandleVariableCommunicationStepSize": "true",
-            "canInterpolateInputs": "false",
+            "canInterpolateInputs": "true",
             "maxOutputDerivativeOrder": "0",
             "canRunAsynchronuously": "false",
             **common,

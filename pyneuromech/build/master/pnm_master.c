@@ -23,6 +23,7 @@ typedef int (*pnm_set_fn)(void *, const unsigned int *, size_t, const double *);
 typedef int (*pnm_step_fn)(void *, double, double, int);
 typedef int (*pnm_get_fn)(void *, const unsigned int *, size_t, double *);
 typedef int (*pnm_get_int_fn)(void *, const unsigned int *, size_t, int *);
+typedef int (*pnm_set_der_fn)(void *, const unsigned int *, size_t, const int *, const double *);
 
 /* One FMU instance with its input and output ports; n_typed > 0: also that many Integer or
  * Boolean outputs (a button's x_b), read after the Real ones with get_typed and stored as
@@ -46,6 +47,13 @@ typedef struct {
     /* in_a != NULL: the inputs go to the FMU as in_a[i] * value + in_b[i] (a button in other
      * units, e.g. mm); out_a != NULL: the Real outputs come back as out_a[i] * value + out_b[i] */
     const double *in_a, *in_b, *out_a, *out_b;
+    /* set_der != NULL (the finger, when it interpolates its inputs): after its inputs, n_der
+     * input derivatives der_val of orders der_order with fmi2SetRealInputDerivatives */
+    pnm_set_der_fn set_der;
+    const unsigned int *der_vr;
+    const int *der_order;
+    double *der_val;
+    size_t n_der;
 } pnm_fmu;
 
 /* ---- FMI 3.0 instances behind the FMI 2.0 signatures above ------------------------------
@@ -444,13 +452,15 @@ PNM_EXPORT int pnm_me_get_boolean(void *c, const unsigned int *vr, size_t n, int
 
 /* Present from the build whose pnm_coupled_loop takes muscle_every: the caller uses no older one. */
 PNM_EXPORT int pnm_multirate(void) { return 1; }
+/* Present from the build whose pnm_fmu has set_der (the finger's interpolated inputs). */
+PNM_EXPORT int pnm_interpolating(void) { return 1; }
 
 /* Which FMU and which call failed (fail[1], fail[2]). */
 enum { PNM_AGONIST = 0, PNM_ANTAGONIST = 1, PNM_FINGER = 2, PNM_BUTTON = 3 };
-enum { PNM_SET = 0, PNM_STEP = 1, PNM_GET = 2, PNM_GET_TYPED = 3 };
+enum { PNM_SET = 0, PNM_STEP = 1, PNM_GET = 2, PNM_GET_TYPED = 3, PNM_SET_DER = 4 };
 
 /* The loop's state between steps, as the Python loop names it. */
-enum { S_S, S_V, S_V_LAST, S_F_DRIVE, S_FC, S_B0, S_B1, S_N };
+enum { S_S, S_V, S_V_LAST, S_F_DRIVE, S_FC, S_B0, S_B1, S_B1_PREV, S_N };
 
 static int pnm_call(pnm_fmu *f, double t, double h, int *call)
 {
@@ -461,6 +471,10 @@ static int pnm_call(pnm_fmu *f, double t, double h, int *call)
     }
     st = f->set(f->component, f->in_vr, f->n_in, f->in_val);
     if (st > 1) { *call = PNM_SET; return st; }
+    if (f->set_der != NULL) {
+        st = f->set_der(f->component, f->der_vr, f->n_der, f->der_order, f->der_val);
+        if (st > 1) { *call = PNM_SET_DER; return st; }
+    }
     st = f->step(f->component, t, h, 1);
     if (st > 1) { *call = PNM_STEP; return st; }
     st = f->get(f->component, f->out_vr, f->n_out, f->out_val);
@@ -491,6 +505,8 @@ PNM_EXPORT int pnm_coupled_loop(pnm_fmu *ag, pnm_fmu *an, pnm_fmu *fi, pnm_fmu *
 {
     double s = state[S_S], v = state[S_V], v_last = state[S_V_LAST];
     double f_drive = state[S_F_DRIVE], fc = state[S_FC], b0 = state[S_B0], b1 = state[S_B1];
+    double b1_prev = state[S_B1_PREV];
+    double *fdv = fi->der_val;
     double *aiv = ag->in_val, *aov = ag->out_val, *niv = an->in_val, *nov = an->out_val;
     double *fiv = fi->in_val, *fov = fi->out_val, *biv = bu->in_val, *bov = bu->out_val;
     const long m = muscle_every;
@@ -525,9 +541,18 @@ PNM_EXPORT int pnm_coupled_loop(pnm_fmu *ag, pnm_fmu *an, pnm_fmu *fi, pnm_fmu *
         /* the finger's step: the trapezoid of the muscles' force interpolated over their step */
         fa = f_start + (f_end - f_start) * ((double)j / (double)m);
         fb = j + 1 == m ? f_end : f_start + (f_end - f_start) * ((double)(j + 1) / (double)m);
-        fiv[0] = 0.5 * (fa + fb);
         fiv[1] = b0;
         fiv[2] = b1;
+        if (fi->set_der == NULL) { /* held over the step: the mean force */
+            fiv[0] = 0.5 * (fa + fb);
+        } else { /* interpolated: the force from fa to fb, the cap on from its last acceleration */
+            double a_cap = (b1 - b1_prev) / h;
+            fiv[0] = fa;
+            fdv[0] = (fb - fa) / h;
+            fdv[1] = b1;
+            fdv[2] = a_cap;
+            fdv[3] = a_cap;
+        }
         if ((st = pnm_call(fi, t, h, &call)) != 0) { who = PNM_FINGER; break; }
         s = fov[0];
         v = fov[1];
@@ -536,6 +561,7 @@ PNM_EXPORT int pnm_coupled_loop(pnm_fmu *ag, pnm_fmu *an, pnm_fmu *fi, pnm_fmu *
         biv[1] = s;
         if ((st = pnm_call(bu, t, h, &call)) != 0) { who = PNM_BUTTON; break; }
         b0 = bov[0];
+        b1_prev = b1;
         b1 = bov[1];
         if ((k + 1) % record_every == 0) {
             double *r = rec + 13 * row++;
@@ -546,6 +572,7 @@ PNM_EXPORT int pnm_coupled_loop(pnm_fmu *ag, pnm_fmu *an, pnm_fmu *fi, pnm_fmu *
     }
     state[S_S] = s; state[S_V] = v; state[S_V_LAST] = v_last;
     state[S_F_DRIVE] = f_drive; state[S_FC] = fc; state[S_B0] = b0; state[S_B1] = b1;
+    state[S_B1_PREV] = b1_prev;
     if (st != 0) {
         fail[0] = k;
         fail[1] = who;

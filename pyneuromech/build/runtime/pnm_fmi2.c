@@ -483,6 +483,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     if (nvr > 0) {
         inst->s.outputs_valid = 0;
         inst->s.derivatives_valid = 0;
+        inst->s.out_tau = 0.0; /* an input set now holds at the communication point */
     }
     return fmi2OK;
 }
@@ -748,14 +749,57 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
     return fmi2Error;
 }
 
+/* canInterpolateInputs: the order-th time derivative of Real inputs at the communication
+ * point; over the next fmi2DoStep the model sees each input's Taylor polynomial (pnm_inputs_at).
+ * A derivative stays until it is set again (0 sets it back); fmi2Reset clears them. */
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                        const fmi2Integer order[], const fmi2Real value[])
 {
-    CHECK_CALL("fmi2SetRealInputDerivatives", ALL_PHASES);
-    (void)vr; (void)order; (void)value;
+    size_t i;
+    int k, any = 0;
+    if (c != NULL && ((PnmInstance *)c)->model_exchange) {
+        pnm_log_error((PnmInstance *)c, "fmi2SetRealInputDerivatives: this instance was instantiated for model "
+                      "exchange, whose importer sets the inputs at every time it evaluates (fmi2SetReal).");
+        return fmi2Error;
+    }
+    CHECK_CALL("fmi2SetRealInputDerivatives", PNM_INIT_MODE | PNM_STEP_COMPLETE);
+    if (check_typed_vrs(inst, "fmi2SetRealInputDerivatives", vr, nvr, value, PNM_REAL) != fmi2OK) return fmi2Error;
     if (nvr == 0) return fmi2OK;
-    pnm_log_error(inst, "fmi2SetRealInputDerivatives is not supported (canInterpolateInputs=false).");
-    return fmi2Error;
+    CHECK_NOT_NULL("fmi2SetRealInputDerivatives", order);
+    /* check everything first so that a rejected call changes nothing */
+    for (i = 0; i < nvr; i++) {
+        if (!(vr[i] >= PNM_VR_U && vr[i] < PNM_VR_Y)) {
+            pnm_log_error(inst, "fmi2SetRealInputDerivatives: \"%s\" is not an input; only the derivatives of "
+                          "inputs can be set.", pnm_variable_names[vr[i]]);
+            return fmi2Error;
+        }
+        if (order[i] < 1 || order[i] > PNM_MAX_INPUT_ORDER) {
+            pnm_log_error(inst, "fmi2SetRealInputDerivatives: order %d of \"%s\" is not supported; this FMU takes "
+                          "orders 1 to %d.", (int)order[i], pnm_variable_names[vr[i]], PNM_MAX_INPUT_ORDER);
+            return fmi2Error;
+        }
+        if (!isfinite(value[i])) {
+            pnm_log_error(inst, "fmi2SetRealInputDerivatives: the order-%d derivative of \"%s\" is %g; it must be "
+                          "finite.", (int)order[i], pnm_variable_names[vr[i]], value[i]);
+            return fmi2Error;
+        }
+    }
+#if PNM_NU > 0
+    for (i = 0; i < nvr; i++) {
+        inst->s.du[order[i] - 1][vr[i] - PNM_VR_U] = value[i];
+    }
+    for (k = 0; k < PNM_MAX_INPUT_ORDER; k++) {
+        for (i = 0; i < (size_t)PNM_NU; i++) {
+            if (inst->s.du[k][i] != 0.0) any = 1;
+        }
+    }
+#endif
+    (void)k;
+    inst->s.interpolating = any;
+    inst->s.outputs_valid = 0;
+    inst->s.derivatives_valid = 0;
+    inst->s.out_tau = 0.0;
+    return fmi2OK;
 }
 
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,

@@ -45,6 +45,10 @@
 
 #define PNM_GUID_CAPACITY 64
 
+/* Input interpolation (canInterpolateInputs): the highest order of time derivative of an
+ * input fmi2SetRealInputDerivatives takes. */
+#define PNM_MAX_INPUT_ORDER 3
+
 typedef enum {
     PNM_INSTANTIATED = 1 << 0,
     PNM_INIT_MODE = 1 << 1,
@@ -84,6 +88,12 @@ typedef struct {
     double x[PNM_ARR(PNM_NX)];
     double dx[PNM_ARR(PNM_NX)];
     double u[PNM_ARR(PNM_NU)];
+    /* input derivatives (fmi2SetRealInputDerivatives): over a communication step from t_c the
+     * model sees u + sum_k du[k-1] (t - t_c)^k / k! (FMI 2.0 CS section 4.2.1); each stays
+     * until it is set again; all zero (interpolating = 0) until one is set */
+    double du[PNM_MAX_INPUT_ORDER][PNM_ARR(PNM_NU)];
+    int interpolating;
+    double out_tau;               /* time since t_c at which y was computed (h after a step) */
     double y[PNM_ARR(PNM_NY + PNM_NL)]; /* outputs followed by locals */
     double p[PNM_ARR(PNM_NP)];
 } PnmState;
@@ -97,6 +107,7 @@ typedef struct {
     /* RK4 stages */
     double k1[PNM_ARR(PNM_NX)], k2[PNM_ARR(PNM_NX)], k3[PNM_ARR(PNM_NX)], k4[PNM_ARR(PNM_NX)];
     double xs[PNM_ARR(PNM_NX)];
+    double us[PNM_ARR(PNM_NU)];   /* the interpolated inputs of one evaluation */
 } PnmWork;
 
 typedef struct {
@@ -145,6 +156,10 @@ void pnm_log(PnmInstance *inst, fmi2Status status, const char *category, const c
 /* Advance the state by one communication step of size h starting at t.
  * Returns fmi2OK or fmi2Error (already logged). */
 fmi2Status pnm_do_step(PnmInstance *inst, double t, double h);
+
+/* The inputs the model sees tau seconds after the communication point: s->u itself unless
+ * input derivatives were set (then the Taylor polynomial, in w->us). */
+const double *pnm_inputs_at(PnmInstance *inst, double tau);
 
 /* Compute outputs/locals (if stale); checks the results are finite. */
 fmi2Status pnm_update_outputs(PnmInstance *inst);

@@ -30,6 +30,28 @@ static int first_nonfinite(const double *v, int n)
     return -1;
 }
 
+const double *pnm_inputs_at(PnmInstance *inst, double tau)
+{
+    PnmState *s = &inst->s;
+#if PNM_NU > 0
+    if (s->interpolating) {
+        double *us = inst->work.us;
+        int i, k;
+        for (i = 0; i < PNM_NU; i++) {
+            /* Horner: u + tau (du1 + tau/2 (du2 + tau/3 du3)) */
+            double acc = 0.0;
+            for (k = PNM_MAX_INPUT_ORDER; k >= 1; k--) {
+                acc = s->du[k - 1][i] + tau / (double)(k + 1) * acc;
+            }
+            us[i] = s->u[i] + tau * acc;
+        }
+        return us;
+    }
+#endif
+    (void)tau;
+    return s->u;
+}
+
 fmi2Status pnm_update_initial(PnmInstance *inst)
 {
     PnmState *s = &inst->s;
@@ -65,7 +87,7 @@ fmi2Status pnm_update_outputs(PnmInstance *inst)
 #if PNM_NY + PNM_NL > 0
     {
         int bad;
-        if (pnm_eval_out(s->x, s->u, s->p, s->y, &inst->work) != 0) {
+        if (pnm_eval_out(s->x, pnm_inputs_at(inst, s->out_tau), s->p, s->y, &inst->work) != 0) {
             return model_failed(inst, "outputs (f_out)", s->time);
         }
         bad = first_nonfinite(s->y, PNM_NY + PNM_NL);
@@ -87,7 +109,7 @@ fmi2Status pnm_update_derivatives(PnmInstance *inst)
         return fmi2OK;
     }
 #if PNM_NX > 0
-    if (pnm_eval_ode(s->x, s->u, s->p, s->dx, &inst->work) != 0) {
+    if (pnm_eval_ode(s->x, pnm_inputs_at(inst, s->out_tau), s->p, s->dx, &inst->work) != 0) {
         return model_failed(inst, "derivatives (f_ode)", s->time);
     }
 #endif
@@ -96,20 +118,25 @@ fmi2Status pnm_update_derivatives(PnmInstance *inst)
 }
 
 #if PNM_NX > 0
-/* one RK4 step of size hs from s->x (in place); returns 0 on success */
-static int rk4(PnmInstance *inst, double hs)
+/* one RK4 step of size hs from s->x (in place), tau seconds after the communication point
+ * (the inputs at each stage's time: pnm_inputs_at); returns 0 on success */
+static int rk4(PnmInstance *inst, double hs, double tau)
 {
     PnmState *s = &inst->s;
     PnmWork *w = &inst->work;
+    const double *u;
     int i;
 
-    if (pnm_eval_ode(s->x, s->u, s->p, w->k1, w) != 0) return 1;
+    u = pnm_inputs_at(inst, tau);
+    if (pnm_eval_ode(s->x, u, s->p, w->k1, w) != 0) return 1;
     for (i = 0; i < PNM_NX; i++) w->xs[i] = s->x[i] + 0.5 * hs * w->k1[i];
-    if (pnm_eval_ode(w->xs, s->u, s->p, w->k2, w) != 0) return 1;
+    u = pnm_inputs_at(inst, tau + 0.5 * hs);
+    if (pnm_eval_ode(w->xs, u, s->p, w->k2, w) != 0) return 1;
     for (i = 0; i < PNM_NX; i++) w->xs[i] = s->x[i] + 0.5 * hs * w->k2[i];
-    if (pnm_eval_ode(w->xs, s->u, s->p, w->k3, w) != 0) return 1;
+    if (pnm_eval_ode(w->xs, u, s->p, w->k3, w) != 0) return 1;
     for (i = 0; i < PNM_NX; i++) w->xs[i] = s->x[i] + hs * w->k3[i];
-    if (pnm_eval_ode(w->xs, s->u, s->p, w->k4, w) != 0) return 1;
+    u = pnm_inputs_at(inst, tau + hs);
+    if (pnm_eval_ode(w->xs, u, s->p, w->k4, w) != 0) return 1;
     for (i = 0; i < PNM_NX; i++) {
         s->x[i] += hs / 6.0 * (w->k1[i] + 2.0 * w->k2[i] + 2.0 * w->k3[i] + w->k4[i]);
     }
@@ -146,7 +173,7 @@ fmi2Status pnm_do_step(PnmInstance *inst, double t, double h)
 #if PNM_NX > 0
         int bad;
         double t_sub = on_grid ? s->grid_origin + (double)(s->steps + 1) * s->h_int : t + (double)(i + 1) * hs;
-        if (rk4(inst, hs) != 0) {
+        if (rk4(inst, hs, (double)i * hs) != 0) {
             s->phase = PNM_ERROR;
             return model_failed(inst, "derivatives (f_ode)", t_sub);
         }
@@ -170,6 +197,9 @@ fmi2Status pnm_do_step(PnmInstance *inst, double t, double h)
         s->grid_origin = s->time;
         s->steps = 0;
     }
+    /* the outputs at the step's end, of the inputs as interpolated there (their set values
+     * unless input derivatives were set) */
+    s->out_tau = h;
     if (pnm_update_outputs(inst) != fmi2OK) {
         s->phase = PNM_ERROR;
         return fmi2Error;
