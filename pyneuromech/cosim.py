@@ -351,9 +351,9 @@ class CoupledPress:
         self.L0 = L0
         self._f_in = self.finger.port(["f_drive", "s_cap", "v_cap"])
         self._f_out = self.finger.port(["s_finger", "v_finger", "f_contact", "delta"])
-        #: the finger's inputs interpolated within each step (its canInterpolateInputs; DESIGN.md §6):
-        #: the muscles' force to first order, the cap's position to second and velocity to first
-        self._f_der = (self.finger.derivative_port(["f_drive", "s_cap", "s_cap", "v_cap"], [1, 1, 2, 1])
+        #: the finger's inputs interpolated within each step (its canInterpolateInputs; DESIGN.md §6),
+        #: each to first order, the order every interpolating FMU takes (OpenModelica's only that)
+        self._f_der = (self.finger.derivative_port(["f_drive", "s_cap", "v_cap"], [1, 1, 1])
                        if self.finger.interpolates_inputs else None)
         self._m_in = [m.port(["u", "l", "ldot"]) for m in (self.agonist, self.antagonist)]
         self._m_out = [m.port(["f", "a", "f_c"]) for m in (self.agonist, self.antagonist)]
@@ -518,9 +518,9 @@ class CoupledPress:
     @property
     def interpolating(self) -> bool:
         """The finger FMU takes its inputs' derivatives (FMI 2.0 canInterpolateInputs), so `run`
-        gives them by default: the cap's position and velocity extrapolated within the step
-        from the cap's velocity and last acceleration, the muscles' force interpolated to its
-        value at the step's end, instead of held (DESIGN.md §6)."""
+        gives them by default: the cap's position and velocity extrapolated linearly within the
+        step from the cap's velocity and last acceleration, the muscles' force interpolated to
+        its value at the step's end, instead of held (DESIGN.md §6)."""
         return self._f_der is not None
 
     def _python_loop(self, n, h, record_every, ua, un, L0, s_rest, state, n0, row, muscle_every=1,
@@ -589,11 +589,9 @@ class CoupledPress:
                 fiv[0] = fa
                 if (st := sf(cf, pfi._vr, pfi._n, fiv)) > 1:
                     raise self._fail(2, 0, st, n0, t, h, s, v, b0, b1)
-                a_cap = (b1 - b1_prev) / h
                 fdv[0] = (fb - fa) / h
                 fdv[1] = b1
-                fdv[2] = a_cap
-                fdv[3] = a_cap
+                fdv[2] = (b1 - b1_prev) / h
                 if (st := sd(cf, fd._vr, fd._n, fd._order, fdv)) > 1:
                     raise self._fail(2, 4, st, n0, t, h, s, v, b0, b1)
             if (st := df(cf, t, h, 1)) > 1:

@@ -777,7 +777,7 @@ def _preflight(button_fmu, say: Callable[[str], None], kind: str, settings: Sett
 
     st = settings or Settings()
     name = Path(button_fmu).name
-    check = exercise_button(button_fmu, me_step=st.me_step)
+    check = exercise_button(button_fmu, me_step=st.me_step, interpolate=st.interpolate_inputs)
     if check.blocking:
         more = f" (and {len(check.problems) - 1} more)" if len(check.problems) > 1 else ""
         first = check.blocking[0]

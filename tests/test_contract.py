@@ -302,20 +302,22 @@ def test_a_button_whose_output_turns_nan_is_named_not_the_finger(tmp_path, fmu_d
     assert messages[1] == msg
 
 
-@pytest.mark.parametrize("stem, ok", [("Linear", True), ("Tactile", False), ("Touch", True), ("MidAir", True)])
-def test_exercise_press_says_which_buttons_take_a_1_ms_step(fmu_dir, stem, ok):
+@pytest.mark.parametrize("stem", ["Linear", "Tactile", "Touch", "MidAir"])
+def test_exercise_press_says_which_buttons_take_a_1_ms_step(fmu_dir, stem):
     """The exercise press is also made at 1 ms: where no light cap rides on the pulp (touch,
     mid-air) the coupling is second order and that press stays within 0.05 mm of the 0.1 ms one
-    (measured 0.005 / 0.016 mm); a key switch's cap rides on the stiff pulp, which the finger's
-    interpolated inputs follow within the step (DESIGN.md §6): linear 0.032 mm, tactile, whose
-    bump jolts the cap, 0.10 mm (held inputs: 0.59 / 0.50 mm)."""
+    (measured 0.004 / 0.015 mm); a key switch's cap rides on the stiff pulp, which the finger
+    follows within the step with its interpolated inputs (DESIGN.md §6): 0.038 / 0.039 mm
+    (linear / tactile). With the finger's inputs held over the step (`interpolate=False`,
+    --set interpolate_inputs=false) a key switch strays 0.59 / 0.50 mm and keeps 0.1 ms."""
     r = exercise_button(fmu_dir / f"{stem}Button.fmu", fmu_dir=fmu_dir)
     assert r.problems == []
-    assert r.coarse_step_ok is ok
-    if ok:
-        assert r.coarse_step_error < 5e-5 and "--set h_coupled=0.001" in r.step_advice()
-    else:
-        assert 5e-5 < r.coarse_step_error < 2e-4 and "keep the default 0.1 ms" in r.step_advice()
+    assert r.coarse_step_ok
+    assert r.coarse_step_error < 5e-5 and "--set h_coupled=0.001" in r.step_advice()
+    if stem in ("Linear", "Tactile"):
+        r = exercise_button(fmu_dir / f"{stem}Button.fmu", fmu_dir=fmu_dir, interpolate=False)
+        assert not r.coarse_step_ok
+        assert 2e-4 < r.coarse_step_error < 1e-3 and "keep the default 0.1 ms" in r.step_advice()
 
 
 def test_a_button_whose_reset_fails_is_instantiated_again_and_presses_alike(tmp_path, fmu_dir):

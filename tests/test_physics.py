@@ -572,15 +572,15 @@ def test_fused_equals_coupled(fmu_dir, kind):
     the muscles' inputs at the end of each step and gives the finger its inputs' derivatives
     (the cap's position and velocity extrapolated within the step, the muscles' force
     interpolated; DESIGN.md §6). Where no light cap rides on the pulp (touch, mid-air) the
-    coupling is second order: max |ds_finger| at h = 1e-4 is 4.7e-8 / 2.0e-7 m and grows
+    coupling is second order: max |ds_finger| at h = 1e-4 is 1.6e-7 / 2.0e-7 m and grows
     more than 3x from 1e-4 to 2e-4. On the key switches the interpolated cap brings the
     pulp-cap error from 5.8e-5 / 5.0e-5 m (inputs held, first order: doubling with h) to
-    6.1e-6 m (at 2e-4: 5.3e-6 / 1.1e-5 m), and 5.4e-5 / 3.2e-5 m at 1e-3 (linear / tactile).
+    6.3e-6 m (at 2e-4: 6.0e-6 / 1.2e-5 m), and 7.2e-5 / 5.1e-5 m at 1e-3 (linear / tactile).
     Tolerances at h = 1e-4 and 2e-4: 2e-5 m (physical); at 1e-4: 2e-6 m (touch,
     mid-air), held 1.5e-4 m; 0.05 N (f_ag); 0.15 N (f_contact, outside +-1 ms of the jumps:
     impact, bottom-out, lift-off), contact impulse within 0.5 %; s_cap, x_b, a_ag within 5 % of
     their range. From 2e-4 to 1e-4 the muscle-force error outside +-10 ms of the contact jumps
-    must shrink at least 1.6x (key switches; measured 1.9 / 3.5) or 3x (touch, mid-air, as their
+    must shrink at least 1.6x (key switches) or 3x (touch, mid-air, as their
     finger error), held inputs' finger error 1.6-2.5x on the key switches, and every button
     must stay within 0.1 mm of the fused path at h = 1e-3.
     """
@@ -619,7 +619,7 @@ def test_fused_equals_coupled(fmu_dir, kind):
         held = errors(_coupled(fmu_dir, kind, (2e-4, 1e-4), interpolate=False))
         assert 5e-6 < held[1e-4][0] < 1.5e-4 and held[1e-4][0] > 5 * err[1e-4][0], held
         assert 1.6 < held[2e-4][0] / held[1e-4][0] < 2.5, held
-    # a 10x longer step is still within 0.1 mm (measured 5.4e-5 / 3.2e-5 / 4.5e-6 / 1.6e-5 m; held
+    # a 10x longer step is still within 0.1 mm (measured 7.2e-5 / 5.1e-5 / 1.5e-5 / 1.6e-5 m; held
     # inputs: 6.2e-4 / 5.1e-4 m on the key switches)
     a, b, _ = _on_grid(ref, _coupled(fmu_dir, kind, (1e-3,))[1e-3], 1e-3, "s_finger")
     assert np.max(np.abs(a - b)) < 1e-4
@@ -672,7 +672,7 @@ def test_multirate_muscles_keep_the_coupled_press_on_the_fused_one(fmu_dir, kind
     """The muscles stepping every m-th 0.1 ms step over m steps (Settings.h_muscle = m x
     h_coupled), the finger given their force interpolated linearly over that step: the error
     the muscles' step adds is second order, 3-5x from m = 5 to m = 10 (measured 3.9x on the key
-    switches, whose interpolated pulp-cap error is 6.1e-6 m at m = 1, 4.0-4.2x on touch and
+    switches, whose interpolated pulp-cap error is 6.3e-6 m at m = 1, 4.0-4.2x on touch and
     mid-air), and below 0.05 mm (measured 2.3e-5 / 2.4e-5 / 1.5e-5 / 1.6e-5 m)."""
     ref = _fused(fmu_dir, kind)
     u_ag, u_an = _excitation()

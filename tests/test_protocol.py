@@ -21,7 +21,7 @@ def test_fused_and_separate_fmus_give_the_same_press(fmu_dir, button):
     position within 0.3 mm, pulp compression within 0.15 mm, proprioceptive/audio/visual
     p-centers within 3 ms, peak active muscle force within 3 %. The coupling converges: on the
     key switches, with the finger's inputs interpolated (the default, DESIGN.md §6), both steps
-    are within 10 um of the fused path (measured 1.9-5.4 um), and with them held (first order)
+    are within 10 um of the fused path (measured 0.6-5.5 um), and with them held (first order)
     halving h to 0.05 ms must shrink the position and compression errors by >= 1.6x (measured
     47-60 um at 0.1 ms); on touch and mid-air (second order) both steps are within 2 um.
     (The mechanoreceptive p-center is not compared: on the tactile button impact and snap
@@ -398,7 +398,7 @@ def test_the_fingers_interpolated_inputs_bring_a_key_switch_press_onto_the_fused
     master did before: the separate path's linear-switch press then strays from the fused one
     several times further than with the default interpolation (in this press 53 against
     4.2 µm; DESIGN.md §6), and activates 0.21 ms early where the interpolated one activates
-    within 2 ns of the fused press; the fused path ignores the setting."""
+    within 1 µs of the fused press; the fused path ignores the setting."""
     cmd = (0.2, 0.3, 0.15)
     held = Settings.from_assignments(["interpolate_inputs=false"])
     assert held.interpolate_inputs is False and Settings().interpolate_inputs is True

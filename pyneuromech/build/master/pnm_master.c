@@ -546,12 +546,10 @@ PNM_EXPORT int pnm_coupled_loop(pnm_fmu *ag, pnm_fmu *an, pnm_fmu *fi, pnm_fmu *
         if (fi->set_der == NULL) { /* held over the step: the mean force */
             fiv[0] = 0.5 * (fa + fb);
         } else { /* interpolated: the force from fa to fb, the cap on from its last acceleration */
-            double a_cap = (b1 - b1_prev) / h;
             fiv[0] = fa;
             fdv[0] = (fb - fa) / h;
             fdv[1] = b1;
-            fdv[2] = a_cap;
-            fdv[3] = a_cap;
+            fdv[2] = (b1 - b1_prev) / h;
         }
         if ((st = pnm_call(fi, t, h, &call)) != 0) { who = PNM_FINGER; break; }
         s = fov[0];
