@@ -727,7 +727,8 @@ class Slave:
                                  "set only inputs, or parameters before start()", status)
         if call == "derivatives":
             return self._failure(f"{self.FN['derivatives']} of {', '.join(port.names)}", n_before, exc,
-                                 "check the inputs' derivatives are finite", status)
+                                 "'--set interpolate_inputs=false' holds the inputs over each step instead "
+                                 "(no derivatives)", status)
         if call == "get":
             which = self.FN[port.type] if isinstance(port, TypedPort) else self.FN["get"]
             return self._failure(f"{which} of {', '.join(port.names)}", n_before, exc,

@@ -825,3 +825,30 @@ def test_a_master_library_from_before_the_multirate_loop_is_not_used(tmp_path):
         subprocess.run(["gcc", "-shared", "-fPIC", "-o", str(d / "pnm_master.so"), str(src)], check=True)
         fn, lib = _load_native(d)
         assert (fn is None and lib is None) if name != "new" else (fn is not None and lib is not None), name
+
+
+def test_a_finger_that_refuses_its_input_derivatives_fails_the_press_in_one_line(fmu_dir):
+    """A finger FMU that declares canInterpolateInputs but refuses the call (here the project's
+    finger asked for an order it does not take, as an exporter's runtime might refuse order 2):
+    the press fails at its first step, in the C loop and the Python loop alike, with one line
+    naming the call, the finger's own message and the setting that holds the inputs instead;
+    with that setting the same instance presses."""
+    u_ag, u_an = _excitation()
+    messages = []
+    for native in (True, False):
+        cp = CoupledPress(fmu_dir / "Finger.fmu", fmu_dir / "HillMuscle.fmu", fmu_dir / "LinearButton.fmu",
+                          native=native)
+        try:
+            assert cp.interpolating
+            cp._f_der._order[2] = 4  # v_cap's derivative of order 4: refused by the runtime
+            with pytest.raises(FMUError) as e:
+                cp.run(0.0, u_ag, u_an, duration=FC_DURATION, h=1e-4)
+            messages.append(str(e.value))
+            r = cp.run(0.0, u_ag, u_an, duration=FC_DURATION, h=1e-4, interpolate=False)
+            assert np.ptp(r["s_finger"]) > 1e-3
+        finally:
+            cp.close()
+    msg = messages[0]
+    assert "\n" not in msg and msg == messages[1], messages
+    assert msg.startswith("finger (Finger.fmu): fmi2SetRealInputDerivatives of f_drive, s_cap, v_cap failed"), msg
+    assert 'order 4 of "v_cap" is not supported' in msg and "--set interpolate_inputs=false" in msg, msg
