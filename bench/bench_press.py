@@ -8,8 +8,9 @@ users of the machine hits all of them alike.
 1. One press (the 1 s window of `Presser.press`: excitation, simulation, trajectory,
    activation, perception, cost) per button on the fused path (one composite FMU, h = 1 ms),
    the coupled separate-FMU path at its default h = 0.1 ms, the coupled path at h = 1 ms, and
-   at 0.1 ms with the muscles stepping at 1 ms (``muscle_steps=10``, multirate); ``sim`` is
-   the `run` call inside the press.  Ratios coupled / fused, and single-rate / multirate.
+   at 0.1 ms with the muscles stepping at 1 ms (``muscle_steps=10``, multirate), and at 0.1 ms
+   with the finger's inputs held (``interpolate_inputs=False``); ``sim`` is the `run` call
+   inside the press.  Ratios coupled / fused, single-rate / multirate, interpolated / held.
 2. Where the fused press goes (LinearPress, 1000 steps of 1 ms): per-step cost of
    set + doStep + get through `pyneuromech.fmi.Slave` ports, through fmpy's list-based
    `FMU2Slave.setReal/doStep/getReal`, through fmpy's wrapped `fmi2*` calls and through the raw
@@ -113,7 +114,8 @@ def section_press(n_fused: int, n_coupled: int, out=print) -> dict:
     pc_e = cmd.mu + 0.1
     variants = {"fused@0.001": ("fused", Settings()), "coupled@0.0001": ("coupled", Settings()),
                 "coupled@0.001": ("coupled", Settings(h_coupled=1e-3)),
-                "coupled@0.0001+m10": ("coupled", Settings(muscle_steps=10))}  # muscles at 1 ms (multirate)
+                "coupled@0.0001+m10": ("coupled", Settings(muscle_steps=10)),  # muscles at 1 ms (multirate)
+                "coupled@0.0001+held": ("coupled", Settings(interpolate_inputs=False))}  # the finger's inputs held
     res: dict = {}
     out(f"\n1. One press (1 s window, command {DEFAULT_COMMAND}): median [min] of N presses, ms; "
         f"sim = the FMU run inside the press; variants interleaved")
@@ -156,6 +158,7 @@ def section_press(n_fused: int, n_coupled: int, out=print) -> dict:
                 press("coupled@0.0001", [7, i])
                 press("coupled@0.001", [7, i])
                 press("coupled@0.0001+m10", [7, i])
+                press("coupled@0.0001+held", [7, i])
                 for _ in range(per):
                     if nf < n_fused:
                         press("fused@0.001", [7, nf])
@@ -178,7 +181,8 @@ def section_press(n_fused: int, n_coupled: int, out=print) -> dict:
             f = res[b].get("fused@0.001")
             ratio = (f"{r['press'] / f['press']:11.2f} {r['sim'] / f['sim']:9.2f}" if f else f"{'-':>11s} {'-':>9s}")
             out(f"{b:8s} {path:8s} {h * 1e3:5.1f}ms {len(tp):3d} {r['press'] * 1e3:9.1f} {r['press_min'] * 1e3:8.1f} "
-                f"{r['sim'] * 1e3:9.1f} {ratio}" + ("  (muscles every 10 steps)" if key.endswith("+m10") else ""))
+                f"{r['sim'] * 1e3:9.1f} {ratio}" + ("  (muscles every 10 steps)" if key.endswith("+m10") else
+                                                    "  (finger's inputs held)" if key.endswith("+held") else ""))
     for k in ("coupled@0.0001", "coupled@0.001"):
         v = [res[b][k]["press"] / res[b]["fused@0.001"]["press"] for b in res
              if k in res[b] and "fused@0.001" in res[b]]
@@ -190,6 +194,11 @@ def section_press(n_fused: int, n_coupled: int, out=print) -> dict:
     if v:
         out(f"  coupled h=0.0001 s, sim single-rate / muscles every 10 steps (muscle_steps=10): median over "
             f"buttons {med(v):.2f}x (range {min(v):.2f}-{max(v):.2f})")
+    v = [res[b]["coupled@0.0001"]["sim"] / res[b]["coupled@0.0001+held"]["sim"] for b in res
+         if "coupled@0.0001" in res[b] and "coupled@0.0001+held" in res[b]]
+    if v:
+        out(f"  coupled h=0.0001 s, sim with the finger's inputs interpolated / held (interpolate_inputs=false): "
+            f"median over buttons {med(v):.2f}x (range {min(v):.2f}-{max(v):.2f})")
     return res
 
 

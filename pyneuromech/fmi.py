@@ -1135,7 +1135,10 @@ class _MEAdapter(ctypes.Structure):
         ("nx", ctypes.c_size_t), ("nz", ctypes.c_size_t), ("h_int", ctypes.c_double), ("work", ctypes.c_void_p),
         ("z", ctypes.c_void_p), ("z_prev", ctypes.c_void_p), ("time", ctypes.c_double), ("time_event", ctypes.c_int),
         ("next_time", ctypes.c_double), ("events", ctypes.c_long), ("failed_call", ctypes.c_int),
-        ("failed_time", ctypes.c_double), ("fmi3", ctypes.c_int), ("locate", ctypes.c_int)]
+        ("failed_time", ctypes.c_double), ("fmi3", ctypes.c_int), ("locate", ctypes.c_int),
+        ("nu", ctypes.c_size_t), ("u_vr", ctypes.c_void_p), ("u_set", ctypes.c_void_p), ("du", ctypes.c_void_p),
+        ("u_stage", ctypes.c_void_p), ("interpolating", ctypes.c_int), ("t_c", ctypes.c_double),
+        ("tau0", ctypes.c_double)]
 
 
 #: pnm_master.c's PNM_ME_* codes 1-9: the call that failed in a Model Exchange step, by its role
@@ -1153,7 +1156,14 @@ _ME_ENDS = {  # code: (what happened, what to do)
     14: ("the step size is not a positive number of RK4 steps", "pass a positive communication step"),
     15: ("more than 1000 state events within one RK4 step (an event indicator that chatters)",
          "check the model's event indicators and the discrete equations they switch"),
+    16: ("a derivative was given for a variable that is not one of its Real inputs",
+         "give the derivatives of inputs only"),
+    17: ("a derivative of an order other than 1 was given (the master's RK4 interpolates inputs linearly)",
+         "give first derivatives only, or '--set interpolate_inputs=false'"),
+    18: ("a derivative of an input is not finite", "check what the input is computed from"),
 }
+#: codes 19, 20: setting the interpolated inputs, reading their values
+_ME_IO = {19: "set", 20: "get"}
 
 #: the RK4 step the master integrates a Model Exchange FMU with (s): the shipped buttons'
 #: internal step, so a button exported both ways presses alike
@@ -1167,6 +1177,13 @@ def _me_adapters(lib):
         step, init = lib.pnm_me_do_step, lib.pnm_me_initialize
     except AttributeError:
         return None
+    try:
+        der = lib.pnm_me_set_input_derivatives
+    except AttributeError:
+        return None
+    der.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t, ctypes.POINTER(ctypes.c_int),
+                    ctypes.POINTER(ctypes.c_double)]
+    der.restype = ctypes.c_int
     for name, arg in (("pnm_me_set_real", ctypes.POINTER(ctypes.c_double)),
                       ("pnm_me_get_real", ctypes.POINTER(ctypes.c_double)),
                       ("pnm_me_get_integer", ctypes.POINTER(ctypes.c_int)),
@@ -1241,12 +1258,18 @@ class SlaveME(Slave):
         nx = int(self.md.numberOfContinuousStates or 0)
         nz = int(self.md.numberOfEventIndicators or 0)
         work, z, z_prev = ((ctypes.c_double * max(1, k))() for k in (7 * nx, nz, nz))
-        self._buffers = (work, z, z_prev)  # kept alive with the adapter
+        # the Real inputs the adapters interpolate when given their derivatives
+        u_vr = [v.valueReference for v in self.md.modelVariables if v.causality == "input" and v.name in self._vr]
+        nu = len(u_vr)
+        vrs = (ctypes.c_uint * max(1, nu))(*u_vr)
+        u_set, du, u_stage = ((ctypes.c_double * max(1, nu))() for _ in range(3))
+        self._buffers = (work, z, z_prev, vrs, u_set, du, u_stage)  # kept alive with the adapter
         comp = self._fmu.component
         fns = [address(self._raw(self.ME_CALLS[f])) for f, _ in _MEAdapter._fields_[1:14]]
         self._adapter = _MEAdapter(comp.value if hasattr(comp, "value") else comp, *fns, nx, nz, self._h_int,
                                    address(work), address(z), address(z_prev), 0.0, 0, 0.0, 0, 0, 0.0, self.FMI3,
-                                   int(self._locate))
+                                   int(self._locate), nu, address(vrs), address(u_set), address(du), address(u_stage),
+                                   0, 0.0, 0.0)
 
     @property
     def locate_events(self) -> bool:
@@ -1307,7 +1330,8 @@ class SlaveME(Slave):
                             f"{reason.format(new_discrete=self.ME_CALLS['new_discrete'])}"
                             + (f": {said[-1].rstrip('.')}" if said else "")
                             + f"; {fix.format(step=f'{self._h_int * 1e3:g} ms')}")
-        call = self.ME_CALLS[_ME_ROLES[code - 1]] if 1 <= code <= len(_ME_ROLES) else "a call"
+        call = (self.ME_CALLS[_ME_ROLES[code - 1]] if 1 <= code <= len(_ME_ROLES) else
+                self.ME_CALLS[_ME_IO[code]] if code in _ME_IO else "a call")
         return self._failure(f"{what}: {call}{when}", n_before, None, hint, status)
 
     def failed(self, call: str, status: int | None, n_before: int, *, port: Port | None = None,
@@ -1315,6 +1339,9 @@ class SlaveME(Slave):
         if call == "step" and exc is None:
             return self._me_failure(f"{self.FN['step']} from t = {t:.6g} s (h = {h:.3g} s)", n_before, status or 3,
                                     "lower the inputs or the step, or check the parameters")
+        if call == "derivatives" and exc is None:
+            return self._me_failure(f"the master's input interpolation ({', '.join(port.names)})", n_before,
+                                    status or 3, "'--set interpolate_inputs=false' holds the inputs instead")
         return Slave.failed(self, call, status, n_before, port=port, t=t, h=h, exc=exc)
 
     def raw_calls(self) -> RawCalls:
@@ -1329,6 +1356,20 @@ class SlaveME(Slave):
             raise self._closed("raw_typed_get()")
         self._ptr()
         return self._lib.pnm_me_get_integer if port.type == "Integer" else self._lib.pnm_me_get_boolean
+
+    @property
+    def interpolates_inputs(self) -> bool:
+        """The master integrates a Model Exchange FMU, so it interpolates the inputs itself when
+        given their first derivatives (`raw_set_input_derivatives`), as the co-simulation
+        runtime's fmi2SetRealInputDerivatives does: bit for bit the same presses."""
+        return True
+
+    def raw_set_input_derivatives(self) -> Callable:
+        """pnm_me_set_input_derivatives, with fmi2SetRealInputDerivatives' signature (first order)."""
+        if self._fmu is None or self._fmu.component is None:
+            raise self._closed("raw_set_input_derivatives()")
+        self._ptr()
+        return self._lib.pnm_me_set_input_derivatives
 
 
 class SlaveME3(SlaveME, Slave3):

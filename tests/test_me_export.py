@@ -21,7 +21,7 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 from pyneuromech.cosim import SIGNALS, CoupledPress, FusedPress
-from pyneuromech.fmi import Slave, Slave3, SlaveME, SlaveME3
+from pyneuromech.fmi import FMUError, Slave, Slave3, SlaveME, SlaveME3
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ["NeuroMechanic.FMUs.Finger", "NeuroMechanic.FMUs.HillMuscle", "NeuroMechanic.FMUs.LinearButton",
@@ -54,8 +54,8 @@ def _coupled(folder, button, native=None, h=1e-4, env=None, interpolate=True):
     sim = CoupledPress(folder / "Finger.fmu", folder / "HillMuscle.fmu", button, native=native)
     try:
         kinds = {type(s) for s in (sim.finger, sim.agonist, sim.button)}
-        # a Model Exchange finger takes no input derivatives: its inputs are held over the step
-        assert sim.interpolating is (type(sim.finger) is Slave)
+        # a Model Exchange finger's inputs are interpolated by the master's RK4 (pnm_me_set_input_derivatives)
+        assert sim.interpolating
         return sim.run(0.0, _u(), np.zeros(600), duration=0.6, h=h, interpolate=interpolate), kinds
     finally:
         sim.close()
@@ -80,19 +80,20 @@ def test_the_exports_pass_fmpy_validation_and_declare_their_interfaces(exported,
 def test_a_model_exchange_set_presses_bit_for_bit_as_the_shipped_set(exported, fmu_dir, button, monkeypatch, version):
     """Every FMU of the coupled press (finger, both muscles, button) built for Model Exchange
     only, as FMI 2.0 or as FMI 3.0, and integrated by the master: the press is the shipped FMI
-    2.0 co-simulation set's with the finger's inputs held (a Model Exchange finger takes no
-    input derivatives), every signal bit for bit, in the C loop and the Python loop, at 0.1 ms
-    and at 0.5 ms (five RK4 sub-steps per step)."""
+    2.0 co-simulation set's, every signal bit for bit, in the C loop and the Python loop, at
+    0.1 ms and at 0.5 ms (five RK4 sub-steps per step), with the finger's inputs interpolated
+    (the runtime's fmi2SetRealInputDerivatives there, the adapters' RK4 here) and held."""
     me = exported[version, "me"]
     monkeypatch.setenv("PYNEUROMECH_FMU_DIR", str(me))  # SlaveME's pnm_master.so: the set's own
-    for h in (1e-4, 5e-4):
-        ref, kinds = _coupled(fmu_dir, fmu_dir / f"{button}.fmu", h=h, interpolate=False)
+    for h, ip in ((1e-4, True), (5e-4, True), (1e-4, False)):
+        ref, kinds = _coupled(fmu_dir, fmu_dir / f"{button}.fmu", h=h, interpolate=ip)
         assert kinds == {Slave}
         for native in (None, False):
-            out, kinds = _coupled(me, me / f"{button}.fmu", native=native, h=h)
+            out, kinds = _coupled(me, me / f"{button}.fmu", native=native, h=h, interpolate=ip)
             assert kinds == {ME_CLASS[version]}
             for name in SIGNALS:
-                np.testing.assert_array_equal(out[name], ref[name], err_msg=f"{button} {name} h={h} native={native}")
+                np.testing.assert_array_equal(out[name], ref[name],
+                                              err_msg=f"{button} {name} h={h} native={native} interpolate={ip}")
     assert ref["x_b"].max() > 0  # the press reached the button: the comparison is not of a rest
 
 
@@ -298,3 +299,34 @@ def test_build_button_writes_a_model_exchange_fmu_that_check_button_presses(tmp_
     assert md.fmiVersion == "3.0" and md.coSimulation is None and md.modelExchange is not None
     r = cli("build-fmus", "--fmi-type", "me")
     assert r.returncode == 2 and "give --out DIR" in r.stderr and "Traceback" not in r.stderr
+
+
+@VERSIONS
+def test_a_model_exchange_finger_refuses_derivatives_it_cannot_interpolate(exported, monkeypatch, version):
+    """The adapters interpolate a Model Exchange finger's inputs to first order only: asked for
+    an order-2 derivative, or a derivative of a variable that is not an input, the press fails
+    in one line naming the master's interpolation and the reason (for the order, the setting
+    that holds the inputs instead), in the C loop and the Python loop alike; held, the same
+    instance presses."""
+    me = exported[version, "me"]
+    monkeypatch.setenv("PYNEUROMECH_FMU_DIR", str(me))
+    for change, words in ((lambda d: d._order.__setitem__(1, 2),
+                           "a derivative of an order other than 1 was given (the master's RK4 interpolates inputs "
+                           "linearly); give first derivatives only, or '--set interpolate_inputs=false'"),
+                          (lambda d: d._vr.__setitem__(0, 0), "not one of its Real inputs")):
+        messages = []
+        for native in (None, False):
+            sim = CoupledPress(me / "Finger.fmu", me / "HillMuscle.fmu", me / "LinearButton.fmu", native=native)
+            try:
+                change(sim._f_der)
+                with pytest.raises(FMUError) as e:
+                    sim.run(0.0, _u(), np.zeros(600), duration=0.6, h=1e-4)
+                messages.append(str(e.value))
+                r = sim.run(0.0, _u(), np.zeros(600), duration=0.6, h=1e-4, interpolate=False)
+                assert np.ptp(r["s_finger"]) > 1e-3
+            finally:
+                sim.close()
+        msg = messages[0]
+        assert msg == messages[1] and "\n" not in msg, messages
+        assert msg.startswith("finger (Finger.fmu): the master's input interpolation (f_drive, s_cap, v_cap)"), msg
+        assert words in msg, msg

@@ -2,7 +2,8 @@
  *
  * The same FMI calls, in the same order, with the same values as the Python loop (the
  * Gauss-Seidel step muscles -> finger -> button with the end-of-step prediction of the
- * muscles' inputs and the trapezoid means of the forces, docs/DESIGN.md section 6): every
+ * muscles' inputs, the finger's inputs interpolated within the step when it takes their
+ * derivatives, and the trapezoid means of the forces, docs/DESIGN.md section 6): every
  * value is computed by the same IEEE double operations in the same order (compiled with
  * -ffp-contract=off, so no fused multiply-add), so the results are bit-identical to the
  * Python loop; what goes is the interpreter's overhead per call.
@@ -147,7 +148,9 @@ PNM_EXPORT int pnm3_do_step(void *c, double t, double h, int no_set_prior)
  * A button exported for Model Exchange only (no solver of its own) is stepped by these
  * adapters: pnm_me_do_step integrates it from t to t + h with the classical fixed-step RK4
  * of this project's co-simulation runtime (pnm_solver.c: sub-steps of h_int, the inputs held
- * over the step, the same arithmetic), calls fmi2CompletedIntegratorStep after every
+ * over the step or, given their first derivatives (pnm_me_set_input_derivatives), set at every
+ * RK4 stage as the runtime's fmi2SetRealInputDerivatives interpolates them; the same
+ * arithmetic), calls fmi2CompletedIntegratorStep after every
  * accepted step, and handles events the FMI 2.0 way: a state event when an event indicator
  * changes sign over a sub-step, a time event at nextEventTime (the sub-step is cut there),
  * and a step event when the FMU asks for one. A state event is located (locate != 0): the
@@ -185,7 +188,8 @@ typedef int (*pnm3_update_fn)(void *, _Bool *, _Bool *, _Bool *, _Bool *, _Bool 
 /* Which call failed (pnm_me.failed_call), as cosim/fmi word it. */
 enum { PNM_ME_OK = 0, PNM_ME_SET_TIME, PNM_ME_GET_X, PNM_ME_SET_X, PNM_ME_GET_DX, PNM_ME_COMPLETED,
        PNM_ME_GET_Z, PNM_ME_ENTER_EVENT, PNM_ME_NEW_DISCRETE, PNM_ME_ENTER_CONT, PNM_ME_NONFINITE,
-       PNM_ME_TERMINATED, PNM_ME_ITERATIONS, PNM_ME_PAST_EVENT, PNM_ME_BAD_STEP, PNM_ME_CHATTER };
+       PNM_ME_TERMINATED, PNM_ME_ITERATIONS, PNM_ME_PAST_EVENT, PNM_ME_BAD_STEP, PNM_ME_CHATTER,
+       PNM_ME_NOT_INPUT, PNM_ME_ORDER, PNM_ME_NONFINITE_DERIVATIVE, PNM_ME_SET, PNM_ME_GET };
 
 #define PNM_ME_MAX_ITERATIONS 100
 #define PNM_ME_EVENT_TOL 1e-12      /* s: how closely a state event is located */
@@ -216,6 +220,16 @@ typedef struct {
     double failed_time;
     int fmi3;         /* the functions above are FMI 3.0's */
     int locate;       /* locate state events within the sub-step (else: at its end) */
+    /* input interpolation, as the co-simulation runtime's fmi2SetRealInputDerivatives (first
+     * order): the nu Real inputs u_vr, their values as last set (u_set), their derivatives (du);
+     * while interpolating, every RK4 stage sets u_set + tau du in u_stage, tau the stage's time
+     * from the communication point (t_c); tau0 is the sub-step's start, (double)i * hs as the
+     * runtime counts it */
+    size_t nu;
+    const unsigned int *u_vr;
+    double *u_set, *du, *u_stage;
+    int interpolating;
+    double t_c, tau0;
 } pnm_me;
 
 /* fmi2NewDiscreteStates, or fmi3UpdateDiscreteStates into an fmi2EventInfo */
@@ -254,6 +268,18 @@ static int me_fail(pnm_me *f, int call, int st)
     return st > 1 ? st : 3;
 }
 
+/* The inputs tau seconds after the communication point (only while interpolating). */
+static int me_inputs_at(pnm_me *f, double tau)
+{
+    size_t j;
+    int st;
+    if (!f->interpolating) return 0;
+    for (j = 0; j < f->nu; j++) f->u_stage[j] = f->u_set[j] + tau * f->du[j];
+    st = f->fmi3 ? f->set.v3(f->instance, f->u_vr, f->nu, f->u_stage, f->nu)
+                 : f->set.v2(f->instance, f->u_vr, f->nu, f->u_stage);
+    return st > 1 ? st : 0;
+}
+
 /* Event iteration from event mode: fmi2NewDiscreteStates until settled, then continuous-time
  * mode and the event indicators afresh. */
 static int me_settle(pnm_me *f)
@@ -283,12 +309,15 @@ PNM_EXPORT int pnm_me_initialize(void *c, double t)
     f->time = t;
     f->events = -1; /* the initial event iteration is not an event of the run */
     f->failed_call = PNM_ME_OK;
+    f->interpolating = 0; /* a new run: no input derivatives (as fmi2Reset clears them) */
+    if (f->nu > 0) memset(f->du, 0, f->nu * sizeof(double));
     return me_settle(f);
 }
 
 /* One RK4 step of size hs from f->time, ending at t1 (pnm_solver.c's rk4, the same
- * operations: hs is the sub-step itself, not t1 - t0, which rounds). */
-static int me_rk4(pnm_me *f, double t1, double hs, double *x0)
+ * operations: hs is the sub-step itself, not t1 - t0, which rounds); tau: f->time from the
+ * communication point, for interpolated inputs. */
+static int me_rk4(pnm_me *f, double t1, double hs, double *x0, double tau)
 {
     const size_t nx = f->nx;
     double *x = f->work, *k1 = x + nx, *k2 = k1 + nx, *k3 = k2 + nx, *k4 = k3 + nx, *xs = k4 + nx;
@@ -298,10 +327,12 @@ static int me_rk4(pnm_me *f, double t1, double hs, double *x0)
     if ((st = f->get_x(f->instance, x, nx)) > 1) return me_fail(f, PNM_ME_GET_X, st);
     if (x0) memcpy(x0, x, nx * sizeof(double)); /* the start, should the step have to be located */
     if ((st = f->set_time(f->instance, t0)) > 1) return me_fail(f, PNM_ME_SET_TIME, st);
+    if ((st = me_inputs_at(f, tau)) != 0) return me_fail(f, PNM_ME_SET, st);
     if ((st = f->get_dx(f->instance, k1, nx)) > 1) return me_fail(f, PNM_ME_GET_DX, st);
     for (i = 0; i < nx; i++) xs[i] = x[i] + 0.5 * hs * k1[i];
     f->time = t0 + 0.5 * hs;
     if ((st = f->set_time(f->instance, f->time)) > 1) return me_fail(f, PNM_ME_SET_TIME, st);
+    if ((st = me_inputs_at(f, tau + 0.5 * hs)) != 0) return me_fail(f, PNM_ME_SET, st);
     if ((st = f->set_x(f->instance, xs, nx)) > 1) return me_fail(f, PNM_ME_SET_X, st);
     if ((st = f->get_dx(f->instance, k2, nx)) > 1) return me_fail(f, PNM_ME_GET_DX, st);
     for (i = 0; i < nx; i++) xs[i] = x[i] + 0.5 * hs * k2[i];
@@ -310,6 +341,7 @@ static int me_rk4(pnm_me *f, double t1, double hs, double *x0)
     for (i = 0; i < nx; i++) xs[i] = x[i] + hs * k3[i];
     f->time = t1;
     if ((st = f->set_time(f->instance, t1)) > 1) return me_fail(f, PNM_ME_SET_TIME, st);
+    if ((st = me_inputs_at(f, tau + hs)) != 0) return me_fail(f, PNM_ME_SET, st);
     if ((st = f->set_x(f->instance, xs, nx)) > 1) return me_fail(f, PNM_ME_SET_X, st);
     if ((st = f->get_dx(f->instance, k4, nx)) > 1) return me_fail(f, PNM_ME_GET_DX, st);
     for (i = 0; i < nx; i++) {
@@ -343,13 +375,13 @@ static int me_restart(pnm_me *f, double t0, const double *x0)
  * changed sign and events are located, the step is shortened to the first time at which one
  * has: bisection of [t0, t1], each trial one RK4 step from t0. The FMU is left at the accepted
  * time (f->time), z holding its indicators there. */
-static int me_step_located(pnm_me *f, double t1, double hs)
+static int me_step_located(pnm_me *f, double t1, double hs, double tau)
 {
     const double t0 = f->time;
     double *x0 = f->work + 6 * f->nx, left = t0, right = t1, tm;
     int st, k;
     const int locate = f->locate && f->nz > 0;
-    if ((st = me_rk4(f, t1, hs, locate ? x0 : NULL)) != 0) return st;
+    if ((st = me_rk4(f, t1, hs, locate ? x0 : NULL, tau)) != 0) return st;
     if (f->nz == 0) return 0;
     if ((st = f->get_z(f->instance, f->z, f->nz)) > 1) return me_fail(f, PNM_ME_GET_Z, st);
     if (!locate || !me_crossed(f)) return 0;
@@ -357,14 +389,14 @@ static int me_step_located(pnm_me *f, double t1, double hs)
         tm = left + 0.5 * (right - left);
         if (!(tm > left && tm < right)) break; /* no double between them */
         if ((st = me_restart(f, t0, x0)) != 0) return st;
-        if ((st = me_rk4(f, tm, tm - t0, NULL)) != 0) return st;
+        if ((st = me_rk4(f, tm, tm - t0, NULL, tau)) != 0) return st;
         if ((st = f->get_z(f->instance, f->z, f->nz)) > 1) return me_fail(f, PNM_ME_GET_Z, st);
         if (me_crossed(f)) right = tm;
         else left = tm;
     }
     if (right == t1 && f->time == t1) return 0; /* never shortened: the FMU holds the full step's z */
     if ((st = me_restart(f, t0, x0)) != 0) return st;
-    if ((st = me_rk4(f, right, right == t1 ? hs : right - t0, NULL)) != 0) return st;
+    if ((st = me_rk4(f, right, right == t1 ? hs : right - t0, NULL, tau)) != 0) return st;
     if ((st = f->get_z(f->instance, f->z, f->nz)) > 1) return me_fail(f, PNM_ME_GET_Z, st);
     return 0;
 }
@@ -376,7 +408,7 @@ static int me_step_located(pnm_me *f, double t1, double hs)
 static int me_advance(pnm_me *f, double t_end, double hs, int no_set_prior)
 {
     int st, enter, terminate, event, n;
-    double t_to = t_end;
+    double t_to = t_end, tau = f->tau0; /* the first piece starts where the sub-step does */
     size_t i;
     if (f->time_event && f->next_time < t_end) { /* a time event inside the sub-step */
         t_to = f->next_time;
@@ -387,7 +419,7 @@ static int me_advance(pnm_me *f, double t_end, double hs, int no_set_prior)
         enter = 0;
         terminate = 0;
         if (f->nx > 0 && hs > 0.0) {
-            if ((st = me_step_located(f, t_to, hs)) != 0) return st;
+            if ((st = me_step_located(f, t_to, hs, tau)) != 0) return st;
         } else {
             if ((st = f->set_time(f->instance, t_to)) > 1) return me_fail(f, PNM_ME_SET_TIME, st);
             f->time = t_to;
@@ -406,6 +438,7 @@ static int me_advance(pnm_me *f, double t_end, double hs, int no_set_prior)
         /* the rest of the sub-step, after a located event, up to a time event announced in it */
         t_to = f->time_event && f->next_time < t_end ? f->next_time : t_end;
         hs = t_to - f->time;
+        tau = f->time - f->t_c;
     }
 }
 
@@ -419,17 +452,59 @@ PNM_EXPORT int pnm_me_do_step(void *c, double t, double h, int no_set_prior)
     n = nd < 1.0 ? 1u : (unsigned long long)nd;
     hs = fabs((double)n * f->h_int - h) <= 1e-9 * h ? f->h_int : h / (double)n;
     f->time = t;
+    f->t_c = t;
     for (i = 0; i < n; i++) {
         t_end = i + 1 == n ? t + h : t + (double)(i + 1) * hs;
+        f->tau0 = (double)i * hs;
         if ((st = me_advance(f, t_end, hs, no_set_prior)) != 0) return st;
     }
+    /* the outputs at the step's end, of the inputs as interpolated there (the runtime's) */
+    if ((st = me_inputs_at(f, h)) != 0) return me_fail(f, PNM_ME_SET, st);
     return 0;
 }
 
 PNM_EXPORT int pnm_me_set_real(void *c, const unsigned int *vr, size_t n, const double *v)
 {
     pnm_me *f = (pnm_me *)c;
-    return f->fmi3 ? f->set.v3(f->instance, vr, n, v, n) : f->set.v2(f->instance, vr, n, v);
+    size_t i, j;
+    int st = f->fmi3 ? f->set.v3(f->instance, vr, n, v, n) : f->set.v2(f->instance, vr, n, v);
+    if (st <= 1) { /* an input's value: what interpolation starts from */
+        for (i = 0; i < n; i++)
+            for (j = 0; j < f->nu; j++)
+                if (vr[i] == f->u_vr[j]) f->u_set[j] = v[i];
+    }
+    return st;
+}
+
+/* fmi2SetRealInputDerivatives for a Model Exchange instance, whose RK4 the adapters run: first
+ * derivatives of inputs, kept until set again (0 ends one), cleared by pnm_me_initialize. The
+ * inputs' current values are read first (they may have been set without pnm_me_set_real). A
+ * refused call (not an input, another order, a non-finite value) changes nothing. */
+PNM_EXPORT int pnm_me_set_input_derivatives(void *c, const unsigned int *vr, size_t n, const int *order,
+                                            const double *v)
+{
+    pnm_me *f = (pnm_me *)c;
+    size_t i, j;
+    int st;
+    f->failed_call = PNM_ME_OK;
+    for (i = 0; i < n; i++) {
+        for (j = 0; j < f->nu && f->u_vr[j] != vr[i]; j++) {}
+        if (j == f->nu) return me_fail(f, PNM_ME_NOT_INPUT, 3);
+        if (order[i] != 1) return me_fail(f, PNM_ME_ORDER, 3);
+        if (!isfinite(v[i])) return me_fail(f, PNM_ME_NONFINITE_DERIVATIVE, 3);
+    }
+    if (f->nu > 0) {
+        st = f->fmi3 ? f->get.v3(f->instance, f->u_vr, f->nu, f->u_set, f->nu)
+                     : f->get.v2(f->instance, f->u_vr, f->nu, f->u_set);
+        if (st > 1) return me_fail(f, PNM_ME_GET, st);
+    }
+    for (i = 0; i < n; i++)
+        for (j = 0; j < f->nu; j++)
+            if (f->u_vr[j] == vr[i]) f->du[j] = v[i];
+    f->interpolating = 0;
+    for (j = 0; j < f->nu; j++)
+        if (f->du[j] != 0.0) f->interpolating = 1;
+    return 0;
 }
 
 PNM_EXPORT int pnm_me_get_real(void *c, const unsigned int *vr, size_t n, double *v)
