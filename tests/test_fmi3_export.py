@@ -374,13 +374,12 @@ def test_calling_sequence_and_unsupported_functions(built, tmp_path):
                                s.fmu.component, s.vr["s_cap"], ctypes.byref(ctypes.c_size_t())),
                             "fmi3GetNumberOfVariableDependencies"),
                            (lambda: s.fmu.getDirectionalDerivative([s.vr["s_cap"]], [s.vr["f_contact"]], [1.0]),
-                            "fmi3GetDirectionalDerivative"),
-                           (lambda: s.fmu.getOutputDerivatives([s.vr["s_cap"]], [1]), "fmi3GetOutputDerivatives")]:
+                            "fmi3GetDirectionalDerivative")]:
             with pytest.raises(FMICallException) as e:
                 call()
             assert e.value.status == ERROR, name
             assert s.errors()[-1].startswith(f"{name}: not supported by this FMU ("), s.errors()[-1]
-        assert len(s.messages) == n + 10
+        assert len(s.messages) == n + 9
         assert all(c == "logStatusError" for _, c, _ in s.messages[n:])
 
         # a getter/setter with no value references is a no-op
@@ -416,6 +415,33 @@ def test_calling_sequence_and_unsupported_functions(built, tmp_path):
         assert not any("fmi2" in m for _, _, m in s.messages)
     finally:
         s.close()
+
+
+def test_output_derivatives_equal_fmi2s_bit_for_bit(built, tmp_path):
+    """fmi3GetOutputDerivatives (maxOutputDerivativeOrder="1") is the FMI 2.0 runtime's
+    fmi2GetRealOutputDerivatives: after the same steps the same doubles, the cap's d(s_cap)/dt
+    its v_cap; an order-2 request or a non-output is refused in FMI 3.0 words."""
+    sig = press_signal()
+    md = read_model_description(str(built["button", "3.0"]))
+    assert md.coSimulation.maxOutputDerivativeOrder == 1
+    s3, s2 = Slave3(built["button", "3.0"], tmp_path), Slave2(built["button", "2.0"], tmp_path)
+    try:
+        run3(s3, sig, 0.0, 150, 1e-3)
+        run2(s2, sig, 0.0, 150, 1e-3)
+        names = ["s_cap", "v_cap"]
+        d3 = s3.fmu.getOutputDerivatives([s3.vr[n] for n in names], [1, 1])
+        d2 = s2.fmu.getRealOutputDerivatives([s2.vr[n] for n in names], [1, 1])
+        assert list(d3) == list(d2)
+        assert d3[0] == s3.fmu.getFloat64([s3.vr["v_cap"]])[0] and d3[1] != 0.0
+        for vr, order, words in ((s3.vr["s_cap"], 2, 'fmi3GetOutputDerivatives: order 2 of "s_cap" is not provided'),
+                                 (s3.vr["f_contact"], 1, '"f_contact" is not an output')):
+            with pytest.raises(FMICallException):
+                s3.fmu.getOutputDerivatives([vr], [order])
+            assert words in s3.errors()[-1], s3.errors()[-1]
+        assert not any("fmi2" in m for _, _, m in s3.messages)
+    finally:
+        s3.close()
+        s2.close()
 
 
 def test_instantiation_refusals(built, tmp_path):

@@ -640,3 +640,61 @@ def test_input_derivatives_are_refused_where_fmi_forbids_them(fmus, tmp_path):
     sl.close()
     ref.close()
 
+
+
+def test_output_derivatives_are_the_models_own_rates(fmus, tmp_path):
+    """fmi2GetRealOutputDerivatives (maxOutputDerivativeOrder = 1): dy/dx der(x) + dy/du du of
+    the model, from CasADi's forward derivative. The MSD's d(s)/dt is its velocity and d(v)/dt
+    its acceleration (F - k s - d v) / m; the filter's direct-feedthrough output y + g u has the
+    rate dy/dt + g du/dt, the input's derivative included when it is set (else the input is
+    held: 0). A forward difference of the output over 1 us agrees to 1e-5 relative.
+    Only outputs, only order 1, only between steps."""
+    from ctypes import c_int, c_uint
+
+    sl = Slave(fmus["msd"], tmp_path)
+    f, vr = sl.fmu, sl.vr
+    assert read_model_description(str(fmus["msd"])).coSimulation.maxOutputDerivativeOrder == 1
+    sl.init({"s0": 0.1, "v0": -0.5})
+    f.setReal([vr["F"]], [3.0])
+    f.doStep(0.0, 0.05)
+    s, v = sl.get("s", "v")
+    ds, dv = f.getRealOutputDerivatives([vr["s"], vr["v"]], [1, 1])
+    assert ds == pytest.approx(v, rel=1e-14) and dv == pytest.approx((3.0 - K * s - D * v) / M, rel=1e-12)
+
+    def rate_by_difference(slave, name, t, u, du, eps=1e-6):
+        """(y(t + eps) - y(t)) / eps, the instance put back where it was."""
+        state = slave.fmu.getFMUstate()
+        before = slave.get(name)[0]
+        slave.fmu.setReal([slave.vr["u"]], [u])
+        slave.fmu.setRealInputDerivatives([slave.vr["u"]], [1], [du])
+        slave.fmu.doStep(t, eps)
+        after = slave.get(name)[0]
+        slave.fmu.setFMUstate(state)
+        slave.fmu.freeFMUstate(state)
+        return (after - before) / eps
+
+    fl = Slave(fmus["filter"], tmp_path)
+    fl.init()
+    fl.fmu.setReal([fl.vr["u"]], [1.0])
+    fl.fmu.doStep(0.0, 0.05)
+    fl.fmu.setReal([fl.vr["u"]], [1.0])
+    held = fl.fmu.getRealOutputDerivatives([fl.vr["y"], fl.vr["yPlusFeedthrough"]], [1, 1])
+    assert held[1] == pytest.approx(held[0], rel=1e-14)  # u held: g du/dt = 0
+    fl.fmu.setRealInputDerivatives([fl.vr["u"]], [1], [40.0])
+    dy, dyf = fl.fmu.getRealOutputDerivatives([fl.vr["y"], fl.vr["yPlusFeedthrough"]], [1, 1])
+    assert dy == pytest.approx(held[0], rel=1e-14) and dyf == pytest.approx(dy + 0.5 * 40.0, rel=1e-12)
+    assert rate_by_difference(fl, "yPlusFeedthrough", 0.05, 1.0, 40.0) == pytest.approx(dyf, rel=1e-5)
+
+    def status(names, orders):
+        n = len(names)
+        return sl.status_of(f.fmi2GetRealOutputDerivatives, f.component, (c_uint * n)(*[vr[x] for x in names]), n,
+                            (c_int * n)(*orders), (c_double * n)())
+
+    for names, orders, words in ((["F"], [1], '"F" is not an output'), (["netForce"], [1], '"netForce" is not an output'),
+                                 (["s"], [2], 'order 2 of "s" is not provided (maxOutputDerivativeOrder=1)')):
+        assert status(names, orders) == 3 and words in sl.errors()[-1], sl.errors()[-1]
+    fresh = Slave(fmus["msd"], tmp_path)
+    assert fresh.status_of(fresh.fmu.fmi2GetRealOutputDerivatives, fresh.fmu.component, (c_uint * 1)(vr["s"]), 1,
+                           (c_int * 1)(1), (c_double * 1)()) == 3  # before initialization
+    for x in (sl, fl, fresh):
+        x.close()

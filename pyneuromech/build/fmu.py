@@ -131,6 +131,7 @@ class _Wrapped:
     ode: ca.Function
     out: ca.Function
     init: ca.Function
+    rate: ca.Function  # the outputs' time derivatives (fmi2GetRealOutputDerivatives)
 
 
 def _dense_call(f: ca.Function, args: list) -> ca.SX | ca.MX:
@@ -154,6 +155,26 @@ def _wrap(f: ca.Function, name: str, sizes: list[int], what: str) -> ca.Function
         except Exception as e:  # SX fails for functions with MX-only nodes: fall back to MX
             err = e
     raise BuildError(f"{what}: cannot wrap the CasADi function: {err}")
+
+
+def _output_rate(ode: ca.Function, out: ca.Function, name: str, nx: int, nu: int, np_: int, ny: int) -> ca.Function:
+    """dy/dt of the ny outputs along the trajectory: dy/dx f_ode(x, u, p) + dy/du du, the
+    inputs' derivative du (zero when they are held): what fmi2GetRealOutputDerivatives returns
+    at order 1 (maxOutputDerivativeOrder = 1)."""
+    for sym in (ca.SX, ca.MX):
+        try:
+            x, u, p, du = sym.sym("x", nx), sym.sym("u", nu), sym.sym("p", np_), sym.sym("du", nu)
+            rate = sym.zeros(ny, 1)
+            if ny:
+                y = out(x, u, p)[0:ny]
+                if nx:
+                    rate = rate + ca.jtimes(y, x, ode(x, u, p))
+                if nu:
+                    rate = rate + ca.jtimes(y, u, du)
+            return ca.Function(name, [x, u, p, du], [rate], ["a0", "a1", "a2", "a3"], ["r"])
+        except Exception as e:  # SX fails for functions with MX-only nodes: fall back to MX
+            err = e
+    raise BuildError(f"{name}: cannot differentiate the outputs for fmi2GetRealOutputDerivatives: {err}")
 
 
 def _deps(sp: ca.Sparsity, row: int) -> list[int]:
@@ -257,7 +278,7 @@ def _model_description_2(ir: ModelIR, units: list[str], variables: list[_Var], s
             "needsExecutionTool": "false",
             "canHandleVariableCommunicationStepSize": "true",
             "canInterpolateInputs": "true",
-            "maxOutputDerivativeOrder": "0",
+            "maxOutputDerivativeOrder": "1",
             "canRunAsynchronuously": "false",
             **common,
         })
@@ -311,7 +332,7 @@ def _model_description_3(ir: ModelIR, units: list[str], variables: list[_Var], s
         ET.SubElement(root, "CoSimulation", {
             **common,
             "canHandleVariableCommunicationStepSize": "true",
-            "maxOutputDerivativeOrder": "0",
+            "maxOutputDerivativeOrder": "1",
             "providesIntermediateUpdate": "false",
             "mightReturnEarlyFromDoStep": "false",
             "canReturnEarlyAfterIntermediateUpdate": "false",
@@ -409,6 +430,7 @@ def _prepare(ir: ModelIR, out_dir: Path, internal_step: float, stage_root: Path,
             ode=_wrap(ir.f_ode, f"{mid}_ode", [nx, nu, np_], "f_ode"),
             out=_wrap(ir.f_out, f"{mid}_out", [nx, nu, np_], "f_out"),
             init=_wrap(ir.f_init, f"{mid}_init", [np_], "f_init"),
+            rate=None,
         )
         if w.ode.numel_out(0) != nx:
             raise BuildError(f"{mid}: f_ode returns {w.ode.numel_out(0)} values for {nx} states")
@@ -416,6 +438,7 @@ def _prepare(ir: ModelIR, out_dir: Path, internal_step: float, stage_root: Path,
             raise BuildError(f"{mid}: f_out returns {w.out.numel_out(0)} values for {ny} outputs + {nl} locals")
         if w.init.numel_out(0) != nx:
             raise BuildError(f"{mid}: f_init returns {w.init.numel_out(0)} values for {nx} states")
+        w.rate = _output_rate(w.ode, w.out, f"{mid}_rate", nx, nu, np_, ny)
 
         p0 = [float(v.start) for v in ir.parameters]
         u0 = [float(v.start) if v.start is not None else 0.0 for v in ir.inputs]
@@ -434,10 +457,10 @@ def _prepare(ir: ModelIR, out_dir: Path, internal_step: float, stage_root: Path,
         casadi_name = f"{mid}_casadi"
         cg = ca.CodeGenerator(f"{casadi_name}.c", {"with_header": True, "casadi_real": "double",
                                                     "prefix": f"{mid}_"})
-        for f in (w.ode, w.out, w.init):
+        for f in (w.ode, w.out, w.init, w.rate):
             cg.add(f)
         cg.generate(str(src) + "/")
-        sz = {k: max(getattr(f, f"sz_{k}")() for f in (w.ode, w.out, w.init)) for k in ("arg", "res", "iw", "w")}
+        sz = {k: max(getattr(f, f"sz_{k}")() for f in (w.ode, w.out, w.init, w.rate)) for k in ("arg", "res", "iw", "w")}
 
     cfile = src / f"{casadi_name}.c"
     cfile.write_text(CASADI_PRAGMA + cfile.read_text())
@@ -468,7 +491,7 @@ def _prepare(ir: ModelIR, out_dir: Path, internal_step: float, stage_root: Path,
 #define PNM_INTERNAL_STEP {_c_double(internal_step)}
 #define PNM_CO_SIMULATION {int("cs" in fmi_type)}
 #define PNM_MODEL_EXCHANGE {int("me" in fmi_type)}
-/* work array sizes of the CasADi functions (maximum over f_ode, f_out, f_init) */
+/* work array sizes of the CasADi functions (maximum over f_ode, f_out, f_init, the output rate) */
 #define PNM_SZ_ARG {sz['arg']}
 #define PNM_SZ_RES {sz['res']}
 #define PNM_SZ_IW {sz['iw']}
@@ -510,6 +533,16 @@ int pnm_eval_init(const double *p, double *x0, PnmWork *w)
     w->arg[0] = p;
     w->res[0] = x0;
     return {mid}_init(w->arg, w->res, w->iw, w->w, 0);
+}}
+
+int pnm_eval_rate(const double *x, const double *u, const double *p, const double *du, double *dy, PnmWork *w)
+{{
+    w->arg[0] = x;
+    w->arg[1] = u;
+    w->arg[2] = p;
+    w->arg[3] = du;
+    w->res[0] = dy;
+    return {mid}_rate(w->arg, w->res, w->iw, w->w, 0);
 }}
 """)
     model_c_text = "".join(model_c)

@@ -802,14 +802,41 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
     return fmi2OK;
 }
 
+/* maxOutputDerivativeOrder = 1: the first time derivative of Real outputs at the current
+ * communication point, dy/dx der(x) + dy/du du of the model (CasADi's forward derivative, no
+ * finite differences), the inputs and their derivatives as interpolated at that time. */
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                         const fmi2Integer order[], fmi2Real value[])
 {
-    CHECK_CALL("fmi2GetRealOutputDerivatives", ALL_PHASES);
-    (void)vr; (void)order; (void)value;
+    size_t i;
+    if (c != NULL && ((PnmInstance *)c)->model_exchange) {
+        pnm_log_error((PnmInstance *)c, "fmi2GetRealOutputDerivatives: this instance was instantiated for model "
+                      "exchange; output derivatives are a co-simulation function.");
+        return fmi2Error;
+    }
+    CHECK_CALL("fmi2GetRealOutputDerivatives", PNM_STEP_COMPLETE | PNM_STEP_FAILED | PNM_TERMINATED);
+    if (check_typed_vrs(inst, "fmi2GetRealOutputDerivatives", vr, nvr, value, PNM_REAL) != fmi2OK) return fmi2Error;
     if (nvr == 0) return fmi2OK;
-    pnm_log_error(inst, "fmi2GetRealOutputDerivatives is not supported (maxOutputDerivativeOrder=0).");
-    return fmi2Error;
+    CHECK_NOT_NULL("fmi2GetRealOutputDerivatives", order);
+    for (i = 0; i < nvr; i++) {
+        if (!(vr[i] >= PNM_VR_Y && vr[i] < PNM_VR_L)) {
+            pnm_log_error(inst, "fmi2GetRealOutputDerivatives: \"%s\" is not an output; only the derivatives of "
+                          "outputs can be read.", pnm_variable_names[vr[i]]);
+            return fmi2Error;
+        }
+        if (order[i] != 1) {
+            pnm_log_error(inst, "fmi2GetRealOutputDerivatives: order %d of \"%s\" is not provided "
+                          "(maxOutputDerivativeOrder=1).", (int)order[i], pnm_variable_names[vr[i]]);
+            return fmi2Error;
+        }
+    }
+    if (pnm_output_rates(inst) != fmi2OK) return fmi2Error;
+#if PNM_NY > 0
+    for (i = 0; i < nvr; i++) {
+        value[i] = inst->work.dy[vr[i] - PNM_VR_Y];
+    }
+#endif
+    return fmi2OK;
 }
 
 /* ---------------------------------------------------------------- co-simulation */

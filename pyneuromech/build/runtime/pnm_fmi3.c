@@ -82,6 +82,7 @@ static const char *const renamed[][2] = {
     {"fmi2FreeInstance", "fmi3FreeInstance"},
     {"fmi2SetDebugLogging", "fmi3SetDebugLogging"},
     {"fmi2Instantiate", "fmi3InstantiateCoSimulation"},
+    {"fmi2GetRealOutputDerivatives", "fmi3GetOutputDerivatives"}, /* before fmi2GetReal, its prefix */
     {"fmi2GetReal", "fmi3GetFloat64"},
     {"fmi2SetReal", "fmi3SetFloat64"},
     {"fmi2GetInteger", "fmi3GetInt32"},
@@ -915,12 +916,12 @@ fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueRefere
                                     size_t nValueReferences, const fmi3Int32 orders[], fmi3Float64 values[],
                                     size_t nValues)
 {
-    (void)orders; (void)values; (void)nValues;
-    if (instance && nValueReferences == 0) {
-        return fmi3OK;
-    }
-    (void)valueReferences;
-    return unsupported(instance, "fmi3GetOutputDerivatives", "maxOutputDerivativeOrder=\"0\"");
+    Pnm3Instance *w = W3(instance);
+    CHECK_INSTANCE3(instance);
+    if (wrong_count(w, "fmi3GetOutputDerivatives", nValueReferences, nValues)) return fmi3Error;
+    /* fmi3Int32 is the int of fmi2Integer */
+    return fmi3_status(fmi2GetRealOutputDerivatives(w->inner, valueReferences, nValueReferences,
+                                                    (const fmi2Integer *)orders, values));
 }
 
 fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint,

@@ -108,6 +108,8 @@ typedef struct {
     double k1[PNM_ARR(PNM_NX)], k2[PNM_ARR(PNM_NX)], k3[PNM_ARR(PNM_NX)], k4[PNM_ARR(PNM_NX)];
     double xs[PNM_ARR(PNM_NX)];
     double us[PNM_ARR(PNM_NU)];   /* the interpolated inputs of one evaluation */
+    double dus[PNM_ARR(PNM_NU)];  /* their time derivatives (fmi2GetRealOutputDerivatives) */
+    double dy[PNM_ARR(PNM_NY)];   /* the outputs' time derivatives */
 } PnmWork;
 
 typedef struct {
@@ -143,6 +145,8 @@ extern const char *const pnm_variable_names[PNM_NVR];
 int pnm_eval_ode(const double *x, const double *u, const double *p, double *dx, PnmWork *w);
 int pnm_eval_out(const double *x, const double *u, const double *p, double *y, PnmWork *w);
 int pnm_eval_init(const double *p, double *x0, PnmWork *w);
+/* dy/dt of the outputs: dy/dx f_ode + dy/du du */
+int pnm_eval_rate(const double *x, const double *u, const double *p, const double *du, double *dy, PnmWork *w);
 
 /* ---- runtime internals shared between pnm_fmi2.c and pnm_solver.c ---- */
 void pnm_log(PnmInstance *inst, fmi2Status status, const char *category, const char *fmt, ...)
@@ -160,6 +164,10 @@ fmi2Status pnm_do_step(PnmInstance *inst, double t, double h);
 /* The inputs the model sees tau seconds after the communication point: s->u itself unless
  * input derivatives were set (then the Taylor polynomial, in w->us). */
 const double *pnm_inputs_at(PnmInstance *inst, double tau);
+
+/* The outputs' time derivatives at the current state, from the inputs (interpolated, as the
+ * outputs are) and their derivatives there, into inst->work.dy; checks they are finite. */
+fmi2Status pnm_output_rates(PnmInstance *inst);
 
 /* Compute outputs/locals (if stale); checks the results are finite. */
 fmi2Status pnm_update_outputs(PnmInstance *inst);

@@ -52,6 +52,39 @@ const double *pnm_inputs_at(PnmInstance *inst, double tau)
     return s->u;
 }
 
+fmi2Status pnm_output_rates(PnmInstance *inst)
+{
+    PnmState *s = &inst->s;
+#if PNM_NY > 0
+    {
+        PnmWork *w = &inst->work;
+        const double tau = s->out_tau;
+        const double *u = pnm_inputs_at(inst, tau);
+        int i, k, bad;
+        for (i = 0; i < PNM_NU; i++) {
+            /* d/dtau of the Taylor polynomial: du1 + tau (du2 + tau/2 du3) */
+            double acc = 0.0;
+            for (k = PNM_MAX_INPUT_ORDER; k >= 1; k--) {
+                acc = s->du[k - 1][i] + tau / (double)k * acc;
+            }
+            w->dus[i] = s->interpolating ? acc : 0.0;
+        }
+        if (pnm_eval_rate(s->x, u, s->p, w->dus, w->dy, w) != 0) {
+            return model_failed(inst, "output derivatives", s->time);
+        }
+        bad = first_nonfinite(w->dy, PNM_NY);
+        if (bad >= 0) {
+            pnm_log_error(inst, "The derivative of the output \"%s\" is %g at t = %.17g.",
+                          pnm_variable_names[PNM_VR_Y + (unsigned)bad], w->dy[bad], s->time);
+            return fmi2Error;
+        }
+        (void)i;
+    }
+#endif
+    (void)s;
+    return fmi2OK;
+}
+
 fmi2Status pnm_update_initial(PnmInstance *inst)
 {
     PnmState *s = &inst->s;
