@@ -459,8 +459,10 @@ class CoupledPress:
         # the coupling's second-order terms (DESIGN.md §6): each muscle is given the finger state
         # predicted at the end of the step (from its last two velocities), so that the force it
         # reports there is consistent with where the finger will be; the finger is given the
-        # step's mean muscle force (trapezoid of the forces at t and t + h), the button the
-        # step's mean contact force (trapezoid of the finger's f_contact at t and t + h)
+        # muscle force at t with its slope to t + h and the cap's state at t with its velocity
+        # and last acceleration (input derivatives, `interpolating`), or, held, the step's mean
+        # muscle force (trapezoid of the forces at t and t + h); the button the step's mean
+        # contact force (trapezoid of the finger's f_contact at t and t + h)
         f_drive, fc, v_last = -f_m[0] + f_m[1], float(fo[2]), v
         state = (s, v, v_last, f_drive, fc, b0, b1, b1)  # the last: the cap's velocity a step before
         fd = self._f_der if interpolate else None
