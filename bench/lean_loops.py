@@ -45,10 +45,12 @@ def plain_fused_run(fp: FusedPress, s_start, u_ag, u_an, *, duration, dt_neural=
 
 
 def plain_coupled_run(cp: CoupledPress, s_start, u_ag, u_an, *, duration, dt_neural=1e-3, h=1e-4,
-                      record_every=10, parameters=None) -> dict:
+                      record_every=10, parameters=None, interpolate=True) -> dict:
     """`CoupledPress.run` through the Slave methods (Gauss-Seidel: muscles -> finger -> button,
-    the muscles given the finger state predicted at the end of the step, the finger and the
-    button trapezoid means of the forces; DESIGN.md §6)."""
+    the muscles given the finger state predicted at the end of the step, the finger the muscle
+    force and the cap's state with their derivatives (fmpy's setRealInputDerivatives) when it
+    interpolates, else the trapezoid mean of the force, the button the trapezoid mean of the
+    contact force; DESIGN.md §6)."""
     n = _check_run(duration, h, dt_neural, u_ag, u_an)
     if record_every < 1:
         raise FMUError(f"record_every must be >= 1 (got {record_every})")
@@ -75,6 +77,9 @@ def plain_coupled_run(cp: CoupledPress, s_start, u_ag, u_an, *, duration, dt_neu
     rows = [(fo[0], fo[1], fo[2], fo[3], bo[0], bo[1], bo[2],
              mo[0][0], mo[1][0], mo[0][1], mo[1][1], mo[0][2], mo[1][2])]
     f_drive, v_last = -float(mo[0][0]) + float(mo[1][0]), float(fo[1])
+    ders = interpolate and cp.interpolating
+    vr_der = [cp.finger.vr(x) for x in ("f_drive", "s_cap", "v_cap")]
+    b1_prev = float(bo[1])
     for k in range(n):
         t = k * h
         s, v, fc = float(fo[0]), float(fo[1]), float(fo[2])
@@ -86,8 +91,14 @@ def plain_coupled_run(cp: CoupledPress, s_start, u_ag, u_an, *, duration, dt_neu
             m.do_step(t, h)
             mo[i] = m.get(cp._m_out[i]).copy()
         f_end = -float(mo[0][0]) + float(mo[1][0])
-        cp.finger.set(cp._f_in, (0.5 * (f_drive + f_end), bo[0], bo[1]))
+        if ders:
+            cp.finger.set(cp._f_in, (f_drive, bo[0], bo[1]))
+            cp.finger._fmu.setRealInputDerivatives(vr_der, [1, 1, 1], [(f_end - f_drive) / h, float(bo[1]),
+                                                                     (float(bo[1]) - b1_prev) / h])
+        else:
+            cp.finger.set(cp._f_in, (0.5 * (f_drive + f_end), bo[0], bo[1]))
         f_drive = f_end
+        b1_prev = float(bo[1])
         cp.finger.do_step(t, h)
         fo = cp.finger.get(cp._f_out).copy()
         v_last = v
