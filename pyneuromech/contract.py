@@ -382,7 +382,7 @@ class PressCheck:
         if self.coarse_step_ok:
             return (f"communication step: at {COARSE_STEP * 1e3:g} ms the exercise press stays within "
                     f"{self.coarse_step_error * 1e3:.3f} mm of the 0.1 ms one, so '--set h_coupled={COARSE_STEP:g}' "
-                    f"makes each press about twice as fast (1.7x / 1.9x for the shipped touch / mid-air buttons)")
+                    f"makes each press about twice as fast (1.6-2.4x for the shipped buttons, bench/bench_press.py)")
         off = ("fails" if math.isinf(self.coarse_step_error) else
                f"strays {self.coarse_step_error * 1e3:.2f} mm from the 0.1 ms one")
         return (f"communication step: keep the default 0.1 ms (at {COARSE_STEP * 1e3:g} ms the exercise press "
