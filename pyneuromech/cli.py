@@ -630,6 +630,8 @@ def cmd_sweep(args) -> int:
     name, values = args.spec
     if name == "omega" and getattr(args, "omega_given", False):
         raise _Stop("sweep omega: --omega gives it too; sweep it or set it, not both", EXIT_USER)
+    if any(a.partition("=")[0].strip() == name for a in args.settings):  # also when it sets the default
+        raise _Stop(f"sweep {name}: --set {name} gives it too; sweep it or set it, not both", EXIT_USER)
     if args.button_fmu is not None and not Path(args.button_fmu).is_file():
         raise _Stop(f"{args.button_fmu}: no such button FMU; check the path")
     if args.seeds:

@@ -81,6 +81,9 @@ def _sigint_default():  # a child started from a shell's background job may inhe
     (["sweep", "model.x_make=0.002,0.003", "--set", "model.x_make=0.001"], ["sweep model.x_make", "not both"]),
     (["sweep", "omega=0,0.33", "--omega", "0.5"], ["sweep omega", "--omega gives it too", "not both"]),
     (["sweep", "test_presses=2,3", "--set", "test_presses=5"], ["sweep test_presses", "not both"]),
+    (["sweep", "test_presses=2,3", "--set", "test_presses=100"], ["sweep test_presses", "not both"]),  # the default
+    (["sweep", "interpolate_inputs=true,false", "--set", "interpolate_inputs=true", "--seeds", "1,2"],
+     ["sweep interpolate_inputs", "not both"]),
     (["train", "--set", "test_presses=5", "--set", "test_presses=7"], ["--set test_presses is given twice"]),
     (["table2", "--buttons", "linear,,touch"], ["--buttons", "empty entry"]),
     (["train", "--trials", "1", "--set", "model.x_make=0.05"], ["model.x_make = 50 mm", "beyond the switch's travel",
