@@ -657,8 +657,10 @@ class CoupledPress:
         slave, (pin, pout) = self._slaves[who], self._ports[who]
         if call == 3:  # the button's Integer/Boolean x_b
             return slave.failed("get", st, n0[who], port=self._xb)
-        if call == 4:  # the finger's input derivatives
-            return self._upstream(t, ((b0, self.button, "s_cap"), (b1, self.button, "v_cap"))) or \
+        if call == 4:  # the finger's input derivatives: of the muscles' force and the cap's state
+            return self._upstream(t, ((self._m_out[0]._val[0], self.agonist, "f"),
+                                      (self._m_out[1]._val[0], self.antagonist, "f"),
+                                      (b0, self.button, "s_cap"), (b1, self.button, "v_cap"))) or \
                 slave.failed("derivatives", st, n0[who], port=self._f_der)
         name = ("set", "step", "get")[call]
         if call == 2:

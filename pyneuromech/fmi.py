@@ -1138,7 +1138,7 @@ class _MEAdapter(ctypes.Structure):
         ("failed_time", ctypes.c_double), ("fmi3", ctypes.c_int), ("locate", ctypes.c_int),
         ("nu", ctypes.c_size_t), ("u_vr", ctypes.c_void_p), ("u_set", ctypes.c_void_p), ("du", ctypes.c_void_p),
         ("u_stage", ctypes.c_void_p), ("interpolating", ctypes.c_int), ("t_c", ctypes.c_double),
-        ("tau0", ctypes.c_double)]
+        ("tau0", ctypes.c_double), ("extrapolated", ctypes.c_int)]
 
 
 #: pnm_master.c's PNM_ME_* codes 1-9: the call that failed in a Model Exchange step, by its role
@@ -1269,7 +1269,7 @@ class SlaveME(Slave):
         self._adapter = _MEAdapter(comp.value if hasattr(comp, "value") else comp, *fns, nx, nz, self._h_int,
                                    address(work), address(z), address(z_prev), 0.0, 0, 0.0, 0, 0, 0.0, self.FMI3,
                                    int(self._locate), nu, address(vrs), address(u_set), address(du), address(u_stage),
-                                   0, 0.0, 0.0)
+                                   0, 0.0, 0.0, 0)
 
     @property
     def locate_events(self) -> bool:
@@ -1356,6 +1356,16 @@ class SlaveME(Slave):
             raise self._closed("raw_typed_get()")
         self._ptr()
         return self._lib.pnm_me_get_integer if port.type == "Integer" else self._lib.pnm_me_get_boolean
+
+    def _set_real(self, port: Port) -> int:
+        """Through pnm_me_set_real, which passes the values on and keeps the inputs' values the
+        adapters interpolate from (`raw_set_input_derivatives`)."""
+        if self._adapter is None:
+            return super()._set_real(port)
+        st = self._lib.pnm_me_set_real(self._ptr(), port._vr, port._n, port._val)
+        if st > 1:
+            raise RuntimeError(f"{self.ME_CALLS['set']} returned status {st} ({_STATUS[min(st, 5)]})")
+        return st
 
     @property
     def interpolates_inputs(self) -> bool:

@@ -81,7 +81,7 @@ class Settings:
     # on that path, give the finger FMU its inputs' time derivatives over each step when it
     # takes them (FMI 2.0 canInterpolateInputs; the project's Finger.fmu does): the cap's
     # position and velocity extrapolated within the step, the muscles' force interpolated,
-    # instead of held (DESIGN.md §6: the key switches' coupling error falls tenfold)
+    # instead of held (DESIGN.md §6: the key switches' coupling error falls 8-9x at 0.1 ms)
     interpolate_inputs: bool = True
     # s, the RK4 step the master integrates a Model Exchange button FMU with (fmi.SlaveME;
     # fmus/README.md): the shipped buttons' internal step; a stiffer button needs a smaller one

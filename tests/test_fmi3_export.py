@@ -420,7 +420,7 @@ def test_calling_sequence_and_unsupported_functions(built, tmp_path):
 def test_output_derivatives_equal_fmi2s_bit_for_bit(built, tmp_path):
     """fmi3GetOutputDerivatives (maxOutputDerivativeOrder="1") is the FMI 2.0 runtime's
     fmi2GetRealOutputDerivatives: after the same steps the same doubles, the cap's d(s_cap)/dt
-    its v_cap; an order-2 request or a non-output is refused in FMI 3.0 words."""
+    its v_cap; an order-2 request, an input or an Int32 output is refused in FMI 3.0 words."""
     sig = press_signal()
     md = read_model_description(str(built["button", "3.0"]))
     assert md.coSimulation.maxOutputDerivativeOrder == 1
@@ -434,7 +434,7 @@ def test_output_derivatives_equal_fmi2s_bit_for_bit(built, tmp_path):
         assert list(d3) == list(d2)
         assert d3[0] == s3.fmu.getFloat64([s3.vr["v_cap"]])[0] and d3[1] != 0.0
         for vr, order, words in ((s3.vr["s_cap"], 2, 'fmi3GetOutputDerivatives: order 2 of "s_cap" is not provided'),
-                                 (s3.vr["f_contact"], 1, '"f_contact" is not an output')):
+                                 (s3.vr["f_contact"], 1, '"f_contact" is not a Real output')):
             with pytest.raises(FMICallException):
                 s3.fmu.getOutputDerivatives([vr], [order])
             assert words in s3.errors()[-1], s3.errors()[-1]
@@ -442,6 +442,14 @@ def test_output_derivatives_equal_fmi2s_bit_for_bit(built, tmp_path):
     finally:
         s3.close()
         s2.close()
+    counter = Slave3(built["counter", "3.0"], tmp_path, name="counter")  # x_b an Int32 output
+    try:
+        with pytest.raises(FMICallException):
+            counter.fmu.getOutputDerivatives([counter.vr["x_b"]], [1])
+        assert counter.errors()[-1] == ('fmi3GetOutputDerivatives: "x_b" is not a Real output; only the derivatives '
+                                        'of Real outputs can be read.'), counter.errors()[-1]
+    finally:
+        counter.close()
 
 
 def test_instantiation_refusals(built, tmp_path):

@@ -620,8 +620,8 @@ def test_input_derivatives_are_refused_where_fmi_forbids_them(fmus, tmp_path):
 
     assert call(["F"], [1], [1.0]) == 3 and "fmi2SetRealInputDerivatives must not be called" in sl.errors()[-1]
     sl.init({"s0": 0.0, "v0": 0.0})
-    for names, orders, values, words in ((["s"], [1], [1.0], '"s" is not an input'),
-                                         (["k"], [1], [1.0], '"k" is not an input'),
+    for names, orders, values, words in ((["s"], [1], [1.0], '"s" is not a Real input'),
+                                         (["k"], [1], [1.0], '"k" is not a Real input'),
                                          (["F"], [0], [1.0], 'order 0 of "F" is not supported; this FMU takes orders 1 to 3'),
                                          (["F"], [4], [1.0], "order 4"),
                                          (["F", "F"], [1, 2], [1.0, math.nan], 'order-2 derivative of "F" is nan')):
@@ -690,7 +690,7 @@ def test_output_derivatives_are_the_models_own_rates(fmus, tmp_path):
         return sl.status_of(f.fmi2GetRealOutputDerivatives, f.component, (c_uint * n)(*[vr[x] for x in names]), n,
                             (c_int * n)(*orders), (c_double * n)())
 
-    for names, orders, words in ((["F"], [1], '"F" is not an output'), (["netForce"], [1], '"netForce" is not an output'),
+    for names, orders, words in ((["F"], [1], '"F" is not a Real output'), (["netForce"], [1], '"netForce" is not a Real output'),
                                  (["s"], [2], 'order 2 of "s" is not provided (maxOutputDerivativeOrder=1)')):
         assert status(names, orders) == 3 and words in sl.errors()[-1], sl.errors()[-1]
     fresh = Slave(fmus["msd"], tmp_path)

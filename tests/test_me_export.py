@@ -330,3 +330,48 @@ def test_a_model_exchange_finger_refuses_derivatives_it_cannot_interpolate(expor
         assert msg == messages[1] and "\n" not in msg, messages
         assert msg.startswith("finger (Finger.fmu): the master's input interpolation (f_drive, s_cap, v_cap)"), msg
         assert words in msg, msg
+
+
+@VERSIONS
+def test_a_model_exchange_finger_interpolates_as_the_runtime_on_any_call_order(exported, fmu_dir, monkeypatch,
+                                                                                version):
+    """The same calls to the shipped co-simulation finger and to its Model Exchange build, in an
+    order the coupled loop never makes: all inputs with derivatives, a step; then one input set
+    again (the others must be back at their set values, not at the extrapolation the step's
+    outputs were computed from), the derivatives of that one ended, a step; then nothing set, a
+    step (the derivatives persist, from the set values). Every output after every step is the
+    same double on both."""
+    me = exported[version, "me"]
+    monkeypatch.setenv("PYNEUROMECH_FMU_DIR", str(me))
+    rows = []
+    for path in (fmu_dir / "Finger.fmu", me / "Finger.fmu"):
+        sl = Slave(path, "finger")
+        try:
+            sl.start({"s_start": 0.0})
+            pin, pout = sl.port(["f_drive", "s_cap", "v_cap"]), sl.port(["s_finger", "v_finger", "f_contact", "delta"])
+            one = sl.port(["f_drive"])
+            der = sl.derivative_port(["f_drive", "s_cap", "v_cap"], [1, 1, 1])
+            set_der = sl.raw_set_input_derivatives()
+            comp = sl.raw_calls().component
+
+            def derivatives(values):
+                for i, v in enumerate(values):
+                    der._val[i] = v
+                assert set_der(comp, der._vr, der._n, der._order, der._val) <= 1
+
+            out = []
+            sl.set(pin, (-2.0, 0.0, 0.0))
+            derivatives((-40.0, -0.05, 0.3))
+            sl.do_step(0.0, 0.01)
+            out.append(sl.get(pout).copy())
+            sl.set(one, (-2.5,))
+            derivatives((0.0, -0.05, 0.3))
+            sl.do_step(0.01, 0.01)
+            out.append(sl.get(pout).copy())
+            sl.do_step(0.02, 0.01)
+            out.append(sl.get(pout).copy())
+            rows.append(np.array(out))
+        finally:
+            sl.close()
+    np.testing.assert_array_equal(rows[1], rows[0])
+    assert np.ptp(rows[0][:, 0]) > 0  # the finger moved

@@ -28,7 +28,8 @@ def test_a_model_parameter_changes_both_paths_alike(fmu_dir, button, name, value
     still agree within the tolerances of the unchanged press (finger within 0.3 mm, pulp
     compression within 0.15 mm; test_protocol.py), and the change itself is the same on both
     paths: the coupled press moves by the fused press's change within 25 % of it (measured
-    4-16 % on the key switches, whose coupling is first order, 1e-5 on touch and mid-air).
+    0.2-7 % on the key switches with the finger's interpolated inputs, 4-16 % with them held;
+    1e-5 to 1e-4 on touch and mid-air).
     A parameter that one path ignored would move that path by nothing."""
     assert name in model_parameters(button) and name in model_parameters(button, path="coupled")
     cmd = (0.08, 0.9 if button in ("touch", "midair") else 0.3, 0.15)

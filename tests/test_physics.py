@@ -615,7 +615,7 @@ def test_fused_equals_coupled(fmu_dir, kind):
             assert err[2e-4][0] < 2e-5 if i == 0 else ratio > 1.6, (i, err)
         else:
             assert ratio > 3.0, (i, err)
-    if kind in KEY_SWITCHES:  # the inputs held over the step: first order, ten times the error
+    if kind in KEY_SWITCHES:  # the inputs held over the step: first order, 8-9x the error
         held = errors(_coupled(fmu_dir, kind, (2e-4, 1e-4), interpolate=False))
         assert 5e-6 < held[1e-4][0] < 1.5e-4 and held[1e-4][0] > 5 * err[1e-4][0], held
         assert 1.6 < held[2e-4][0] / held[1e-4][0] < 2.5, held

@@ -230,6 +230,7 @@ typedef struct {
     double *u_set, *du, *u_stage;
     int interpolating;
     double t_c, tau0;
+    int extrapolated; /* the FMU's inputs are u_set + h du (set after a step, for its outputs) */
 } pnm_me;
 
 /* fmi2NewDiscreteStates, or fmi3UpdateDiscreteStates into an fmi2EventInfo */
@@ -280,6 +281,18 @@ static int me_inputs_at(pnm_me *f, double tau)
     return st > 1 ? st : 0;
 }
 
+/* After a step the FMU's inputs were left extrapolated (its outputs are those of the step's
+ * end); at the next communication point they are their set values again, as in the runtime. */
+static int me_restore_inputs(pnm_me *f)
+{
+    int st;
+    if (!f->extrapolated) return 0;
+    f->extrapolated = 0;
+    st = f->fmi3 ? f->set.v3(f->instance, f->u_vr, f->nu, f->u_set, f->nu)
+                 : f->set.v2(f->instance, f->u_vr, f->nu, f->u_set);
+    return st > 1 ? st : 0;
+}
+
 /* Event iteration from event mode: fmi2NewDiscreteStates until settled, then continuous-time
  * mode and the event indicators afresh. */
 static int me_settle(pnm_me *f)
@@ -310,7 +323,15 @@ PNM_EXPORT int pnm_me_initialize(void *c, double t)
     f->events = -1; /* the initial event iteration is not an event of the run */
     f->failed_call = PNM_ME_OK;
     f->interpolating = 0; /* a new run: no input derivatives (as fmi2Reset clears them) */
-    if (f->nu > 0) memset(f->du, 0, f->nu * sizeof(double));
+    f->extrapolated = 0;
+    if (f->nu > 0) {
+        int st;
+        memset(f->du, 0, f->nu * sizeof(double));
+        /* the inputs' values as initialized: what interpolation starts from until they are set */
+        st = f->fmi3 ? f->get.v3(f->instance, f->u_vr, f->nu, f->u_set, f->nu)
+                     : f->get.v2(f->instance, f->u_vr, f->nu, f->u_set);
+        if (st > 1) return me_fail(f, PNM_ME_GET, st);
+    }
     return me_settle(f);
 }
 
@@ -449,6 +470,7 @@ PNM_EXPORT int pnm_me_do_step(void *c, double t, double h, int no_set_prior)
     unsigned long long n, i;
     int st;
     if (!(h > 0.0) || !(nd < 1e15)) { f->time = t; return me_fail(f, PNM_ME_BAD_STEP, 3); }
+    if ((st = me_restore_inputs(f)) != 0) { f->time = t; return me_fail(f, PNM_ME_SET, st); }
     n = nd < 1.0 ? 1u : (unsigned long long)nd;
     hs = fabs((double)n * f->h_int - h) <= 1e-9 * h ? f->h_int : h / (double)n;
     f->time = t;
@@ -460,6 +482,7 @@ PNM_EXPORT int pnm_me_do_step(void *c, double t, double h, int no_set_prior)
     }
     /* the outputs at the step's end, of the inputs as interpolated there (the runtime's) */
     if ((st = me_inputs_at(f, h)) != 0) return me_fail(f, PNM_ME_SET, st);
+    f->extrapolated = f->interpolating;
     return 0;
 }
 
@@ -467,7 +490,9 @@ PNM_EXPORT int pnm_me_set_real(void *c, const unsigned int *vr, size_t n, const 
 {
     pnm_me *f = (pnm_me *)c;
     size_t i, j;
-    int st = f->fmi3 ? f->set.v3(f->instance, vr, n, v, n) : f->set.v2(f->instance, vr, n, v);
+    int st = me_restore_inputs(f); /* the others back at their set values, as the runtime's */
+    if (st != 0) return st;
+    st = f->fmi3 ? f->set.v3(f->instance, vr, n, v, n) : f->set.v2(f->instance, vr, n, v);
     if (st <= 1) { /* an input's value: what interpolation starts from */
         for (i = 0; i < n; i++)
             for (j = 0; j < f->nu; j++)
@@ -478,8 +503,9 @@ PNM_EXPORT int pnm_me_set_real(void *c, const unsigned int *vr, size_t n, const 
 
 /* fmi2SetRealInputDerivatives for a Model Exchange instance, whose RK4 the adapters run: first
  * derivatives of inputs, kept until set again (0 ends one), cleared by pnm_me_initialize. The
- * inputs' current values are read first (they may have been set without pnm_me_set_real). A
- * refused call (not an input, another order, a non-finite value) changes nothing. */
+ * interpolation starts from the inputs' values as set with pnm_me_set_real (fmi.SlaveME sets
+ * them only so) or as initialized. A refused call (not an input, another order, a non-finite
+ * value) changes nothing. */
 PNM_EXPORT int pnm_me_set_input_derivatives(void *c, const unsigned int *vr, size_t n, const int *order,
                                             const double *v)
 {
@@ -493,11 +519,7 @@ PNM_EXPORT int pnm_me_set_input_derivatives(void *c, const unsigned int *vr, siz
         if (order[i] != 1) return me_fail(f, PNM_ME_ORDER, 3);
         if (!isfinite(v[i])) return me_fail(f, PNM_ME_NONFINITE_DERIVATIVE, 3);
     }
-    if (f->nu > 0) {
-        st = f->fmi3 ? f->get.v3(f->instance, f->u_vr, f->nu, f->u_set, f->nu)
-                     : f->get.v2(f->instance, f->u_vr, f->nu, f->u_set);
-        if (st > 1) return me_fail(f, PNM_ME_GET, st);
-    }
+    if ((st = me_restore_inputs(f)) != 0) return me_fail(f, PNM_ME_SET, st);
     for (i = 0; i < n; i++)
         for (j = 0; j < f->nu; j++)
             if (f->u_vr[j] == vr[i]) f->du[j] = v[i];

@@ -763,14 +763,14 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
         return fmi2Error;
     }
     CHECK_CALL("fmi2SetRealInputDerivatives", PNM_INIT_MODE | PNM_STEP_COMPLETE);
-    if (check_typed_vrs(inst, "fmi2SetRealInputDerivatives", vr, nvr, value, PNM_REAL) != fmi2OK) return fmi2Error;
+    if (check_vrs(inst, "fmi2SetRealInputDerivatives", vr, nvr, value) != fmi2OK) return fmi2Error;
     if (nvr == 0) return fmi2OK;
     CHECK_NOT_NULL("fmi2SetRealInputDerivatives", order);
     /* check everything first so that a rejected call changes nothing */
     for (i = 0; i < nvr; i++) {
         if (!(vr[i] >= PNM_VR_U && vr[i] < PNM_VR_Y)) {
-            pnm_log_error(inst, "fmi2SetRealInputDerivatives: \"%s\" is not an input; only the derivatives of "
-                          "inputs can be set.", pnm_variable_names[vr[i]]);
+            pnm_log_error(inst, "fmi2SetRealInputDerivatives: \"%s\" is not a Real input; only the derivatives of "
+                          "Real inputs can be set.", pnm_variable_names[vr[i]]);
             return fmi2Error;
         }
         if (order[i] < 1 || order[i] > PNM_MAX_INPUT_ORDER) {
@@ -815,13 +815,13 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
         return fmi2Error;
     }
     CHECK_CALL("fmi2GetRealOutputDerivatives", PNM_STEP_COMPLETE | PNM_STEP_FAILED | PNM_TERMINATED);
-    if (check_typed_vrs(inst, "fmi2GetRealOutputDerivatives", vr, nvr, value, PNM_REAL) != fmi2OK) return fmi2Error;
+    if (check_vrs(inst, "fmi2GetRealOutputDerivatives", vr, nvr, value) != fmi2OK) return fmi2Error;
     if (nvr == 0) return fmi2OK;
     CHECK_NOT_NULL("fmi2GetRealOutputDerivatives", order);
     for (i = 0; i < nvr; i++) {
-        if (!(vr[i] >= PNM_VR_Y && vr[i] < PNM_VR_L)) {
-            pnm_log_error(inst, "fmi2GetRealOutputDerivatives: \"%s\" is not an output; only the derivatives of "
-                          "outputs can be read.", pnm_variable_names[vr[i]]);
+        if (!(vr[i] >= PNM_VR_Y && vr[i] < PNM_VR_L) || vr_type(vr[i]) != PNM_REAL) {
+            pnm_log_error(inst, "fmi2GetRealOutputDerivatives: \"%s\" is not a Real output; only the derivatives "
+                          "of Real outputs can be read.", pnm_variable_names[vr[i]]);
             return fmi2Error;
         }
         if (order[i] != 1) {

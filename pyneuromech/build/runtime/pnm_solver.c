@@ -202,6 +202,7 @@ fmi2Status pnm_do_step(PnmInstance *inst, double t, double h)
 
     s->outputs_valid = 0;
     s->derivatives_valid = 0;
+    s->out_tau = 0.0; /* until the step is done: a failed one leaves its getters at the set inputs */
     for (i = 0; i < n; i++) {
 #if PNM_NX > 0
         int bad;
