@@ -581,16 +581,14 @@ class CoupledPress:
             # linear interpolation from f_start at the muscles' step's start to f_end at its end)
             fa = f_start + (f_end - f_start) * (j / m)
             fb = f_end if j + 1 == m else f_start + (f_end - f_start) * ((j + 1) / m)
+            # held over the step: the mean force; interpolated: the force from fa to fb, the cap
+            # on from its last acceleration
+            fiv[0] = 0.5 * (fa + fb) if fd is None else fa
             fiv[1] = b0
             fiv[2] = b1
-            if fd is None:  # held over the step: the mean force
-                fiv[0] = 0.5 * (fa + fb)
-                if (st := sf(cf, pfi._vr, pfi._n, fiv)) > 1:
-                    raise self._fail(2, 0, st, n0, t, h, s, v, b0, b1)
-            else:  # interpolated: the force from fa to fb, the cap on from its last acceleration
-                fiv[0] = fa
-                if (st := sf(cf, pfi._vr, pfi._n, fiv)) > 1:
-                    raise self._fail(2, 0, st, n0, t, h, s, v, b0, b1)
+            if (st := sf(cf, pfi._vr, pfi._n, fiv)) > 1:
+                raise self._fail(2, 0, st, n0, t, h, s, v, b0, b1)
+            if fd is not None:
                 fdv[0] = (fb - fa) / h
                 fdv[1] = b1
                 fdv[2] = (b1 - b1_prev) / h

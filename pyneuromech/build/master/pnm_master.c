@@ -269,6 +269,17 @@ static int me_fail(pnm_me *f, int call, int st)
     return st > 1 ? st : 3;
 }
 
+/* fmi2SetReal / fmi3SetFloat64 and fmi2GetReal / fmi3GetFloat64 of the instance */
+static int me_set(pnm_me *f, const unsigned int *vr, size_t n, const double *v)
+{
+    return f->fmi3 ? f->set.v3(f->instance, vr, n, v, n) : f->set.v2(f->instance, vr, n, v);
+}
+
+static int me_get(pnm_me *f, const unsigned int *vr, size_t n, double *v)
+{
+    return f->fmi3 ? f->get.v3(f->instance, vr, n, v, n) : f->get.v2(f->instance, vr, n, v);
+}
+
 /* The inputs tau seconds after the communication point (only while interpolating). */
 static int me_inputs_at(pnm_me *f, double tau)
 {
@@ -276,8 +287,7 @@ static int me_inputs_at(pnm_me *f, double tau)
     int st;
     if (!f->interpolating) return 0;
     for (j = 0; j < f->nu; j++) f->u_stage[j] = f->u_set[j] + tau * f->du[j];
-    st = f->fmi3 ? f->set.v3(f->instance, f->u_vr, f->nu, f->u_stage, f->nu)
-                 : f->set.v2(f->instance, f->u_vr, f->nu, f->u_stage);
+    st = me_set(f, f->u_vr, f->nu, f->u_stage);
     return st > 1 ? st : 0;
 }
 
@@ -288,8 +298,7 @@ static int me_restore_inputs(pnm_me *f)
     int st;
     if (!f->extrapolated) return 0;
     f->extrapolated = 0;
-    st = f->fmi3 ? f->set.v3(f->instance, f->u_vr, f->nu, f->u_set, f->nu)
-                 : f->set.v2(f->instance, f->u_vr, f->nu, f->u_set);
+    st = me_set(f, f->u_vr, f->nu, f->u_set);
     return st > 1 ? st : 0;
 }
 
@@ -328,9 +337,7 @@ PNM_EXPORT int pnm_me_initialize(void *c, double t)
         int st;
         memset(f->du, 0, f->nu * sizeof(double));
         /* the inputs' values as initialized: what interpolation starts from until they are set */
-        st = f->fmi3 ? f->get.v3(f->instance, f->u_vr, f->nu, f->u_set, f->nu)
-                     : f->get.v2(f->instance, f->u_vr, f->nu, f->u_set);
-        if (st > 1) return me_fail(f, PNM_ME_GET, st);
+        if ((st = me_get(f, f->u_vr, f->nu, f->u_set)) > 1) return me_fail(f, PNM_ME_GET, st);
     }
     return me_settle(f);
 }
@@ -492,7 +499,7 @@ PNM_EXPORT int pnm_me_set_real(void *c, const unsigned int *vr, size_t n, const 
     size_t i, j;
     int st = me_restore_inputs(f); /* the others back at their set values, as the runtime's */
     if (st != 0) return st;
-    st = f->fmi3 ? f->set.v3(f->instance, vr, n, v, n) : f->set.v2(f->instance, vr, n, v);
+    st = me_set(f, vr, n, v);
     if (st <= 1) { /* an input's value: what interpolation starts from */
         for (i = 0; i < n; i++)
             for (j = 0; j < f->nu; j++)
@@ -531,8 +538,7 @@ PNM_EXPORT int pnm_me_set_input_derivatives(void *c, const unsigned int *vr, siz
 
 PNM_EXPORT int pnm_me_get_real(void *c, const unsigned int *vr, size_t n, double *v)
 {
-    pnm_me *f = (pnm_me *)c;
-    return f->fmi3 ? f->get.v3(f->instance, vr, n, v, n) : f->get.v2(f->instance, vr, n, v);
+    return me_get((pnm_me *)c, vr, n, v);
 }
 
 PNM_EXPORT int pnm_me_get_integer(void *c, const unsigned int *vr, size_t n, int *v)

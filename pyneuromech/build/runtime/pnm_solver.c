@@ -78,7 +78,6 @@ fmi2Status pnm_output_rates(PnmInstance *inst)
                           pnm_variable_names[PNM_VR_Y + (unsigned)bad], w->dy[bad], s->time);
             return fmi2Error;
         }
-        (void)i;
     }
 #endif
     (void)s;
