@@ -1,5 +1,5 @@
 """The `pyneuromech` command line: build-fmus, press, train, table2, compare, sweep,
-build-button, build-press, parameters, check-button, animate, run."""
+build-button, build-press, build-model, parameters, check-button, animate, run."""
 from __future__ import annotations
 
 import argparse
@@ -210,6 +210,46 @@ def cmd_build_press(args) -> int:
           f"active force {a.trajectory.muscle_force.max():.2f} N, finger travel "
           f"{(a.trajectory.s_finger[0] - a.trajectory.s_finger.min()) * 1e3:.1f} mm")
     print(f"{path}: train on it with 'pyneuromech train --press-fmu {path} --button {args.button}'")
+    return 0
+
+
+def cmd_build_model(args) -> int:
+    """Any Modelica model (of the package, e.g. an Example, or of the user's files) -> an FMU,
+    no contract assumed; with --simulate, its DefaultExperiment run with fmpy, as CSV and plot."""
+    from .build.all import build_model
+
+    path = build_model(args.files, args.cls, args.out, fmi_version=args.fmi_version, fmi_type=args.fmi_type,
+                       progress=lambda m: print(m, flush=True))
+    if not args.simulate:
+        print(f"{path}: simulate it with 'pyneuromech build-model ... --simulate', fmpy ('fmpy simulate {path} "
+              f"--show-plot') or any FMI importer")
+        return 0
+    import fmpy
+    from fmpy.util import write_csv
+
+    from .fmi import FMUError
+    from .plots import model_timeseries
+
+    md = fmpy.read_model_description(str(path))
+    by_name = {v.name: v for v in md.modelVariables}
+    names = args.plot or ([v.name for v in md.modelVariables if v.causality == "output"]
+                          or [d.variable.derivative.name for d in md.derivatives][:8])
+    unknown = [n for n in names if n not in by_name]
+    if unknown:
+        raise FMUError(f"--plot {' '.join(unknown)}: no such variable in {path.name}; give names of its "
+                       f"modelDescription.xml (e.g. {', '.join(list(by_name)[1:4])})")
+    de = md.defaultExperiment
+    try:
+        res = fmpy.simulate_fmu(str(path), output=names)
+    except Exception as exc:  # the FMU's own failure, in fmpy's words
+        raise FMUError(f"{path.name}: the simulation failed ({' '.join(str(exc).split())}); check its parameters "
+                       f"and experiment annotation") from None
+    csv, png = path.with_suffix(".csv"), path.with_suffix(".png")
+    write_csv(str(csv), res)
+    stop = f"{float(de.stopTime):g} s" if de is not None and de.stopTime is not None else "fmpy's default 1 s"
+    model_timeseries(res["time"], {n: res[n] for n in names}, {n: by_name[n].unit or "" for n in names}, png,
+                     title=f"{md.modelName}: {stop}")
+    print(f"{path}: simulated to {stop}; {len(names)} variables in {csv}, plotted in {png}")
     return 0
 
 
@@ -881,6 +921,23 @@ def parser() -> argparse.ArgumentParser:
                     help="the FMI version of the FMU (default 2.0)")
     bp.add_argument("--fmi-type", choices=FMI_TYPES, default="cs", help=type_help)
     bp.set_defaults(fn=cmd_build_press)
+
+    bm = sub.add_parser("build-model", help="build any Modelica model into an FMU: an Example of the package "
+                                             "(--class NeuroMechanic.Examples.PressLinearSwitch) or one of your files")
+    bm.add_argument("files", nargs="*", metavar="FILE.mo",
+                    help="the Modelica file(s) of the model (none: --class names a class of the NeuroMechanic package)")
+    bm.add_argument("--class", dest="cls", default=None, metavar="NAME",
+                    help="the model's class (default: the one non-partial model the files define)")
+    bm.add_argument("--out", type=_folder, default=None,
+                    help="folder for the FMU (default: the first file's folder, or the current one)")
+    bm.add_argument("--simulate", action="store_true",
+                    help="then simulate it over its experiment annotation (DefaultExperiment) with fmpy: CSV and plot")
+    bm.add_argument("--plot", nargs="+", default=None, metavar="VAR",
+                    help="variables to record and plot with --simulate (default: its outputs, else its states)")
+    bm.add_argument("--fmi-version", choices=("2.0", "3.0"), default="2.0",
+                    help="the FMI version of the FMU (default 2.0)")
+    bm.add_argument("--fmi-type", choices=FMI_TYPES, default="cs", help=type_help)
+    bm.set_defaults(fn=cmd_build_model)
 
     pa = sub.add_parser("parameters", help="the press model's parameters that --set model.NAME=VALUE sets")
     pa.add_argument("--button", choices=BUTTONS, default="linear")

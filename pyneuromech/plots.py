@@ -75,6 +75,20 @@ def press_timeseries(tr, path: Path, title: str = "") -> Path:
     return _save(fig, path)
 
 
+def model_timeseries(t: np.ndarray, series: Mapping[str, np.ndarray], units: Mapping[str, str], path: Path,
+                     title: str = "") -> Path:
+    """One panel per variable of a simulated model (build-model --simulate), over time."""
+    n = max(1, len(series))
+    fig, axes = plt.subplots(n, 1, figsize=(7, 1.2 + 1.5 * n), sharex=True, squeeze=False)
+    for ax, (name, y) in zip(axes[:, 0], series.items()):
+        ax.plot(t, y)
+        ax.set_ylabel(f"{name}\n({units.get(name) or '1'})", fontsize=8)
+    axes[-1, 0].set_xlabel("time (s)")
+    if title:
+        axes[0, 0].set_title(title, fontsize=9)
+    return _save(fig, path)
+
+
 #: Panels per row of a per-case figure (DV, FD curves): more cases wrap onto further rows.
 PANELS_PER_ROW = 6
 

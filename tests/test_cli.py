@@ -989,3 +989,29 @@ def test_a_path_or_fmu_that_contradicts_the_button_fmu_is_refused(env, tmp_path,
     extra = [str(fmu_dir / "LinearPress.fmu") if a == "PRESS" else a for a in extra]
     r = cli(env, command, "--button-fmu", fmu_dir / "LinearButton.fmu", *extra, cwd=tmp_path)
     assert r.returncode == 2 and words in r.stderr and r.stderr.count("\n") == 1, r.stderr
+
+
+def test_build_model_builds_and_simulates_an_example_of_the_package(env, tmp_path):
+    """build-model --class of a package Example (no files): its FMU in the current folder,
+    simulated over its experiment annotation, the CSV and the plot beside it; the press it
+    records is a real one (the switch makes at 2 mm of travel, within its 4 mm stop)."""
+    r = cli(env, "build-model", "--class", "NeuroMechanic.Examples.PressLinearSwitch", "--simulate",
+            "--plot", "press.x_b", "press.fc_ag", "command.u", cwd=tmp_path)
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+    assert "simulated to 0.6 s; 3 variables" in r.stdout
+    assert (tmp_path / "PressLinearSwitch.png").stat().st_size > 10_000
+    data = np.genfromtxt(tmp_path / "PressLinearSwitch.csv", delimiter=",", names=True)
+    assert data["time"][-1] == pytest.approx(0.6)
+    assert 2e-3 < data["pressx_b"].max() < 4.2e-3 and data["commandu"].max() == pytest.approx(0.35)
+
+
+@pytest.mark.parametrize("args, words", [
+    ([], ["no Modelica file given", "--class", "NeuroMechanic.Examples.PressLinearSwitch"]),
+    (["--class", "NeuroMechanic.Examples.Nope"], ["--class NeuroMechanic.Examples.Nope",
+                                                  "not a class of the NeuroMechanic package"]),
+    (["--class", "NeuroMechanic.Examples.BaseClasses.PartialPress"], ["a partial model", "not a model to build"]),
+    (["--class", "NeuroMechanic.Examples.PressLinearSwitch", "--simulate", "--plot", "press.nope"],
+     ["--plot press.nope", "no such variable"]),
+])
+def test_build_model_with_bad_input_is_one_line(env, tmp_path, args, words):
+    one_line_error(cli(env, "build-model", *args, cwd=tmp_path), *words)

@@ -698,3 +698,70 @@ def test_output_derivatives_are_the_models_own_rates(fmus, tmp_path):
                            (c_int * 1)(1), (c_double * 1)()) == 3  # before initialization
     for x in (sl, fl, fresh):
         x.close()
+
+
+def oscillator_ir(identifier: str = "Driven") -> ModelIR:
+    """A model of time (ModelIR's four-argument form): der(x) = a cos(w t), x(0) = 0, so
+    x(t) = a/w sin(w t); outputs x and the time-weighted t x (its rate x + t a cos(w t) has an
+    explicit d/dt part)."""
+    t, x, u, p = ca.SX.sym("t"), ca.SX.sym("x", 1), ca.SX.sym("u", 0), ca.SX.sym("p", 2)
+    a, w = p[0], p[1]
+    return ModelIR(
+        name="Test.Driven", identifier=identifier, description="der(x) = a cos(w time)",
+        states=[Variable("x", "integral of the drive", "m")], inputs=[],
+        outputs=[Variable("y", "x", "m"), Variable("ty", "time times x", "m.s")],
+        parameters=[Variable("a", "drive amplitude", "m/s", 2.0), Variable("w", "drive frequency", "rad/s", 7.0)],
+        f_ode=ca.Function("f_ode", [t, x, u, p], [a * ca.cos(w * t)]),
+        f_out=ca.Function("f_out", [t, x, u, p], [ca.vertcat(x[0], t * x[0])]),
+        f_init=ca.Function("f_init", [p], [ca.DM([0.0])]),
+        experiment={"startTime": 0.0, "stopTime": 2.0, "stepSize": 0.01},
+    )
+
+
+@pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
+def test_a_model_of_time_follows_its_drive_in_both_interfaces(tmp_path, fmi_version):
+    """Equations that read time (a Modelica source: a command pulse, a tremor) see the time of
+    each RK4 stage in co-simulation and fmi2SetTime's in model exchange; the output rates carry
+    the explicit d/dt; the experiment annotation becomes the DefaultExperiment. Exact solution
+    a/w sin(w t): RK4 at the 0.1 ms internal step is within 1e-12 of it over 2 s, whatever the
+    communication step (a drive read at the communication point instead would be off by
+    ~a h / 2 = 10 mm at h = 10 ms, and by 0.1 mm at h = 0.1 ms)."""
+    path = build_fmu(oscillator_ir(), tmp_path, fmi_version=fmi_version, fmi_type="me_cs")
+    md = read_model_description(str(path))
+    de = md.defaultExperiment
+    assert (float(de.startTime), float(de.stopTime), float(de.stepSize)) == (0.0, 2.0, 0.01)
+    for h in (0.01, 1e-4, 0.0137):
+        r = simulate_fmu(str(path), fmi_type="CoSimulation", step_size=h, output_interval=h, stop_time=2.0)
+        exact = 2.0 / 7.0 * np.sin(7.0 * r["time"])
+        assert np.max(np.abs(r["y"] - exact)) < 1e-12, h
+        assert np.allclose(r["ty"], r["time"] * r["y"], rtol=0, atol=1e-15)
+    me = simulate_fmu(str(path), fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-10,
+                      output_interval=0.01, stop_time=2.0)
+    assert np.max(np.abs(me["y"] - 2.0 / 7.0 * np.sin(7.0 * me["time"]))) < 1e-6  # CVode at rtol 1e-10: 1e-8
+    if fmi_version == "2.0":  # the model's derivative at a time the importer sets, and the output rate
+        from fmpy.fmi2 import FMU2Model
+
+        unzip = extract(str(path), unzipdir=str(tmp_path / "me"))
+        m = FMU2Model(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.modelExchange.modelIdentifier,
+                      instanceName="m")
+        m.instantiate()
+        m.setupExperiment(startTime=0.0)
+        m.enterInitializationMode()
+        m.exitInitializationMode()
+        m.enterContinuousTimeMode()
+        dx = (c_double * 1)()
+        for t in (0.0, 0.3, 1.1):
+            m.setTime(t)
+            m.getDerivatives(dx, 1)
+            assert dx[0] == pytest.approx(2.0 * math.cos(7.0 * t), rel=1e-15, abs=1e-15)
+        m.terminate()
+        m.freeInstance()
+        sl = Slave(path, tmp_path)
+        sl.init()
+        for i in range(30):
+            sl.fmu.doStep(i * 0.01, 0.01)
+        t, x = 0.3, sl.get("y")[0]
+        dy, dty = sl.fmu.getRealOutputDerivatives([sl.vr["y"], sl.vr["ty"]], [1, 1])
+        assert dy == pytest.approx(2.0 * math.cos(7.0 * t), rel=1e-12)
+        assert dty == pytest.approx(x + t * 2.0 * math.cos(7.0 * t), rel=1e-12)
+        sl.close()

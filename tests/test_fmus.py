@@ -214,3 +214,40 @@ def test_deterministic_input_offsets_and_signals(fmu_dir):
                                      offsets={"s_finger": 0.03})
     assert mid["s_finger"][0] == pytest.approx(0.03) and mid["s_finger"].min() == pytest.approx(-0.01)
     assert math.isclose(mid["f_contact"].max(), 1.0)  # default amplitude 1 from the start value 0
+
+
+def test_the_runnable_example_presses_as_the_orchestrator_drives_the_shipped_press(fmu_dir, tmp_path):
+    """Examples.PressLinearSwitch (the press system driven by Sources.RectangularCommand, with
+    its experiment annotation) built by `pyneuromech build-model` and simulated by fmpy over
+    its DefaultExperiment gives the press the orchestrator's FusedPress gives the shipped
+    LinearPress FMU for the same noise-free pulse sampled at the communication points. The
+    one difference: inside the FMU the pulse's edges are met at the RK4 stages of the 0.1 ms
+    internal step, outside at the communication points, so the presses may differ by a shift
+    of the edges within one internal step: finger and cap positions by less than their peak
+    speed times 0.1 ms (measured: 6.0 and 6.5 um against 30 um), the make within 0.1 ms."""
+    from pyneuromech.build.all import build_model
+    from pyneuromech.cosim import FusedPress
+    from pyneuromech.neural import pulse
+
+    path = build_model([], "NeuroMechanic.Examples.PressLinearSwitch", tmp_path, progress=lambda m: None)
+    de = read_model_description(str(path)).defaultExperiment
+    assert (float(de.stopTime), float(de.stepSize)) == (0.6, 1e-4)
+    names = ["press.s_finger", "press.s_cap", "press.v_finger", "press.x_b", "press.fc_ag", "command.u"]
+    h = float(de.stepSize)
+    ex = simulate_fmu(str(path), output=names, output_interval=h)  # start, stop and step from its experiment
+    t = np.arange(int(round(0.6 / h)) + 1) * h
+    assert np.array_equal(ex["time"], t)
+    u = pulse(t, 0.1, 0.35, 0.12)
+    assert np.array_equal(ex["command.u"], u)  # the block's pulse is the orchestrator's, sample for sample
+    press = FusedPress(fmu_dir / "LinearPress.fmu")
+    try:
+        ref = press.run(0.0, u, np.zeros_like(u), duration=0.6, dt_neural=h, h=h)
+    finally:
+        press.close()
+    shift = np.max(np.abs(ref["v_finger"])) * 1e-4  # m: the finger's travel in one internal step
+    for name in ("s_finger", "s_cap"):
+        assert np.max(np.abs(ex[f"press.{name}"] - ref[name])) < shift, name
+    assert np.max(ref["x_b"]) > ref["x_make"]  # a real press: the switch makes
+    make = [t[np.argmax(x >= ref["x_make"])] for x in (ex["press.x_b"], ref["x_b"])]
+    assert abs(make[0] - make[1]) <= 1e-4 + 1e-12
+    assert np.max(ex["press.fc_ag"]) == pytest.approx(np.max(ref["fc_ag"]), rel=1e-3)

@@ -83,15 +83,16 @@ def test_model_interface(irs, name):
     assert all(v.unit for v in ir.outputs), [(v.name, v.unit) for v in ir.outputs]
     # function signatures per ir.py
     nx, nu, npar = len(ir.states), len(ir.inputs), len(ir.parameters)
-    assert ir.f_ode.size1_in(0) == nx and ir.f_ode.size1_in(1) == nu and ir.f_ode.size1_in(2) == npar
+    assert ir.f_ode.size1_in(0) == 1  # time
+    assert ir.f_ode.size1_in(1) == nx and ir.f_ode.size1_in(2) == nu and ir.f_ode.size1_in(3) == npar
     assert ir.f_ode.size1_out(0) == nx
     assert ir.f_out.size1_out(0) == len(ir.outputs) + len(ir.locals)
     assert ir.f_init.size1_out(0) == nx
     p = np.array([v.start for v in ir.parameters])
     x0 = np.array(ir.f_init(p)).ravel()
     u0 = np.array([v.start for v in ir.inputs])
-    assert np.all(np.isfinite(np.array(ir.f_ode(x0, u0, p)))), name
-    assert np.all(np.isfinite(np.array(ir.f_out(x0, u0, p)))), name
+    assert np.all(np.isfinite(np.array(ir.f_ode(0.0, x0, u0, p)))), name
+    assert np.all(np.isfinite(np.array(ir.f_out(0.0, x0, u0, p)))), name
     assert not any("_pnm_" in v.name for v in ir.parameters + ir.locals)
 
 
@@ -213,7 +214,8 @@ def _jac(ir):
     x = ca.SX.sym("x", len(ir.states))
     u = ca.SX.sym("u", len(ir.inputs))
     p = ca.SX.sym("p", len(ir.parameters))
-    return ca.Function("dfdx", [x, u, p], [ca.jacobian(ir.f_ode(x, u, p), x)])
+    t = ca.SX.sym("t")
+    return ca.Function("dfdx", [t, x, u, p], [ca.jacobian(ir.f_ode(t, x, u, p), x)])
 
 
 def _sim(ir, ufun, T, pover=None, max_step=1e-3, method="Radau"):
@@ -221,11 +223,11 @@ def _sim(ir, ufun, T, pover=None, max_step=1e-3, method="Radau"):
     p = np.array([pover.get(v.name, v.start) for v in ir.parameters])
     x0 = np.array(ir.f_init(p)).ravel()
     jac = _jac(ir)
-    r = solve_ivp(lambda t, x: np.array(ir.f_ode(x, ufun(t, x), p)).ravel(), (0, T), x0,
+    r = solve_ivp(lambda t, x: np.array(ir.f_ode(t, x, ufun(t, x), p)).ravel(), (0, T), x0,
                   method=method, max_step=max_step, rtol=1e-7, atol=1e-10,
-                  jac=lambda t, x: np.array(jac(x, ufun(t, x), p)))
+                  jac=lambda t, x: np.array(jac(t, x, ufun(t, x), p)))
     names = [v.name for v in ir.outputs]
-    Y = np.array([np.array(ir.f_out(r.y[:, k], ufun(r.t[k], r.y[:, k]), p)).ravel()[:len(names)]
+    Y = np.array([np.array(ir.f_out(r.t[k], r.y[:, k], ufun(r.t[k], r.y[:, k]), p)).ravel()[:len(names)]
                   for k in range(len(r.t))])
     return r.t, r.y, {n: Y[:, i] for i, n in enumerate(names)}
 
@@ -299,7 +301,7 @@ def test_midair_button(irs):
     ir = irs["NeuroMechanic.FMUs.MidAirButton"]
     p = np.array([v.start for v in ir.parameters])
     y = dict(zip([v.name for v in ir.outputs],
-                 np.array(ir.f_out([], [0.0, -0.005], p)).ravel()))
+                 np.array(ir.f_out(0.0, [], [0.0, -0.005], p)).ravel()))
     assert y["s_cap"] == -1.0 and y["v_cap"] == 0.0
     assert y["x_b"] == pytest.approx(0.03 + 0.005)
 
@@ -335,7 +337,7 @@ def test_composite_equals_coupled_separate_models(irs, btn, s0):
         return np.array([kw.get(v.name, v.start) for v in ir.parameters])
 
     def out(ir, x, u, p):
-        return dict(zip([v.name for v in ir.outputs], np.array(ir.f_out(x, u, p)).ravel()))
+        return dict(zip([v.name for v in ir.outputs], np.array(ir.f_out(0.0, x, u, p)).ravel()))
 
     pf, pm, pb = P(fi, s_start=s0), P(mu), P(bu, s_finger_start=s0)
     nf, nm = len(fi.states), len(mu.states)
@@ -350,10 +352,10 @@ def test_composite_equals_coupled_separate_models(irs, btn, s0):
         ua = [u_ag, of["s_finger"] - (s0 - L0), of["v_finger"]]
         un = [u_an, (s0 + L0) - of["s_finger"], -of["v_finger"]]
         fd = out(mu, xn, un, pm)["f"] - out(mu, xa, ua, pm)["f"]
-        d = [fi.f_ode(xf, [fd, ob["s_cap"], ob["v_cap"]], pf), mu.f_ode(xa, ua, pm),
-             mu.f_ode(xn, un, pm)]
+        d = [fi.f_ode(0.0, xf, [fd, ob["s_cap"], ob["v_cap"]], pf), mu.f_ode(0.0, xa, ua, pm),
+             mu.f_ode(0.0, xn, un, pm)]
         if len(bu.states):
-            d.append(bu.f_ode(xb, [of["f_contact"], of["s_finger"]], pb))
+            d.append(bu.f_ode(0.0, xb, [of["f_contact"], of["s_finger"]], pb))
         return np.concatenate([np.array(e).ravel() for e in d])
 
     X0 = np.concatenate([np.array(f).ravel() for f in

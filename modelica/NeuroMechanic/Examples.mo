@@ -113,4 +113,22 @@ s_cap = button.flange.s; v_cap = button.v; x_b = button.x_b.</p></html>"));
     v_cap = button.v;
     x_b = button.x_b;
   end MidAirPress;
+
+  model PressLinearSwitch "Simulate this: one noise-free press of the linear switch by a rectangular command (0.6 s)"
+    NeuroMechanic.Examples.LinearPress press "Finger, agonist, antagonist and linear switch";
+    NeuroMechanic.Sources.RectangularCommand command(mu=0.1, tau=0.35, sigma=0.12) "Agonist command (the CLI's default press of the linear switch)";
+    NeuroMechanic.Sources.RectangularCommand command_an(mu=0.25, tau=0, sigma=0.1) "Antagonist command (tau = 0: passive, as the shipped learner)";
+  equation
+    press.u_ag = command.u;
+    press.u_an = command_an.u;
+    annotation (experiment(StopTime=0.6, Interval=0.0001), Documentation(info="<html><p>The press
+system <code>LinearPress</code> driven by a command instead of the orchestrator: plot
+<code>press.s_finger</code>, <code>press.s_cap</code>, <code>press.f_contact</code>,
+<code>press.fc_ag</code> and <code>press.x_b</code> (the switch makes at 2 mm of travel). Swap
+<code>LinearPress</code> for <code>TactilePress</code>, <code>TouchPress</code> or
+<code>MidAirPress</code> to press the other buttons (touch and mid-air start 30 mm above their
+surface and need a stronger command, e.g. tau = 0.6). Built by this project's toolchain
+(<code>pyneuromech build-press</code>) it gives the press that the orchestrator gives the
+shipped <code>LinearPress</code> FMU for the same command with the noise off.</p></html>"));
+  end PressLinearSwitch;
 end Examples;

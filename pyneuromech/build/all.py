@@ -46,17 +46,20 @@ def build_model(files, cls: str | None = None, out: Path | None = None, *, fmi_v
                 fmi_type: str = "cs", progress=print) -> Path:
     """A model of the user's own (a button, or a whole press model), in the Modelica ``files``
     (which may use the NeuroMechanic package's classes), built into ``out/<Identifier>.fmu``
-    (default: beside the first file) as an FMI ``fmi_version`` ("2.0" or "3.0") co-simulation FMU
-    (``fmi_type`` "me": model exchange, "me_cs": both). ``cls``: its class; default the one non-partial model
-    the files define. Check a button with `contract.exercise_button` (the CLI's build-button
+    (default: beside the first file) as an FMI ``fmi_version`` ("2.0" or "3.0") co-simulation
+    FMU (``fmi_type`` "me": model exchange, "me_cs": both). ``cls``: its class; default the one
+    non-partial model the files define. With no files, ``cls`` is a class of the package itself
+    (``NeuroMechanic.Examples.PressLinearSwitch``, say) and ``out`` defaults to the current
+    folder. Check a button with `contract.exercise_button` (the CLI's build-button
     does), a press model with `contract.check_press` (build-press)."""
-    from ..paths import fmu_dir
+    from ..paths import MODELICA_DIR, fmu_dir
     from .frontend import classes_in
     from .models import identifier
 
     files = [Path(f) for f in files]
-    if not files:
-        raise BuildError("no Modelica file given; give the .mo file that defines the model")
+    if not files:  # a class of the NeuroMechanic package itself (an Example, say)
+        return _build_package_class(cls, out, fmi_version, fmi_type, progress, classes_in(
+            sorted(Path(MODELICA_DIR).rglob("*.mo"))), fmu_dir())
     for f in files:
         if f.is_dir():
             raise BuildError(f"{f}: a folder; give the .mo file that defines the model")
@@ -93,6 +96,34 @@ def build_model(files, cls: str | None = None, out: Path | None = None, *, fmi_v
     progress(f"building {cls} from {named} (with the NeuroMechanic package)")
     return build_all(out, [cls], extra=tuple(files), master=False, jobs=1, fmi_version=fmi_version,
                      fmi_type=fmi_type, progress=progress)[0]
+
+
+def _build_package_class(cls, out, fmi_version: str, fmi_type: str, progress, found, own_dir: Path) -> Path:
+    """build_model of a class of the package (``found``: its classes_in)."""
+    from .models import identifier
+
+    examples = [n for n, kind, partial in found if n.startswith("NeuroMechanic.Examples.")
+                and kind in ("model", "block") and not partial]
+    if cls is None:
+        raise BuildError(f"no Modelica file given; give the .mo file that defines the model, or --class "
+                         f"NAME of a NeuroMechanic class (its examples: {', '.join(examples)})")
+    kinds = {n: (kind, partial) for n, kind, partial in found}
+    if cls not in kinds:
+        raise BuildError(f"--class {cls}: not a class of the NeuroMechanic package; give its full name "
+                         f"(e.g. {examples[0]}) or the .mo file that defines it")
+    kind, partial = kinds[cls]
+    if kind not in ("model", "block") or partial:
+        raise BuildError(f"--class {cls}: a {'partial ' if partial else ''}{kind}, not a model to build; "
+                         f"give a model such as {examples[0]}")
+    out = Path(out) if out is not None else Path.cwd()
+    if out.exists() and not out.is_dir():
+        raise BuildError(f"--out {out}: a file, not a folder; give the folder to write the FMU to")
+    if cls in FMU_MODELS and out.resolve() == own_dir.resolve():
+        raise BuildError(f"{out / (identifier(cls) + '.fmu')} is one of the project's own FMUs, which "
+                         f"build-fmus builds; give another --out")
+    progress(f"building {cls} from the NeuroMechanic package")
+    return build_all(out, [cls], master=False, jobs=1, fmi_version=fmi_version, fmi_type=fmi_type,
+                     progress=progress)[0]
 
 
 #: the name the CLI's build-button and the package export

@@ -157,21 +157,38 @@ def _wrap(f: ca.Function, name: str, sizes: list[int], what: str) -> ca.Function
     raise BuildError(f"{what}: cannot wrap the CasADi function: {err}")
 
 
-def _output_rate(ode: ca.Function, out: ca.Function, name: str, nx: int, nu: int, np_: int, ny: int) -> ca.Function:
-    """dy/dt of the ny outputs along the trajectory: dy/dx f_ode(x, u, p) + dy/du du, the
-    inputs' derivative du (zero when they are held): what fmi2GetRealOutputDerivatives returns
-    at order 1 (maxOutputDerivativeOrder = 1)."""
+def _timed(f: ca.Function, sizes: list[int]) -> ca.Function:
+    """``f`` with time as its first argument: a time-invariant ``f(x, u, p)`` gains an unused
+    one (ModelIR allows both)."""
+    if f.n_in() != len(sizes) - 1:
+        return f
     for sym in (ca.SX, ca.MX):
         try:
-            x, u, p, du = sym.sym("x", nx), sym.sym("u", nu), sym.sym("p", np_), sym.sym("du", nu)
+            t = sym.sym("t")
+            args = [sym.sym(f.name_in(i), f.size_in(i)) for i in range(f.n_in())]
+            return ca.Function(f.name(), [t] + args, f.call(args), ["t"] + f.name_in(), f.name_out())
+        except Exception as e:  # SX fails for functions with MX-only nodes: fall back to MX
+            err = e
+    raise BuildError(f"{f.name()}: cannot add a time argument to the CasADi function: {err}")
+
+
+def _output_rate(ode: ca.Function, out: ca.Function, name: str, nx: int, nu: int, np_: int, ny: int) -> ca.Function:
+    """dy/dt of the ny outputs along the trajectory: dy/dt + dy/dx f_ode(t, x, u, p) + dy/du du,
+    the inputs' derivative du (zero when they are held): what fmi2GetRealOutputDerivatives
+    returns at order 1 (maxOutputDerivativeOrder = 1)."""
+    for sym in (ca.SX, ca.MX):
+        try:
+            t, x, u, p, du = sym.sym("t"), sym.sym("x", nx), sym.sym("u", nu), sym.sym("p", np_), sym.sym("du", nu)
             rate = sym.zeros(ny, 1)
             if ny:
-                y = out(x, u, p)[0:ny]
+                y = out(t, x, u, p)[0:ny]
+                if ca.depends_on(y, t):
+                    rate = rate + ca.jacobian(y, t)
                 if nx:
-                    rate = rate + ca.jtimes(y, x, ode(x, u, p))
+                    rate = rate + ca.jtimes(y, x, ode(t, x, u, p))
                 if nu:
                     rate = rate + ca.jtimes(y, u, du)
-            return ca.Function(name, [x, u, p, du], [rate], ["a0", "a1", "a2", "a3"], ["r"])
+            return ca.Function(name, [t, x, u, p, du], [rate], ["a0", "a1", "a2", "a3", "a4"], ["r"])
         except Exception as e:  # SX fails for functions with MX-only nodes: fall back to MX
             err = e
     raise BuildError(f"{name}: cannot differentiate the outputs for fmi2GetRealOutputDerivatives: {err}")
@@ -224,8 +241,9 @@ def _unit_of(v: Variable, der: bool = False) -> str:
     return u
 
 
-def _common_elements(root: ET.Element, units: list[str]) -> None:
-    """UnitDefinitions, LogCategories and DefaultExperiment: the same in FMI 2.0 and 3.0."""
+def _common_elements(root: ET.Element, units: list[str], experiment: dict[str, float]) -> None:
+    """UnitDefinitions, LogCategories and DefaultExperiment (the model's experiment
+    annotation, ModelIR.experiment): the same in FMI 2.0 and 3.0."""
     ud = ET.SubElement(root, "UnitDefinitions")
     for u in units:
         unit = ET.SubElement(ud, "Unit", {"name": u})
@@ -236,7 +254,9 @@ def _common_elements(root: ET.Element, units: list[str]) -> None:
     lc = ET.SubElement(root, "LogCategories")
     for name, desc in LOG_CATEGORIES:
         ET.SubElement(lc, "Category", {"name": name, "description": desc})
-    ET.SubElement(root, "DefaultExperiment", {"startTime": "0.0"})
+    de = {"startTime": 0.0, **experiment}
+    ET.SubElement(root, "DefaultExperiment", {k: _xml_double(de[k]) for k in
+                                              ("startTime", "stopTime", "tolerance", "stepSize") if k in de})
 
 
 def _variable_attrs(v: _Var) -> dict:
@@ -283,7 +303,7 @@ def _model_description_2(ir: ModelIR, units: list[str], variables: list[_Var], s
             **common,
         })
         ET.SubElement(cs, "SourceFiles").extend(ET.Element("File", {"name": f}) for f in sources)
-    _common_elements(root, units)
+    _common_elements(root, units, ir.experiment)
     mv = ET.SubElement(root, "ModelVariables")
     for v in variables:
         sv = ET.SubElement(mv, "ScalarVariable", _variable_attrs(v))
@@ -294,9 +314,10 @@ def _model_description_2(ir: ModelIR, units: list[str], variables: list[_Var], s
         return " ".join(str(k + 1) for k in vrs)
 
     ms = ET.SubElement(root, "ModelStructure")
-    outs = ET.SubElement(ms, "Outputs")
-    for vr, dep in structure.outputs:
-        ET.SubElement(outs, "Unknown", {"index": str(vr + 1), "dependencies": index_list(dep)})
+    if structure.outputs:  # the schema wants at least one Unknown in an Outputs element
+        outs = ET.SubElement(ms, "Outputs")
+        for vr, dep in structure.outputs:
+            ET.SubElement(outs, "Unknown", {"index": str(vr + 1), "dependencies": index_list(dep)})
     if structure.derivatives:
         ders = ET.SubElement(ms, "Derivatives")
         for vr, dep in structure.derivatives:
@@ -338,7 +359,7 @@ def _model_description_3(ir: ModelIR, units: list[str], variables: list[_Var], s
             "canReturnEarlyAfterIntermediateUpdate": "false",
             "hasEventMode": "false",
         })
-    _common_elements(root, units)
+    _common_elements(root, units, ir.experiment)
     mv = ET.SubElement(root, "ModelVariables")
     for v in variables:
         attrs = _variable_attrs(v)
@@ -427,8 +448,8 @@ def _prepare(ir: ModelIR, out_dir: Path, internal_step: float, stage_root: Path,
 
     with _CASADI_LOCK:
         w = _Wrapped(
-            ode=_wrap(ir.f_ode, f"{mid}_ode", [nx, nu, np_], "f_ode"),
-            out=_wrap(ir.f_out, f"{mid}_out", [nx, nu, np_], "f_out"),
+            ode=_wrap(_timed(ir.f_ode, [1, nx, nu, np_]), f"{mid}_ode", [1, nx, nu, np_], "f_ode"),
+            out=_wrap(_timed(ir.f_out, [1, nx, nu, np_]), f"{mid}_out", [1, nx, nu, np_], "f_out"),
             init=_wrap(ir.f_init, f"{mid}_init", [np_], "f_init"),
             rate=None,
         )
@@ -448,8 +469,8 @@ def _prepare(ir: ModelIR, out_dir: Path, internal_step: float, stage_root: Path,
         for i, v in enumerate(ir.states):
             if x_exact[i] and not math.isfinite(x0[i]):
                 raise BuildError(f"{mid}: the start value of state {v.name!r} is {x0[i]}")
-        sp_ode_x, sp_ode_u = w.ode.jac_sparsity(0, 0), w.ode.jac_sparsity(0, 1)
-        sp_out_x, sp_out_u = w.out.jac_sparsity(0, 0), w.out.jac_sparsity(0, 1)
+        sp_ode_x, sp_ode_u = w.ode.jac_sparsity(0, 1), w.ode.jac_sparsity(0, 2)
+        sp_out_x, sp_out_u = w.out.jac_sparsity(0, 1), w.out.jac_sparsity(0, 2)
 
         stage = stage_root / mid
         src = stage / "sources"
@@ -510,20 +531,22 @@ def _prepare(ir: ModelIR, out_dir: Path, internal_step: float, stage_root: Path,
     model_c.append(_c_array("int", "pnm_y_type", "PNM_NY", [p_type[v.type] for v in ir.outputs]))
     model_c.append("const char *const pnm_variable_names[PNM_NVR] = {\n"
                    + "".join(f"    {_c_string(n)},\n" for n in names) + "};\n\n")
-    model_c.append(f"""int pnm_eval_ode(const double *x, const double *u, const double *p, double *dx, PnmWork *w)
+    model_c.append(f"""int pnm_eval_ode(double t, const double *x, const double *u, const double *p, double *dx, PnmWork *w)
 {{
-    w->arg[0] = x;
-    w->arg[1] = u;
-    w->arg[2] = p;
+    w->arg[0] = &t;
+    w->arg[1] = x;
+    w->arg[2] = u;
+    w->arg[3] = p;
     w->res[0] = dx;
     return {mid}_ode(w->arg, w->res, w->iw, w->w, 0);
 }}
 
-int pnm_eval_out(const double *x, const double *u, const double *p, double *y, PnmWork *w)
+int pnm_eval_out(double t, const double *x, const double *u, const double *p, double *y, PnmWork *w)
 {{
-    w->arg[0] = x;
-    w->arg[1] = u;
-    w->arg[2] = p;
+    w->arg[0] = &t;
+    w->arg[1] = x;
+    w->arg[2] = u;
+    w->arg[3] = p;
     w->res[0] = y;
     return {mid}_out(w->arg, w->res, w->iw, w->w, 0);
 }}
@@ -535,12 +558,13 @@ int pnm_eval_init(const double *p, double *x0, PnmWork *w)
     return {mid}_init(w->arg, w->res, w->iw, w->w, 0);
 }}
 
-int pnm_eval_rate(const double *x, const double *u, const double *p, const double *du, double *dy, PnmWork *w)
+int pnm_eval_rate(double t, const double *x, const double *u, const double *p, const double *du, double *dy, PnmWork *w)
 {{
-    w->arg[0] = x;
-    w->arg[1] = u;
-    w->arg[2] = p;
-    w->arg[3] = du;
+    w->arg[0] = &t;
+    w->arg[1] = x;
+    w->arg[2] = u;
+    w->arg[3] = p;
+    w->arg[4] = du;
     w->res[0] = dy;
     return {mid}_rate(w->arg, w->res, w->iw, w->w, 0);
 }}

@@ -480,16 +480,13 @@ def _build_ir(class_name: str, model, source_files: list[str], lib: _Library) ->
             logger.debug("%s: state %s has fixed=false; start used as initial value",
                          class_name, v.symbol.name())
 
-    # time never appears in the shipped models; keep it out of the IR's signature
-    subs_t = lambda e: ca.substitute(e, t_sx, ca.SX(0))  # noqa: E731
-    if ca.depends_on(ca.vertcat(xdot, *out_exprs, *loc_exprs) if (out_exprs or loc_exprs)
-                     else xdot, t_sx):
-        raise BuildError(f"{where}: explicit dependence on time is not supported")
-    f_ode = ca.Function("f_ode", [X, U, P], [subs_t(xdot)], ["x", "u", "p"], ["xdot"])
+    # time enters as the functions' first argument (a Modelica source such as a pulse or a
+    # tremor reads it); a time-invariant model simply ignores it
+    f_ode = ca.Function("f_ode", [t_sx, X, U, P], [xdot], ["t", "x", "u", "p"], ["xdot"])
     y = ca.vertcat(*out_exprs, *loc_exprs) if (out_exprs or loc_exprs) else ca.SX(0, 1)
-    f_out = ca.Function("f_out", [X, U, P], [subs_t(y)], ["x", "u", "p"], ["y"])
+    f_out = ca.Function("f_out", [t_sx, X, U, P], [y], ["t", "x", "u", "p"], ["y"])
     x0v = ca.vertcat(*x0) if x0 else ca.SX(0, 1)
-    f_init = ca.Function("f_init", [P], [subs_t(x0v)], ["p"], ["x0"])
+    f_init = ca.Function("f_init", [P], [x0v], ["p"], ["x0"])
 
     st_vars = [mkvar(nm) for nm in x_names]
     x0_num = np.array(f_init(np.concatenate([a if a is not None else np.zeros(fv.symbol.numel())
@@ -515,7 +512,7 @@ def _build_ir(class_name: str, model, source_files: list[str], lib: _Library) ->
     # Outputs equal to inputs at t=0 etc. are fine; check numerics once
     p0 = np.array([p.start for p in par_vars], dtype=float)
     u0 = np.array([u.start for u in in_vars], dtype=float)
-    xdot0 = np.array(f_ode(np.array(x0_num), u0, p0), dtype=float)
+    xdot0 = np.array(f_ode(0.0, np.array(x0_num), u0, p0), dtype=float)
     if not np.all(np.isfinite(xdot0)):
         raise BuildError(f"{where}: right-hand side not finite at the start point")
 
@@ -535,6 +532,7 @@ def _build_ir(class_name: str, model, source_files: list[str], lib: _Library) ->
         f_init=f_init,
         locals=locals_,
         source_files=source_files if cls_span else [],
+        experiment=_experiment(lib, class_name),
     )
 
 
@@ -559,7 +557,7 @@ def _check_discrete_outputs(outputs, f_out, x0, u0, p0, where: str, files: list[
             return rng.choice([-1.0, 1.0], n) * 10.0 ** rng.uniform(-4, 0, n)
         points.append((x0 + draw(x0.size), u0 + draw(u0.size)))
     for x, u in points:
-        y = np.array(f_out(x, u, p0), dtype=float).ravel()
+        y = np.array(f_out(0.0, x, u, p0), dtype=float).ravel()
         for i, o in typed:
             v = y[i]
             if not np.isfinite(v):
@@ -703,6 +701,46 @@ def _without_annotations(text: str) -> str:
         i = j
     out.append(text[i:])
     return "".join(out)
+
+
+#: The experiment annotation's settings and the FMI DefaultExperiment attribute of each.
+EXPERIMENT_KEYS = {"StartTime": "startTime", "StopTime": "stopTime", "Tolerance": "tolerance",
+                   "Interval": "stepSize"}
+
+
+def _experiment(lib: _Library, class_name: str) -> dict[str, float]:
+    """The class's own ``annotation(experiment(StartTime=..., StopTime=..., Interval=...,
+    Tolerance=...))`` as DefaultExperiment attributes (an experiment annotation is not
+    inherited); {} without one. A value that is not a number is a one-line BuildError."""
+    span = lib.classes.get(class_name)
+    if span is None:
+        return {}
+    try:
+        body = Path(span.file).read_text(encoding="utf-8")[span.start:span.end]
+    except OSError:
+        return {}
+    masked = adapter.mask_comments_and_strings(body)
+    m = re.search(r"\bexperiment\s*\(([^()]*)\)", masked)
+    if m is None:
+        return {}
+    out: dict[str, float] = {}
+    for item in filter(None, (a.strip() for a in m.group(1).split(","))):
+        key, _, value = (t.strip() for t in item.partition("="))
+        if key not in EXPERIMENT_KEYS:
+            continue
+        try:
+            v = float(value)
+        except ValueError:
+            raise BuildError(f"{span.file}: {class_name}'s experiment annotation has {key} = {value!r}; "
+                             f"give it a number (e.g. {key}=0.6)") from None
+        if not math.isfinite(v) or (key != "StartTime" and v <= 0):
+            raise BuildError(f"{span.file}: {class_name}'s experiment annotation has {key} = {value}; "
+                             f"give it a {'finite' if key == 'StartTime' else 'positive'} number")
+        out[EXPERIMENT_KEYS[key]] = v
+    if out.get("stopTime", math.inf) <= out.get("startTime", 0.0):
+        raise BuildError(f"{span.file}: {class_name}'s experiment annotation stops at or before it starts; "
+                         f"give it a StopTime after its StartTime")
+    return out
 
 
 def _descriptions(lib: _Library, class_name: str) -> dict[str, str]:

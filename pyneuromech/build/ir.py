@@ -26,10 +26,12 @@ class Variable:
 
 @dataclass
 class ModelIR:
-    """An explicit ODE with outputs: ``der(x) = f_ode(x, u, p)``, ``y = f_out(x, u, p)``.
+    """An explicit ODE with outputs: ``der(x) = f_ode(t, x, u, p)``, ``y = f_out(t, x, u, p)``.
 
-    - ``f_ode(x, u, p) -> xdot`` (dense column vectors, lengths len(states) etc.)
-    - ``f_out(x, u, p) -> y``: the values of ``outputs`` followed by ``locals``
+    - ``f_ode(t, x, u, p) -> xdot`` (time a scalar, the rest dense column vectors, lengths
+      len(states) etc.); a time-invariant model may leave time out: ``f_ode(x, u, p)``
+    - ``f_out(t, x, u, p) -> y``: the values of ``outputs`` followed by ``locals`` (or
+      ``f_out(x, u, p)``, as ``f_ode``)
     - ``f_init(p) -> x0``: initial states from parameter values (start expressions)
     Parameter defaults are ``Variable.start``; inputs' start values are used until set.
     """
@@ -46,3 +48,6 @@ class ModelIR:
     f_init: ca.Function
     locals: list[Variable] = field(default_factory=list)
     source_files: list[str] = field(default_factory=list)
+    # the model's experiment annotation as FMI DefaultExperiment attributes (startTime,
+    # stopTime, tolerance, stepSize); {}: none
+    experiment: dict[str, float] = field(default_factory=dict)

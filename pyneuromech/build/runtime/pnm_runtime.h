@@ -142,11 +142,13 @@ extern const int pnm_y_type[PNM_ARR(PNM_NY)]; /* FMI type of each output */
 extern const char *const pnm_variable_names[PNM_NVR];
 
 /* ---- generated model functions (model_<id>.c); return 0 on success ---- */
-int pnm_eval_ode(const double *x, const double *u, const double *p, double *dx, PnmWork *w);
-int pnm_eval_out(const double *x, const double *u, const double *p, double *y, PnmWork *w);
+/* t is the model's time: a model whose equations read time (a Modelica source) needs it, a
+ * time-invariant one ignores it */
+int pnm_eval_ode(double t, const double *x, const double *u, const double *p, double *dx, PnmWork *w);
+int pnm_eval_out(double t, const double *x, const double *u, const double *p, double *y, PnmWork *w);
 int pnm_eval_init(const double *p, double *x0, PnmWork *w);
-/* dy/dt of the outputs: dy/dx f_ode + dy/du du */
-int pnm_eval_rate(const double *x, const double *u, const double *p, const double *du, double *dy, PnmWork *w);
+/* dy/dt of the outputs: dy/dt + dy/dx f_ode + dy/du du */
+int pnm_eval_rate(double t, const double *x, const double *u, const double *p, const double *du, double *dy, PnmWork *w);
 
 /* ---- runtime internals shared between pnm_fmi2.c and pnm_solver.c ---- */
 void pnm_log(PnmInstance *inst, fmi2Status status, const char *category, const char *fmt, ...)

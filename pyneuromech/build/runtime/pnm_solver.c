@@ -69,7 +69,7 @@ fmi2Status pnm_output_rates(PnmInstance *inst)
             }
             w->dus[i] = s->interpolating ? acc : 0.0;
         }
-        if (pnm_eval_rate(s->x, u, s->p, w->dus, w->dy, w) != 0) {
+        if (pnm_eval_rate(s->time, s->x, u, s->p, w->dus, w->dy, w) != 0) {
             return model_failed(inst, "output derivatives", s->time);
         }
         bad = first_nonfinite(w->dy, PNM_NY);
@@ -119,7 +119,7 @@ fmi2Status pnm_update_outputs(PnmInstance *inst)
 #if PNM_NY + PNM_NL > 0
     {
         int bad;
-        if (pnm_eval_out(s->x, pnm_inputs_at(inst, s->out_tau), s->p, s->y, &inst->work) != 0) {
+        if (pnm_eval_out(s->time, s->x, pnm_inputs_at(inst, s->out_tau), s->p, s->y, &inst->work) != 0) {
             return model_failed(inst, "outputs (f_out)", s->time);
         }
         bad = first_nonfinite(s->y, PNM_NY + PNM_NL);
@@ -141,7 +141,7 @@ fmi2Status pnm_update_derivatives(PnmInstance *inst)
         return fmi2OK;
     }
 #if PNM_NX > 0
-    if (pnm_eval_ode(s->x, pnm_inputs_at(inst, s->out_tau), s->p, s->dx, &inst->work) != 0) {
+    if (pnm_eval_ode(s->time, s->x, pnm_inputs_at(inst, s->out_tau), s->p, s->dx, &inst->work) != 0) {
         return model_failed(inst, "derivatives (f_ode)", s->time);
     }
 #endif
@@ -150,9 +150,10 @@ fmi2Status pnm_update_derivatives(PnmInstance *inst)
 }
 
 #if PNM_NX > 0
-/* one RK4 step of size hs from s->x (in place), tau seconds after the communication point
- * (the inputs at each stage's time: pnm_inputs_at); returns 0 on success */
-static int rk4(PnmInstance *inst, double hs, double tau)
+/* one RK4 step of size hs from s->x (in place), tau seconds after the communication point t
+ * (the inputs at each stage's time: pnm_inputs_at; the model at t + tau + its stage offset);
+ * returns 0 on success */
+static int rk4(PnmInstance *inst, double t, double hs, double tau)
 {
     PnmState *s = &inst->s;
     PnmWork *w = &inst->work;
@@ -160,15 +161,15 @@ static int rk4(PnmInstance *inst, double hs, double tau)
     int i;
 
     u = pnm_inputs_at(inst, tau);
-    if (pnm_eval_ode(s->x, u, s->p, w->k1, w) != 0) return 1;
+    if (pnm_eval_ode(t + tau, s->x, u, s->p, w->k1, w) != 0) return 1;
     for (i = 0; i < PNM_NX; i++) w->xs[i] = s->x[i] + 0.5 * hs * w->k1[i];
     u = pnm_inputs_at(inst, tau + 0.5 * hs);
-    if (pnm_eval_ode(w->xs, u, s->p, w->k2, w) != 0) return 1;
+    if (pnm_eval_ode(t + tau + 0.5 * hs, w->xs, u, s->p, w->k2, w) != 0) return 1;
     for (i = 0; i < PNM_NX; i++) w->xs[i] = s->x[i] + 0.5 * hs * w->k2[i];
-    if (pnm_eval_ode(w->xs, u, s->p, w->k3, w) != 0) return 1;
+    if (pnm_eval_ode(t + tau + 0.5 * hs, w->xs, u, s->p, w->k3, w) != 0) return 1;
     for (i = 0; i < PNM_NX; i++) w->xs[i] = s->x[i] + hs * w->k3[i];
     u = pnm_inputs_at(inst, tau + hs);
-    if (pnm_eval_ode(w->xs, u, s->p, w->k4, w) != 0) return 1;
+    if (pnm_eval_ode(t + tau + hs, w->xs, u, s->p, w->k4, w) != 0) return 1;
     for (i = 0; i < PNM_NX; i++) {
         s->x[i] += hs / 6.0 * (w->k1[i] + 2.0 * w->k2[i] + 2.0 * w->k3[i] + w->k4[i]);
     }
@@ -206,7 +207,7 @@ fmi2Status pnm_do_step(PnmInstance *inst, double t, double h)
 #if PNM_NX > 0
         int bad;
         double t_sub = on_grid ? s->grid_origin + (double)(s->steps + 1) * s->h_int : t + (double)(i + 1) * hs;
-        if (rk4(inst, hs, (double)i * hs) != 0) {
+        if (rk4(inst, t, hs, (double)i * hs) != 0) {
             s->phase = PNM_ERROR;
             return model_failed(inst, "derivatives (f_ode)", t_sub);
         }
