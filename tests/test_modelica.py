@@ -5,6 +5,8 @@ Modelica, not a substitute for the FMU-level tests.
 """
 from __future__ import annotations
 
+import math
+import re
 import time
 from pathlib import Path
 
@@ -48,6 +50,9 @@ STATES = {
 for _m in ("Linear", "Tactile", "Touch"):
     STATES[f"NeuroMechanic.Examples.{_m}Press"] = STATES["NeuroMechanic.Examples.MidAirPress"] | {
         "button.s", "button.v"}
+#: Examples to simulate as they are (no inputs; built by build-model, not shipped as FMUs)
+RUNNABLE = {"NeuroMechanic.Examples.PressLinearSwitch":
+            {f"press.{s}" for s in STATES["NeuroMechanic.Examples.LinearPress"]}}
 
 
 @pytest.fixture(scope="module")
@@ -96,19 +101,28 @@ def test_model_interface(irs, name):
     assert not any("_pnm_" in v.name for v in ir.parameters + ir.locals)
 
 
-@pytest.mark.parametrize("name", FMU_MODELS)
+@pytest.mark.parametrize("name", FMU_MODELS + list(RUNNABLE))
 def test_rumoca_balanced(name):
     rm = pytest.importorskip("rumoca")
     session = rm.Session(roots=[str(MODELICA)])
     model = session.load(str(PACKAGE), model=name)
     st = model.structure()
     assert st.is_balanced and st.n_equations == st.n_unknowns, (name, st)
-    assert st.n_states == len(STATES[name])
+    assert st.n_states == len({**STATES, **RUNNABLE}[name])
+
+
+@pytest.mark.parametrize("name", list(RUNNABLE))
+def test_a_runnable_example_has_no_inputs_and_the_press_systems_states(name):
+    """An Example to simulate as it is: nothing left for an importer to drive, the states of
+    the press system it composes, an experiment to run."""
+    ir = load_model(name, MODELICA)
+    assert ir.inputs == [] and {v.name for v in ir.states} == RUNNABLE[name]
+    assert ir.experiment.get("stopTime", 0) > 0 and ir.experiment.get("stepSize", 0) > 0
 
 
 def test_rumoca_no_errors():
     rm = pytest.importorskip("rumoca")
-    for name in FMU_MODELS:
+    for name in FMU_MODELS + list(RUNNABLE):
         diags = rm.validate(str(PACKAGE), model=name)
         errors = [d for d in diags if d.level == "error"]
         assert not errors, [(d.message, d.file, d.line) for d in errors]
@@ -168,6 +182,40 @@ def test_bad_model_in_package_does_not_break_others(tmp_path):
     assert [v.name for v in ir.states] == ["x"]
     with pytest.raises(BuildError):
         load_model("BadWhen", tmp_path)
+
+
+TIMED = """model Timed "a model of time"
+  parameter Real w(unit="rad/s") = 7 "drive frequency";
+  Real x(start = 0, fixed = true) "integral of the drive";
+  Real y "time times x";
+equation
+  der(x) = cos(w*time);
+  y = time*x;
+  annotation(experiment(StartTime=0, StopTime=STOP, Interval=0.01, Tolerance=1e-6),
+    Documentation(info="<html>experiment(StopTime=99) in a string does not count</html>"));
+end Timed;
+"""
+
+
+def test_time_and_the_experiment_annotation_reach_the_ir(tmp_path):
+    """Equations that read time keep it as the functions' first argument (they were refused
+    before); the model's own experiment annotation becomes ModelIR.experiment (FMI's names);
+    a StopTime that is not a number, or none after the start, is a BuildError naming it."""
+    (tmp_path / "Timed.mo").write_text(TIMED.replace("STOP", "2"))
+    ir = load_model("Timed", tmp_path)
+    assert ir.experiment == {"startTime": 0.0, "stopTime": 2.0, "stepSize": 0.01, "tolerance": 1e-6}
+    assert float(ir.f_ode(0.3, [0.0], [], [7.0])) == pytest.approx(math.cos(2.1), rel=1e-15)
+    y = [float(ir.f_out(t, [0.5], [], [7.0])[i]) for t in (0.0, 2.0) for i, v in enumerate(ir.outputs + ir.locals)
+         if v.name == "y"]
+    assert y == [0.0, 1.0]
+    for k, (text, words) in enumerate(((TIMED.replace("STOP", "soon"), "StopTime = 'soon'"),
+                                       (TIMED.replace("STOP", "-1"), "StopTime = -1"),
+                                       (TIMED.replace("STOP", "2").replace("StartTime=0", "StartTime=3"),
+                                        "stops at or before"))):
+        (tmp_path / str(k)).mkdir()
+        (tmp_path / str(k) / "Timed.mo").write_text(text)
+        with pytest.raises(BuildError, match=re.escape(words)):
+            load_model("Timed", tmp_path / str(k))
 
 
 def test_a_redeclare_is_named_with_its_line_and_the_way_around_it(tmp_path):
