@@ -88,6 +88,7 @@ velocity is an input, <code>ldot</code>, which the enclosing model binds to
   end HillMuscle;
 
   partial model PartialTableButton "Button cap on a table-driven spring with press/release hysteresis and stops (DESIGN.md 4)"
+    extends NeuroMechanic.Interfaces.PartialButton(v(start=0, fixed=true));
     // Arrays are declared as Real with 'each unit' rather than with SI types:
     // pymoca 0.12 drops the dimensions of arrays declared with a type class.
     parameter SI.Mass m_cap = 0.002 "Moving mass (cap + stem)";
@@ -103,10 +104,7 @@ velocity is an input, <code>ldot</code>, which the enclosing model binds to
     parameter SI.TranslationalDampingConstant c_bottom(min=0) = 15 "Bottom stop damping";
     parameter SI.Length x_bottom(min=0) = 0.004 "Travel at which the bottom stop engages";
     parameter SI.Position s_top = -0.5*(f_press[1] + f_release[1])/k_top "Top stop engagement position (rest at s = 0)";
-    NeuroMechanic.Interfaces.Flange_a flange "Cap top (the contact surface)";
-    NeuroMechanic.Interfaces.RealInput s_finger(unit="m") "Finger pulp surface position (for transducers that need it)";
     SI.Position s(start=0, fixed=true) "Cap top position";
-    SI.Velocity v(start=0, fixed=true) "Cap velocity";
     SI.Distance x "Button travel (= -s)";
     Real w_press(unit="1") "Weight of the press branch";
     SI.Force f_p "Press-branch spring force";
@@ -146,10 +144,10 @@ make/break travels. The cap position <code>s</code> is 0 at rest and negative wh
       m_cap = 0.002,
       x_tab = {0, 0.0002, 0.0004, 0.0005, 0.0006, 0.0008, 0.001, 0.00115, 0.0013, 0.00145, 0.00155, 0.00165, 0.00175, 0.0019, 0.00205, 0.0022, 0.0024, 0.0026, 0.0028, 0.003, 0.00325, 0.0035, 0.00375, 0.004},
       f_press = {0.4, 0.418, 0.436, 0.445, 0.454, 0.472, 0.49, 0.5035, 0.517, 0.5305, 0.5395, 0.5485, 0.5575, 0.571, 0.5845, 0.598, 0.616, 0.634, 0.652, 0.67, 0.6925, 0.715, 0.7375, 0.76},
-      f_release = {0.35, 0.368, 0.386, 0.395, 0.404, 0.422, 0.44, 0.4535, 0.467, 0.4805, 0.4895, 0.4985, 0.5075, 0.521, 0.5345, 0.548, 0.566, 0.584, 0.602, 0.62, 0.6425, 0.665, 0.6875, 0.71});
-    parameter SI.Position x_make = 0.002 "Activation when x_b >= x_make";
-    parameter SI.Position x_break = 0.0019 "Release when x_b <= x_break";
-    SI.Position x_b "Transducer signal: travel";
+      f_release = {0.35, 0.368, 0.386, 0.395, 0.404, 0.422, 0.44, 0.4535, 0.467, 0.4805, 0.4895, 0.4985, 0.5075, 0.521, 0.5345, 0.548, 0.566, 0.584, 0.602, 0.62, 0.6425, 0.665, 0.6875, 0.71},
+      x_b(unit="m"));
+    parameter SI.Distance x_make = 0.002 "Activation when the travel x_b >= x_make";
+    parameter SI.Distance x_break = 0.0019 "Release when the travel x_b <= x_break";
   equation
     x_b = x;
   end LinearButton;
@@ -159,10 +157,10 @@ make/break travels. The cap position <code>s</code> is 0 at rest and negative wh
       m_cap = 0.002,
       x_tab = {0, 0.0002, 0.0004, 0.0005, 0.0006, 0.0008, 0.001, 0.00115, 0.0013, 0.00145, 0.00155, 0.00165, 0.00175, 0.0019, 0.00205, 0.0022, 0.0024, 0.0026, 0.0028, 0.003, 0.00325, 0.0035, 0.00375, 0.004},
       f_press = {0.3, 0.34, 0.38, 0.4, 0.416, 0.448, 0.48, 0.51, 0.54, 0.57, 0.595, 0.62, 0.645, 0.5867, 0.5283, 0.47, 0.49, 0.51, 0.53, 0.55, 0.5725, 0.595, 0.6175, 0.64},
-      f_release = {0.25, 0.286, 0.322, 0.34, 0.348, 0.364, 0.38, 0.3467, 0.3133, 0.28, 0.3067, 0.3333, 0.36, 0.3733, 0.3867, 0.4, 0.425, 0.45, 0.475, 0.5, 0.5225, 0.545, 0.5675, 0.59});
-    parameter SI.Position x_make = 0.0022 "Activation when x_b >= x_make";
-    parameter SI.Position x_break = 0.0015 "Release when x_b <= x_break";
-    SI.Position x_b "Transducer signal: travel";
+      f_release = {0.25, 0.286, 0.322, 0.34, 0.348, 0.364, 0.38, 0.3467, 0.3133, 0.28, 0.3067, 0.3333, 0.36, 0.3733, 0.3867, 0.4, 0.425, 0.45, 0.475, 0.5, 0.5225, 0.545, 0.5675, 0.59},
+      x_b(unit="m"));
+    parameter SI.Distance x_make = 0.0022 "Activation when the travel x_b >= x_make";
+    parameter SI.Distance x_break = 0.0015 "Release when the travel x_b <= x_break";
   equation
     x_b = x;
   end TactileButton;
@@ -174,27 +172,24 @@ make/break travels. The cap position <code>s</code> is 0 at rest and negative wh
       x_tab = {0, 0.00025, 0.0005, 0.00075, 0.001, 0.00125, 0.0015, 0.002, 0.0025, 0.003, 0.0035, 0.004, 0.0045, 0.005, 0.0055, 0.006, 0.0065, 0.007, 0.0075, 0.008, 0.0085, 0.009, 0.0095, 0.01},
       f_press = {0, 25, 50, 75, 100, 125, 150, 200, 250, 300, 350, 400, 450, 500, 550, 600, 650, 700, 750, 800, 850, 900, 950, 1000},
       f_release = {0, 25, 50, 75, 100, 125, 150, 200, 250, 300, 350, 400, 450, 500, 550, 600, 650, 700, 750, 800, 850, 900, 950, 1000},
-      x_bottom = 0.01);
+      x_bottom = 0.01,
+      x_b(unit="m2"));
     constant Real pi = 3.14159265358979 "Ratio of circumference to diameter of a circle (local: pymoca cannot read package constants)";
     parameter SI.Length R(min=0) = 0.007 "Fingertip radius for the contact area";
-    parameter SI.Area x_make = 1e-5 "Activation when x_b >= x_make (10 mm2)";
-    parameter SI.Area x_break = 5e-6 "Release when x_b <= x_break (5 mm2)";
+    parameter SI.Area x_make = 1e-5 "Activation when the contact area x_b >= x_make (10 mm2)";
+    parameter SI.Area x_break = 5e-6 "Release when the contact area x_b <= x_break (5 mm2)";
     SI.Distance d_c "Pulp compression seen by the transducer, limited to R";
-    SI.Area x_b "Transducer signal: contact area pi (2 R d - d^2)";
   equation
     d_c = noEvent(min(R, max(0, s - s_finger)));
-    x_b = pi*(2*R*d_c - d_c^2);
+    x_b = pi*(2*R*d_c - d_c^2); // contact area of a sphere of radius R indented d_c
   end TouchButton;
 
   model MidAirButton "Mid-air button: no surface, transducer = fingertip travel below the start height (DESIGN.md 4)"
+    extends NeuroMechanic.Interfaces.PartialButton(x_b(unit="m"));
     parameter SI.Position s_far = -1 "Position of the (absent) surface: far below, so no contact ever occurs";
     parameter SI.Position s_finger_start = 0.03 "Finger start height";
-    parameter SI.Position x_make = 0.03 "Activation when x_b >= x_make";
-    parameter SI.Position x_break = 0.025 "Release when x_b <= x_break";
-    NeuroMechanic.Interfaces.Flange_a flange "The absent surface (fixed far below)";
-    NeuroMechanic.Interfaces.RealInput s_finger(unit="m") "Finger pulp surface position";
-    SI.Velocity v "Surface velocity (always 0)";
-    SI.Position x_b "Transducer signal: fingertip travel below the start height";
+    parameter SI.Distance x_make = 0.03 "Activation when the fingertip's travel x_b >= x_make";
+    parameter SI.Distance x_break = 0.025 "Release when the fingertip's travel x_b <= x_break";
   equation
     flange.s = s_far;
     v = 0;

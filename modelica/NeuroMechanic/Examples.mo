@@ -51,7 +51,8 @@ package Examples "Composite press systems exported as fused FMUs (finger + agoni
       fc_ag = agonist.f_c;
       fc_an = antagonist.f_c;
       annotation (Documentation(info="<html><p>An extending model declares a component
-<code>button</code> (flange, input s_finger, velocity v, transducer x_b) and adds:
+<code>button</code> (a button extending <code>Interfaces.PartialButton</code>: flange, input
+s_finger, velocity v, transducer x_b) and adds:
 connect(finger.flange_a, button.flange); finger.v_cap = button.v; button.s_finger = finger.s;
 s_cap = button.flange.s; v_cap = button.v; x_b = button.x_b.</p></html>"));
     end PartialPress;

@@ -77,7 +77,8 @@ package FMUs "Causal wrappers exported as the separate co-simulation FMUs (butto
     equation
       push.f = -f_contact;
       annotation (Documentation(info="<html><p>An extending model declares a component
-<code>button</code> and the parameters x_make, x_break, and adds:
+<code>button</code> (a button extending <code>Interfaces.PartialButton</code>) and the
+parameters x_make, x_break, and adds:
 connect(push.flange, button.flange); button.s_finger = s_finger; s_cap = button.flange.s;
 v_cap = button.v; x_b = button.x_b.</p></html>"));
     end PartialButton;

@@ -31,6 +31,22 @@ the position <code>s</code> of the cut plane on the vertical axis (positive up) 
     flange_a.f = -f;
   end PartialCompliant;
 
+  partial model PartialButton "Button: the surface the finger presses and the transducer signal the display thresholds"
+    NeuroMechanic.Interfaces.Flange_a flange "The surface the finger pulp presses (the cap top)";
+    NeuroMechanic.Interfaces.RealInput s_finger(unit="m") "Finger pulp surface position (for transducers that need it)";
+    NeuroMechanic.Units.Velocity v "Velocity of the surface (the pulp's damping needs it)";
+    Real x_b "Transducer signal: activation when x_b >= x_make, release when x_b <= x_break";
+    annotation (Documentation(info="<html><p>What a press system needs of a button
+(<code>Examples.BaseClasses.PartialPress</code>): the surface's flange, which the finger's
+pulp side connects to; the surface's velocity <code>v</code>, which the finger's pulp damping
+takes as its <code>v_cap</code> input (the build does no index reduction, so a velocity cannot
+be derived from the flange's position); the finger's position <code>s_finger</code> for a
+transducer that senses the finger rather than the surface (contact area, a plane in the air);
+and the transducer signal <code>x_b</code>. An extending button gives <code>x_b</code> its unit
+(<code>x_b(unit=\"m\")</code>) and declares its make and break thresholds
+<code>x_make</code> and <code>x_break</code> in that unit (docs/DESIGN.md section 4).</p></html>"));
+  end PartialButton;
+
   model Fixed "Flange fixed in the housing at a given position"
     parameter NeuroMechanic.Units.Position s0 = 0 "Fixed offset position of housing";
     NeuroMechanic.Interfaces.Flange_b flange "Flange fixed in housing";
