@@ -413,3 +413,26 @@ def test_composite_equals_coupled_separate_models(irs, btn, s0):
     assert np.abs(r.sol(t)[0] - y["s_finger"]).max() < 1e-7
     if btn in ("Linear", "Tactile"):
         assert y["x_b"].max() > 0.0022  # the press activates the button
+
+
+def test_every_connector_is_placed_and_every_component_has_an_icon():
+    """What a diagram editor needs (OMEdit, Dymola): each connector declaration of the package
+    carries a Placement (else it is not drawn, and cannot be connected by hand), and each
+    component class or the partial class it extends has an Icon. The annotations change no
+    FMU (GUIDs are equal with and without them)."""
+    import re as _re
+
+    connector = _re.compile(r"^\s+NeuroMechanic\.Interfaces\.(Flange_[ab]|RealInput|RealOutput)\s+\w+.*;\s*$")
+    unplaced = []
+    for f in sorted(MODELICA.rglob("*.mo")):
+        for k, line in enumerate(f.read_text().splitlines(), 1):
+            if connector.match(line) and "Placement(" not in line:
+                unplaced.append(f"{f.name}:{k}")
+    assert not unplaced, unplaced
+    text = {f.stem: f.read_text() for f in MODELICA.rglob("*.mo")}
+    for pkg, classes in (("Components", ("Finger", "HillMuscle", "PartialTableButton", "MidAirButton")),
+                         ("Sources", ("Force", "Position", "RectangularCommand")),
+                         ("Interfaces", ("Flange_a", "Flange_b", "Fixed"))):
+        for cls in classes:
+            body = _re.search(r"\b(?:model|block|connector)\s+" + cls + r"\b(.*?)\bend\s+" + cls + ";", text[pkg], _re.S)
+            assert body and "Icon(" in body.group(1), f"{pkg}.{cls}"

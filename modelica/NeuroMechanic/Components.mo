@@ -13,9 +13,9 @@ package Components "Finger, Hill muscle and buttons (docs/DESIGN.md sections 2-4
     parameter SI.TranslationalSpringConstant k0(min=0) = 300 "Pulp stiffness at zero compression (Serina et al. 1997 law)";
     parameter SI.ReciprocalLength k_m(min=1) = 1200 "Pulp stiffening exponent (1 N at 1.34 mm; 1 1/m: a nearly linear pulp, 0 would divide by zero)";
     parameter SI.TranslationalDampingConstant c_f(min=0) = 1.5 "Pulp damping";
-    NeuroMechanic.Interfaces.Flange_a flange_a "Pulp side: connect to the surface the finger presses (cap top)";
-    NeuroMechanic.Interfaces.Flange_b flange_b "Bone side: muscle insertions";
-    NeuroMechanic.Interfaces.RealInput v_cap(unit="m/s") "Velocity of the surface at flange_a: bind it to der() of that surface's position (an input because the build does no index reduction)";
+    NeuroMechanic.Interfaces.Flange_a flange_a "Pulp side: connect to the surface the finger presses (cap top)" annotation (Placement(transformation(extent={{-10,-110},{10,-90}})));
+    NeuroMechanic.Interfaces.Flange_b flange_b "Bone side: muscle insertions" annotation (Placement(transformation(extent={{-10,90},{10,110}})));
+    NeuroMechanic.Interfaces.RealInput v_cap(unit="m/s") "Velocity of the surface at flange_a: bind it to der() of that surface's position (an input because the build does no index reduction)" annotation (Placement(transformation(extent={{-140,-20},{-100,20}})));
     SI.Position s(start=s_start, fixed=true) "Position of the undeformed pulp lower surface (= bone position)";
     SI.Velocity v(start=0, fixed=true) "Finger velocity";
     SI.Distance delta "Pulp compression max(0, s_cap - s)";
@@ -28,7 +28,7 @@ package Components "Finger, Hill muscle and buttons (docs/DESIGN.md sections 2-4
     // Unilateral: the pulp pushes, never pulls (DESIGN.md 2)
     f_contact = noEvent(if flange_a.s - s > 0 then max(0, k0/k_m*(exp(k_m*delta) - 1) + c_f*(v_cap - v)) else 0);
     flange_a.f = f_contact;
-    annotation (Documentation(info="<html><p>Bone: cylinder of radius 7 mm, length 60 mm, density 985 kg/m3.
+    annotation (Icon(coordinateSystem(preserveAspectRatio=true, extent={{-100,-100},{100,100}}), graphics={Rectangle(extent={{-30,90},{30,-40}}, lineColor={0,0,0}, fillColor={245,245,245}, fillPattern=FillPattern.Solid, radius=25), Ellipse(extent={{-40,-20},{40,-90}}, lineColor={0,0,0}, fillColor={255,200,170}, fillPattern=FillPattern.Solid), Text(extent={{-150,150},{150,110}}, textString="%name", textColor={0,0,255})}), Documentation(info="<html><p>Bone: cylinder of radius 7 mm, length 60 mm, density 985 kg/m3.
 Pulp: F_k = (k0/k_m)(exp(k_m delta) - 1) plus damping c_f d(delta)/dt, clipped at zero.
 The pulp is lumped into this model because its compression rate needs the finger velocity,
 which the position-only flange does not carry.</p></html>"));
@@ -49,8 +49,8 @@ which the position-only flange does not carry.</p></html>"));
     parameter SI.Frequency f_n(min=0.1) = 4 "Natural frequency of the activation filter (above 0: at 0 Hz the activation never rises)";
     parameter Real zeta(unit="1", min=0) = 0.5 "Damping ratio of the activation filter";
     parameter Real w_n(unit="rad/s") = 2*pi*f_n "Natural angular frequency of the activation filter";
-    NeuroMechanic.Interfaces.RealInput u(unit="1") "Neural excitation (clamped to [0, 1])";
-    NeuroMechanic.Interfaces.RealInput ldot(unit="m/s") "Lengthening velocity: bind it to der(s_rel) of these flanges (an input because the build does no index reduction)";
+    NeuroMechanic.Interfaces.RealInput u(unit="1") "Neural excitation (clamped to [0, 1])" annotation (Placement(transformation(extent={{-140,20},{-100,60}})));
+    NeuroMechanic.Interfaces.RealInput ldot(unit="m/s") "Lengthening velocity: bind it to der(s_rel) of these flanges (an input because the build does no index reduction)" annotation (Placement(transformation(extent={{-140,-60},{-100,-20}})));
     SI.Length l "Muscle length";
     Real e(unit="1") "Strain (L0 - l)/L0, positive when shortened";
     Real edot(unit="1/s") "Strain rate";
@@ -75,7 +75,7 @@ which the position-only flange does not carry.</p></html>"));
     F_v = noEvent(max(0, 1 + min(ldot, 0)/v_m));
     f_c = a*F_l*F_v;
     f = f_c - f_p;
-    annotation (Documentation(info="<html><p>Paper Eq. 4-5 (DESIGN.md section 3): the tension
+    annotation (Icon(coordinateSystem(preserveAspectRatio=true, extent={{-100,-100},{100,100}}), graphics={Line(points={{0,90},{0,60}}), Line(points={{0,-60},{0,-90}}), Ellipse(extent={{-35,60},{35,-60}}, lineColor={128,0,0}, fillColor={210,80,80}, fillPattern=FillPattern.Solid), Text(extent={{-150,150},{150,110}}, textString="%name", textColor={0,0,255})}), Documentation(info="<html><p>Paper Eq. 4-5 (DESIGN.md section 3): the tension
 <code>f = f_c - f_p</code> pulls the flanges together (positive = tension, as
 <code>PartialCompliant.f</code>); the contractile force <code>f_c = a F_l(l) F_v(ldot)</code> with a
 linearised force-length and force-velocity relation; the parallel element
@@ -130,7 +130,7 @@ velocity is an input, <code>ldot</code>, which the enclosing model binds to
     f_top = noEvent(if s > s_top then -max(0, k_top*(s - s_top) + c_top*v) else 0);
     f_bottom = noEvent(if x > x_bottom then max(0, k_bottom*(x - x_bottom) - c_bottom*v) else 0);
     m_cap*der(v) = flange.f + f_spring - c_cap*v + f_top + f_bottom;
-    annotation (Documentation(info="<html><p>An extending button gives the 24-point force-displacement
+    annotation (Icon(coordinateSystem(preserveAspectRatio=true, extent={{-100,-100},{100,100}}), graphics={Rectangle(extent={{-60,90},{60,60}}, lineColor={0,0,0}, fillColor={160,160,164}, fillPattern=FillPattern.Solid), Line(points={{0,60},{-30,50},{30,35},{-30,20},{30,5},{-30,-10},{30,-25},{-30,-40},{0,-50},{0,-60}}), Line(points={{-70,-60},{70,-60}}, thickness=0.5), Text(extent={{-150,150},{150,110}}, textString="%name", textColor={0,0,255})}), Documentation(info="<html><p>An extending button gives the 24-point force-displacement
 table (<code>x_tab</code> from 0, strictly increasing; <code>f_press</code> on the way down,
 <code>f_release &lt;= f_press</code> on the way up; the number of points is <code>n_tab</code>, which
 may be changed), the cap mass and damping, the top and bottom stops and the transducer's
@@ -194,5 +194,6 @@ make/break travels. The cap position <code>s</code> is 0 at rest and negative wh
     flange.s = s_far;
     v = 0;
     x_b = s_finger_start - s_finger;
+    annotation (Icon(coordinateSystem(preserveAspectRatio=true, extent={{-100,-100},{100,100}}), graphics={Line(points={{-80,0},{80,0}}, pattern=LinePattern.Dash, color={0,0,255}), Line(points={{0,90},{0,0}}, pattern=LinePattern.Dot), Text(extent={{-150,150},{150,110}}, textString="%name", textColor={0,0,255})}));
   end MidAirButton;
 end Components;

@@ -11,26 +11,26 @@ package Examples "Composite press systems exported as fused FMUs (finger + agoni
       parameter SI.Acceleration g = 0 "Gravitational acceleration";
       parameter SI.Length L0(min=0) = 0.3 "Muscle rest length";
       parameter SI.Position s_rest_offset = 0 "Height of the muscles' rest pose above the start pose (0: both muscles at rest at the start pose)";
-      NeuroMechanic.Interfaces.RealInput u_ag(unit="1") "Agonist excitation";
-      NeuroMechanic.Interfaces.RealInput u_an(unit="1") "Antagonist excitation";
-      NeuroMechanic.Interfaces.RealOutput s_finger(unit="m") "Finger pulp surface position";
-      NeuroMechanic.Interfaces.RealOutput v_finger(unit="m/s") "Finger velocity";
-      NeuroMechanic.Interfaces.RealOutput f_contact(unit="N") "Contact force (>= 0)";
-      NeuroMechanic.Interfaces.RealOutput delta(unit="m") "Pulp compression";
-      NeuroMechanic.Interfaces.RealOutput s_cap(unit="m") "Cap top (surface) position";
-      NeuroMechanic.Interfaces.RealOutput v_cap(unit="m/s") "Cap top (surface) velocity";
-      NeuroMechanic.Interfaces.RealOutput x_b "Transducer signal the display thresholds (travel, contact area or fingertip travel)";
-      NeuroMechanic.Interfaces.RealOutput f_ag(unit="N") "Agonist tension";
-      NeuroMechanic.Interfaces.RealOutput f_an(unit="N") "Antagonist tension";
-      NeuroMechanic.Interfaces.RealOutput a_ag(unit="1") "Agonist activation";
-      NeuroMechanic.Interfaces.RealOutput a_an(unit="1") "Antagonist activation";
-      NeuroMechanic.Interfaces.RealOutput fc_ag(unit="N") "Agonist contractile (active) force";
-      NeuroMechanic.Interfaces.RealOutput fc_an(unit="N") "Antagonist contractile (active) force";
-      NeuroMechanic.Components.Finger finger(s_start=s_start, g=g) "Finger";
-      NeuroMechanic.Components.HillMuscle agonist(L0=L0) "Agonist (pulls down)";
-      NeuroMechanic.Components.HillMuscle antagonist(L0=L0) "Antagonist (pulls up)";
-      NeuroMechanic.Interfaces.Fixed anchor_ag(s0=s_start + s_rest_offset - L0) "Agonist origin, L0 below the rest pose";
-      NeuroMechanic.Interfaces.Fixed anchor_an(s0=s_start + s_rest_offset + L0) "Antagonist origin, L0 above the rest pose";
+      NeuroMechanic.Interfaces.RealInput u_ag(unit="1") "Agonist excitation" annotation (Placement(transformation(extent={{-140,82},{-100,98}})));
+      NeuroMechanic.Interfaces.RealInput u_an(unit="1") "Antagonist excitation" annotation (Placement(transformation(extent={{-140,-98},{-100,-82}})));
+      NeuroMechanic.Interfaces.RealOutput s_finger(unit="m") "Finger pulp surface position" annotation (Placement(transformation(extent={{100,82},{140,98}})));
+      NeuroMechanic.Interfaces.RealOutput v_finger(unit="m/s") "Finger velocity" annotation (Placement(transformation(extent={{100,67},{140,83}})));
+      NeuroMechanic.Interfaces.RealOutput f_contact(unit="N") "Contact force (>= 0)" annotation (Placement(transformation(extent={{100,52},{140,68}})));
+      NeuroMechanic.Interfaces.RealOutput delta(unit="m") "Pulp compression" annotation (Placement(transformation(extent={{100,37},{140,53}})));
+      NeuroMechanic.Interfaces.RealOutput s_cap(unit="m") "Cap top (surface) position" annotation (Placement(transformation(extent={{100,22},{140,38}})));
+      NeuroMechanic.Interfaces.RealOutput v_cap(unit="m/s") "Cap top (surface) velocity" annotation (Placement(transformation(extent={{100,7},{140,23}})));
+      NeuroMechanic.Interfaces.RealOutput x_b "Transducer signal the display thresholds (travel, contact area or fingertip travel)" annotation (Placement(transformation(extent={{100,-8},{140,8}})));
+      NeuroMechanic.Interfaces.RealOutput f_ag(unit="N") "Agonist tension" annotation (Placement(transformation(extent={{100,-23},{140,-7}})));
+      NeuroMechanic.Interfaces.RealOutput f_an(unit="N") "Antagonist tension" annotation (Placement(transformation(extent={{100,-38},{140,-22}})));
+      NeuroMechanic.Interfaces.RealOutput a_ag(unit="1") "Agonist activation" annotation (Placement(transformation(extent={{100,-53},{140,-37}})));
+      NeuroMechanic.Interfaces.RealOutput a_an(unit="1") "Antagonist activation" annotation (Placement(transformation(extent={{100,-68},{140,-52}})));
+      NeuroMechanic.Interfaces.RealOutput fc_ag(unit="N") "Agonist contractile (active) force" annotation (Placement(transformation(extent={{100,-83},{140,-67}})));
+      NeuroMechanic.Interfaces.RealOutput fc_an(unit="N") "Antagonist contractile (active) force" annotation (Placement(transformation(extent={{100,-98},{140,-82}})));
+      NeuroMechanic.Components.Finger finger(s_start=s_start, g=g) "Finger" annotation (Placement(transformation(extent={{-10,0},{10,20}})));
+      NeuroMechanic.Components.HillMuscle agonist(L0=L0) "Agonist (pulls down)" annotation (Placement(transformation(extent={{-50,0},{-30,20}})));
+      NeuroMechanic.Components.HillMuscle antagonist(L0=L0) "Antagonist (pulls up)" annotation (Placement(transformation(extent={{-10,40},{10,60}})));
+      NeuroMechanic.Interfaces.Fixed anchor_ag(s0=s_start + s_rest_offset - L0) "Agonist origin, L0 below the rest pose" annotation (Placement(transformation(extent={{-50,-40},{-30,-20}})));
+      NeuroMechanic.Interfaces.Fixed anchor_an(s0=s_start + s_rest_offset + L0) "Antagonist origin, L0 above the rest pose" annotation (Placement(transformation(extent={{-10,70},{10,90}})));
     equation
       connect(anchor_ag.flange, agonist.flange_a);
       connect(agonist.flange_b, finger.flange_b);
@@ -50,7 +50,7 @@ package Examples "Composite press systems exported as fused FMUs (finger + agoni
       a_an = antagonist.a;
       fc_ag = agonist.f_c;
       fc_an = antagonist.f_c;
-      annotation (Documentation(info="<html><p>An extending model declares a component
+      annotation (Icon(coordinateSystem(preserveAspectRatio=true, extent={{-100,-100},{100,100}}), graphics={Rectangle(extent={{-100,-100},{100,100}}, lineColor={0,0,0}, fillColor={255,255,255}, fillPattern=FillPattern.Solid), Text(extent={{-90,40},{90,-40}}, textString="press"), Text(extent={{-150,150},{150,110}}, textString="%name", textColor={0,0,255})}), Documentation(info="<html><p>An extending model declares a component
 <code>button</code> (a button extending <code>Interfaces.PartialButton</code>: flange, input
 s_finger, velocity v, transducer x_b) and adds:
 connect(finger.flange_a, button.flange); finger.v_cap = button.v; button.s_finger = finger.s;
@@ -62,7 +62,7 @@ s_cap = button.flange.s; v_cap = button.v; x_b = button.x_b.</p></html>"));
     extends NeuroMechanic.Examples.BaseClasses.PartialPress(x_b(unit="m"));
     parameter SI.Position x_make = 0.002 "Activation when x_b >= x_make";
     parameter SI.Position x_break = 0.0019 "Release when x_b <= x_break";
-    NeuroMechanic.Components.LinearButton button(x_make=x_make, x_break=x_break) "Button";
+    NeuroMechanic.Components.LinearButton button(x_make=x_make, x_break=x_break) "Button" annotation (Placement(transformation(extent={{-10,-40},{10,-20}})));
   equation
     connect(finger.flange_a, button.flange);
     finger.v_cap = button.v;
@@ -76,7 +76,7 @@ s_cap = button.flange.s; v_cap = button.v; x_b = button.x_b.</p></html>"));
     extends NeuroMechanic.Examples.BaseClasses.PartialPress(x_b(unit="m"));
     parameter SI.Position x_make = 0.0022 "Activation when x_b >= x_make";
     parameter SI.Position x_break = 0.0015 "Release when x_b <= x_break";
-    NeuroMechanic.Components.TactileButton button(x_make=x_make, x_break=x_break) "Button";
+    NeuroMechanic.Components.TactileButton button(x_make=x_make, x_break=x_break) "Button" annotation (Placement(transformation(extent={{-10,-40},{10,-20}})));
   equation
     connect(finger.flange_a, button.flange);
     finger.v_cap = button.v;
@@ -90,7 +90,7 @@ s_cap = button.flange.s; v_cap = button.v; x_b = button.x_b.</p></html>"));
     extends NeuroMechanic.Examples.BaseClasses.PartialPress(s_start=0.03, x_b(unit="m2"));
     parameter SI.Area x_make = 1e-05 "Activation when x_b >= x_make";
     parameter SI.Area x_break = 5e-06 "Release when x_b <= x_break";
-    NeuroMechanic.Components.TouchButton button(x_make=x_make, x_break=x_break) "Button";
+    NeuroMechanic.Components.TouchButton button(x_make=x_make, x_break=x_break) "Button" annotation (Placement(transformation(extent={{-10,-40},{10,-20}})));
   equation
     connect(finger.flange_a, button.flange);
     finger.v_cap = button.v;
@@ -105,7 +105,7 @@ s_cap = button.flange.s; v_cap = button.v; x_b = button.x_b.</p></html>"));
     parameter SI.Position x_make = 0.03 "Activation when x_b >= x_make";
     parameter SI.Position x_break = 0.025 "Release when x_b <= x_break";
     parameter SI.Position s_ref = 0.03 "Transducer reference height: x_b = s_ref - s_finger (default: the mean start height, so the activation plane is fixed in space at s = 0)";
-    NeuroMechanic.Components.MidAirButton button(s_finger_start=s_ref, x_make=x_make, x_break=x_break) "Button";
+    NeuroMechanic.Components.MidAirButton button(s_finger_start=s_ref, x_make=x_make, x_break=x_break) "Button" annotation (Placement(transformation(extent={{-10,-40},{10,-20}})));
   equation
     connect(finger.flange_a, button.flange);
     finger.v_cap = button.v;
@@ -116,20 +116,25 @@ s_cap = button.flange.s; v_cap = button.v; x_b = button.x_b.</p></html>"));
   end MidAirPress;
 
   model PressLinearSwitch "Simulate this: one noise-free press of the linear switch by a rectangular command (0.6 s)"
-    NeuroMechanic.Examples.LinearPress press "Finger, agonist, antagonist and linear switch";
-    NeuroMechanic.Sources.RectangularCommand command(mu=0.1, tau=0.35, sigma=0.12) "Agonist command (the CLI's default press of the linear switch)";
-    NeuroMechanic.Sources.RectangularCommand command_an(mu=0.25, tau=0, sigma=0.1) "Antagonist command (tau = 0: passive, as the shipped learner)";
+    NeuroMechanic.Examples.LinearPress press "Finger, agonist, antagonist and linear switch" annotation (Placement(transformation(extent={{-20,-20},{20,20}})));
+    NeuroMechanic.Sources.RectangularCommand command(mu=0.1, tau=0.35, sigma=0.12) "Agonist command (the CLI's default press of the linear switch)" annotation (Placement(transformation(extent={{-80,10},{-60,30}})));
+    NeuroMechanic.Sources.RectangularCommand command_an(mu=0.25, tau=0, sigma=0.1) "Antagonist command (tau = 0: passive, as the shipped learner)" annotation (Placement(transformation(extent={{-80,-30},{-60,-10}})));
   equation
     press.u_ag = command.u;
     press.u_an = command_an.u;
-    annotation (experiment(StopTime=0.6, Interval=0.0001), Documentation(info="<html><p>The press
+    annotation (experiment(StopTime=0.6, Interval=0.0001), Icon(coordinateSystem(preserveAspectRatio=true,
+        extent={{-100,-100},{100,100}}), graphics={Ellipse(extent={{-100,-100},{100,100}}, lineColor={75,138,73},
+        fillColor={255,255,255}, fillPattern=FillPattern.Solid), Polygon(points={{-36,60},{64,0},{-36,-60},{-36,60}},
+        lineColor={0,0,255}, fillColor={75,138,73}, fillPattern=FillPattern.Solid)}), Documentation(info="<html><p>The press
 system <code>LinearPress</code> driven by a command instead of the orchestrator: plot
 <code>press.s_finger</code>, <code>press.s_cap</code>, <code>press.f_contact</code>,
 <code>press.fc_ag</code> and <code>press.x_b</code> (the switch makes at 2 mm of travel). Swap
 <code>LinearPress</code> for <code>TactilePress</code>, <code>TouchPress</code> or
 <code>MidAirPress</code> to press the other buttons (touch and mid-air start 30 mm above their
-surface and need a stronger command, e.g. tau = 0.6). Built by this project's toolchain
-(<code>pyneuromech build-press</code>) it gives the press that the orchestrator gives the
-shipped <code>LinearPress</code> FMU for the same command with the noise off.</p></html>"));
+surface and need a stronger command: the CLI's default for them is tau = 0.7, sigma = 0.2 s,
+and a StopTime of 0.8 s). Built by this project's toolchain (<code>pyneuromech build-model
+--class NeuroMechanic.Examples.PressLinearSwitch --simulate</code>) it gives the press that the
+orchestrator gives the shipped <code>LinearPress</code> FMU for the same command with the
+noise off.</p></html>"));
   end PressLinearSwitch;
 end Examples;

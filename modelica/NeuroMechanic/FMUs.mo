@@ -11,16 +11,16 @@ package FMUs "Causal wrappers exported as the separate co-simulation FMUs (butto
     parameter SI.TranslationalSpringConstant k0(min=0) = 300 "Pulp stiffness at zero compression";
     parameter SI.ReciprocalLength k_m(min=1) = 1200 "Pulp stiffening exponent (1 1/m: a nearly linear pulp)";
     parameter SI.TranslationalDampingConstant c_f(min=0) = 1.5 "Pulp damping";
-    NeuroMechanic.Interfaces.RealInput f_drive(unit="N") "Net external (muscle) force on the bone, positive up";
-    NeuroMechanic.Interfaces.RealInput s_cap(unit="m") "Cap top (surface) position";
-    NeuroMechanic.Interfaces.RealInput v_cap(unit="m/s") "Cap top (surface) velocity";
-    NeuroMechanic.Interfaces.RealOutput s_finger(unit="m") "Finger pulp surface position";
-    NeuroMechanic.Interfaces.RealOutput v_finger(unit="m/s") "Finger velocity";
-    NeuroMechanic.Interfaces.RealOutput f_contact(unit="N") "Contact force (>= 0, pushes the cap down)";
-    NeuroMechanic.Interfaces.RealOutput delta(unit="m") "Pulp compression";
-    NeuroMechanic.Components.Finger finger(s_start=s_start, g=g, radius=radius, length=length, rho=rho, k0=k0, k_m=k_m, c_f=c_f) "Finger";
-    NeuroMechanic.Sources.Force drive "Muscle force on the bone";
-    NeuroMechanic.Sources.Position cap "Cap position imposed on the pulp";
+    NeuroMechanic.Interfaces.RealInput f_drive(unit="N") "Net external (muscle) force on the bone, positive up" annotation (Placement(transformation(extent={{-140,82},{-100,98}})));
+    NeuroMechanic.Interfaces.RealInput s_cap(unit="m") "Cap top (surface) position" annotation (Placement(transformation(extent={{-140,-8},{-100,8}})));
+    NeuroMechanic.Interfaces.RealInput v_cap(unit="m/s") "Cap top (surface) velocity" annotation (Placement(transformation(extent={{-140,-98},{-100,-82}})));
+    NeuroMechanic.Interfaces.RealOutput s_finger(unit="m") "Finger pulp surface position" annotation (Placement(transformation(extent={{100,82},{140,98}})));
+    NeuroMechanic.Interfaces.RealOutput v_finger(unit="m/s") "Finger velocity" annotation (Placement(transformation(extent={{100,22},{140,38}})));
+    NeuroMechanic.Interfaces.RealOutput f_contact(unit="N") "Contact force (>= 0, pushes the cap down)" annotation (Placement(transformation(extent={{100,-38},{140,-22}})));
+    NeuroMechanic.Interfaces.RealOutput delta(unit="m") "Pulp compression" annotation (Placement(transformation(extent={{100,-98},{140,-82}})));
+    NeuroMechanic.Components.Finger finger(s_start=s_start, g=g, radius=radius, length=length, rho=rho, k0=k0, k_m=k_m, c_f=c_f) "Finger" annotation (Placement(transformation(extent={{-10,-10},{10,10}})));
+    NeuroMechanic.Sources.Force drive "Muscle force on the bone" annotation (Placement(transformation(extent={{-10,30},{10,50}})));
+    NeuroMechanic.Sources.Position cap "Cap position imposed on the pulp" annotation (Placement(transformation(extent={{-10,-50},{10,-30}})));
   equation
     connect(drive.flange, finger.flange_b);
     connect(cap.flange, finger.flange_a);
@@ -31,6 +31,7 @@ package FMUs "Causal wrappers exported as the separate co-simulation FMUs (butto
     v_finger = finger.v;
     f_contact = finger.f_contact;
     delta = finger.delta;
+    annotation (Icon(coordinateSystem(preserveAspectRatio=true, extent={{-100,-100},{100,100}}), graphics={Rectangle(extent={{-30,90},{30,-40}}, lineColor={0,0,0}, fillColor={245,245,245}, fillPattern=FillPattern.Solid, radius=25), Ellipse(extent={{-40,-20},{40,-90}}, lineColor={0,0,0}, fillColor={255,200,170}, fillPattern=FillPattern.Solid), Text(extent={{-150,150},{150,110}}, textString="%name", textColor={0,0,255})}));
   end Finger;
 
   model HillMuscle "FMU: one Hill muscle (agonist or antagonist), driven by its length and lengthening velocity"
@@ -42,15 +43,15 @@ package FMUs "Causal wrappers exported as the separate co-simulation FMUs (butto
     parameter SI.Velocity v_m(min=0.01) = 1.5 "Maximum shortening velocity";
     parameter SI.Frequency f_n(min=0.1) = 4 "Natural frequency of the activation filter";
     parameter Real zeta(unit="1", min=0) = 0.5 "Damping ratio of the activation filter";
-    NeuroMechanic.Interfaces.RealInput u(unit="1") "Neural excitation";
-    NeuroMechanic.Interfaces.RealInput l(unit="m") "Muscle length";
-    NeuroMechanic.Interfaces.RealInput ldot(unit="m/s") "Muscle lengthening velocity";
-    NeuroMechanic.Interfaces.RealOutput f(unit="N") "Muscle tension (positive pulls the flanges together)";
-    NeuroMechanic.Interfaces.RealOutput a(unit="1") "Activation";
-    NeuroMechanic.Interfaces.RealOutput f_c(unit="N") "Contractile (active) force a*F_l*F_v";
-    NeuroMechanic.Components.HillMuscle muscle(L0=L0, PCSA=PCSA, k_c=k_c, k_max=k_max, l_m=l_m, v_m=v_m, f_n=f_n, zeta=zeta) "Muscle";
-    NeuroMechanic.Interfaces.Fixed origin "Muscle origin at 0";
-    NeuroMechanic.Sources.Position insertion "Muscle insertion at length l";
+    NeuroMechanic.Interfaces.RealInput u(unit="1") "Neural excitation" annotation (Placement(transformation(extent={{-140,82},{-100,98}})));
+    NeuroMechanic.Interfaces.RealInput l(unit="m") "Muscle length" annotation (Placement(transformation(extent={{-140,-8},{-100,8}})));
+    NeuroMechanic.Interfaces.RealInput ldot(unit="m/s") "Muscle lengthening velocity" annotation (Placement(transformation(extent={{-140,-98},{-100,-82}})));
+    NeuroMechanic.Interfaces.RealOutput f(unit="N") "Muscle tension (positive pulls the flanges together)" annotation (Placement(transformation(extent={{100,82},{140,98}})));
+    NeuroMechanic.Interfaces.RealOutput a(unit="1") "Activation" annotation (Placement(transformation(extent={{100,-8},{140,8}})));
+    NeuroMechanic.Interfaces.RealOutput f_c(unit="N") "Contractile (active) force a*F_l*F_v" annotation (Placement(transformation(extent={{100,-98},{140,-82}})));
+    NeuroMechanic.Components.HillMuscle muscle(L0=L0, PCSA=PCSA, k_c=k_c, k_max=k_max, l_m=l_m, v_m=v_m, f_n=f_n, zeta=zeta) "Muscle" annotation (Placement(transformation(extent={{-10,-10},{10,10}})));
+    NeuroMechanic.Interfaces.Fixed origin "Muscle origin at 0" annotation (Placement(transformation(extent={{-10,-50},{10,-30}})));
+    NeuroMechanic.Sources.Position insertion "Muscle insertion at length l" annotation (Placement(transformation(extent={{-10,30},{10,50}})));
   equation
     connect(origin.flange, muscle.flange_a);
     connect(insertion.flange, muscle.flange_b);
@@ -60,6 +61,7 @@ package FMUs "Causal wrappers exported as the separate co-simulation FMUs (butto
     f = muscle.f;
     a = muscle.a;
     f_c = muscle.f_c;
+    annotation (Icon(coordinateSystem(preserveAspectRatio=true, extent={{-100,-100},{100,100}}), graphics={Line(points={{0,90},{0,60}}), Line(points={{0,-60},{0,-90}}), Ellipse(extent={{-35,60},{35,-60}}, lineColor={128,0,0}, fillColor={210,80,80}, fillPattern=FillPattern.Solid), Text(extent={{-150,150},{150,110}}, textString="%name", textColor={0,0,255})}));
   end HillMuscle;
 
   package BaseClasses "Partial models shared by the FMU wrappers"
@@ -68,15 +70,19 @@ package FMUs "Causal wrappers exported as the separate co-simulation FMUs (butto
       // component after a 'redeclare', so each wrapper declares its button and its four
       // button connections itself (see pyneuromech/build/pymoca_adapter.py).
       parameter SI.Position s_finger_start = 0.0 "Finger start height (mid-air transducer reference)";
-      NeuroMechanic.Interfaces.RealInput f_contact(unit="N") "Contact force (>= 0) pushing the cap down";
-      NeuroMechanic.Interfaces.RealInput s_finger(unit="m") "Finger pulp surface position";
-      NeuroMechanic.Interfaces.RealOutput s_cap(unit="m") "Cap top (surface) position";
-      NeuroMechanic.Interfaces.RealOutput v_cap(unit="m/s") "Cap top (surface) velocity";
-      NeuroMechanic.Interfaces.RealOutput x_b "Transducer signal the display thresholds (travel, contact area or fingertip travel)";
-      NeuroMechanic.Sources.Force push "Contact force on the cap";
+      NeuroMechanic.Interfaces.RealInput f_contact(unit="N") "Contact force (>= 0) pushing the cap down" annotation (Placement(transformation(extent={{-140,82},{-100,98}})));
+      NeuroMechanic.Interfaces.RealInput s_finger(unit="m") "Finger pulp surface position" annotation (Placement(transformation(extent={{-140,-98},{-100,-82}})));
+      NeuroMechanic.Interfaces.RealOutput s_cap(unit="m") "Cap top (surface) position" annotation (Placement(transformation(extent={{100,82},{140,98}})));
+      NeuroMechanic.Interfaces.RealOutput v_cap(unit="m/s") "Cap top (surface) velocity" annotation (Placement(transformation(extent={{100,-8},{140,8}})));
+      NeuroMechanic.Interfaces.RealOutput x_b "Transducer signal the display thresholds (travel, contact area or fingertip travel)" annotation (Placement(transformation(extent={{100,-98},{140,-82}})));
+      NeuroMechanic.Sources.Force push "Contact force on the cap" annotation (Placement(transformation(extent={{-10,30},{10,50}})));
     equation
       push.f = -f_contact;
-      annotation (Documentation(info="<html><p>An extending model declares a component
+      annotation (Icon(coordinateSystem(preserveAspectRatio=true, extent={{-100,-100},{100,100}}),
+          graphics={Rectangle(extent={{-100,-100},{100,100}}, lineColor={0,0,127}, fillColor={255,255,255},
+          fillPattern=FillPattern.Solid), Text(extent={{-90,40},{90,-40}}, textString="button"),
+          Text(extent={{-150,150},{150,110}}, textString="%name", textColor={0,0,255})}),
+        Documentation(info="<html><p>An extending model declares a component
 <code>button</code> (a button extending <code>Interfaces.PartialButton</code>) and the
 parameters x_make, x_break, and adds:
 connect(push.flange, button.flange); button.s_finger = s_finger; s_cap = button.flange.s;
@@ -88,7 +94,7 @@ v_cap = button.v; x_b = button.x_b.</p></html>"));
     extends NeuroMechanic.FMUs.BaseClasses.PartialButton(x_b(unit="m"));
     parameter SI.Position x_make = 0.002 "Activation when x_b >= x_make";
     parameter SI.Position x_break = 0.0019 "Release when x_b <= x_break";
-    NeuroMechanic.Components.LinearButton button(x_make=x_make, x_break=x_break) "Button";
+    NeuroMechanic.Components.LinearButton button(x_make=x_make, x_break=x_break) "Button" annotation (Placement(transformation(extent={{-10,-10},{10,10}})));
   equation
     connect(push.flange, button.flange);
     button.s_finger = s_finger;
@@ -101,7 +107,7 @@ v_cap = button.v; x_b = button.x_b.</p></html>"));
     extends NeuroMechanic.FMUs.BaseClasses.PartialButton(x_b(unit="m"));
     parameter SI.Position x_make = 0.0022 "Activation when x_b >= x_make";
     parameter SI.Position x_break = 0.0015 "Release when x_b <= x_break";
-    NeuroMechanic.Components.TactileButton button(x_make=x_make, x_break=x_break) "Button";
+    NeuroMechanic.Components.TactileButton button(x_make=x_make, x_break=x_break) "Button" annotation (Placement(transformation(extent={{-10,-10},{10,10}})));
   equation
     connect(push.flange, button.flange);
     button.s_finger = s_finger;
@@ -114,7 +120,7 @@ v_cap = button.v; x_b = button.x_b.</p></html>"));
     extends NeuroMechanic.FMUs.BaseClasses.PartialButton(s_finger_start=0.03, x_b(unit="m2"));
     parameter SI.Area x_make = 1e-05 "Activation when x_b >= x_make";
     parameter SI.Area x_break = 5e-06 "Release when x_b <= x_break";
-    NeuroMechanic.Components.TouchButton button(x_make=x_make, x_break=x_break) "Button";
+    NeuroMechanic.Components.TouchButton button(x_make=x_make, x_break=x_break) "Button" annotation (Placement(transformation(extent={{-10,-10},{10,10}})));
   equation
     connect(push.flange, button.flange);
     button.s_finger = s_finger;
@@ -127,7 +133,7 @@ v_cap = button.v; x_b = button.x_b.</p></html>"));
     extends NeuroMechanic.FMUs.BaseClasses.PartialButton(s_finger_start=0.03, x_b(unit="m"));
     parameter SI.Position x_make = 0.03 "Activation when x_b >= x_make";
     parameter SI.Position x_break = 0.025 "Release when x_b <= x_break";
-    NeuroMechanic.Components.MidAirButton button(s_finger_start=s_finger_start, x_make=x_make, x_break=x_break) "Button";
+    NeuroMechanic.Components.MidAirButton button(s_finger_start=s_finger_start, x_make=x_make, x_break=x_break) "Button" annotation (Placement(transformation(extent={{-10,-10},{10,10}})));
   equation
     connect(push.flange, button.flange);
     button.s_finger = s_finger;
