@@ -9,7 +9,7 @@ package Components "Finger, Hill muscle and buttons (docs/DESIGN.md sections 2-4
     parameter SI.Length radius(min=0) = 0.007 "Bone radius (cylinder)";
     parameter SI.Length length(min=0) = 0.06 "Bone length (cylinder)";
     parameter SI.Density rho = 985 "Bone density";
-    parameter SI.Mass m = rho*pi*radius^2*length "Bone mass (9.10 g with the defaults)";
+    final parameter SI.Mass m = rho*pi*radius^2*length "Bone mass (9.10 g with the defaults; set rho, radius, length)";
     parameter SI.TranslationalSpringConstant k0(min=0) = 300 "Pulp stiffness at zero compression (Serina et al. 1997 law)";
     parameter SI.ReciprocalLength k_m(min=1) = 1200 "Pulp stiffening exponent (1 N at 1.34 mm; 1 1/m: a nearly linear pulp, 0 would divide by zero)";
     parameter SI.TranslationalDampingConstant c_f(min=0) = 1.5 "Pulp damping";
@@ -40,15 +40,15 @@ which the position-only flange does not carry.</p></html>"));
     parameter SI.Length L0(min=0) = 0.3 "Rest length (length at the start pose)";
     parameter SI.Area PCSA(min=0) = 4e-4 "Physiological cross-sectional area";
     parameter Real sigma_p(unit="N/m2", min=0) = 8000 "Passive stress scale (0.8 N/cm2)";
-    parameter SI.Force k_s = sigma_p*PCSA "Passive stiffness scale of Eq. 4 (3.2 N)";
-    parameter SI.Impulse k_d = 0.1*k_s "Passive damping of Eq. 4";
+    final parameter SI.Force k_s = sigma_p*PCSA "Passive stiffness scale of Eq. 4 (3.2 N; set sigma_p, PCSA)";
+    final parameter SI.Impulse k_d = 0.1*k_s "Passive damping of Eq. 4 (a tenth of k_s, in s)";
     parameter Real k_c(unit="1", min=0) = 6 "Passive exponential shape of Eq. 4";
     parameter SI.TranslationalSpringConstant k_max(min=0) = 100 "Slope of the linearised force-length relation";
     parameter SI.Length l_m(min=0) = 0.2 "Length at which the force-length relation vanishes";
     parameter SI.Velocity v_m(min=0.01) = 1.5 "Maximum shortening velocity of the force-velocity relation (above 0: a muscle that cannot shorten never moves the finger)";
     parameter SI.Frequency f_n(min=0.1) = 4 "Natural frequency of the activation filter (above 0: at 0 Hz the activation never rises)";
     parameter Real zeta(unit="1", min=0) = 0.5 "Damping ratio of the activation filter";
-    parameter Real w_n(unit="rad/s") = 2*pi*f_n "Natural angular frequency of the activation filter";
+    final parameter Real w_n(unit="rad/s") = 2*pi*f_n "Natural angular frequency of the activation filter (set f_n)";
     NeuroMechanic.Interfaces.RealInput u(unit="1") "Neural excitation (clamped to [0, 1])" annotation (Placement(transformation(extent={{-140,20},{-100,60}})));
     NeuroMechanic.Interfaces.RealInput ldot(unit="m/s") "Lengthening velocity: bind it to der(s_rel) of these flanges (an input because the build does no index reduction)" annotation (Placement(transformation(extent={{-140,-60},{-100,-20}})));
     SI.Length l "Muscle length";
@@ -84,7 +84,8 @@ linearised force-length and force-velocity relation; the parallel element
 <code>u</code> through a second-order filter (<code>f_n</code>, <code>zeta</code>). The lengthening
 velocity is an input, <code>ldot</code>, which the enclosing model binds to
 <code>der(s_rel)</code> of the same flanges (this project's build does no index reduction).
-<code>w_n</code> follows <code>f_n</code>; set <code>f_n</code>.</p></html>"));
+<code>w_n</code> follows <code>f_n</code> and <code>k_s</code>, <code>k_d</code> follow
+<code>sigma_p</code> and <code>PCSA</code> (final: set those).</p></html>"));
   end HillMuscle;
 
   partial model PartialTableButton "Button cap on a table-driven spring with press/release hysteresis and stops (DESIGN.md 4)"
@@ -103,7 +104,7 @@ velocity is an input, <code>ldot</code>, which the enclosing model binds to
     parameter SI.TranslationalSpringConstant k_bottom(min=0) = 1e5 "Bottom stop stiffness";
     parameter SI.TranslationalDampingConstant c_bottom(min=0) = 15 "Bottom stop damping";
     parameter SI.Length x_bottom(min=0) = 0.004 "Travel at which the bottom stop engages";
-    parameter SI.Position s_top = -0.5*(f_press[1] + f_release[1])/k_top "Top stop engagement position (rest at s = 0)";
+    final parameter SI.Position s_top = -0.5*(f_press[1] + f_release[1])/k_top "Top stop engagement position (rest at s = 0 under the preload)";
     SI.Position s(start=0, fixed=true) "Cap top position";
     SI.Distance x "Button travel (= -s)";
     Real w_press(unit="1") "Weight of the press branch";
