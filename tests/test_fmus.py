@@ -216,38 +216,50 @@ def test_deterministic_input_offsets_and_signals(fmu_dir):
     assert math.isclose(mid["f_contact"].max(), 1.0)  # default amplitude 1 from the start value 0
 
 
-def test_the_runnable_example_presses_as_the_orchestrator_drives_the_shipped_press(fmu_dir, tmp_path):
-    """Examples.PressLinearSwitch (the press system driven by Sources.RectangularCommand, with
-    its experiment annotation) built by `pyneuromech build-model` and simulated by fmpy over
-    its DefaultExperiment gives the press the orchestrator's FusedPress gives the shipped
-    LinearPress FMU for the same noise-free pulse sampled at the communication points. The
-    one difference: inside the FMU the pulse's edges are met at the RK4 stages of the 0.1 ms
+#: The runnable Examples: (shipped press FMU, start height, command μ, τ, σ, stop time)
+RUNNABLE = {"PressLinearSwitch": ("LinearPress", 0.0, (0.1, 0.35, 0.12), 0.6),
+            "PressTactileSwitch": ("TactilePress", 0.0, (0.1, 0.35, 0.12), 0.6),
+            "PressTouchSurface": ("TouchPress", 0.03, (0.1, 0.7, 0.2), 0.8),
+            "PressMidAir": ("MidAirPress", 0.03, (0.1, 0.7, 0.2), 0.8)}
+
+
+@pytest.mark.parametrize("example", list(RUNNABLE))
+def test_the_runnable_examples_press_as_the_orchestrator_drives_the_shipped_presses(fmu_dir, tmp_path, example):
+    """Examples.Press* (a press system driven by Sources.RectangularCommand, with its
+    experiment annotation) built by `pyneuromech build-model` and simulated by fmpy over its
+    DefaultExperiment gives the press the orchestrator's FusedPress gives the shipped press
+    FMU for the same noise-free pulse sampled at the communication points. The one
+    difference: inside the FMU the pulse's edges are met at the RK4 stages of the 0.1 ms
     internal step, outside at the communication points, so the presses may differ by a shift
-    of the edges within one internal step: finger and cap positions by less than their peak
-    speed times 0.1 ms (measured: 6.0 and 6.5 um against 30 um), the make within 0.1 ms."""
+    of the edges within one internal step: finger and cap positions by less than the finger's
+    peak speed times 0.1 ms, the make within 0.1 ms. Measured: linear 6.0 um (bound 29 um),
+    tactile 4.7 (28), touch 52.5 (64), mid-air 51.0 (62); touch's and mid-air's is the end
+    edge, where 0.1 + 0.2 > 0.3 in floating point puts the sample at 0.3 s inside the sampled
+    pulse, which the FMU's stages after 0.3 s do not see: 0.83 of a step at 0.64 m/s."""
     from pyneuromech.build.all import build_model
     from pyneuromech.cosim import FusedPress
     from pyneuromech.neural import pulse
 
-    path = build_model([], "NeuroMechanic.Examples.PressLinearSwitch", tmp_path, progress=lambda m: None)
+    shipped, s_start, (mu, tau, sigma), stop = RUNNABLE[example]
+    path = build_model([], f"NeuroMechanic.Examples.{example}", tmp_path, progress=lambda m: None)
     de = read_model_description(str(path)).defaultExperiment
-    assert (float(de.stopTime), float(de.stepSize)) == (0.6, 1e-4)
-    names = ["press.s_finger", "press.s_cap", "press.v_finger", "press.x_b", "press.fc_ag", "command.u"]
+    assert (float(de.stopTime), float(de.stepSize)) == (stop, 1e-4)
+    names = ["press.s_finger", "press.s_cap", "press.x_b", "press.fc_ag", "command.u"]
     h = float(de.stepSize)
     ex = simulate_fmu(str(path), output=names, output_interval=h)  # start, stop and step from its experiment
-    t = np.arange(int(round(0.6 / h)) + 1) * h
+    t = np.arange(int(round(stop / h)) + 1) * h
     assert np.array_equal(ex["time"], t)
-    u = pulse(t, 0.1, 0.35, 0.12)
+    u = pulse(t, mu, tau, sigma)
     assert np.array_equal(ex["command.u"], u)  # the block's pulse is the orchestrator's, sample for sample
-    press = FusedPress(fmu_dir / "LinearPress.fmu")
+    press = FusedPress(fmu_dir / f"{shipped}.fmu")
     try:
-        ref = press.run(0.0, u, np.zeros_like(u), duration=0.6, dt_neural=h, h=h)
+        ref = press.run(s_start, u, np.zeros_like(u), duration=stop, dt_neural=h, h=h)
     finally:
         press.close()
     shift = np.max(np.abs(ref["v_finger"])) * 1e-4  # m: the finger's travel in one internal step
     for name in ("s_finger", "s_cap"):
         assert np.max(np.abs(ex[f"press.{name}"] - ref[name])) < shift, name
-    assert np.max(ref["x_b"]) > ref["x_make"]  # a real press: the switch makes
+    assert np.max(ref["x_b"]) > ref["x_make"]  # a real press: the button makes
     make = [t[np.argmax(x >= ref["x_make"])] for x in (ex["press.x_b"], ref["x_b"])]
     assert abs(make[0] - make[1]) <= 1e-4 + 1e-12
     assert np.max(ex["press.fc_ag"]) == pytest.approx(np.max(ref["fc_ag"]), rel=1e-3)

@@ -51,8 +51,9 @@ for _m in ("Linear", "Tactile", "Touch"):
     STATES[f"NeuroMechanic.Examples.{_m}Press"] = STATES["NeuroMechanic.Examples.MidAirPress"] | {
         "button.s", "button.v"}
 #: Examples to simulate as they are (no inputs; built by build-model, not shipped as FMUs)
-RUNNABLE = {"NeuroMechanic.Examples.PressLinearSwitch":
-            {f"press.{s}" for s in STATES["NeuroMechanic.Examples.LinearPress"]}}
+RUNNABLE = {f"NeuroMechanic.Examples.{ex}": {f"press.{s}" for s in STATES[f"NeuroMechanic.Examples.{press}"]}
+            for ex, press in (("PressLinearSwitch", "LinearPress"), ("PressTactileSwitch", "TactilePress"),
+                              ("PressTouchSurface", "TouchPress"), ("PressMidAir", "MidAirPress"))}
 
 
 @pytest.fixture(scope="module")

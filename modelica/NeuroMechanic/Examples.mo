@@ -56,6 +56,18 @@ s_finger, velocity v, transducer x_b) and adds:
 connect(finger.flange_a, button.flange); finger.v_cap = button.v; button.s_finger = finger.s;
 s_cap = button.flange.s; v_cap = button.v; x_b = button.x_b.</p></html>"));
     end PartialPress;
+
+    partial model PartialCommandedPress "A press system to simulate as it is: rectangular commands for its muscles; an extending model declares the press and binds press.u_ag = command.u, press.u_an = command_an.u"
+      parameter SI.Time mu(min=0) = 0.1 "Onset of the agonist command";
+      parameter Real tau(unit="1", min=0, max=1) = 0.35 "Amplitude of the agonist command (fraction of full excitation; the CLI's default press of a key switch)";
+      parameter SI.Time sigma(min=0) = 0.12 "Duration of the agonist command";
+      NeuroMechanic.Sources.RectangularCommand command(mu=mu, tau=tau, sigma=sigma) "Agonist command" annotation (Placement(transformation(extent={{-80,10},{-60,30}})));
+      NeuroMechanic.Sources.RectangularCommand command_an(mu=0.25, tau=0, sigma=0.1) "Antagonist command (tau = 0: passive, as the shipped learner)" annotation (Placement(transformation(extent={{-80,-30},{-60,-10}})));
+      annotation (Icon(coordinateSystem(preserveAspectRatio=true, extent={{-100,-100},{100,100}}),
+          graphics={Ellipse(extent={{-100,-100},{100,100}}, lineColor={75,138,73}, fillColor={255,255,255},
+          fillPattern=FillPattern.Solid), Polygon(points={{-36,60},{64,0},{-36,-60},{-36,60}}, lineColor={0,0,255},
+          fillColor={75,138,73}, fillPattern=FillPattern.Solid)}));
+    end PartialCommandedPress;
   end BaseClasses;
 
   model LinearPress "Finger pressing a linear switch (MX Black-like)"
@@ -116,25 +128,46 @@ s_cap = button.flange.s; v_cap = button.v; x_b = button.x_b.</p></html>"));
   end MidAirPress;
 
   model PressLinearSwitch "Simulate this: one noise-free press of the linear switch by a rectangular command (0.6 s)"
+    extends NeuroMechanic.Examples.BaseClasses.PartialCommandedPress;
     NeuroMechanic.Examples.LinearPress press "Finger, agonist, antagonist and linear switch" annotation (Placement(transformation(extent={{-20,-20},{20,20}})));
-    NeuroMechanic.Sources.RectangularCommand command(mu=0.1, tau=0.35, sigma=0.12) "Agonist command (the CLI's default press of the linear switch)" annotation (Placement(transformation(extent={{-80,10},{-60,30}})));
-    NeuroMechanic.Sources.RectangularCommand command_an(mu=0.25, tau=0, sigma=0.1) "Antagonist command (tau = 0: passive, as the shipped learner)" annotation (Placement(transformation(extent={{-80,-30},{-60,-10}})));
   equation
     press.u_ag = command.u;
     press.u_an = command_an.u;
-    annotation (experiment(StopTime=0.6, Interval=0.0001), Icon(coordinateSystem(preserveAspectRatio=true,
-        extent={{-100,-100},{100,100}}), graphics={Ellipse(extent={{-100,-100},{100,100}}, lineColor={75,138,73},
-        fillColor={255,255,255}, fillPattern=FillPattern.Solid), Polygon(points={{-36,60},{64,0},{-36,-60},{-36,60}},
-        lineColor={0,0,255}, fillColor={75,138,73}, fillPattern=FillPattern.Solid)}), Documentation(info="<html><p>The press
+    annotation (experiment(StopTime=0.6, Interval=0.0001), Documentation(info="<html><p>The press
 system <code>LinearPress</code> driven by a command instead of the orchestrator: plot
 <code>press.s_finger</code>, <code>press.s_cap</code>, <code>press.f_contact</code>,
-<code>press.fc_ag</code> and <code>press.x_b</code> (the switch makes at 2 mm of travel). Swap
-<code>LinearPress</code> for <code>TactilePress</code>, <code>TouchPress</code> or
-<code>MidAirPress</code> to press the other buttons (touch and mid-air start 30 mm above their
-surface and need a stronger command: the CLI's default for them is tau = 0.7, sigma = 0.2 s,
-and a StopTime of 0.8 s). Built by this project's toolchain (<code>pyneuromech build-model
---class NeuroMechanic.Examples.PressLinearSwitch --simulate</code>) it gives the press that the
+<code>press.fc_ag</code> and <code>press.x_b</code> (the switch makes at 2 mm of travel).
+Built by this project's toolchain (<code>pyneuromech build-model --class
+NeuroMechanic.Examples.PressLinearSwitch --simulate</code>) it gives the press that the
 orchestrator gives the shipped <code>LinearPress</code> FMU for the same command with the
-noise off.</p></html>"));
+noise off. <code>PressTactileSwitch</code>, <code>PressTouchSurface</code> and
+<code>PressMidAir</code> press the other buttons.</p></html>"));
   end PressLinearSwitch;
+
+  model PressTactileSwitch "Simulate this: one noise-free press of the tactile switch by a rectangular command (0.6 s)"
+    extends NeuroMechanic.Examples.BaseClasses.PartialCommandedPress;
+    NeuroMechanic.Examples.TactilePress press "Finger, agonist, antagonist and tactile switch (makes at 2.2 mm)" annotation (Placement(transformation(extent={{-20,-20},{20,20}})));
+  equation
+    press.u_ag = command.u;
+    press.u_an = command_an.u;
+    annotation (experiment(StopTime=0.6, Interval=0.0001));
+  end PressTactileSwitch;
+
+  model PressTouchSurface "Simulate this: one noise-free press of the touch surface from 30 mm above it (0.8 s)"
+    extends NeuroMechanic.Examples.BaseClasses.PartialCommandedPress(tau=0.7, sigma=0.2);
+    NeuroMechanic.Examples.TouchPress press "Finger, agonist, antagonist and touch surface (makes at 10 mm2 of contact)" annotation (Placement(transformation(extent={{-20,-20},{20,20}})));
+  equation
+    press.u_ag = command.u;
+    press.u_an = command_an.u;
+    annotation (experiment(StopTime=0.8, Interval=0.0001));
+  end PressTouchSurface;
+
+  model PressMidAir "Simulate this: one noise-free mid-air press from 30 mm above its activation plane (0.8 s)"
+    extends NeuroMechanic.Examples.BaseClasses.PartialCommandedPress(tau=0.7, sigma=0.2);
+    NeuroMechanic.Examples.MidAirPress press "Finger, agonist, antagonist and mid-air button (makes 30 mm below the start)" annotation (Placement(transformation(extent={{-20,-20},{20,20}})));
+  equation
+    press.u_ag = command.u;
+    press.u_an = command_an.u;
+    annotation (experiment(StopTime=0.8, Interval=0.0001));
+  end PressMidAir;
 end Examples;
