@@ -232,8 +232,17 @@ def cmd_build_model(args) -> int:
 
     md = fmpy.read_model_description(str(path))
     by_name = {v.name: v for v in md.modelVariables}
-    names = args.plot or ([v.name for v in md.modelVariables if v.causality == "output"]
-                          or [d.variable.derivative.name for d in md.derivatives][:8])
+    shown = ""
+    names = args.plot
+    if not names:  # its outputs, else its states, else its other variables: at most 8 panels
+        for what, found in (("outputs", [v.name for v in md.modelVariables if v.causality == "output"]),
+                            ("states", [d.variable.derivative.name for d in md.derivatives]),
+                            ("variables", [v.name for v in md.modelVariables if v.causality == "local"
+                                           and v.type == "Real" and not v.name.startswith("der(")])):
+            if found:
+                names = found[:8]
+                shown = f" (the first 8 of its {len(found)} {what}; --plot names others)" if len(found) > 8 else ""
+                break
     unknown = [n for n in names if n not in by_name]
     if unknown:
         raise FMUError(f"--plot {' '.join(unknown)}: no such variable in {path.name}; give names of its "
@@ -249,7 +258,7 @@ def cmd_build_model(args) -> int:
     stop = f"{float(de.stopTime):g} s" if de is not None and de.stopTime is not None else "fmpy's default 1 s"
     model_timeseries(res["time"], {n: res[n] for n in names}, {n: by_name[n].unit or "" for n in names}, png,
                      title=f"{md.modelName}: {stop}")
-    print(f"{path}: simulated to {stop}; {len(names)} variables in {csv}, plotted in {png}")
+    print(f"{path}: simulated to {stop}; {len(names)} variables in {csv}, plotted in {png}{shown}")
     return 0
 
 

@@ -1015,3 +1015,12 @@ def test_build_model_builds_and_simulates_an_example_of_the_package(env, tmp_pat
 ])
 def test_build_model_with_bad_input_is_one_line(env, tmp_path, args, words):
     one_line_error(cli(env, "build-model", *args, cwd=tmp_path), *words)
+
+
+def test_build_model_does_not_overwrite_a_shipped_fmu(env, fmu_dir, tmp_path):
+    """A package class whose identifier is a shipped FMU's, built into the project's FMU folder,
+    would be taken for the shipped one (this one, the bare component, breaks the contract)."""
+    before = (fmu_dir / "MidAirButton.fmu").read_bytes()
+    one_line_error(cli(env, "build-model", "--class", "NeuroMechanic.Components.MidAirButton", "--out", fmu_dir,
+                       cwd=tmp_path), "MidAirButton.fmu is one of the project's own FMUs", "give another --out")
+    assert (fmu_dir / "MidAirButton.fmu").read_bytes() == before

@@ -727,10 +727,16 @@ def test_a_model_of_time_follows_its_drive_in_both_interfaces(tmp_path, fmi_vers
     communication step (a drive read at the communication point instead would be off by
     ~a h / 2 = 10 mm at h = 10 ms, and by 0.1 mm at h = 0.1 ms)."""
     path = build_fmu(oscillator_ir(), tmp_path, fmi_version=fmi_version, fmi_type="me_cs")
+    assert validate_fmu(str(path)) == []
     md = read_model_description(str(path))
     de = md.defaultExperiment
     assert (float(de.startTime), float(de.stopTime), float(de.stepSize)) == (0.0, 2.0, 0.01)
-    for h in (0.01, 1e-4, 0.0137):
+    # time is a known the outputs and derivatives depend on (FMI's independent variable)
+    by_name = {v.name: v for v in md.modelVariables}
+    deps = {u.variable.name: sorted(d.name for d in u.dependencies) for u in md.outputs + md.derivatives}
+    assert deps == {"y": ["x"], "ty": ["time", "x"], "der(x)": ["time"]}, deps
+    assert by_name["time"].causality == "independent"
+    for h in (0.01, 1e-4, 0.0137, 0.01234):  # on the 0.1 ms grid, and off it (h / n sub-steps)
         r = simulate_fmu(str(path), fmi_type="CoSimulation", step_size=h, output_interval=h, stop_time=2.0)
         exact = 2.0 / 7.0 * np.sin(7.0 * r["time"])
         assert np.max(np.abs(r["y"] - exact)) < 1e-12, h

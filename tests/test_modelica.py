@@ -219,6 +219,23 @@ def test_time_and_the_experiment_annotation_reach_the_ir(tmp_path):
             load_model("Timed", tmp_path / str(k))
 
 
+def test_one_derived_parameter_and_a_timed_integer_output(tmp_path):
+    """A model with exactly one derived parameter builds (CasADi returns a lone result bare);
+    an Integer output given a Real expression of time is refused like one of a state."""
+    (tmp_path / "One.mo").write_text(
+        'model One "one derived parameter"\n  parameter Real a(unit="1") = 1 "a";\n'
+        '  parameter Real b(unit="1") = 2*a "twice a";\n  Real x(start = 0, fixed = true) "x";\n'
+        'equation\n  der(x) = b;\nend One;\n')
+    ir = load_model("One", tmp_path)
+    assert float(ir.f_ode(0.0, [0.0], [], [1.0])) == 2.0 and "b" in {v.name for v in ir.locals}
+    (tmp_path / "T").mkdir()
+    (tmp_path / "T" / "Counts.mo").write_text(
+        'model Counts "an Integer of time"\n  output Integer n "a count";\n'
+        '  Real x(start = 0, fixed = true) "x";\nequation\n  der(x) = 1;\n  n = time*3.7;\nend Counts;\n')
+    with pytest.raises(BuildError, match="the Integer output 'n' is given a Real expression"):
+        load_model("Counts", tmp_path / "T")
+
+
 def test_a_redeclare_is_named_with_its_line_and_the_way_around_it(tmp_path):
     """pymoca keeps the original component's equations after a `redeclare` (the model came out
     "not balanced: 138 equations for 132 unknowns"): the build names the line and the way around."""
@@ -418,9 +435,8 @@ def test_composite_equals_coupled_separate_models(irs, btn, s0):
 
 def test_every_connector_is_placed_and_every_component_has_an_icon():
     """What a diagram editor needs (OMEdit, Dymola): each connector declaration of the package
-    carries a Placement (else it is not drawn, and cannot be connected by hand), and each
-    component class or the partial class it extends has an Icon. The annotations change no
-    FMU (GUIDs are equal with and without them)."""
+    (all written on one line) carries a Placement (else it is not drawn, and cannot be
+    connected by hand), and each component class or the partial class it extends has an Icon."""
     import re as _re
 
     connector = _re.compile(r"^\s+NeuroMechanic\.Interfaces\.(Flange_[ab]|RealInput|RealOutput)\s+\w+.*;\s*$")

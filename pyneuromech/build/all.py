@@ -54,7 +54,6 @@ def build_model(files, cls: str | None = None, out: Path | None = None, *, fmi_v
     does), a press model with `contract.check_press` (build-press)."""
     from ..paths import MODELICA_DIR, fmu_dir
     from .frontend import classes_in
-    from .models import identifier
 
     files = [Path(f) for f in files]
     if not files:  # a class of the NeuroMechanic package itself (an Example, say)
@@ -89,21 +88,28 @@ def build_model(files, cls: str | None = None, out: Path | None = None, *, fmi_v
     out = Path(out) if out is not None else files[0].parent
     if out.exists() and not out.is_dir():
         raise BuildError(f"--out {out}: a file, not a folder; give the folder to write the FMU to")
-    ident = identifier(cls)
-    if ident in {identifier(m) for m in FMU_MODELS} and out.resolve() == fmu_dir().resolve():
-        raise BuildError(f"{out / (ident + '.fmu')} is one of the project's own FMUs; rename the class or "
-                         f"give another --out")
+    _refuse_own_fmu(cls, out, fmu_dir())
     progress(f"building {cls} from {named} (with the NeuroMechanic package)")
     return build_all(out, [cls], extra=tuple(files), master=False, jobs=1, fmi_version=fmi_version,
                      fmi_type=fmi_type, progress=progress)[0]
 
 
-def _build_package_class(cls, out, fmi_version: str, fmi_type: str, progress, found, own_dir: Path) -> Path:
-    """build_model of a class of the package (``found``: its classes_in)."""
+def _refuse_own_fmu(cls: str, out: Path, own_dir: Path) -> None:
+    """A model whose FMU would overwrite one of the project's own (same identifier, same
+    folder) is refused: the orchestrator would take it for the shipped one."""
     from .models import identifier
 
-    examples = [n for n, kind, partial in found if n.startswith("NeuroMechanic.Examples.")
-                and kind in ("model", "block") and not partial]
+    ident = identifier(cls)
+    if ident in {identifier(m) for m in FMU_MODELS} and out.resolve() == Path(own_dir).resolve():
+        raise BuildError(f"{out / (ident + '.fmu')} is one of the project's own FMUs, which build-fmus "
+                         f"builds; rename the class or give another --out")
+
+
+def _build_package_class(cls, out, fmi_version: str, fmi_type: str, progress, found, own_dir: Path) -> Path:
+    """build_model of a class of the package (``found``: its classes_in)."""
+
+    examples = sorted((n for n, kind, partial in found if n.startswith("NeuroMechanic.Examples.Press")
+                       and kind in ("model", "block") and not partial), key=lambda n: "Linear" not in n)
     if cls is None:
         raise BuildError(f"no Modelica file given; give the .mo file that defines the model, or --class "
                          f"NAME of a NeuroMechanic class (its examples: {', '.join(examples)})")
@@ -118,9 +124,7 @@ def _build_package_class(cls, out, fmi_version: str, fmi_type: str, progress, fo
     out = Path(out) if out is not None else Path.cwd()
     if out.exists() and not out.is_dir():
         raise BuildError(f"--out {out}: a file, not a folder; give the folder to write the FMU to")
-    if cls in FMU_MODELS and out.resolve() == own_dir.resolve():
-        raise BuildError(f"{out / (identifier(cls) + '.fmu')} is one of the project's own FMUs, which "
-                         f"build-fmus builds; give another --out")
+    _refuse_own_fmu(cls, out, own_dir)
     progress(f"building {cls} from the NeuroMechanic package")
     return build_all(out, [cls], master=False, jobs=1, fmi_version=fmi_version, fmi_type=fmi_type,
                      progress=progress)[0]

@@ -140,6 +140,17 @@ def _dense_call(f: ca.Function, args: list) -> ca.SX | ca.MX:
     return ca.densify(ca.vertcat(*parts)) if parts else ca.DM.zeros(0, 1)
 
 
+def _sx_or_mx(make, what: str) -> ca.Function:
+    """``make(ca.SX)``, or ``make(ca.MX)`` where SX fails (functions with MX-only nodes)."""
+    err = None
+    for sym in (ca.SX, ca.MX):
+        try:
+            return make(sym)
+        except Exception as e:
+            err = e
+    raise BuildError(f"{what}: {err}")
+
+
 def _wrap(f: ca.Function, name: str, sizes: list[int], what: str) -> ca.Function:
     """A copy of ``f`` named ``name`` with dense column-vector inputs and one dense output."""
     if f.n_in() != len(sizes):
@@ -147,14 +158,13 @@ def _wrap(f: ca.Function, name: str, sizes: list[int], what: str) -> ca.Function
     for i, n in enumerate(sizes):
         if f.numel_in(i) != n:
             raise BuildError(f"{what}: argument {i} ({f.name_in(i)}) has {f.numel_in(i)} elements, expected {n}")
-    for sym in (ca.SX, ca.MX):
-        try:
-            args = [sym.sym(f"a{i}", n) for i, n in enumerate(sizes)]
-            in_args = [ca.reshape(a, f.size_in(i)) for i, a in enumerate(args)]
-            return ca.Function(name, args, [_dense_call(f, in_args)], [f"a{i}" for i in range(len(sizes))], ["r"])
-        except Exception as e:  # SX fails for functions with MX-only nodes: fall back to MX
-            err = e
-    raise BuildError(f"{what}: cannot wrap the CasADi function: {err}")
+
+    def make(sym):
+        args = [sym.sym(f"a{i}", n) for i, n in enumerate(sizes)]
+        in_args = [ca.reshape(a, f.size_in(i)) for i, a in enumerate(args)]
+        return ca.Function(name, args, [_dense_call(f, in_args)], [f"a{i}" for i in range(len(sizes))], ["r"])
+
+    return _sx_or_mx(make, f"{what}: cannot wrap the CasADi function")
 
 
 def _timed(f: ca.Function, sizes: list[int]) -> ca.Function:
@@ -162,36 +172,33 @@ def _timed(f: ca.Function, sizes: list[int]) -> ca.Function:
     one (ModelIR allows both)."""
     if f.n_in() != len(sizes) - 1:
         return f
-    for sym in (ca.SX, ca.MX):
-        try:
-            t = sym.sym("t")
-            args = [sym.sym(f.name_in(i), f.size_in(i)) for i in range(f.n_in())]
-            return ca.Function(f.name(), [t] + args, f.call(args), ["t"] + f.name_in(), f.name_out())
-        except Exception as e:  # SX fails for functions with MX-only nodes: fall back to MX
-            err = e
-    raise BuildError(f"{f.name()}: cannot add a time argument to the CasADi function: {err}")
+
+    def make(sym):
+        args = [sym.sym(f.name_in(i), f.size_in(i)) for i in range(f.n_in())]
+        return ca.Function(f.name(), [sym.sym("t")] + args, f.call(args), ["t"] + f.name_in(), f.name_out())
+
+    return _sx_or_mx(make, f"{f.name()}: cannot add a time argument to the CasADi function")
 
 
 def _output_rate(ode: ca.Function, out: ca.Function, name: str, nx: int, nu: int, np_: int, ny: int) -> ca.Function:
     """dy/dt of the ny outputs along the trajectory: dy/dt + dy/dx f_ode(t, x, u, p) + dy/du du,
     the inputs' derivative du (zero when they are held): what fmi2GetRealOutputDerivatives
     returns at order 1 (maxOutputDerivativeOrder = 1)."""
-    for sym in (ca.SX, ca.MX):
-        try:
-            t, x, u, p, du = sym.sym("t"), sym.sym("x", nx), sym.sym("u", nu), sym.sym("p", np_), sym.sym("du", nu)
-            rate = sym.zeros(ny, 1)
-            if ny:
-                y = out(t, x, u, p)[0:ny]
-                if ca.depends_on(y, t):
-                    rate = rate + ca.jacobian(y, t)
-                if nx:
-                    rate = rate + ca.jtimes(y, x, ode(t, x, u, p))
-                if nu:
-                    rate = rate + ca.jtimes(y, u, du)
-            return ca.Function(name, [t, x, u, p, du], [rate], ["a0", "a1", "a2", "a3", "a4"], ["r"])
-        except Exception as e:  # SX fails for functions with MX-only nodes: fall back to MX
-            err = e
-    raise BuildError(f"{name}: cannot differentiate the outputs for fmi2GetRealOutputDerivatives: {err}")
+
+    def make(sym):
+        t, x, u, p, du = sym.sym("t"), sym.sym("x", nx), sym.sym("u", nu), sym.sym("p", np_), sym.sym("du", nu)
+        rate = sym.zeros(ny, 1)
+        if ny:
+            y = out(t, x, u, p)[0:ny]
+            if ca.depends_on(y, t):
+                rate = rate + ca.jacobian(y, t)
+            if nx:
+                rate = rate + ca.jtimes(y, x, ode(t, x, u, p))
+            if nu:
+                rate = rate + ca.jtimes(y, u, du)
+        return ca.Function(name, [t, x, u, p, du], [rate], ["a0", "a1", "a2", "a3", "a4"], ["r"])
+
+    return _sx_or_mx(make, f"{name}: cannot differentiate the outputs for fmi2GetRealOutputDerivatives")
 
 
 def _deps(sp: ca.Sparsity, row: int) -> list[int]:
@@ -410,6 +417,9 @@ class _Job:
 def _check_ir(ir: ModelIR) -> None:
     if not _IDENT.match(ir.identifier or ""):
         raise BuildError(f"model identifier {ir.identifier!r} is not a C identifier")
+    if not (ir.states or ir.outputs or ir.locals):
+        raise BuildError(f"{ir.identifier}: no states, outputs or other variables, nothing for an FMU to "
+                         f"compute; give the model an equation")
     names = ["time"]
     names += [v.name for v in ir.states] + [f"der({v.name})" for v in ir.states]
     names += [v.name for v in ir.inputs + ir.outputs + ir.locals + ir.parameters] + [INTERNAL_STEP_NAME]
@@ -469,8 +479,8 @@ def _prepare(ir: ModelIR, out_dir: Path, internal_step: float, stage_root: Path,
         for i, v in enumerate(ir.states):
             if x_exact[i] and not math.isfinite(x0[i]):
                 raise BuildError(f"{mid}: the start value of state {v.name!r} is {x0[i]}")
-        sp_ode_x, sp_ode_u = w.ode.jac_sparsity(0, 1), w.ode.jac_sparsity(0, 2)
-        sp_out_x, sp_out_u = w.out.jac_sparsity(0, 1), w.out.jac_sparsity(0, 2)
+        sp_ode_t, sp_ode_x, sp_ode_u = (w.ode.jac_sparsity(0, k) for k in range(3))
+        sp_out_t, sp_out_x, sp_out_u = (w.out.jac_sparsity(0, k) for k in range(3))
 
         stage = stage_root / mid
         src = stage / "sources"
@@ -622,13 +632,15 @@ int pnm_eval_rate(double t, const double *x, const double *u, const double *p, c
                           {"unit": "s", "start": _xml_double(internal_step), "min": "0.0"}))
     assert [v.name for v in variables] == names and [v.vr for v in variables] == list(range(len(names)))
 
-    def deps(sp_x: ca.Sparsity, sp_u: ca.Sparsity, row: int) -> list[int]:
-        """The value references of the states and inputs an output or a derivative depends on."""
-        return sorted([vr_x + j for j in _deps(sp_x, row)] + [vr_u + j for j in _deps(sp_u, row)])
+    def deps(sp_t: ca.Sparsity, sp_x: ca.Sparsity, sp_u: ca.Sparsity, row: int) -> list[int]:
+        """The value references of the knowns an output or a derivative depends on: time (0,
+        the independent variable), states and inputs."""
+        return sorted(([0] if _deps(sp_t, row) else []) + [vr_x + j for j in _deps(sp_x, row)]
+                      + [vr_u + j for j in _deps(sp_u, row)])
 
     structure = _Structure(
-        outputs=[(vr_y + i, deps(sp_out_x, sp_out_u, i)) for i in range(ny)],
-        derivatives=[(vr_dx + i, deps(sp_ode_x, sp_ode_u, i)) for i in range(nx)],
+        outputs=[(vr_y + i, deps(sp_out_t, sp_out_x, sp_out_u, i)) for i in range(ny)],
+        derivatives=[(vr_dx + i, deps(sp_ode_t, sp_ode_x, sp_ode_u, i)) for i in range(nx)],
         # outputs, der(x) and calculated states; no dependencies attribute (= may depend on all knowns)
         initial=sorted([vr_y + i for i in range(ny)] + [vr_dx + i for i in range(nx)]
                        + [vr_x + i for i in range(nx) if not x_exact[i]]),

@@ -372,9 +372,8 @@ def _build_ir(class_name: str, model, source_files: list[str], lib: _Library) ->
     except RuntimeError as exc:
         raise BuildError(f"{where}: cannot turn the flattened equations into CasADi SX: {exc}")
     dep_fun = ca.Function("dep", [t_mx] + p_mx, dep_vals) if dep_vals else None
-    dep_sx = [ca.vec(e) for e in dep_fun.expand()(t_sx, *p_sx)] if dep_fun else []
-    if not isinstance(dep_sx, list):
-        dep_sx = [dep_sx]
+    # .call returns a list whatever the number of outputs (a call with one returns the bare SX)
+    dep_sx = [ca.vec(e) for e in dep_fun.expand().call([t_sx, *p_sx])] if dep_fun else []
 
     X = ca.vertcat(*x_sx) if x_sx else ca.SX(0, 1)
     XD = ca.vertcat(*xd_sx) if xd_sx else ca.SX(0, 1)
@@ -556,8 +555,9 @@ def _check_discrete_outputs(outputs, f_out, x0, u0, p0, where: str, files: list[
         def draw(n):
             return rng.choice([-1.0, 1.0], n) * 10.0 ** rng.uniform(-4, 0, n)
         points.append((x0 + draw(x0.size), u0 + draw(u0.size)))
-    for x, u in points:
-        y = np.array(f_out(0.0, x, u, p0), dtype=float).ravel()
+    times = [0.0] + list(rng.uniform(0.0, 10.0, len(points) - 1))  # a time-dependent expression too
+    for (x, u), t in zip(points, times):
+        y = np.array(f_out(t, x, u, p0), dtype=float).ravel()
         for i, o in typed:
             v = y[i]
             if not np.isfinite(v):
@@ -720,11 +720,19 @@ def _experiment(lib: _Library, class_name: str) -> dict[str, float]:
     except OSError:
         return {}
     masked = adapter.mask_comments_and_strings(body)
-    m = re.search(r"\bexperiment\s*\(([^()]*)\)", masked)
+    m = re.search(r"\bexperiment\s*\(", masked)
     if m is None:
         return {}
+    depth, j = 1, m.end()
+    while j < len(masked) and depth:
+        depth += {"(": 1, ")": -1}.get(masked[j], 0)
+        j += 1
+    args = masked[m.end():j - 1]
+    if "(" in args:
+        raise BuildError(f"{span.file}: {class_name}'s experiment annotation has an expression "
+                         f"({' '.join(args.split())}); give StartTime, StopTime, Interval and Tolerance as numbers")
     out: dict[str, float] = {}
-    for item in filter(None, (a.strip() for a in m.group(1).split(","))):
+    for item in filter(None, (a.strip() for a in args.split(","))):
         key, _, value = (t.strip() for t in item.partition("="))
         if key not in EXPERIMENT_KEYS:
             continue
