@@ -11,6 +11,20 @@ One-call functions: `simulate_press`, `train` and `model_parameters` (what
 """
 __version__ = "0.1.0"
 
+import os as _os
+import platform as _platform
+
+#: OpenBLAS chooses its kernels by the CPU it finds (Haswell's on AVX2 machines, SkylakeX's on
+#: AVX-512 ones), and the learner's GP fits round differently under each: one seed's learner
+#: path, and so its Table 2, would differ from one machine to the next (seed 1's linear error
+#: was 70 ms under one, 47 ms under the other). On x86-64 every run takes the AVX2 kernels,
+#: which every x86-64 machine of this decade has, so that a seed gives the same results bit
+#: for bit on any of them. It must be set before numpy loads OpenBLAS, i.e. before numpy is
+#: first imported; an OPENBLAS_CORETYPE of your own is kept.
+BLAS_CORETYPE = "Haswell"
+if _platform.machine().lower() in ("x86_64", "amd64"):
+    _os.environ.setdefault("OPENBLAS_CORETYPE", BLAS_CORETYPE)
+
 
 def _line_buffered() -> None:
     """Flush stdout and stderr at every newline (the command line, and each worker of a

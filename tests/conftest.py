@@ -1,6 +1,8 @@
 """Shared fixtures: the toy FMUs of tests/toy_fmus.py, built once per test session."""
 from __future__ import annotations
 
+from pyneuromech import BLAS_CORETYPE  # first: it fixes OpenBLAS's kernels before anything loads numpy
+
 import casadi as ca
 import pytest
 
@@ -56,3 +58,9 @@ def fmu_dir():
     from pyneuromech.paths import ensure_fmus
 
     return ensure_fmus(progress=lambda s: None)
+
+
+def pytest_report_header(config):
+    import os
+
+    return f"OpenBLAS kernels: {os.environ.get('OPENBLAS_CORETYPE', 'chosen by the CPU')} (pyneuromech: {BLAS_CORETYPE} on x86-64)"

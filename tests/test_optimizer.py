@@ -162,3 +162,24 @@ def test_mu_min_raises_the_lower_bound_of_the_onsets_only():
     assert raised["mu"] == (0.15, base["mu"][1]) and raised["mu_an"] == (0.15, base["mu_an"][1])
     assert {k: v for k, v in raised.items() if k not in ("mu", "mu_an")} == \
         {k: v for k, v in base.items() if k not in ("mu", "mu_an")}
+
+
+def test_openblas_runs_the_same_kernels_on_every_x86_64_machine():
+    """One seed's learner path hangs on the GP fits' rounding, which OpenBLAS's kernels set:
+    importing pyneuromech before numpy fixes them (AVX2's), so that a seed's Table 2 is the same
+    on an AVX-512 machine as on an AVX2 one; an OPENBLAS_CORETYPE of one's own is kept."""
+    import os
+    import platform
+    import subprocess
+    import sys
+
+    if platform.machine().lower() not in ("x86_64", "amd64"):
+        pytest.skip("OpenBLAS's x86-64 kernels only")
+    probe = ("import pyneuromech, numpy, scipy.linalg; from threadpoolctl import threadpool_info; "
+             "print(sorted({i['architecture'] for i in threadpool_info() if i['internal_api'] == 'openblas'}))")
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_CORETYPE"}
+    out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "['Haswell']", out.stdout + out.stderr
+    out = subprocess.run([sys.executable, "-c", probe], env={**env, "OPENBLAS_CORETYPE": "Sandybridge"},
+                         capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "['Sandybridge']", out.stdout + out.stderr

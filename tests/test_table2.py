@@ -51,6 +51,11 @@ def test_outputs_and_shape_of_the_json(t2):
         assert sum(act) / len(act) == pytest.approx(b[name]["activation_success"], abs=1e-12), name
 
 
+@pytest.mark.xfail(strict=True, reason="tactile 51 ms against linear 47 ms on seed 1 (paper 40 against 47 ms): "
+                   "both share the onset's floor and differ by where the learner left pc_e; over five seeds "
+                   "tactile minus linear is -2 ms [-15, +10] (docs/DESIGN.md section 7), so one seed lands "
+                   "either way (with the AVX-512 kernels of OpenBLAS, before they were fixed, seed 1 gave 51 "
+                   "against 70 ms)")
 def test_tactile_error_below_linear(t2):
     _, b = t2
     assert b["tactile"]["perceptual_error_ms"] < b["linear"]["perceptual_error_ms"]
@@ -78,16 +83,16 @@ def test_physical_buttons_activate_reliably_with_tens_of_ms_of_spread(t2):
         assert 20.0 <= b[name]["perceptual_error_ms"] <= 100.0, name
 
 
-@pytest.mark.xfail(strict=True, reason="touch 37 ms against linear 47 ms (paper 76 against 26-47 ms): the 7 mm "
-                   "start-height spread adds only ~21 ms of travel time (3.6 ms/mm at 0.27 m/s of contact speed) "
-                   "to the 58 ms onset spread every button shares; the learner before its fixes met it on 2 of 5 seeds, by where it left pc_e, this one "
-                   "on 1 of 5 (seed 4; docs/DESIGN.md section 7)")
 def test_touch_has_the_largest_sd_of_perceptual_error(t2):
+    """Holds on seed 1, by 2 ms (touch 37, tactile 35, linear and mid-air 34 ms), not by the
+    paper's margin (76 against 26-47 ms): the 7 mm start-height spread adds only ~21 ms of
+    travel time to the ~58 ms onset spread every button shares; over five seeds it is the
+    learner's luck (docs/DESIGN.md section 7)."""
     _, b = t2
     assert b["touch"]["perceptual_error_sd_ms"] == max(r["perceptual_error_sd_ms"] for r in b.values())
 
 
-@pytest.mark.xfail(strict=True, reason="mid-air 46 ms against linear 70 and touch 55 ms (paper 178 ms): every "
+@pytest.mark.xfail(strict=True, reason="mid-air 50 ms against linear 47 and touch 55 ms (paper 178 ms): every "
                    "button's p-centers share the 55 ms onset spread, and our learner places mid-air's pc_e "
                    "as well as the others'; the paper's 178 ms is an offset of its pc_e (178/47 = 3.8 = a "
                    "folded normal with b = 178, s = 47 ms), see docs/DESIGN.md section 7")
@@ -99,7 +104,7 @@ def test_midair_has_by_far_the_largest_perceptual_error(t2):
 
 def test_midair_has_the_lowest_success(t2):
     """Mid-air's activation plane is fixed in space (DESIGN.md §4): with the 7 mm spread of
-    start heights an open-loop press that costs little force often falls short (73 %, paper
+    start heights an open-loop press that costs little force often falls short (75 %, paper
     54 %); with a plane 3 cm below each start it activates 98 % of the time."""
     _, b = t2
     assert b["midair"]["activation_success"] == min(r["activation_success"] for r in b.values())
