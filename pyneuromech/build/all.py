@@ -54,11 +54,30 @@ def build_model(files, cls: str | None = None, out: Path | None = None, *, fmi_v
     does), a press model with `contract.check_press` (build-press)."""
     from ..paths import MODELICA_DIR, fmu_dir
     from .frontend import classes_in
+    from .models import identifier
 
     files = [Path(f) for f in files]
-    if not files:  # a class of the NeuroMechanic package itself (an Example, say)
-        return _build_package_class(cls, out, fmi_version, fmi_type, progress, classes_in(
-            sorted(Path(MODELICA_DIR).rglob("*.mo"))), fmu_dir())
+    if files:
+        cls, named = _file_class(files, cls)
+    else:  # a class of the NeuroMechanic package itself (an Example, say)
+        cls = _package_class(cls, classes_in(sorted(Path(MODELICA_DIR).rglob("*.mo"))))
+        named = "the NeuroMechanic package"
+    out = Path(out) if out is not None else files[0].parent if files else Path.cwd()
+    if out.exists() and not out.is_dir():
+        raise BuildError(f"--out {out}: a file, not a folder; give the folder to write the FMU to")
+    ident = identifier(cls)
+    if ident in {identifier(m) for m in FMU_MODELS} and out.resolve() == fmu_dir().resolve():
+        raise BuildError(f"{out / (ident + '.fmu')} is one of the project's own FMUs, which build-fmus "
+                         f"builds; rename the class or give another --out")
+    progress(f"building {cls} from {named}")
+    return build_all(out, [cls], extra=tuple(files), master=False, jobs=1, fmi_version=fmi_version,
+                     fmi_type=fmi_type, progress=progress)[0]
+
+
+def _file_class(files: list[Path], cls: str | None) -> tuple[str, str]:
+    """(the class to build, the files' names) of a model in the user's ``files``."""
+    from .frontend import classes_in
+
     for f in files:
         if f.is_dir():
             raise BuildError(f"{f}: a folder; give the .mo file that defines the model")
@@ -85,29 +104,11 @@ def build_model(files, cls: str | None = None, out: Path | None = None, *, fmi_v
     else:
         raise BuildError(f"{named} define{'s' if len(files) == 1 else ''} {len(models)} models "
                          f"({', '.join(models) or 'none'}); name the one to build with --class")
-    out = Path(out) if out is not None else files[0].parent
-    if out.exists() and not out.is_dir():
-        raise BuildError(f"--out {out}: a file, not a folder; give the folder to write the FMU to")
-    _refuse_own_fmu(cls, out, fmu_dir())
-    progress(f"building {cls} from {named} (with the NeuroMechanic package)")
-    return build_all(out, [cls], extra=tuple(files), master=False, jobs=1, fmi_version=fmi_version,
-                     fmi_type=fmi_type, progress=progress)[0]
+    return cls, f"{named} (with the NeuroMechanic package)"
 
 
-def _refuse_own_fmu(cls: str, out: Path, own_dir: Path) -> None:
-    """A model whose FMU would overwrite one of the project's own (same identifier, same
-    folder) is refused: the orchestrator would take it for the shipped one."""
-    from .models import identifier
-
-    ident = identifier(cls)
-    if ident in {identifier(m) for m in FMU_MODELS} and out.resolve() == Path(own_dir).resolve():
-        raise BuildError(f"{out / (ident + '.fmu')} is one of the project's own FMUs, which build-fmus "
-                         f"builds; rename the class or give another --out")
-
-
-def _build_package_class(cls, out, fmi_version: str, fmi_type: str, progress, found, own_dir: Path) -> Path:
-    """build_model of a class of the package (``found``: its classes_in)."""
-
+def _package_class(cls: str | None, found) -> str:
+    """``cls``, checked to be a model of the package (``found``: its classes_in)."""
     examples = sorted((n for n, kind, partial in found if n.startswith("NeuroMechanic.Examples.Press")
                        and kind in ("model", "block") and not partial), key=lambda n: "Linear" not in n)
     if cls is None:
@@ -121,13 +122,7 @@ def _build_package_class(cls, out, fmi_version: str, fmi_type: str, progress, fo
     if kind not in ("model", "block") or partial:
         raise BuildError(f"--class {cls}: a {'partial ' if partial else ''}{kind}, not a model to build; "
                          f"give a model such as {examples[0]}")
-    out = Path(out) if out is not None else Path.cwd()
-    if out.exists() and not out.is_dir():
-        raise BuildError(f"--out {out}: a file, not a folder; give the folder to write the FMU to")
-    _refuse_own_fmu(cls, out, own_dir)
-    progress(f"building {cls} from the NeuroMechanic package")
-    return build_all(out, [cls], master=False, jobs=1, fmi_version=fmi_version, fmi_type=fmi_type,
-                     progress=progress)[0]
+    return cls
 
 
 #: the name the CLI's build-button and the package export

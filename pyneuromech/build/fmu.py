@@ -167,10 +167,10 @@ def _wrap(f: ca.Function, name: str, sizes: list[int], what: str) -> ca.Function
     return _sx_or_mx(make, f"{what}: cannot wrap the CasADi function")
 
 
-def _timed(f: ca.Function, sizes: list[int]) -> ca.Function:
+def _timed(f: ca.Function) -> ca.Function:
     """``f`` with time as its first argument: a time-invariant ``f(x, u, p)`` gains an unused
     one (ModelIR allows both)."""
-    if f.n_in() != len(sizes) - 1:
+    if f.n_in() != 3:
         return f
 
     def make(sym):
@@ -458,8 +458,8 @@ def _prepare(ir: ModelIR, out_dir: Path, internal_step: float, stage_root: Path,
 
     with _CASADI_LOCK:
         w = _Wrapped(
-            ode=_wrap(_timed(ir.f_ode, [1, nx, nu, np_]), f"{mid}_ode", [1, nx, nu, np_], "f_ode"),
-            out=_wrap(_timed(ir.f_out, [1, nx, nu, np_]), f"{mid}_out", [1, nx, nu, np_], "f_out"),
+            ode=_wrap(_timed(ir.f_ode), f"{mid}_ode", [1, nx, nu, np_], "f_ode"),
+            out=_wrap(_timed(ir.f_out), f"{mid}_out", [1, nx, nu, np_], "f_out"),
             init=_wrap(ir.f_init, f"{mid}_init", [np_], "f_init"),
             rate=None,
         )

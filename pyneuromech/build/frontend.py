@@ -681,26 +681,32 @@ def _without_annotations(text: str) -> str:
     """``text`` with every ``annotation(...)`` (balanced parentheses, strings skipped) cut out,
     so that a declaration's description is found before one (``x "descr" annotation(Dialog(
     group="Display"));``, as OMEdit writes Placement and Dialog annotations)."""
-    out, i, n = [], 0, len(text)
+    out, i = [], 0
     for m in re.finditer(r"\bannotation\s*\(", text):
         if m.start() < i:
             continue
-        j, depth = m.end(), 1
-        while j < n and depth:
-            c = text[j]
-            if c == '"':  # skip a string, with its escaped quotes
-                j += 1
-                while j < n and text[j] != '"':
-                    j += 2 if text[j] == "\\" else 1
-            elif c == "(":
-                depth += 1
-            elif c == ")":
-                depth -= 1
-            j += 1
         out.append(text[i:m.start()])
-        i = j
+        i = _after_parenthesis(text, m.end())
     out.append(text[i:])
     return "".join(out)
+
+
+def _after_parenthesis(text: str, j: int) -> int:
+    """The index after the parenthesis that closes the one opened just before ``text[j]``
+    (strings, with their escaped quotes, skipped); len(text) if it never closes."""
+    n, depth = len(text), 1
+    while j < n and depth:
+        c = text[j]
+        if c == '"':
+            j += 1
+            while j < n and text[j] != '"':
+                j += 2 if text[j] == "\\" else 1
+        elif c == "(":
+            depth += 1
+        elif c == ")":
+            depth -= 1
+        j += 1
+    return j
 
 
 #: The experiment annotation's settings and the FMI DefaultExperiment attribute of each.
@@ -723,11 +729,7 @@ def _experiment(lib: _Library, class_name: str) -> dict[str, float]:
     m = re.search(r"\bexperiment\s*\(", masked)
     if m is None:
         return {}
-    depth, j = 1, m.end()
-    while j < len(masked) and depth:
-        depth += {"(": 1, ")": -1}.get(masked[j], 0)
-        j += 1
-    args = masked[m.end():j - 1]
+    args = masked[m.end():_after_parenthesis(masked, m.end()) - 1]
     if "(" in args:
         raise BuildError(f"{span.file}: {class_name}'s experiment annotation has an expression "
                          f"({' '.join(args.split())}); give StartTime, StopTime, Interval and Tolerance as numbers")
