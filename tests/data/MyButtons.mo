@@ -58,7 +58,7 @@ package MyButtons "A user's own buttons, written against the button contract (fm
     NeuroMechanic.Components.LinearButton button(x_make=x_make, x_break=x_break) "Button";
   equation
     connect(push.flange, button.flange);
-    button.s_finger = s_finger;
+    connect(s_finger, button.s_finger);
     s_cap = button.flange.s;
     v_cap = button.v;
     x_b = button.x_b;
