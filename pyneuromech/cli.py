@@ -1009,7 +1009,7 @@ def parser() -> argparse.ArgumentParser:
                     help="check the model description and binary only, without the exercise press")
     ck.add_argument("--push", type=_excitation, default=None, metavar="LEVEL",
                     help="agonist excitation of the exercise press, above 0 and at most 1 (default 0.5, about "
-                         "5.5 N against a key switch, 3.6 N through air): more for a heavier button")
+                         "5.4 N against a key switch, 3.6 N through air): more for a heavier button")
     ck.add_argument("--me-step", type=_me_step, default=None, metavar="S",
                     help="a Model Exchange FMU's RK4 step in s (default 1e-4; smaller for a stiff button, as "
                          "--set me_step=S of train)")

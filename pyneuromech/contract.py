@@ -345,7 +345,7 @@ def one_line(problems: list[str]) -> str:
 # ------------------------------------------------------------------------------ the press test
 
 #: The exercise press: agonist excitation (onset s, level, duration s) from rest, within one
-#: press window. Its peak active force, ~5.5 N against a key switch and ~3.6 N through air,
+#: press window. Its peak active force, ~5.4 N against a key switch and ~3.6 N through air,
 #: bottoms out a key switch and carries the finger past a mid-air plane 3 cm below the start.
 EXERCISE_PULSE = (0.1, 0.5, 0.3)
 EXERCISE_WINDOW = 1.0  # s, the protocol's press window (neural.WINDOW)
