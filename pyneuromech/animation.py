@@ -72,8 +72,10 @@ class Events:
         touching = np.flatnonzero(np.asarray(tr.delta) > 0)
         pairs = ActivationDetector.for_trajectory(tr).events(tr.t, tr.x_b)
 
-        def finite(v):
-            return float(v) if v is not None and math.isfinite(v) else None
+        t0, t1 = float(tr.t[0]), float(tr.t[-1])
+
+        def finite(v):  # an event outside the recorded window (a damaged record) is not drawn
+            return float(v) if v is not None and math.isfinite(v) and t0 <= v <= t1 else None
 
         contact = None
         if touching.size:  # the first touch, interpolated as the detector's crossings are

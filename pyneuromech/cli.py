@@ -23,6 +23,8 @@ _CHILD_ENV = "PYNEUROMECH_SUPERVISED"
 _READY_ENV = "PYNEUROMECH_READY_FD"
 #: s: a child still running this long after a second Ctrl-C gets a line (a third one kills it).
 HINT_AFTER = 3.0
+#: s: two SIGINTs closer than this are one interrupt delivered twice (to this process and its group).
+SAME_INTERRUPT = 0.02
 #: Output folder of each command when --out is not given (for the crash message).
 _DEFAULT_OUT = {"press": "runs/press", "table2": "runs/table2", "compare": "runs/compare", "sweep": "runs/sweep",
                 "run": "runs"}
@@ -129,6 +131,19 @@ def _fmu_file(text: str) -> str:
     return text
 
 
+def _csv_file(text: str) -> str:
+    if not text.strip():
+        raise argparse.ArgumentTypeError("an empty path; give the .csv file")
+    return text
+
+
+def _design(text: str) -> str:
+    if not text.strip():
+        raise argparse.ArgumentTypeError("an empty design; give a button, a force-curve .csv, a button .fmu "
+                                         "or a folder of them")
+    return text
+
+
 def _folder(text: str) -> str:
     if not text.strip():
         raise argparse.ArgumentTypeError("an empty folder name; give a folder to write to (e.g. runs/mine)")
@@ -137,6 +152,9 @@ def _folder(text: str) -> str:
     # the nearest folder that exists must take new files: found now, not after a training
     here = os.path.abspath(text)
     while not os.path.exists(here):
+        if os.path.islink(here):  # a link to nothing: no folder can be made in its place
+            raise argparse.ArgumentTypeError(f"'{text}': {here} is a symbolic link to {os.readlink(here)}, which "
+                                             f"does not exist; remove the link or give another folder")
         here = os.path.dirname(here)
     if not os.path.isdir(here):
         raise argparse.ArgumentTypeError(f"'{text}' lies under the file {here}, not a directory; give a folder to write to")
@@ -359,6 +377,10 @@ def cmd_animate(args) -> int:
     out = Path(args.out) if args.out else Path(args.run) / f"test_press_{r.k:03d}.gif"
     if out.suffix.lower() != ".gif":
         raise _Stop(f"--out {out}: the animation is a GIF; give a file name ending in .gif", EXIT_USER)
+    try:
+        _folder(str(out.parent))  # the folder it goes into: a file in the way, a dangling link, no permission
+    except argparse.ArgumentTypeError as exc:
+        raise _Stop(f"--out {out}: {exc}", EXIT_USER) from None
     title = f"{r.label}: test press {r.k} of {r.presses}"
     plots.press_timeseries(r.trajectory, out.with_suffix(".png"), title=title)
     animation.press_animation(r.trajectory, out, r.button, r.events, title=title)
@@ -442,7 +464,7 @@ def _trials_kept(out: Path, since: float) -> str:
         if h.stat().st_mtime < since:
             return ""
         n = len(json.loads(h.read_text())["trials"])
-    except (OSError, ValueError, KeyError, TypeError):
+    except (OSError, ValueError, KeyError, TypeError, RecursionError):
         return ""
     return f"the {n} trial{'s' if n != 1 else ''} done {'are' if n != 1 else 'is'} kept in {h}"
 
@@ -827,7 +849,7 @@ def parser() -> argparse.ArgumentParser:
     b.set_defaults(fn=cmd_build)
 
     def curve_options(sp):
-        sp.add_argument("--force-curve", metavar="FILE",
+        sp.add_argument("--force-curve", metavar="FILE", type=_csv_file,
                         help="a measured force curve (ThereminGoat CSV: force gf, displacement mm) "
                              "as the FD table of the linear/tactile button")
         sp.add_argument("--make", type=_nonneg_float, metavar="MM",
@@ -836,7 +858,7 @@ def parser() -> argparse.ArgumentParser:
         sp.add_argument("--break", dest="break_", type=_nonneg_float, metavar="MM",
                         help="break (release) travel, mm, with --force-curve (default: 0.1 mm above a datasheet's or "
                              "--make's make point, else the table button's)")
-        sp.add_argument("--datasheets", metavar="FILE", default=None,
+        sp.add_argument("--datasheets", metavar="FILE", type=_csv_file, default=None,
                         help="a CSV of your own switches' make points (columns switch, make_mm[, travel_mm, "
                              "reset_mm, basis, source]), looked up before the shipped table")
 
@@ -905,7 +927,7 @@ def parser() -> argparse.ArgumentParser:
     t2.set_defaults(fn=cmd_table2)
 
     cp = sub.add_parser("compare", help="button designs side by side: shipped buttons, force curves, button FMUs")
-    cp.add_argument("designs", nargs="+", metavar="DESIGN",
+    cp.add_argument("designs", nargs="+", metavar="DESIGN", type=_design,
                     help="a button (linear, tactile, touch, midair), a measured force-curve .csv, a button "
                          ".fmu or a press-model .fmu (build-press), or a folder of them; DESIGN:NAME=VALUE[:...] gives it "
                          "parameters of the press model of its own (linear:x_make=0.0015:x_break=0.0012)")
@@ -922,7 +944,7 @@ def parser() -> argparse.ArgumentParser:
     cp.add_argument("--break", dest="break_", type=_nonneg_float, metavar="MM", default=None,
                     help="break (release) travel of every force-curve design, mm (default: 0.1 mm above a datasheet's "
                          "or --make's make point, else the table button's)")
-    cp.add_argument("--datasheets", metavar="FILE", default=None,
+    cp.add_argument("--datasheets", metavar="FILE", type=_csv_file, default=None,
                     help="a CSV of your own switches' make points (columns switch, make_mm[, travel_mm, reset_mm, "
                          "basis, source]), looked up before the shipped table")
     cp.add_argument("--kind", choices=BUTTONS, default="linear",
@@ -1162,6 +1184,10 @@ def _child(argv: list[str], signal) -> int:
     except KeyboardInterrupt:  # between taking SIGINT and main's own handler: nothing has run
         print("pyneuromech: interrupted", file=sys.stderr)
         rc = EXIT_INTERRUPT
+    # the command is over: a Ctrl-C while the exit handlers clean up (matplotlib's figures, the
+    # FMU extractions) would only print "Exception ignored in atexit callback" and a traceback;
+    # a hung clean-up still ends at the supervisor's third Ctrl-C
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     if rc == EXIT_INTERRUPT:
         # CPython ends a process by SIGINT when a KeyboardInterrupt escaped a nested eval (an
         # import's, say) even if this code caught it later; the supervisor would then add its
@@ -1232,7 +1258,8 @@ def entry(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if os.environ.get(_CHILD_ENV) == "1":
         return _child(argv, signal)
-    state: dict = {"child": None, "pending": [], "ready": False, "interrupts": 0, "killed": False}
+    state: dict = {"child": None, "pending": [], "ready": False, "interrupts": 0, "killed": False,
+                   "last_sigint": -math.inf}
     lock = threading.RLock()  # re-entrant: a signal handler may interrupt the main thread holding it
 
     def to_group(signum):
@@ -1257,6 +1284,12 @@ def entry(argv: list[str] | None = None) -> int:
 
     def forward(signum, frame):  # noqa: ARG001
         if signum == signal.SIGINT:
+            # one interrupt delivered twice within microseconds (`timeout -s INT` signals this
+            # process and then its process group; a shell's kill of the job does the same) is one
+            now = time.monotonic()
+            if now - state["last_sigint"] < SAME_INTERRUPT:
+                return
+            state["last_sigint"] = now
             state["interrupts"] += 1
             if state["interrupts"] == 2:
                 timer = threading.Timer(HINT_AFTER, hint_if_alive)

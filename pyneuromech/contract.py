@@ -35,7 +35,8 @@ from pathlib import Path
 
 from .build.units import DIMENSIONS, base_unit, conversion
 from .cosim import SIGNALS
-from .fmi import FMUError, binary_problem, describe, fmi2_names, fmi_type, fmi_type_names, model_exchange_only
+from .fmi import (FMUError, binary_problem, bound, describe, fmi2_names, fmi_type, fmi_type_names,
+                  model_exchange_only, unlisted_states_problem)
 
 _EXPORT = "export it as an FMI 2.0 or 3.0 co-simulation or model exchange FMU"
 
@@ -165,6 +166,23 @@ def button_notes(md) -> list[str]:
     return notes
 
 
+def _range_problems(v) -> list[str]:
+    """A contract variable's declared range that no value lies in (min above max), or its start
+    value outside that range, one line each (the master refuses any value outside the range a
+    parameter declares: with min above max, every value of `--set model.NAME=...`)."""
+    lo, hi = bound(v, "min"), bound(v, "max")
+    declared = " ".join(f'{a}="{getattr(v, a)}"' for a, x in (("min", lo), ("max", hi)) if x is not None)
+    if lo is not None and hi is not None and lo > hi:
+        return [f"'{v.name}' declares {declared}, a minimum above its maximum, so no value lies in its range "
+                f"(every value set for it would be refused): declare min <= max (or neither) in the model and "
+                f"re-export"]
+    x = _start(v)
+    if x is not None and ((lo is not None and x < lo) or (hi is not None and x > hi)):
+        return [f"'{v.name}' has the start value {x:g}, outside its declared range ({declared}): correct the "
+                f"default or the range in the model and re-export"]
+    return []
+
+
 def button_problems(md) -> list[str]:
     """Everything that keeps an FMU (its model description) from being a button, one line each."""
     problems: list[str] = []
@@ -205,6 +223,10 @@ def button_problems(md) -> list[str]:
                                 f"the FMU's UnitDefinitions")
         if causality == "parameter" and v.causality == "parameter" and _start(v) is None:
             problems.append(f"parameter '{name}' has no finite start value: give it a default and re-export")
+        problems += _range_problems(v)
+    unlisted = unlisted_states_problem(md)
+    if unlisted:
+        problems.append(unlisted)
     make, brk = variables.get("x_make"), variables.get("x_break")
     if no_thresholds:  # true / false are make / break; thresholds it declares would not be used
         return problems

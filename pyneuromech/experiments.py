@@ -50,9 +50,12 @@ def _earlier_cases(outdir: Path) -> set[str] | None:
         found = set() if found is None else found
         try:
             cases = json.loads(f.read_text()).get(key) or []
-        except (OSError, ValueError, AttributeError):
+            if not isinstance(cases, (list, dict)):
+                raise TypeError
+            cases = [str(c) for c in cases]
+        except (OSError, ValueError, AttributeError, TypeError, RecursionError):
             continue  # a damaged summary: its files still go aside, its folders are not known
-        found |= {f"seed-{c}" for c in cases} if key == "seeds" else {str(c) for c in cases}
+        found |= {f"seed-{c}" for c in cases} if key == "seeds" else set(cases)
     return found
 
 
@@ -353,6 +356,17 @@ def _figures_wanted(results: dict) -> bool:
     return not any(r.get("tests_interrupted") for r in results.values())
 
 
+def check_design_name(name: str) -> None:
+    """ProtocolError unless ``name`` can be a design's folder of a comparison: a plain folder
+    name that is none of the comparison's own files or folders (a name comes from a file's
+    stem, so a curve saved as ``..csv`` or ``compare.json.csv`` would write elsewhere)."""
+    if (not name.strip() or name in (".", "..") or "/" in name or "\\" in name or "\0" in name
+            or _TABLE_FILES.match(name) or re.fullmatch(r"(superseded|seed)-\d+", name)):
+        raise ProtocolError(f"design name {name!r} cannot be a folder of the comparison (the table's own files, "
+                            f"seed-N and superseded-N folders, '.', '..' and paths are taken); rename the file "
+                            f"it comes from")
+
+
 @dataclass(frozen=True)
 class Design:
     """One button design of a comparison: a shipped button kind, optionally with a measured
@@ -400,6 +414,8 @@ def compare(designs: list[Design], trials: int = DEFAULT_TRIALS, seed: int = 1, 
     names = [d.name for d in designs]
     if not designs or len(set(names)) != len(names):
         raise ProtocolError(f"compare needs one or more designs with distinct names (got {names})")
+    for d in designs:
+        check_design_name(d.name)
     for d in designs:
         _kind(d.button)
     from .paths import ensure_fmus

@@ -51,7 +51,7 @@ _AS_FMI3 = {v: k for k, v in _AS_FMI2.items()}
 _EXPORT = "re-export it as FMI 2.0 or 3.0 (co-simulation or model exchange)"
 
 __all__ = ["FMUError", "Slave", "Slave3", "SlaveME", "SlaveME3", "Port", "model_exchange_only", "binary_problem", "describe", "fmi2_names", "fmi_version", "fmi_type",
-           "fmi_type_names"]
+           "fmi_type_names", "unlisted_states_problem"]
 
 
 class FMUError(RuntimeError):
@@ -281,6 +281,44 @@ def model_exchange_only(md) -> bool:
     """An FMU (its model description) with a ModelExchange interface and no CoSimulation one:
     what `SlaveME` (FMI 2.0) and `SlaveME3` (FMI 3.0) run, integrating it themselves."""
     return md.coSimulation is None and md.modelExchange is not None
+
+
+def unlisted_states_problem(md) -> str | None:
+    """Why the master would integrate nothing of a Model Exchange FMU (``md``, run by `SlaveME` /
+    `SlaveME3`), one line that says what to do, or None: its ModelStructure lists no state
+    derivative (FMI 2.0 <Derivatives>, FMI 3.0 <ContinuousStateDerivative>), while its
+    variables declare some, continuous variables with a ``derivative`` attribute naming a
+    continuous local or output variable (a state). The master integrates as many states as
+    are listed there (fmpy's numberOfContinuousStates), so none: the FMU never moves from its
+    start values, without an error.
+
+    Only a listing of none is refused. A partial one is left to the FMU: exporters may mark
+    variables with a ``derivative`` attribute that are no states, and a runtime that counts
+    its states refuses the wrong number itself (fmi2GetContinuousStates' nx)."""
+    if not model_exchange_only(md) or md.derivatives:
+        return None
+    real = ("Real", "Float64", "Float32")  # describe() reads FMI 3.0's Float64 as Real
+
+    def continuous(v) -> bool:
+        return v is not None and v.type in real and v.variability == "continuous" and not getattr(v, "dimensions", None)
+
+    marked = [d for d in md.modelVariables if continuous(d) and d.causality in ("local", "output")
+              and continuous(d.derivative) and d.derivative.causality in ("local", "output")]
+    if not marked:
+        return None
+
+    def names(vs) -> str:
+        shown = ", ".join(v.name for v in vs[:3])
+        return shown + (f" and {len(vs) - 3} more" if len(vs) > 3 else "")
+
+    three = str(md.fmiVersion).startswith("3")
+    where = "ModelStructure/ContinuousStateDerivative" if three else "ModelStructure/Derivatives"
+    n = len(marked)
+    return (f"it is a Model Exchange FMU whose {where} lists no state derivative, although {n} variable"
+            f"{'s' if n > 1 else ''} ({names(marked)}) {'are derivatives' if n > 1 else 'is the derivative'} of "
+            f"{names([d.derivative for d in marked])}: the master integrates only the states listed there, so "
+            f"it would integrate none and they would keep their start values (a cap that never moves); list every "
+            f"state derivative in {where} (a complete model structure in the exporter's settings) and re-export")
 
 
 #: ELF e_machine codes of the processors an FMU binary is commonly built for
@@ -1229,6 +1267,13 @@ class SlaveME(Slave):
         from .paths import fmu_dir
 
         self.use_adapters(_load_native(fmu_dir())[1])
+
+    def _describe(self):
+        md = super()._describe()
+        why = unlisted_states_problem(md)
+        if why:  # the master would integrate nothing, silently
+            raise FMUError(f"{self.path}: {why}")
+        return md
 
     def _interface(self):
         return self.md.modelExchange

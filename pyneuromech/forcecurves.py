@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import functools
+import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -306,8 +307,10 @@ def read_datasheets(path: str | Path) -> dict[str, dict]:
     """A datasheet table (columns `DATASHEET_COLUMNS`; travel, reset, basis and source may be
     empty) by switch name reduced to lower-case letters and digits: make, travel and reset in
     m (None where empty), basis and source. ForceCurveError, one line naming the file and the
-    line, for anything else: a missing column, a make point that is no number or outside
-    0-10 mm, a reset not above the make, a switch given twice."""
+    line, for anything else: a missing column, a number that is no number or not finite
+    (inf, nan), a make point outside 0-10 mm or beyond its travel, a reset not above the make
+    (0 < reset < make), a make point with no reset that leaves no room for the break
+    `HYSTERESIS` above it, a switch given twice."""
     path = Path(path)
     rows, columns = _csv_rows(path)
     if not {"switch", "make_mm"} <= columns:
@@ -323,6 +326,9 @@ def read_datasheets(path: str | Path) -> dict[str, dict]:
                 mm[k] = float(text) * 1e-3 if text else None
             except ValueError:
                 raise ForceCurveError(f"{path}: line {i}: {k} = {text!r} is not a number of mm") from None
+            if mm[k] is not None and not math.isfinite(mm[k]):
+                raise ForceCurveError(f"{path}: line {i}: {k} = {text!r} is not a finite number of mm; give the "
+                                      f"datasheet's figure in mm" + ("" if k == "make_mm" else " or leave it empty"))
         make, travel, reset = mm["make_mm"], mm["travel_mm"], mm["reset_mm"]
         if not name or make is None or not (0 < make <= 10e-3):
             raise ForceCurveError(f"{path}: line {i}: needs a switch name and a make point in 0-10 mm "
@@ -330,6 +336,10 @@ def read_datasheets(path: str | Path) -> dict[str, dict]:
         if (travel is not None and not travel > make) or (reset is not None and not 0 < reset < make):
             raise ForceCurveError(f"{path}: line {i}: {name}: the make point must lie below the total travel and "
                                   f"a reset point above the make (0 < reset < make < travel)")
+        if reset is None and make <= HYSTERESIS:  # its break, HYSTERESIS above the make, would be at <= 0 mm
+            raise ForceCurveError(f"{path}: line {i}: {name}: a make point of {make * 1e3:g} mm leaves no room for "
+                                  f"the break {HYSTERESIS * 1e3:g} mm above it; give a deeper make_mm or a "
+                                  f"reset_mm (0 < reset < make)")
         key = _key(name)
         if key in table:
             raise ForceCurveError(f"{path}: line {i}: {name} is given twice; give each switch once")

@@ -63,6 +63,8 @@ MAX_PRESSES = 1_000_000  # attempts per trial, test presses
 MAX_TRIALS = 10_000  # learning trials: the GP's cost grows with the cube of the points told
 MAX_OMEGA = 1e3
 MIN_F_REF = 1e-3  # N
+MAX_SIGMA_N = 1.0  # σ_n: 20x Table 1's 0.05; above it the noise on μ exceeds the 1 s window itself
+MAX_START = 0.1  # m, start heights' mean and SDs: 10 cm of reach strains Eq. 4's muscles by a third
 MAX_SEED = 2**32 - 1  # numpy's RandomState (skopt's) takes seeds below 2**32
 
 
@@ -186,6 +188,18 @@ class Settings:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ProtocolError(f"Settings.{name} = {v!r} must be a positive number")
+        if self.sigma_n > MAX_SIGMA_N:
+            raise ProtocolError(f"Settings.sigma_n = {self.sigma_n:g} is above {MAX_SIGMA_N:g}: the noise on the "
+                                f"onset would exceed the press window (Table 1's σ_n is 0.05)")
+        for name in ("mean_start_hover", "start_sd_on_cap", "start_sd_hover"):
+            v = getattr(self, name)
+            if v > MAX_START:
+                raise ProtocolError(f"Settings.{name} = {v:g} m is above {MAX_START:g} m, beyond the finger's "
+                                    f"reach (start heights are in m: the paper's are 3 cm, SD 7 mm and 1 mm)")
+        latest = neural.COMMAND_BOUNDS["mu"][1] + neural.COMMAND_BOUNDS["sigma"][1]
+        if self.window < latest:
+            raise ProtocolError(f"Settings.window = {self.window:g} s is shorter than the latest onset plus the "
+                                f"longest pulse a command may have ({latest:g} s); give a window of at least that")
         mu_hi = neural.COMMAND_BOUNDS["mu"][1]
         if not (isinstance(self.mu_min, (int, float)) and 0.0 <= self.mu_min < mu_hi):
             raise ProtocolError(f"Settings.mu_min = {self.mu_min!r} must lie in [0, {mu_hi:g}) s, below "
@@ -404,7 +418,8 @@ class Presser:
                 if clash:
                     raise ProtocolError(f"--set model.{clash[0]} is also set by the force curve (its table, or "
                                         f"--make/--break); set it in one place")
-                _check_consistent(model, known, switch=self.sim.x_b_type == "Boolean")
+                _check_consistent(model, known, switch=self.sim.x_b_type == "Boolean",
+                                  shipped=button_fmu is None and press_fmu is None)
             except BaseException:
                 self.sim.close()
                 raise
@@ -555,16 +570,25 @@ def check_model_parameters(button: str, settings: Settings | None, *, path: str 
             switch = x_b_type(describe(button_fmu)) == "Boolean"
         else:
             switch = False
-        _check_consistent(model, known, f"{label}: ", switch=switch)
+        _check_consistent(model, known, f"{label}: ", switch=switch, shipped=fmu is None)
 
 
-def _check_consistent(model: dict, known: dict, who: str = "", switch: bool = False) -> None:
+def _check_consistent(model: dict, known: dict, who: str = "", switch: bool = False,
+                      shipped: bool = False) -> None:
     """ProtocolError if the model parameters leave x_break >= x_make, or an FD table
     (button.x_tab / f_press / f_release) not strictly increasing from 0 or with its release
     branch above its press branch (the table button's declared rules). ``switch``: the button's
-    x_b is a Boolean contact, so x_make / x_break are no thresholds (only its model's own)."""
+    x_b is a Boolean contact, so x_make / x_break are no thresholds (only its model's own).
+    ``shipped``: the project's own press model, whose x_b (travel, contact area) is 0 at rest
+    and never negative, so x_make must be above 0 and x_break at least 0."""
     value = lambda k: model.get(k, known[k].value if k in known else None)  # noqa: E731
     mk, bk = value("x_make"), value("x_break")
+    if shipped and not switch and "x_make" in model and mk is not None and not mk > 0:
+        raise ProtocolError(f"{who}--set model.x_make = {mk:g}: x_b is 0 at rest (travel, or contact area), so "
+                            f"the button would be active before any press; give a make point above 0")
+    if shipped and not switch and "x_break" in model and bk is not None and bk < 0:
+        raise ProtocolError(f"{who}--set model.x_break = {bk:g}: x_b is never below 0 (travel, or contact "
+                            f"area), so the button would never release; give a break point of 0 or more")
     if (not switch and ("x_make" in model or "x_break" in model) and mk is not None and bk is not None
             and not bk < mk):
         raise ProtocolError(f"{who}--set model.x_make / x_break: the make/break thresholds ({mk:g}, {bk:g}) need "
@@ -893,7 +917,10 @@ TEST_ONLY_SETTINGS = ("test_presses", "best", "retest_candidates", "retest_press
 
 def _json_object(f: Path) -> dict:
     """The JSON object in file ``f`` (OSError, or ValueError if it is not one)."""
-    data = json.loads(f.read_text())
+    try:
+        data = json.loads(f.read_text())
+    except RecursionError:  # nested deeper than the reader's stack: no file train writes
+        raise ValueError("its JSON is nested too deeply") from None
     if not isinstance(data, dict):
         raise ValueError("not a JSON object")
     return data
@@ -1161,7 +1188,8 @@ def recorded_press(outdir: str | Path, k: int | None = 1, failed: bool = False) 
     except (OSError, ValueError) as exc:
         raise ProtocolError(f"{f} cannot be read ({' '.join(str(exc).split())}); run the training again") from None
     nan_for_null(result)
-    bad = _result_problem(result, result.get("button"))
+    bad = (_result_problem(result, result.get("button")) if result.get("button") in BUTTONS
+           else f"names no button kind of this project ({result.get('button')!r}; {', '.join(BUTTONS)})")
     if bad:
         raise ProtocolError(f"{f} {bad}; run the training again")
     try:

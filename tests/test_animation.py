@@ -202,11 +202,23 @@ def test_animate_command_names_what_is_wrong_in_one_line(small_run, tmp_path):
     assert (tmp_path / "miss.gif").read_bytes()[:6] == b"GIF89a" and (tmp_path / "miss.png").is_file()
     table = tmp_path / "table"
     shutil.copytree(out, table / "touch")
+    (tmp_path / "afile").write_text("")
     for args, words in (((table,), f"{table} holds no result.json: it holds the runs touch; give one of them"),
                         ((out, "--press", 13), f"--press 13: {out} holds test presses 1..12"),
-                        ((out, "--out", tmp_path / "x.png"), "the animation is a GIF")):
+                        ((out, "--out", tmp_path / "x.png"), "the animation is a GIF"),
+                        ((out, "--out", tmp_path / "afile" / "x.gif"), "afile' is a file, not a folder")):
         p = run(*args)
         assert p.returncode == 2 and p.stderr.count("\n") == 1 and words in p.stderr, p.stderr
+    import json
+
+    foreign = tmp_path / "foreign"
+    shutil.copytree(out, foreign)
+    r = json.loads((foreign / "result.json").read_text())
+    r["button"] = "nope"
+    (foreign / "result.json").write_text(json.dumps(r))
+    p = run(foreign)
+    assert p.returncode == 2 and p.stderr.count("\n") == 1, p.stderr
+    assert "names no button kind of this project ('nope'" in p.stderr and "run the training again" in p.stderr
     broken = tmp_path / "broken"
     shutil.copytree(out, broken)
     data = (broken / "test_trajectories.npz").read_bytes()
@@ -225,3 +237,32 @@ def test_animate_command_names_what_is_wrong_in_one_line(small_run, tmp_path):
     assert p.returncode == 2 and p.stderr.count("\n") == 1, p.stderr
     assert "non-finite values in 's_finger' of test press 1" in p.stderr and "run the training again" in p.stderr
     assert (nan / "test_press_001.png").read_bytes() == before
+
+
+def test_an_event_outside_the_recorded_window_is_not_drawn(small_run, tmp_path):
+    """A record whose p-center lies far outside the press (a damaged or hand-edited
+    result.json) still animates: the event is left out of the span and the marks, where
+    drawing it would put the figure's text millions of pixels away."""
+    import json
+    import shutil
+
+    from pyneuromech.protocol import recorded_press
+
+    out, _ = small_run
+    for bad in (1e6, -1e30):
+        run = tmp_path / f"run{bad:g}"
+        shutil.copytree(out, run)
+        r = json.loads((run / "result.json").read_text())
+        r["pc_o"][0] = bad
+        (run / "result.json").write_text(json.dumps(r))
+        got = recorded_press(run, 1)
+        e = animation.Events.of_record(got.trajectory, got.p_centers, got.pc_o, got.pc_e,
+                                       activation=got.activation_time, onset=got.onset)
+        assert got.pc_o == bad and e.pc_o is None and e.pc_e == got.pc_e
+        scene = animation.PressScene(got.trajectory, "touch", e)
+        start, end = scene.span()
+        assert got.trajectory.t[0] <= start < end <= got.trajectory.t[-1]
+        scene.fig.canvas.draw()  # the marks' text renders
+        import matplotlib.pyplot as plt
+
+        plt.close(scene.fig)

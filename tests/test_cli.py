@@ -103,10 +103,22 @@ def _sigint_default():  # a child started from a shell's background job may inhe
     (["train", "--set", "attempts=99999999999"], ["Settings.attempts", "1..1,000,000"]),
     (["train", "--set", "f_ref=1e-300"], ["Settings.f_ref", "below 0.001 N"]),
     (["train", "--set", "noise.mean_a=1e308"], ["Settings.noise.mean_a", "longer than the 1 s press window"]),
+    (["press", "--set", "sigma_n=1e6"], ["Settings.sigma_n = 1e+06", "above 1", "σ_n is 0.05"]),
+    (["train", "--set", "start_sd_on_cap=1e300"], ["Settings.start_sd_on_cap = 1e+300 m", "above 0.1 m", "in m"]),
+    (["press", "--button", "touch", "--set", "mean_start_hover=30"], ["Settings.mean_start_hover = 30 m",
+                                                                       "beyond the finger's reach"]),
+    (["press", "--set", "window=0.05"], ["Settings.window = 0.05 s", "latest onset plus the longest pulse",
+                                         "0.6 s"]),
+    (["press", "--set", "model.x_make=-0.5", "--set", "model.x_break=-1"], ["model.x_make = -0.5",
+                                                                             "active before any press"]),
+    (["table2", "--trials", "1", "--set", "model.x_break=-1"], ["model.x_break = -1", "never release"]),
     (["press", "--pc-e", "inf"], ["--pc-e", "finite"]),
     (["press", "--pc-e", "-5"], ["--pc-e -5.0", "0..1 s"]),
     (["press", "--pc-e", "1e9"], ["--pc-e 1000000000.0", "press window"]),
     (["train", "--out", ""], ["--out", "empty folder name"]),
+    (["press", "--force-curve", ""], ["--force-curve", "an empty path", ".csv"]),
+    (["train", "--force-curve", "x.csv", "--datasheets", ""], ["--datasheets", "an empty path"]),
+    (["compare", "linear", ""], ["DESIGN", "an empty design"]),
     (["press", "--button", "foo"], ["--button", "invalid choice: 'foo'", "linear", "tactile"]),
     ([], ["required", "COMMAND", "--help"]),
 ])
@@ -115,6 +127,18 @@ def test_bad_arguments_give_one_usage_line(env, tmp_path, args, words):
     one_line_error(r, *words, code=2)
     assert r.stdout == ""
     assert not list(tmp_path.iterdir())  # rejected before anything ran
+
+
+def test_building_a_package_names_its_models(env, tmp_path):
+    r = cli(env, "build-fmus", "--only", "NeuroMechanic.Components", "--out", "fmus", cwd=tmp_path)
+    one_line_error(r, "NeuroMechanic.Components is a package, not a model", "NeuroMechanic.Components.Finger")
+
+
+def test_an_output_folder_that_is_a_dangling_link_is_one_line(env, tmp_path):
+    (tmp_path / "gone").symlink_to(tmp_path / "nowhere")
+    r = cli(env, "train", "--trials", 1, "--out", "gone/run", cwd=tmp_path)
+    one_line_error(r, "--out", "is a symbolic link to", "does not exist", "remove the link", code=2)
+    assert "trial 1" not in r.stdout and not (tmp_path / "nowhere").exists()
 
 
 def test_an_output_folder_that_is_a_file_is_one_line(env, tmp_path):
@@ -1084,3 +1108,34 @@ def test_build_model_does_not_overwrite_a_shipped_fmu(env, fmu_dir, tmp_path):
     one_line_error(cli(env, "build-model", "--class", "NeuroMechanic.Components.MidAirButton", "--out", fmu_dir,
                        cwd=tmp_path), "MidAirButton.fmu is one of the project's own FMUs", "give another --out")
     assert (fmu_dir / "MidAirButton.fmu").read_bytes() == before
+
+
+@pytest.mark.parametrize("stem", [".", "..", "compare.json", "test_presses.csv", "seed-1", "superseded-2"])
+def test_a_design_named_like_the_comparisons_own_files_is_refused_before_training(env, tmp_path, stem):
+    """A force-curve design is named by its file's stem: one that would be '.', '..', a file
+    of the comparison's own or one of its seed-N / superseded-N folders would write its run
+    outside --out or over the table, so it is refused in one line before anything trains."""
+    from test_forcecurves import GOOD_ROWS, HEADER
+
+    curve = tmp_path / "curves" / f"{stem}.csv"
+    curve.parent.mkdir()
+    curve.write_text(HEADER + "\n" + "\n".join(GOOD_ROWS) + "\n")
+    r = cli(env, "compare", "linear", curve, "--trials", 1, "--set", "test_presses=2", "--no-animations",
+            "--out", "sub/cmp", cwd=tmp_path)
+    one_line_error(r, f"design name '{stem}' cannot be a folder of the comparison", "rename the file")
+    assert "trial 1" not in r.stdout and not (tmp_path / "sub").exists()
+
+
+@pytest.mark.parametrize("name, text", [("compare.json", '{"designs": 5}'), ("table2_seeds.json", '{"seeds": true}'),
+                                        ("sweep.json", '{"rows": 1.5}'), ("compare.json", "[" * 100_000)])
+def test_an_earlier_summary_of_the_wrong_shape_is_set_aside_not_a_traceback(env, tmp_path, name, text):
+    """A fresh table into a folder whose summary JSON is damaged (a number where its cases
+    are listed, or nested past the JSON reader's depth) sets that file aside and runs."""
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / name).write_text(text)
+    command = {"compare.json": ["compare", "linear"], "table2_seeds.json": ["table2", "--buttons", "linear"],
+               "sweep.json": ["sweep", "omega=0.33", "--button", "linear"]}[name]
+    r = cli(env, *command, "--trials", 1, "--set", "test_presses=2", "--no-animations", "--out", out, cwd=tmp_path)
+    assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr
+    assert (out / "superseded-1" / name).read_text() == text

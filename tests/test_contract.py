@@ -95,6 +95,51 @@ def test_x_break_not_below_x_make(toy_fmus):
     assert p.startswith("x_break (0.0015) must lie below x_make (0.001)") and "hysteresis" in p
 
 
+def model_description_text(path) -> str:
+    """The modelDescription.xml of the FMU ``path``, as text."""
+    import zipfile
+
+    with zipfile.ZipFile(path) as zf:
+        return zf.read("modelDescription.xml").decode()
+
+
+_X_MAKE_DECL = '<Real unit="m" start="0.002" />'  # the toy's x_make, as its modelDescription.xml has it
+
+
+@pytest.mark.parametrize("name, attrs, words", [
+    ("x_make", 'min="1" max="0"', ["'x_make' declares min=\"1\" max=\"0\", a minimum above its maximum",
+                                   "declare min <= max"]),
+    ("x_make", 'min="0.003"', ["'x_make' has the start value 0.002, outside its declared range (min=\"0.003\")"]),
+    ("x_make", 'max="0.001"', ["'x_make' has the start value 0.002, outside its declared range (max=\"0.001\")"]),
+    ("f_contact", 'min="1"', ["'f_contact' has the start value 0, outside its declared range (min=\"1\")"]),
+])
+def test_a_declared_range_without_its_start_or_any_value_is_one_problem(toy_fmus, fmu_dir, tmp_path, name, attrs,
+                                                                        words):
+    """A contract variable whose declared range holds no value (min above max: every value set
+    for it is refused, `--set model.x_make=0.002` as 'below its minimum 1') or not its own start
+    value: one problem line, and check_button (what press, train, compare and sweep run on load)
+    refuses it in one line instead of training the button."""
+    from pyneuromech.cosim import CoupledPress
+
+    decl = {"x_make": _X_MAKE_DECL, "f_contact": '<Real unit="N" start="0.0" />'}[name]
+    f = edited_copy(toy_fmus["button"], tmp_path / "Range.fmu",
+                    lambda t: t.replace(decl, decl.replace(" start=", f" {attrs} start="), 1))
+    assert f'{attrs} start=' in model_description_text(f)
+    p = only_problem(f)
+    assert all(w in p for w in words) and "re-export" in p, p
+    with pytest.raises(FMUError) as e:
+        check_button(f, f.name)
+    assert str(e.value) == f"Range.fmu does not meet the button contract: {p}"
+    with pytest.raises(FMUError, match="does not meet the button contract"):
+        CoupledPress(fmu_dir / "Finger.fmu", fmu_dir / "HillMuscle.fmu", f)
+
+
+def test_a_declared_range_that_holds_the_start_is_no_problem(toy_fmus, tmp_path):
+    f = edited_copy(toy_fmus["button"], tmp_path / "Ranged.fmu",
+                    lambda t: t.replace(_X_MAKE_DECL, '<Real unit="m" min="0.002" max="0.002" start="0.002" />', 1))
+    assert check_button_file(f) == []
+
+
 def test_not_a_zip(tmp_path):
     f = tmp_path / "Button.fmu"
     f.write_text("<fmiModelDescription/>")

@@ -447,3 +447,57 @@ def test_a_users_own_datasheet_table_comes_before_the_shipped_one(tmp_path):
         with pytest.raises(ForceCurveError, match=re.escape(words)) as e:
             fc.read_datasheets(f)
         assert str(f) in str(e.value) and "\n" not in str(e.value)
+
+
+DATASHEET_HEADER = "switch,make_mm,travel_mm,reset_mm,basis,source\n"
+#: Datasheet rows refused when the table is read (not later, blaming the force-curve file):
+#: a make point that leaves no room for its break, a reset or make past its bounds, a
+#: number that is not finite.
+BAD_DATASHEET_ROWS = {
+    "make_without_room_for_the_break": ("Cherry MX Red,0.05,4.0,,,",
+                                        "Cherry MX Red: a make point of 0.05 mm leaves no room for the break 0.1 mm"),
+    "make_at_the_hysteresis": ("Cherry MX Red,0.1,,,,", "a make point of 0.1 mm leaves no room for the break"),
+    "travel_inf": ("Cherry MX Red,2.0,inf,,,", "travel_mm = 'inf' is not a finite number of mm"),
+    "travel_nan": ("Cherry MX Red,2.0,nan,,,", "travel_mm = 'nan' is not a finite number of mm"),
+    "make_nan": ("Cherry MX Red,NaN,4.0,,,", "make_mm = 'NaN' is not a finite number of mm"),
+    "reset_minus_inf": ("Cherry MX Red,2.0,4.0,-inf,,", "reset_mm = '-inf' is not a finite number of mm"),
+    "reset_negative": ("Cherry MX Red,2.0,4.0,-0.1,,", "0 < reset < make < travel"),
+    "make_beyond_travel": ("Cherry MX Red,4.5,4.0,,,", "0 < reset < make < travel"),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(BAD_DATASHEET_ROWS))
+def test_a_bad_datasheet_row_is_refused_naming_its_file_and_line(tmp_path, kind):
+    row, words = BAD_DATASHEET_ROWS[kind]
+    f = tmp_path / "mine.csv"
+    f.write_text(DATASHEET_HEADER + "Prototype 7,1.1,3.0,0.9,,our drawing P7-2\n" + row + "\n")
+    with pytest.raises(ForceCurveError) as e:
+        fc.read_datasheets(f)
+    msg = str(e.value)
+    assert msg.startswith(f"{f}: line 3: ") and words in msg and "\n" not in msg, msg
+
+
+def test_a_shallow_make_point_with_room_for_its_break_is_read(tmp_path):
+    """The limits of the refusals above: a make point just past the 0.1 mm hysteresis, or a
+    shallow one with a reset point of its own, gives a break point above 0 mm."""
+    f = tmp_path / "mine.csv"
+    f.write_text(DATASHEET_HEADER + "A,0.15,,,,\nB,0.05,1.0,0.02,,\n")
+    table = fc.read_datasheets(f)
+    x = np.linspace(0, 4e-3, 401)
+    a, b = (fc.switch_points(fc.ForceCurve(n, x, 0.3 + 60 * x, 0.28 + 60 * x), table=table) for n in "AB")
+    assert (a.make, b.make, b.brk) == (0.15e-3, 0.05e-3, 0.02e-3) and a.brk == pytest.approx(0.05e-3)
+
+
+def test_cli_bad_datasheet_row_blames_the_datasheet_file(tmp_path, capsys):
+    """--datasheets with a make point that leaves no room for the break: exit 2 and one line
+    naming the datasheet file and its line, not the force-curve file it was used for."""
+    from pyneuromech.cli import main
+
+    curve_file, sheet = tmp_path / "good.csv", tmp_path / "mine.csv"
+    curve_file.write_text(HEADER + "\n" + "\n".join(r.replace(",Toy", ",Cherry MX Red") for r in GOOD_ROWS) + "\n")
+    sheet.write_text(DATASHEET_HEADER + "Cherry MX Red,0.05,,,,\n")
+    assert main(["press", "--force-curve", str(curve_file), "--datasheets", str(sheet),
+                 "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"pyneuromech: error: {sheet}: line 2: ") and "no room for the break" in err, err
+    assert str(curve_file) not in err and "\n" not in err

@@ -22,7 +22,7 @@ from fmpy.validation import validate_fmu
 
 from pyneuromech.fmi import FMUError, Slave, SlaveME, SlaveME3, describe
 from pyneuromech.sensing import ActivationDetector
-from toy_fmus import K, M, X_BREAK, X_MAKE
+from toy_fmus import K, M, X_BREAK, X_MAKE, edited_copy
 from toy_me import build_me_button
 
 D = 2.0  # N.s/m: the toys' damping (damping ratio 0.5 at K and M)
@@ -638,3 +638,83 @@ def test_the_cli_lists_and_sets_spring_law(me_toys, fmu_dir, tmp_path):
     assert r.returncode == 2 and "Traceback" not in err and "\n" not in err and "spring_law" in err, err
     assert "is no item of its enumeration (1 = linear, 2 = stiffening)" in err, err
     assert not (tmp_path / "p3").exists() or not list((tmp_path / "p3").glob("*.csv"))  # refused before pressing
+
+
+def _without_state_derivatives(text: str) -> str:
+    """The model description with its ModelStructure's state derivatives deleted (FMI 2.0: the
+    <Derivatives> block; FMI 3.0: every <ContinuousStateDerivative>), the variables as they were:
+    der(cap.s) and der(cap.v) still declare themselves the derivatives of cap.s and cap.v."""
+    out = re.sub(r"\s*<Derivatives>.*?</Derivatives>", "", text, flags=re.S)
+    out = re.sub(r"\s*<ContinuousStateDerivative [^>]*/>", "", out)
+    assert out != text
+    return out
+
+
+def test_an_me_button_whose_model_structure_lists_no_state_is_refused_in_one_line(me_toys, fmu_dir, tmp_path):
+    """The ME toy without its listed state derivatives: fmpy counts the states by that listing,
+    so the master would integrate none (a runtime that does not check the nx it is given, as
+    this project's, then presses a cap that never moves: 'not activated', exit 0). check-button,
+    the load of press / train / compare / sweep (check_button, CoupledPress) and the Slave itself
+    refuse it, in one line that names the listing, the declared derivatives and what to do;
+    `press` exits 2 with that line and no traceback."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from pyneuromech.contract import check_button
+
+    f = edited_copy(me_toys["real"], tmp_path / "NoStates.fmu", _without_state_derivatives)
+    where = ("ModelStructure/ContinuousStateDerivative" if me_toys.fmi_version == "3.0"
+             else "ModelStructure/Derivatives")
+    said = f"whose {where} lists no state derivative"
+    ours = [p for p in check_button_file(f) if said in p]
+    assert len(ours) == 1, check_button_file(f)
+    assert "der(cap.s), der(cap.v)" in ours[0] and "cap.s, cap.v" in ours[0] and "re-export" in ours[0], ours
+    with pytest.raises(FMUError) as e:
+        check_button(f, f.name)
+    msg = str(e.value)
+    assert msg.startswith("NoStates.fmu does not meet the button contract: ") and said in msg and "\n" not in msg
+    with pytest.raises(FMUError, match=said):
+        CoupledPress(fmu_dir / "Finger.fmu", fmu_dir / "HillMuscle.fmu", f)
+    with pytest.raises(FMUError, match=said):  # any Model Exchange FMU the master would integrate
+        Slave(f)
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]), PYNEUROMECH_FMU_DIR=str(fmu_dir),
+               PYNEUROMECH_NO_BUILD="1")
+    r = subprocess.run([sys.executable, "-m", "pyneuromech.cli", "press", "--no-animations", "--button-fmu", str(f),
+                        "--out", "p"], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    err = r.stderr.strip()
+    assert r.returncode == 2 and "Traceback" not in err and "\n" not in err and said in err, r.stdout + err
+    assert not (tmp_path / "p").exists() or not list((tmp_path / "p").glob("*.csv"))  # refused before pressing
+
+
+def _v_cap_marked_as_derivative(text: str) -> str:
+    """v_cap marked as the derivative of s_cap (which it is, though neither is a state): a
+    derivative attribute on a variable its ModelStructure does not list as a state derivative,
+    which tools write too and FMI allows."""
+    import xml.etree.ElementTree as ET
+
+    variables = list(ET.fromstring(text).find("ModelVariables"))
+    if ET.fromstring(text).get("fmiVersion") == "3.0":  # by value reference
+        ref = next(v.get("valueReference") for v in variables if v.get("name") == "s_cap")
+        out = re.sub(r'(<Float64 name="v_cap"[^>]*?)\s*/>', rf'\1 derivative="{ref}"/>', text)
+    else:  # by index
+        ref = 1 + next(i for i, v in enumerate(variables) if v.get("name") == "s_cap")
+        out = re.sub(r'(<ScalarVariable name="v_cap".*?<Real[^>]*?)\s*/>', rf'\1 derivative="{ref}"/>', text,
+                     flags=re.S)
+    assert out != text
+    return out
+
+
+def test_a_derivative_attribute_on_a_variable_that_is_no_state_is_no_problem(me_toys, fmu_dir, tmp_path):
+    """Only a listing of no state derivative at all is refused: the toy with v_cap also marked as
+    the derivative of s_cap (unlisted; its two states listed as before) passes fmpy's validation
+    and the contract, and presses as the toy, bit for bit."""
+    f = edited_copy(me_toys["real"], tmp_path / "MarkedVcap.fmu", _v_cap_marked_as_derivative)
+    md = describe(f)
+    assert next(v for v in md.modelVariables if v.name == "v_cap").derivative.name == "s_cap"
+    assert validate_fmu(str(f)) == [] and check_button_file(f) == []
+    ref, _ = _press(fmu_dir, me_toys["real"], duration=0.4)
+    out, _ = _press(fmu_dir, f, duration=0.4)
+    for name in SIGNALS:
+        np.testing.assert_array_equal(out[name], ref[name], err_msg=name)

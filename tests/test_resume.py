@@ -218,6 +218,7 @@ def _copy(src, dst):
     ("text for an integrated p-center", "has integrated p-centers that are not numbers"),
     ("a history of nulls", "has a learning history that is not trials with scores"),
     ("a number for the credit", "has a credit that is not text"),
+    ("result.json nested too deeply", "result.json cannot be read (its JSON is nested too deeply)"),
 ])
 def test_a_damaged_finished_run_is_named_and_redone_to_the_same_result(fresh, tmp_path, damage, words):
     """Whatever is damaged is named in a line and not used; what is left (the trials of
@@ -257,7 +258,9 @@ def test_a_damaged_finished_run_is_named_and_redone_to_the_same_result(fresh, tm
         res.unlink()
         i = next(i for i, e in enumerate(h["trials"]) if e.get("hindsight_x") is not None)
         h["trials"][i]["hindsight_score"] = float("nan")
-    if res.exists():
+    if damage == "result.json nested too deeply":  # deeper than Python's JSON reader can go
+        res.write_text("[" * 200_000 + "]" * 200_000)
+    elif res.exists():
         res.write_text(json.dumps(r))
     hist.write_text(json.dumps(h))
     lines = []

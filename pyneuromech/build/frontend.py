@@ -268,6 +268,13 @@ def load_model(class_name: str, modelica_dir: Path, extra: tuple[Path, ...] = ()
     ``extra`` .mo files) to a ModelIR."""
     t0 = time.perf_counter()
     lib = _library(Path(modelica_dir), tuple(extra))
+    span = lib.classes.get(class_name)
+    if span is not None and span.kind in ("package", "connector", "record", "function", "type", "operator"):
+        inner = sorted(n for n, s in lib.classes.items() if n.startswith(class_name + ".")
+                       and s.kind in ("model", "block", "class"))
+        hint = f", e.g. {', '.join(inner[:3])}" if inner else ""
+        raise BuildError(f"{class_name} is a {span.kind}, not a model: an FMU is built from a model or block; "
+                         f"give one{' of its models' if span.kind == 'package' else ''}{hint}")
     source_files = _check_constructs(class_name, lib)
     from pymoca.backends.casadi import generator
 
