@@ -352,7 +352,7 @@ def cmd_press(args) -> int:
     params, credit, _ = _curve_parameters(args)
     out = Path(args.out)  # a bad --out failed when parsed (_folder); a bad press makes no folder
     a = simulate_press(args.button, args.command, args.pc_e, args.seed, path=args.path, button_fmu=args.button_fmu,
-                       button_parameters=params, settings=_settings(args), press_fmu=args.press_fmu)
+                       button_parameters=params, settings=_settings(args), press_fmu=args.press_fmu, warn=print)
     out.mkdir(parents=True, exist_ok=True)
     stem = f"press_{args.button}"
     a.trajectory.to_csv(out / f"{stem}.csv")

@@ -698,11 +698,13 @@ def pc_e_problem(pc_e, settings: Settings | None = None) -> str:
 
 def simulate_press(button: str, command=None, pc_e: float | None = None, seed: int = 1,
                    *, path: str = "fused", button_fmu=None, settings: Settings | None = None,
-                   button_parameters: dict[str, float] | None = None, press_fmu=None) -> Attempt:
+                   button_parameters: dict[str, float] | None = None, press_fmu=None,
+                   warn: Callable[[str], None] | None = None) -> Attempt:
     """One press of ``button`` with command θ = (μ, τ, σ) (paper Eq. 1); default: a
     moderate command of DEFAULT_COMMANDS. ``seed``: the start height's and the noise's (1, as
     `pyneuromech press` and `train` take by default). ``press_fmu``: a press model of the user's
-    own (one FMU, fused path), pressed with ``button``'s start heights."""
+    own (one FMU, fused path), pressed with ``button``'s start heights. ``warn``: told, as
+    `train` says it, of an input device whose noise alone would activate the button."""
     _check_seed(seed)
     if command is None:
         command = DEFAULT_COMMANDS.get(button, DEFAULT_COMMAND)
@@ -718,6 +720,8 @@ def simulate_press(button: str, command=None, pc_e: float | None = None, seed: i
     presser = Presser(button, path=path, button_fmu=button_fmu, settings=settings,
                       button_parameters=button_parameters, press_fmu=press_fmu)
     try:
+        if warn is not None:
+            _warn_false_activations(presser, warn)
         return presser.press(cmd, cmd.mu + 0.1 if pc_e is None else pc_e, np.random.default_rng(seed))
     finally:
         presser.close()

@@ -448,6 +448,10 @@ def test_a_device_behind_mid_air_only_leaves_the_other_buttons_presses_as_they_w
     assert len(said["all"]) == 1 and "[touch] warning: device.noise = 0.0005" in said["all"][0]
     assert "100%" in said["all"][0] and "device.buttons=midair" in said["all"][0]
     assert said["midair"] == []
+    lines = []  # one press says it too, and activates at once on the noise (the warning's 100 %)
+    a = simulate_press("touch", cmd, seed=4, settings=Settings.from_assignments(tracker), warn=lines.append)
+    ideal = simulate_press("touch", cmd, seed=4)
+    assert lines == said["all"] and a.activation_time is not None and a.activation_time < ideal.activation_time
     with pytest.raises(Exception, match="'keyboard', not a button kind"):
         Settings.from_assignments(["device.buttons=keyboard"])
 
