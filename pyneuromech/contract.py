@@ -324,6 +324,10 @@ def check_press(path, kind: str = "press") -> None:
         raise FMUError(f"{Path(path).name} is not a press model{hint}: " + "; ".join(problems[:6])
                        + (f"; and {len(problems) - 6} more" if len(problems) > 6 else "")
                        + "; extend NeuroMechanic.Examples.BaseClasses.PartialPress (fmus/README.md)")
+    variables = {v.name: v for v in md.modelVariables}
+    ranges = [p for name in PRESS_REQUIRED if name in variables for p in _range_problems(variables[name])]
+    if ranges:  # checked here, not in press_problems, which tells a press model from a button
+        raise FMUError(f"{Path(path).name}: " + "; ".join(ranges))
     if kind == "midair" and "s_ref" not in {v.name for v in md.modelVariables}:
         raise FMUError(f"{Path(path).name}: a mid-air press model needs the parameter 's_ref' (the plane's "
                        f"reference height), as NeuroMechanic.Examples.MidAirPress has")

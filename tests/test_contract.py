@@ -531,6 +531,26 @@ def test_an_integer_x_b_beyond_the_integer_range_fails_by_name(toy_fmus, fmu_dir
     assert len(r.problems) == 1 and "outside the range of an Integer" in r.problems[0] and '"x_b"' in r.problems[0]
 
 
+def test_a_press_model_whose_declared_range_holds_no_value_is_refused_in_one_line(fmu_dir, tmp_path):
+    """The press contract's variables are range-checked as a button's are: LinearPress with
+    x_make declared min="1" max="0" is still a press model (not taken for a button), and
+    check_press names the range."""
+    from pyneuromech.contract import check_press, press_problems
+
+    def edit(text):
+        i = text.index('name="x_make"')
+        j = text.index('<Real unit="m" start="0.002"', i)
+        return text[:j] + '<Real unit="m" min="1" max="0" start="0.002"' + text[j + len('<Real unit="m" start="0.002"'):]
+
+    bad = edited_copy(fmu_dir / "LinearPress.fmu", tmp_path / "BadRange.fmu", edit)
+    assert press_problems(describe(bad)) == []
+    with pytest.raises(FMUError) as exc:
+        check_press(bad, "linear")
+    assert str(exc.value).count("\n") == 0
+    assert "BadRange.fmu: 'x_make' declares min=\"1\" max=\"0\", a minimum above its maximum" in str(exc.value)
+    check_press(fmu_dir / "LinearPress.fmu", "linear")  # the shipped one: no problem
+
+
 def test_a_press_model_with_a_contact_presses_as_its_real_twin(toy_fmus):
     """A press model (the fused path's contract) may have a Boolean x_b too: it meets the press
     contract without thresholds, and its press is its Real twin's, with x_b = travel >= 2 mm
