@@ -652,8 +652,8 @@ def _without_state_derivatives(text: str) -> str:
 
 def test_an_me_button_whose_model_structure_lists_no_state_is_refused_in_one_line(me_toys, fmu_dir, tmp_path):
     """The ME toy without its listed state derivatives: fmpy counts the states by that listing,
-    so the master would integrate none (a runtime that does not check the nx it is given, as
-    this project's, then presses a cap that never moves: 'not activated', exit 0). check-button,
+    so the master would integrate none (with no state it calls no state function, so no runtime
+    sees a wrong nx: the cap never moves, 'not activated', exit 0). check-button,
     the load of press / train / compare / sweep (check_button, CoupledPress) and the Slave itself
     refuse it, in one line that names the listing, the declared derivatives and what to do;
     `press` exits 2 with that line and no traceback."""
