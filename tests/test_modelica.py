@@ -264,6 +264,23 @@ def test_an_undeclared_name_is_named_with_its_line(tmp_path):
     assert "declare it or correct the name" in msg and "\n" not in msg
 
 
+def test_a_class_ended_with_another_name_is_named_with_its_line(tmp_path):
+    """Modelica ends a class with its own name; pymoca takes 'end Other;', so the build's own
+    scan says so, with the line, before pymoca parses. The nested 'end if;' / 'end when;' and a
+    nested class's own end are no such mismatch (the package's files and the tests' have none)."""
+    (tmp_path / "Mism.mo").write_text(
+        'model Mism "ends with another name"\n  Real x(start = 1, fixed = true) "x";\n'
+        '  model Inner "a nested class, ended rightly"\n  end Inner;\nequation\n'
+        '  der(x) = if x > 0 then -x else 0;\nend Other;\n')
+    with pytest.raises(BuildError) as e:
+        load_model("Mism", tmp_path)
+    msg = str(e.value)
+    assert msg.startswith(f"{tmp_path / 'Mism.mo'}:7: 'end Other;' closes no class open there (Mism is)"), msg
+    assert "write 'end Mism;'" in msg and "\n" not in msg
+    (tmp_path / "Mism.mo").write_text((tmp_path / "Mism.mo").read_text().replace("end Other;", "end Mism;"))
+    assert load_model("Mism", tmp_path).states
+
+
 def test_der_of_algebraic_raises(tmp_path):
     (tmp_path / "Idx.mo").write_text(
         'model Idx "needs index reduction"\n  Real x(start = 0, fixed = true) "x";\n'

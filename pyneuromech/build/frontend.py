@@ -117,6 +117,11 @@ def _library(modelica_dir: Path, extra: tuple[Path, ...] = ()) -> _Library:
             raise BuildError(f"{_rel(f)}: cannot read this Modelica file ({exc}); give a UTF-8 text file") from None
         shown = _rel(f)
         scan = adapter.scan_source(text, shown)
+        if scan.mismatched_ends:
+            line, name, open_ = scan.mismatched_ends[0]
+            own = open_.rsplit(".", 1)[-1]
+            raise BuildError(f"{shown}:{line}: 'end {name};' closes no class open there ({open_} is); Modelica "
+                             f"ends a class with its own name: write 'end {own};'")
         scans[shown] = scan
         classes.update(scan.classes)
         short_causal.update(scan.short_causal)

@@ -152,6 +152,8 @@ class SourceScan:
     classes: dict[str, ClassSpan]
     hits: list[Hit]
     short_causal: dict[str, str]  # short connector class name (last component) -> prefix
+    # (line, name, open class) of each 'end NAME;' that names no class open where it stands
+    mismatched_ends: list[tuple[int, str, str]] = field(default_factory=list)
 
 
 def scan_source(text: str, file: str) -> SourceScan:
@@ -187,6 +189,7 @@ def scan_source(text: str, file: str) -> SourceScan:
     classes: dict[str, ClassSpan] = {}
     spans: list[ClassSpan] = []
     short_causal: dict[str, str] = {}
+    mismatched: list[tuple[int, str, str]] = []
     for pos, kind, mm in events:
         if kind == "open":
             name = mm.group("name")
@@ -211,6 +214,11 @@ def scan_source(text: str, file: str) -> SourceScan:
             if stack and stack[-1].name.rsplit(".", 1)[-1] == mm.group(1):
                 span = stack.pop()
                 span.end = mm.end()
+            elif (stack and mm.group(1) not in ("if", "for", "when", "while")
+                  # 'model extends X' is a header this scan reads as a class named extends
+                  and not any(s.name.rsplit(".", 1)[-1] == "extends" for s in stack)
+                  and mm.group(1) not in {s.name.rsplit(".", 1)[-1] for s in stack}):
+                mismatched.append((line_of(pos), mm.group(1), stack[-1].name))
     # Imports and referenced names of each class (its own text, nested classes excluded).
     for span in spans:
         own = list(masked[span.start:span.end])
@@ -244,7 +252,7 @@ def scan_source(text: str, file: str) -> SourceScan:
         if word == "algorithm" and enclosing and enclosing[0].kind == "function":
             continue  # algorithms inside functions are fine
         hits.append(Hit(word, file, line_of(mk.start()), enclosing[0].name if enclosing else ""))
-    return SourceScan(classes, hits, short_causal)
+    return SourceScan(classes, hits, short_causal, mismatched)
 
 
 def resolve(token: str, scope: str, classes: dict[str, ClassSpan]) -> str | None:
