@@ -3,7 +3,6 @@ build-button, build-press, build-model, parameters, check-button, animate, run."
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import re
 import os
@@ -125,23 +124,18 @@ def _seed_list(text: str) -> list[int]:
 _seed = _int_at_least(0, "a whole number in 0..4294967295 (2**32 - 1)", 2**32 - 1)
 
 
-def _fmu_file(text: str) -> str:
-    if not text.strip():
-        raise argparse.ArgumentTypeError("an empty path; give the button's .fmu file")
-    return text
+def _nonempty(refusal: str):
+    """An argparse type that takes any text but an empty (or blank) one, refused as ``refusal``."""
+    def check(text: str) -> str:
+        if not text.strip():
+            raise argparse.ArgumentTypeError(refusal)
+        return text
+    return check
 
 
-def _csv_file(text: str) -> str:
-    if not text.strip():
-        raise argparse.ArgumentTypeError("an empty path; give the .csv file")
-    return text
-
-
-def _design(text: str) -> str:
-    if not text.strip():
-        raise argparse.ArgumentTypeError("an empty design; give a button, a force-curve .csv, a button .fmu "
-                                         "or a folder of them")
-    return text
+_fmu_file = _nonempty("an empty path; give the button's .fmu file")
+_csv_file = _nonempty("an empty path; give the .csv file")
+_design = _nonempty("an empty design; give a button, a force-curve .csv, a button .fmu or a folder of them")
 
 
 def _folder(text: str) -> str:
@@ -463,8 +457,10 @@ def _trials_kept(out: Path, since: float) -> str:
     try:
         if h.stat().st_mtime < since:
             return ""
-        n = len(json.loads(h.read_text())["trials"])
-    except (OSError, ValueError, KeyError, TypeError, RecursionError):
+        from .protocol import _json_object
+
+        n = len(_json_object(h)["trials"])
+    except (OSError, ValueError, KeyError, TypeError):
         return ""
     return f"the {n} trial{'s' if n != 1 else ''} done {'are' if n != 1 else 'is'} kept in {h}"
 

@@ -40,7 +40,7 @@ _CASES_OF = {"table2.json": "buttons", "compare.json": "designs", "sweep.json": 
 def _earlier_cases(outdir: Path) -> set[str] | None:
     """The case folders an earlier table in ``outdir`` names in its own JSON (a button,
     design or value per case; seed-S per seed of a summary), or None if no table is there."""
-    import json
+    from .protocol import _json_object
 
     found = None
     for name, key in _CASES_OF.items():
@@ -49,11 +49,11 @@ def _earlier_cases(outdir: Path) -> set[str] | None:
             continue
         found = set() if found is None else found
         try:
-            cases = json.loads(f.read_text()).get(key) or []
+            cases = _json_object(f).get(key) or []
             if not isinstance(cases, (list, dict)):
                 raise TypeError
             cases = [str(c) for c in cases]
-        except (OSError, ValueError, AttributeError, TypeError, RecursionError):
+        except (OSError, ValueError, TypeError):
             continue  # a damaged summary: its files still go aside, its folders are not known
         found |= {f"seed-{c}" for c in cases} if key == "seeds" else set(cases)
     return found
