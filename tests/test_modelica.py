@@ -281,6 +281,30 @@ def test_a_class_ended_with_another_name_is_named_with_its_line(tmp_path):
     assert load_model("Mism", tmp_path).states
 
 
+
+@pytest.mark.parametrize("ended", ["Medium", "Pkg"])
+def test_the_end_check_reads_an_extends_header_and_a_partial_application(ended):
+    """Two texts that look like class headers and are read as what they are: 'model extends
+    Base(...)' opens a class named Base (ended 'end Base;'), and 'function f(p = ...)' inside an
+    expression is a function's partial application, no class. A wrong end after either is
+    still caught (the scan used to lose its stack there and stay quiet); the right ones are not."""
+    from pyneuromech.build.pymoca_adapter import scan_source
+    text = ('package Pkg "p"\n'
+            '  package Medium "m"\n'
+            '    redeclare model extends BaseProperties(p(start = 1)) "b"\n'
+            '    equation\n      y = integrate(function fun(A = 2), 0, 1);\n'
+            '    end BaseProperties;\n'
+            '    function extends density "d"\n    algorithm\n      d := 1;\n    end density;\n'
+            '  end Medium;\n'
+            'end Pkg;\n')
+    scan = scan_source(text, "Pkg.mo")
+    assert scan.mismatched_ends == []
+    assert {"Pkg.Medium.BaseProperties", "Pkg.Medium.density"} <= set(scan.classes)
+    assert not any(n.endswith(".fun") or n.endswith(".extends") for n in scan.classes)
+    assert scan.classes["Pkg.Medium"].end == text.index("end Medium;") + len("end Medium;")
+    wrong = text.replace(f"end {ended};", f"end {ended}X;")
+    assert scan_source(wrong, "Pkg.mo").mismatched_ends[0][1] == f"{ended}X"
+
 def test_der_of_algebraic_raises(tmp_path):
     (tmp_path / "Idx.mo").write_text(
         'model Idx "needs index reduction"\n  Real x(start = 0, fixed = true) "x";\n'

@@ -177,10 +177,12 @@ def scan_source(text: str, file: str) -> SourceScan:
         within = m.group(1)
     header = re.compile(
         r"\b(?:(?:partial|encapsulated|final|replaceable|expandable|pure|impure|operator)\s+)*"
-        + _CLASS_KINDS + r"\s+(?P<name>[A-Za-z_]\w*)\s*(?P<short>=)?")
+        + _CLASS_KINDS + r"\s+(?P<extends>extends\s+)?(?P<name>[A-Za-z_]\w*)\s*(?P<short>=)?")
     end_re = re.compile(r"\bend\s+([A-Za-z_]\w*)\s*;")
     events = []
     for mh in header.finditer(masked):
+        if mh.group(1) == "function" and not mh.group("extends") and masked.startswith("(", mh.end()):
+            continue  # 'function f(p = 1)': a function's partial application in an expression, no class
         events.append((mh.start(), "open", mh))
     for me in end_re.finditer(masked):
         events.append((me.start(), "close", me))
@@ -215,8 +217,6 @@ def scan_source(text: str, file: str) -> SourceScan:
                 span = stack.pop()
                 span.end = mm.end()
             elif (stack and mm.group(1) not in ("if", "for", "when", "while")
-                  # 'model extends X' is a header this scan reads as a class named extends
-                  and not any(s.name.rsplit(".", 1)[-1] == "extends" for s in stack)
                   and mm.group(1) not in {s.name.rsplit(".", 1)[-1] for s in stack}):
                 mismatched.append((line_of(pos), mm.group(1), stack[-1].name))
     # Imports and referenced names of each class (its own text, nested classes excluded).
