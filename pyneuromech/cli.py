@@ -270,7 +270,9 @@ def cmd_build_model(args) -> int:
                        f"modelDescription.xml (e.g. {', '.join(list(by_name)[1:4])})")
     de = md.defaultExperiment
     try:
-        res = fmpy.simulate_fmu(str(path), output=names)
+        # at the experiment annotation's Interval (fmpy would otherwise coarsen it to <= 1000 points)
+        step = float(de.stepSize) if de is not None and de.stepSize is not None else None
+        res = fmpy.simulate_fmu(str(path), output=names, output_interval=step)
     except Exception as exc:  # the FMU's own failure, in fmpy's words
         raise FMUError(f"{path.name}: the simulation failed ({' '.join(str(exc).split())}); check its parameters "
                        f"and experiment annotation") from None
@@ -356,8 +358,11 @@ def cmd_press(args) -> int:
     if args.animations:
         animation.animate_press(a, out / f"{stem}.gif", args.button, title=f"{args.button}: θ={theta}")
     act = "not activated" if a.activation_time is None else f"activated at {a.activation_time * 1e3:.1f} ms"
+    err = ("no p-center" if math.isnan(a.perceptual_error) else
+           f"perceptual error {a.perceptual_error * 1e3:.1f} ms (pc_o {a.percept.pc_o * 1e3:.1f} ms, "
+           f"pc_e {a.pc_e * 1e3:.1f} ms{'' if args.pc_e is not None else ': the commanded μ + 0.1 s; --pc-e sets it'})")
     print(f"{args.button}: onset {a.onset * 1e3:.0f} ms, {act}, peak agonist active force "
-          f"{a.trajectory.muscle_force.max():.2f} N, pc_o {a.percept.pc_o * 1e3:.1f} ms")
+          f"{a.trajectory.muscle_force.max():.2f} N, {err}")
     print(f"trajectory: {out / (stem + '.csv')}  plot: {out / (stem + '.png')}"
           + (f"  animation: {out / (stem + '.gif')}" if args.animations else ""))
     return 0

@@ -10,6 +10,7 @@ import csv
 import json
 import math
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -641,6 +642,22 @@ def test_press_writes_the_trajectory_and_the_plot(env, tmp_path):
     assert all(len(row) == len(header) for row in data)
 
 
+def test_press_prints_its_perceptual_error_against_the_pc_e_it_used(env, tmp_path):
+    """press says the error Eq. 3 takes, |pc_e − pc_o|, and of which pc_e (μ + 0.1 s unless
+    --pc-e); the same press with --pc-e at its own pc_o has no error left."""
+    line = re.compile(r"perceptual error ([\d.]+) ms \(pc_o ([\d.]+) ms, pc_e ([\d.]+) ms(: the commanded μ)?")
+    r = cli(env, "press", "--button", "linear", "--command", "0.1,0.35,0.12", "--no-animations",
+            "--out", tmp_path / "a", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    err, pc_o, pc_e, default = line.search(r.stdout).groups()
+    assert default and float(pc_e) == pytest.approx(200.0)
+    assert float(err) == pytest.approx(abs(float(pc_o) - float(pc_e)), abs=0.11)
+    r = cli(env, "press", "--button", "linear", "--command", "0.1,0.35,0.12", "--no-animations",
+            "--pc-e", f"{float(pc_o) / 1e3:.6f}", "--out", tmp_path / "b", cwd=tmp_path)
+    err2, pc_o2, _, default2 = line.search(r.stdout).groups()
+    assert default2 is None and pc_o2 == pc_o and float(err2) < 0.1
+
+
 # -- a simulation that fails --------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
@@ -1086,6 +1103,8 @@ def test_build_model_builds_and_simulates_an_example_of_the_package(env, tmp_pat
     assert (tmp_path / "PressLinearSwitch.png").stat().st_size > 10_000
     data = np.genfromtxt(tmp_path / "PressLinearSwitch.csv", delimiter=",", names=True)
     assert data["time"][-1] == pytest.approx(0.6)
+    # at the annotation's Interval, 0.1 ms (fmpy's own default would coarsen it to 0.8 ms)
+    assert len(data) == 6001 and np.diff(data["time"]) == pytest.approx(1e-4)
     assert 2e-3 < data["pressx_b"].max() < 4.2e-3 and data["commandu"].max() == pytest.approx(0.35)
 
 
