@@ -352,11 +352,12 @@ def cmd_press(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     stem = f"press_{args.button}"
     a.trajectory.to_csv(out / f"{stem}.csv")
-    theta = tuple(round(v, 3) for v in (a.command.mu, a.command.tau, a.command.sigma))
-    title = f"{args.button}: θ={theta}" + (f"\n{credit}" if credit else "")
-    plots.press_timeseries(a.trajectory, out / f"{stem}.png", title=title)
+    c = a.command
+    theta = f"θ: μ {c.mu * 1e3:.0f} ms, τ {c.tau:.3g}, σ {c.sigma * 1e3:.0f} ms"
+    title = f"{args.button}: {theta}" + (f"\n{credit}" if credit else "")
+    plots.press_timeseries(a.trajectory, out / f"{stem}.png", title=title, events=animation.Events.of(a))
     if args.animations:
-        animation.animate_press(a, out / f"{stem}.gif", args.button, title=f"{args.button}: θ={theta}")
+        animation.animate_press(a, out / f"{stem}.gif", args.button, title=f"{args.button}: {theta}")
     act = "not activated" if a.activation_time is None else f"activated at {a.activation_time * 1e3:.1f} ms"
     err = ("no p-center" if math.isnan(a.perceptual_error) else
            f"perceptual error {a.perceptual_error * 1e3:.1f} ms (pc_o {a.percept.pc_o * 1e3:.1f} ms, "
@@ -381,7 +382,7 @@ def cmd_animate(args) -> int:
     except argparse.ArgumentTypeError as exc:
         raise _Stop(f"--out {out}: {exc}", EXIT_USER) from None
     title = f"{r.label}: test press {r.k} of {r.presses}"
-    plots.press_timeseries(r.trajectory, out.with_suffix(".png"), title=title)
+    plots.press_timeseries(r.trajectory, out.with_suffix(".png"), title=title, events=r.events)
     animation.press_animation(r.trajectory, out, r.button, r.events, title=title)
     act = "not activated" if r.activation_time is None else f"activated at {r.activation_time * 1e3:.1f} ms"
     err = "no p-center" if math.isnan(r.perceptual_error) else f"perceptual error {r.perceptual_error * 1e3:.1f} ms"

@@ -48,16 +48,17 @@ def _heading(fig, parts: Sequence[str | None], width: int, fontsize: float = 7) 
     return 1 - 0.12 * len(lines) / fig.get_figheight()
 
 
-def press_timeseries(tr, path: Path, title: str = "") -> Path:
-    """Displacement, velocity, pulp compression, muscle and contact forces over time."""
+def press_timeseries(tr, path: Path, title: str = "", events=None) -> Path:
+    """Displacement, velocity, pulp compression, muscle and contact forces over time; with
+    ``events`` (an `animation.Events`), the press's onset, contact, activation, feedback,
+    pc_o and pc_e as vertical lines on every panel (the title says when it did not activate)."""
     t = _g(tr, "t") * 1e3
     fig, axes = plt.subplots(5, 1, figsize=(7, 9), sharex=True)
     axes[0].plot(t, _g(tr, "s_finger") * 1e3, label="finger")
     axes[0].plot(t, _g(tr, "s_cap") * 1e3, label="cap / surface")
-    axes[0].set_ylabel("position (mm)")
-    axes[0].legend(fontsize=8)
+    axes[0].set_ylabel("position, up + (mm)")
     axes[1].plot(t, _g(tr, "v_finger"))
-    axes[1].set_ylabel("velocity (m/s)")
+    axes[1].set_ylabel("velocity, up + (m/s)")
     axes[2].plot(t, _g(tr, "delta") * 1e3)
     axes[2].set_ylabel("pulp compr. (mm)")
     axes[3].plot(t, _g(tr, "f_ag"), label="agonist tension")
@@ -70,6 +71,19 @@ def press_timeseries(tr, path: Path, title: str = "") -> Path:
     axes[4].plot(t, _g(tr, "f_contact"))
     axes[4].set_ylabel("contact force (N)")
     axes[4].set_xlabel("time (ms)")
+    if events is not None:
+        from .animation import _MARKS
+
+        for key, name, colour in _MARKS:
+            when = getattr(events, key, None)
+            if when is None:
+                continue
+            for i, ax in enumerate(axes):
+                ax.axvline(when * 1e3, color=colour, lw=0.9, ls=":" if key in ("pc_o", "pc_e") else "--",
+                           label=f"{name} {when * 1e3:.0f} ms" if i == 0 else None)
+        if events.activation is None:
+            title = f"{title} (not activated)" if title else "not activated"
+    axes[0].legend(fontsize=7, ncol=3, loc="best")
     if title:
         axes[0].set_title(title)
     return _save(fig, path)
@@ -168,7 +182,8 @@ def dv_curves(per_button: Mapping[str, Sequence], path: Path, note: str | None =
               features: Mapping[str, Sequence[Mapping[str, int]]] | None = None) -> Path:
     """Displacement–velocity curves of the test presses, one panel per button (Fig. 8), with
     Fig. 10's features (``features``: per button, `trajectory.dv_features` of each press)."""
-    return _per_button_panels(per_button, path, _dv_xy, "displacement (mm)", "velocity, down + (m/s)",
+    return _per_button_panels(per_button, path, _dv_xy, "finger displacement from its start (mm)",
+                              "finger velocity, down + (m/s)",
                               zero_line=True, note=note, features=features)
 
 
@@ -182,8 +197,8 @@ def dv_feature_curves(trajs: Sequence, features: Sequence[Mapping[str, int]], pa
         ax.plot(*_dv_xy(tr), lw=0.6, alpha=0.4, color="tab:blue")
     _mark_features(ax, trajs, features, _dv_xy, size=14, labels=labels)
     ax.axhline(0, color="k", lw=0.5)
-    ax.set_xlabel("displacement (mm)")
-    ax.set_ylabel("velocity, down + (m/s)")
+    ax.set_xlabel("finger displacement from its start (mm)")
+    ax.set_ylabel("finger velocity, down + (m/s)")
     if ax.get_legend_handles_labels()[0]:  # below the axes: the curves fill every corner
         ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=1, frameon=False)
     head = "\n".join(x for x in (title, note) if x)
@@ -246,10 +261,12 @@ def convergence(scores: Sequence[float], path: Path, title: str = "",
             ax.plot(trials, np.where(np.isfinite(best), best, np.nan), "--", color="C2",
                     label="best of those so far")
     ax.set_xlabel("trial")
-    ax.set_ylabel("objective (Eq. 2)")
+    ax.set_ylabel("objective (Eq. 2, lower is better)")
     ax.legend(fontsize=8)
-    if title:
-        ax.set_title(title)
+    if title:  # wrapped: a force curve's credit line would run off the figure
+        import textwrap
+
+        ax.set_title("\n".join(textwrap.fill(line, 70) for line in title.split("\n")), fontsize=9)
     return _save(fig, path)
 
 
@@ -302,11 +319,15 @@ def sweep_figure(results: Mapping[str, Mapping], values: Sequence[str], name: st
         x = np.arange(len(values), dtype=float)
         ticks = list(values)
     order = np.argsort(x, kind="stable")
-    panels = [("perceptual error (ms)", "perceptual_error_ms", "perceptual_error_sd_ms", 1.0),
+    panels = [("perceptual error (ms)\n(± SD over the test presses)", "perceptual_error_ms",
+               "perceptual_error_sd_ms", 1.0),
               ("activation success (%)", "activation_success", None, 100.0),
               ("peak muscle force (N)", "peak_muscle_force_n", None, 1.0),
               ("peak velocity (m/s)", "peak_velocity_m_s", None, 1.0)]
-    fig, axes = plt.subplots(1, len(panels), figsize=(12.0, 3.4))
+    # the realised objective, where every value is scored alike (not across ω or F_M's scale)
+    if name not in ("omega", "f_ref") and all(r.get("test_score") is not None for r in rows):
+        panels.append(("test score (Eq. 2)\nlower is better", "test_score", None, 1.0))
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.0 * len(panels), 3.4))
     for ax, (label, key, err, k) in zip(axes, panels):
         y = np.array([r[key] * k for r in rows], dtype=float)[order]
         yerr = np.array([r[err] * k for r in rows], dtype=float)[order] if err else None
@@ -344,7 +365,7 @@ def over_seeds(summary: Mapping[str, Mapping], path: Path, labels: Mapping[str, 
     panels = [("perceptual error (ms)", "perceptual_error_ms", 1.0, (0, None)),
               ("activation success (%)", "activation_success", 100.0, (0, 100)),
               ("peak muscle force (N)", "peak_muscle_force_n", 1.0, (0, None)),
-              ("test score (Eq. 2)", "test_score", 1.0, (0, None))]
+              ("test score (Eq. 2, lower better)", "test_score", 1.0, (0, None))]
     others = [n for n in names if paired and n in paired]
     rows = 2 if others else 1
     fig, axes = _case_rows(len(names), len(panels), rows)
@@ -361,6 +382,8 @@ def over_seeds(summary: Mapping[str, Mapping], path: Path, labels: Mapping[str, 
             ax.plot(v, j + jitter, "k.", ms=4)
         _case_ticks(ax, [labels[n] for n in names], i == 0)
         ax.set_title(label + (" over seeds" if rows == 2 else ""), fontsize=9)
+        if i == 0:
+            ax.set_xlabel("dots: each seed; bar: their mean ± 1 SD", fontsize=8)
     if others:
         yo = np.arange(len(others))
         for i, (ax, (label, key, k, _)) in enumerate(zip(axes[1], panels)):

@@ -75,3 +75,33 @@ def test_the_drawing_modules_do_not_invalidate_a_finished_result(tmp_path):
     assert protocol._code_digest(pkg) == before
     (pkg / "neural.py").write_text("# another noise model\n")
     assert protocol._code_digest(pkg) != before
+
+
+def test_a_press_figure_marks_its_events_where_they_happened(tmp_path, monkeypatch):
+    """press_timeseries with a press's events: each event a vertical line at its time on
+    every panel, named with its time in the legend; a press that did not activate says so in
+    its title and draws no activation line."""
+    from pyneuromech.animation import Events
+
+    kept = []
+    monkeypatch.setattr(plots, "_save", lambda fig, path, rect=None: kept.append(fig) or path)
+    t = np.linspace(0.0, 0.5, 501)
+    s = -0.004 * np.sin(np.pi * t / 0.5) ** 2
+    tr = {"t": t, "s_finger": s, "v_finger": np.gradient(s, t), "s_cap": s, "delta": 0 * t,
+          "f_ag": 0 * t, "f_an": 0 * t, "f_contact": 0 * t}
+
+    def vlines(ax):
+        return sorted(round(float(line.get_xdata()[0]), 6) for line in ax.get_lines()
+                      if len(set(line.get_xdata())) == 1)
+
+    plots.press_timeseries(tr, tmp_path / "p.png", title="linear", events=Events(onset=0.07, activation=0.123,
+                                                                                 pc_o=0.2, pc_e=0.25))
+    fig = kept.pop()
+    for ax in fig.axes:
+        assert vlines(ax) == [70.0, 123.0, 200.0, 250.0]
+    legend = [x.get_text() for x in fig.axes[0].get_legend().get_texts()]
+    assert "activation 123 ms" in legend and "pc_e 250 ms" in legend
+    assert fig.axes[0].get_title() == "linear"
+    plots.press_timeseries(tr, tmp_path / "q.png", title="linear", events=Events(onset=0.07, pc_o=0.2))
+    fig = kept.pop()
+    assert vlines(fig.axes[2]) == [70.0, 200.0] and fig.axes[0].get_title() == "linear (not activated)"
