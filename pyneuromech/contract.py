@@ -36,7 +36,7 @@ from pathlib import Path
 from .build.units import DIMENSIONS, base_unit, conversion
 from .cosim import SIGNALS
 from .fmi import (FMUError, binary_problem, bound, describe, fmi2_names, fmi_type, fmi_type_names,
-                  model_exchange_only, unlisted_states_problem)
+                  model_exchange_only, undefined_units_in_one, unlisted_states_problem)
 
 _EXPORT = "export it as an FMI 2.0 or 3.0 co-simulation or model exchange FMU"
 
@@ -271,8 +271,9 @@ def check_button_file(path) -> list[str]:
             found = validate_fmu(str(path))
         except Exception as exc:  # pragma: no cover - describe() has already opened the archive
             found = [f"the validation itself failed: {exc}"]
-    problems = [f"fmpy validation: {' '.join(str(p).split())} (fix the model or the exporter settings "
-                f"and re-export)" for p in found]
+    problems = [f"fmpy validation: {p}" + ("" if "FMI requires every unit" in p else
+                                            " (fix the model or the exporter settings and re-export)")
+                for p in undefined_units_in_one([' '.join(str(p).split()) for p in found])]
     if md is None:
         return problems
     if md.coSimulation is None and not model_exchange_only(md):

@@ -19,6 +19,7 @@ import ctypes
 import math
 import os
 import platform
+import re
 import shutil
 import sys
 import tempfile
@@ -218,6 +219,34 @@ def _check_dimensions(path: Path, root: ET.Element) -> None:
                            f"and re-export the FMU")
 
 
+_UNDEFINED_UNIT = re.compile(r'The unit "([^"]*)" of variable "([^"]*)" \(line \d+\) is not defined\.?')
+
+
+def undefined_units_in_one(problems: list[str]) -> list[str]:
+    """fmpy's problems with its one line per variable whose unit the UnitDefinitions lack
+    (an FMU exported without them has one for nearly every variable) as one line first."""
+    units: dict[str, list[str]] = {}
+    rest = []
+    for p in problems:
+        m = _UNDEFINED_UNIT.fullmatch(p.strip())
+        if m:
+            units.setdefault(m.group(1), []).append(m.group(2))
+        else:
+            rest.append(p)
+    if not units:
+        return problems
+    n = sum(map(len, units.values()))
+
+    def named(unit: str, names: list[str]) -> str:
+        more = f" and {len(names) - 3} more" if len(names) > 3 else ""
+        return f"'{unit}' ({', '.join(names[:3])}{more})"
+
+    return [f"{n} variable{'s' if n > 1 else ''} name{'' if n > 1 else 's'} a unit the FMU's UnitDefinitions do "
+            f"not define: {'; '.join(named(u, v) for u, v in units.items())}; FMI requires every unit a variable "
+            f"names to be defined there: export the FMU with its unit definitions (or add a <Unit> for each to "
+            f"modelDescription.xml's UnitDefinitions)"] + rest
+
+
 def describe(path: str | os.PathLike, *, need_cosimulation: bool = True):
     """Read and check an FMU's modelDescription; raise `FMUError` if it is unusable.
 
@@ -237,7 +266,7 @@ def describe(path: str | os.PathLike, *, need_cosimulation: bool = True):
     try:
         md = read_model_description(str(path))
     except ValidationError as exc:
-        probs = [_one_line(p) for p in exc.problems] or ["schema validation failed"]
+        probs = undefined_units_in_one([_one_line(p) for p in exc.problems]) or ["schema validation failed"]
         more = f" and {len(probs) - 1} more" if len(probs) > 1 else ""
         raise FMUError(f"{path}: invalid modelDescription.xml ({probs[0]}{more}); re-export the FMU",
                        problems=probs) from None

@@ -601,3 +601,22 @@ def test_the_one_line_names_every_lacking_variable_together(toy_fmus, fmu_dir):
     assert len(line) < len("; ".join(full))
     single = button_problems(describe(toy_fmus["no_make"]))
     assert one_line(single) == "; ".join(single)  # one lacking variable: its full sentence
+
+
+def test_an_fmu_without_unit_definitions_is_one_line_naming_its_units(toy_fmus, tmp_path):
+    """An FMU whose variables name units it never defines (FMI requires each in UnitDefinitions;
+    an export without them fails fmpy's check on nearly every variable) is refused in one line
+    that names each unit with its variables, not a line per variable: in check-button and on load."""
+    import re as _re
+
+    f = edited_copy(toy_fmus["button"], tmp_path / "NoUnits.fmu",
+                    lambda t: _re.sub(r"\s*<UnitDefinitions>.*?</UnitDefinitions>", "", t, flags=_re.S))
+    problems = check_button_file(f)
+    assert len(problems) == 1, problems
+    p = problems[0]
+    assert p.startswith("fmpy validation: ") and "UnitDefinitions do not define" in p and "\n" not in p
+    assert "'m/s' (" in p and "'N' (" in p and "'kg' (" in p
+    with pytest.raises(FMUError) as e:
+        describe(f)
+    assert "UnitDefinitions do not define" in str(e.value) and " more); re-export" not in str(e.value)
+    assert len(e.value.problems) == 1
