@@ -142,8 +142,8 @@ def x_b_type(md) -> str | None:
 
 def button_notes(md) -> list[str]:
     """What a conforming button FMU is taken as, beyond the contract's table, one line each:
-    the variables converted by its UnitDefinitions, a contact's own x_make / x_break, a Model
-    Exchange FMU's integration."""
+    the variables converted by its UnitDefinitions, an input the master does not drive, a
+    contact's own x_make / x_break, a Model Exchange FMU's integration."""
     declared = {v.name: v for v in md.modelVariables}
     notes = []
     if model_exchange_only(md):
@@ -158,6 +158,11 @@ def button_notes(md) -> list[str]:
         unit, want = _unit(declared[name]), {**REQUIRED, **OPTIONAL}[name][1]
         notes.append(f"{name} is in {unit}, converted to {want} as {f:g} {want} per {unit}"
                      + (f" + {o:g} {want}" if o else "") + " (its UnitDefinitions)")
+    for v in md.modelVariables:  # an input the master never sets keeps its start value
+        if v.causality == "input" and v.name not in REQUIRED and v.name not in OPTIONAL:
+            start = f" ({v.start}{' ' + _unit(v) if _unit(v) else ''})" if v.start is not None else ""
+            notes.append(f"its input '{v.name}' is not one the master drives: it keeps its start value{start} in "
+                         f"every press; to vary it, make it a parameter and set it with --set model.{v.name}=VALUE")
     own = [n for n in ("x_make", "x_break") if n in declared]
     if x_b_type(md) == "Boolean" and own:
         notes.append(f"x_b is a contact (Boolean), made while true; its {' and '.join(own)} "

@@ -620,3 +620,18 @@ def test_an_fmu_without_unit_definitions_is_one_line_naming_its_units(toy_fmus, 
         describe(f)
     assert "UnitDefinitions do not define" in str(e.value) and " more); re-export" not in str(e.value)
     assert len(e.value.problems) == 1
+
+
+def test_an_input_the_master_does_not_drive_is_noted_with_the_value_it_keeps(toy_fmus, tmp_path):
+    """A button FMU with an input beyond the contract's (a temperature, say) is pressed with
+    that input at its start value: check-button's notes say so and how to vary it."""
+    from pyneuromech.contract import button_notes
+
+    extra = ('<ScalarVariable name="temperature" valueReference="9999" causality="input" '
+             'variability="continuous" description="ambient temperature"><Real start="313"/></ScalarVariable>\n')
+    f = edited_copy(toy_fmus["button"], tmp_path / "Extra.fmu",
+                    lambda t: t.replace("</ModelVariables>", extra + "</ModelVariables>"))
+    notes = button_notes(describe(f))
+    said = [n for n in notes if "'temperature'" in n]
+    assert len(said) == 1 and "keeps its start value (313)" in said[0] and "--set model.temperature" in said[0]
+    assert not any("input" in n for n in button_notes(describe(toy_fmus["button"])))
