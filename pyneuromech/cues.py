@@ -125,7 +125,17 @@ def cue_variances(
 
 @dataclass(frozen=True)
 class Percept:
-    """Everything the perceiver concludes from one press."""
+    """Everything the perceiver concludes from one press (paper: "Sensory Feedback and
+    Computation of p-Centers", Eq. 6), times in s from the start of the press window:
+
+    - ``pcs``: each cue's p-center (``mech_indent``, ``mech_retract``: the peaks of the
+      rectified pulp compression's indentation and retraction; ``proprio``: of the finger's
+      displacement; ``audio``, ``visual``: the feedback onsets), NaN where the cue is missing;
+    - ``variances``: the variance (s²) the perceiver gives each cue (NaN if missing; how it
+      is obtained: the module doc), ``weights`` its MLE weight (Eq. 6: 0 for a missing cue,
+      the present ones summing to 1);
+    - ``pc_o``: the integrated p-center, NaN if no cue is present; ``variance``: its variance.
+    """
 
     pcs: dict[str, float]
     variances: dict[str, float]
