@@ -460,7 +460,7 @@ def _rest_problem(path) -> str | None:
 
 
 def exercise_button(path, *, fmu_dir=None, push: float | None = None, me_step: float | None = None,
-                    interpolate: bool = True) -> PressCheck:
+                    interpolate: bool = True, parameters: dict | None = None) -> PressCheck:
     """Press a button FMU that meets the contract's table with the shipped finger and muscles
     (the separate-FMU path, 0.1 ms steps, one whole 1 s press window, finger starting on the
     cap top) and list what the table cannot show: the cap at rest at 0 and moving down when
@@ -468,7 +468,9 @@ def exercise_button(path, *, fmu_dir=None, push: float | None = None, me_step: f
     finger lets go; every step finite. A failing step is one problem line. The same press is
     then made at COARSE_STEP too, for `coarse_step_error`. ``me_step``: the RK4 step of a
     Model Exchange button (default fmi.ME_STEP); ``interpolate``: the finger's inputs
-    interpolated within each step (`CoupledPress.run`; Settings.interpolate_inputs)."""
+    interpolated within each step (`CoupledPress.run`; Settings.interpolate_inputs);
+    ``parameters``: set before the press as a training sets them (`CoupledPress.run`: the
+    composite model's names, e.g. x_make or finger.c_f), so the check presses what trains."""
     import numpy as np
 
     from .cosim import CoupledPress
@@ -494,10 +496,11 @@ def exercise_button(path, *, fmu_dir=None, push: float | None = None, me_step: f
         switch = sim.x_b_type == "Boolean"  # a contact: say closed / open, not thresholds
         # the master sets a button's s_finger_start to the start height, here 0 (on the cap)
         out = sim.run(0.0, u_ag, np.zeros(n), duration=EXERCISE_WINDOW, dt_neural=1e-3, h=1e-4, record_every=10,
-                      interpolate=interpolate)
+                      interpolate=interpolate, parameters=parameters)
         try:
             coarse = sim.run(0.0, u_ag, np.zeros(n), duration=EXERCISE_WINDOW, dt_neural=1e-3, h=COARSE_STEP,
-                             record_every=max(1, round(1e-3 / COARSE_STEP)), interpolate=interpolate)
+                             record_every=max(1, round(1e-3 / COARSE_STEP)), interpolate=interpolate,
+                             parameters=parameters)
             m = min(len(coarse["t"]), len(out["t"]))
             coarse_error = float(np.max(np.abs(coarse["s_finger"][:m] - out["s_finger"][:m])))
         except FMUError:  # unstable at the longer step: not a contract problem

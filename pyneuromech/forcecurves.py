@@ -12,8 +12,9 @@ import csv
 import functools
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -57,6 +58,9 @@ def _branch(d: np.ndarray, f: np.ndarray, grid: np.ndarray) -> np.ndarray:
 #: and force a measured button press has (the shipped measurements: 4.1 mm, 195 gf), m and N.
 MAX_TRAVEL = 50e-3
 MAX_FORCE = 5000 * GF
+#: A force above this is loaded, with a warning (`load`): no key switch needs it (the 31 shared
+#: curves peak at 103-195 gf, at the bottom-out), so the file is likely in another unit (mN), N.
+FORCE_WARNING = 300 * GF
 
 
 def is_force_curve(path: str | Path) -> bool:
@@ -70,40 +74,77 @@ def is_force_curve(path: str | Path) -> bool:
     return {"force", "displacement"} <= {h.strip() for h in header}
 
 
-def _csv_rows(path: Path, corrupt: str = "") -> tuple[list[dict], set[str]]:
-    """(rows, column names) of a CSV file (Excel's "CSV UTF-8" BOM too); ForceCurveError, one
-    line, for a file that cannot be read or is no CSV text (``corrupt``: the advice after it)."""
+def _csv_rows(path: Path, corrupt: str = "") -> tuple[list[dict], list[str]]:
+    """(rows, column names in the header's order) of a CSV file (Excel's "CSV UTF-8" BOM too);
+    ForceCurveError, one line, for a file that cannot be read or is no CSV text (``corrupt``:
+    the advice after it). A row with more fields than the header keeps the extra ones under
+    the key None (`_extra_fields`)."""
     try:
         with path.open(newline="", encoding="utf-8-sig") as fh:  # -sig: Excel's "CSV UTF-8" BOM
             reader = csv.DictReader(fh)
-            return list(reader), set(reader.fieldnames or ())
+            return list(reader), list(reader.fieldnames or ())
     except OSError as exc:
         raise ForceCurveError(f"{path}: cannot read ({exc.strerror}); check the path") from None
     except (UnicodeDecodeError, csv.Error) as exc:
         raise ForceCurveError(f"{path}: not a readable CSV text file ({exc}){corrupt}") from None
 
 
-def load(path: str | Path, n: int = 81, max_travel: float | None = None) -> ForceCurve:
-    """Load one measured curve and resample both branches on ``n`` travel points."""
+#: What a spreadsheet set to a decimal-comma locale writes (1,5 for 1.5, columns split by ';'),
+#: and what to write instead
+DECIMAL_COMMA = "write decimals with a point (1.5, not 1,5) and separate the columns with commas"
+
+
+def _separator(header: list[str]) -> str | None:
+    """The separator a header split by something else than commas uses (';' or a tab: one
+    column named 'force;displacement;...'), or None."""
+    if len(header) == 1:
+        for sep, said in ((";", "';'"), ("\t", "tabs")):
+            if sep in header[0]:
+                return said
+    return None
+
+
+def _extra_fields(path: Path, rows: list[dict], header: list[str]) -> None:
+    """ForceCurveError naming the first row with more fields than the header (`_csv_rows`
+    keeps them under None): a decimal comma in an unquoted number splits it in two."""
+    for i, r in enumerate(rows, start=2):
+        if r.get(None):
+            raise ForceCurveError(f"{path}: line {i}: {len(header) + len(r[None])} fields, more than the header's "
+                                  f"{len(header)} ({', '.join(header)}): a decimal comma? {DECIMAL_COMMA}")
+
+
+def load(path: str | Path, n: int = 81, max_travel: float | None = None, *,
+         warn: Callable[[str], None] | None = print) -> ForceCurve:
+    """Load one measured curve and resample both branches on ``n`` travel points. ``warn``:
+    told (one line) of a file that loads but looks wrong: forces above `FORCE_WARNING`."""
     path = Path(path)
-    rows, columns = _csv_rows(path, "; the file is corrupt")
+    rows, header = _csv_rows(path, "; the file is corrupt")
+    columns = set(header)
     if not columns:
         raise ForceCurveError(f"{path}: the file is empty; expected a force-curve CSV "
                               f"(columns force, displacement)")
     if not {"force", "displacement"} <= columns:
+        sep = _separator(header)
+        if sep:
+            raise ForceCurveError(f"{path}: its columns are separated by {sep}, not commas (header "
+                                  f"{header[0][:60]!r}), as a decimal-comma locale saves it: {DECIMAL_COMMA}")
         missing = ", ".join(sorted({"force", "displacement"} - columns))
         raise ForceCurveError(f"{path}: not a force-curve CSV (missing column {missing}; "
                               f"needs force in gf and displacement in mm)")
     if not rows:
         raise ForceCurveError(f"{path}: has a header but no data rows; export the measurement's samples too")
+    _extra_fields(path, rows, header)  # before the numbers: 0,1,0,005 reads as force 0, displacement 1
     values = np.empty((len(rows), 2))
     for i, r in enumerate(rows):
         try:
             values[i] = float(r["force"]), float(r["displacement"])
         except (TypeError, ValueError):
             cells = (r.get("force"), r.get("displacement"))
+            text = " ".join(c for c in cells if isinstance(c, str))
+            why = (f"a decimal comma or ';' between the columns? {DECIMAL_COMMA}" if re.search(r"\d,\d|;", text)
+                   else "the file is corrupt")
             raise ForceCurveError(f"{path}: line {i + 2}: force, displacement = {cells[0]!r}, {cells[1]!r} "
-                                  f"is not a pair of numbers; the file is corrupt") from None
+                                  f"is not a pair of numbers; {why}") from None
     bad = np.nonzero(~np.all(np.isfinite(values), axis=1))[0]
     if bad.size:
         raise ForceCurveError(f"{path}: line {bad[0] + 2}: non-finite force or displacement (NaN/inf); "
@@ -121,6 +162,10 @@ def load(path: str | Path, n: int = 81, max_travel: float | None = None) -> Forc
         raise ForceCurveError(f"{path}: a force of {np.max(np.abs(f)) / GF:g} gf ({np.max(np.abs(f)):g} N), more "
                               f"than a finger presses ({MAX_FORCE / GF:g} gf at most); force must be in gram-force "
                               f"in the file")
+    if np.max(np.abs(f)) > FORCE_WARNING and warn is not None:
+        warn(f"warning: {path}: a peak force of {np.max(np.abs(f)) / GF:g} gf, beyond any key switch's (above "
+             f"{FORCE_WARNING / GF:g} gf; measured switches peak at about 200 gf, at bottom-out): is the file in mN "
+             f"(1 gf = 9.81 mN)? force must be in gram-force; loaded as it is")
     if d[0] > 0.5 * d[k]:
         raise ForceCurveError(f"{path}: the displacement starts at {d[0] * 1e3:g} mm of a {d[k] * 1e3:g} mm peak; "
                               f"a measurement rises from about 0 (the key at rest) to the bottom and falls back")
@@ -280,6 +325,10 @@ class SwitchPoints:
     origin: str
     basis: str = ""
     source: str = ""
+    #: the force-curve file they are of (`load_switch`: its absolute path) and the switch it
+    #: names; empty for points worked out from a curve alone (`switch_points`)
+    file: str = ""
+    switch: str = ""
 
     def how(self) -> str:
         """'<basis>' / 'as given' / 'assumed: ...', for a line or a table cell."""
@@ -291,8 +340,13 @@ class SwitchPoints:
         return f"make {self.make * 1e3:g} mm, break {self.brk * 1e3:g} mm: {self.how()}{tail}"
 
     def as_json(self) -> dict:
-        return {"make_mm": round(self.make * 1e3, 6), "break_mm": round(self.brk * 1e3, 6), "origin": self.origin,
-                "basis": self.basis, "source": self.source, "how": self.how()}
+        """The points for a result.json (mm), with the curve's ``file`` and ``switch`` if known
+        (what `protocol.train` records as the run's ``force_curve``)."""
+        out = {"make_mm": round(self.make * 1e3, 6), "break_mm": round(self.brk * 1e3, 6), "origin": self.origin,
+               "basis": self.basis, "source": self.source, "how": self.how()}
+        if self.file:
+            out.update(file=self.file, switch=self.switch)
+        return out
 
 
 def _key(name: str) -> str:
@@ -312,12 +366,18 @@ def read_datasheets(path: str | Path) -> dict[str, dict]:
     (0 < reset < make), a make point with no reset that leaves no room for the break
     `HYSTERESIS` above it, a switch given twice."""
     path = Path(path)
-    rows, columns = _csv_rows(path)
-    if not {"switch", "make_mm"} <= columns:
+    rows, header = _csv_rows(path)
+    if not {"switch", "make_mm"} <= set(header):
+        sep = _separator(header)
         raise ForceCurveError(f"{path}: not a datasheet table (needs the columns switch and make_mm, in mm; "
-                              f"travel_mm, reset_mm, basis and source may follow)")
+                              f"travel_mm, reset_mm, basis and source may follow)"
+                              + (f"; its columns are separated by {sep}: {DECIMAL_COMMA}" if sep else ""))
     table: dict[str, dict] = {}
     for i, row in enumerate(rows, start=2):
+        if row.get(None):  # an unquoted 1,5: its numbers shift into the next columns
+            raise ForceCurveError(f"{path}: line {i}: more fields than the header ({len(header) + len(row[None])}, "
+                                  f"not {len(header)}): a decimal comma? {DECIMAL_COMMA}, and quote a source "
+                                  f"that holds commas")
         name = (row.get("switch") or "").strip()
         mm = {}
         for k in ("make_mm", "travel_mm", "reset_mm"):
@@ -325,7 +385,8 @@ def read_datasheets(path: str | Path) -> dict[str, dict]:
             try:
                 mm[k] = float(text) * 1e-3 if text else None
             except ValueError:
-                raise ForceCurveError(f"{path}: line {i}: {k} = {text!r} is not a number of mm") from None
+                comma = f": a decimal comma? write {text.replace(',', '.')}" if re.fullmatch(r"-?\d*,\d+", text) else ""
+                raise ForceCurveError(f"{path}: line {i}: {k} = {text!r} is not a number of mm{comma}") from None
             if mm[k] is not None and not math.isfinite(mm[k]):
                 raise ForceCurveError(f"{path}: line {i}: {k} = {text!r} is not a finite number of mm; give the "
                                       f"datasheet's figure in mm" + ("" if k == "make_mm" else " or leave it empty"))
@@ -391,18 +452,22 @@ def switch_points(curve: ForceCurve, path: str | Path | None = None, *, make: fl
 
 def load_switch(path, *, make: float | None = None, brk: float | None = None,
                 default: tuple[float, float] = (X_MAKE, X_BREAK),
-                table: dict | None = None) -> tuple[ForceCurve, dict, SwitchPoints]:
+                table: dict | None = None,
+                warn: Callable[[str], None] | None = print) -> tuple[ForceCurve, dict, SwitchPoints]:
     """(curve, button_parameters, switch_points) of a force-curve file: make/break as given,
     else from the switch's datasheet (``table``'s, then the shipped one), else ``default``;
-    an error names the file too."""
-    curve = load(path, n=LOAD_POINTS)
+    an error names the file too. ``warn``: as `load`'s."""
+    curve = load(path, n=LOAD_POINTS, warn=warn)
     points = switch_points(curve, path, make=make, brk=brk, default=default, table=table)
+    points = replace(points, file=str(Path(path).resolve()), switch=curve.name)
     return curve, _parameters_of(path, curve, points.make, points.brk), points
 
 
-def load_parameters(path, *, x_make: float = X_MAKE, x_break: float = X_BREAK) -> tuple[ForceCurve, dict]:
-    """(curve, button_parameters) of a force-curve file; an error names the file too."""
-    curve = load(path, n=LOAD_POINTS)
+def load_parameters(path, *, x_make: float = X_MAKE, x_break: float = X_BREAK,
+                    warn: Callable[[str], None] | None = print) -> tuple[ForceCurve, dict]:
+    """(curve, button_parameters) of a force-curve file; an error names the file too.
+    ``warn``: as `load`'s."""
+    curve = load(path, n=LOAD_POINTS, warn=warn)
     return curve, _parameters_of(path, curve, x_make, x_break)
 
 

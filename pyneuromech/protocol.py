@@ -72,6 +72,11 @@ class ProtocolError(ValueError):
     """A bad argument to the protocol (unknown button, command out of bounds, ...)."""
 
 
+class ProtocolTypeError(ProtocolError, TypeError):
+    """An argument of the Python API of the wrong type (``train(trials=2.5)``): a TypeError, and
+    a ProtocolError as every other refusal of the protocol."""
+
+
 @dataclass(frozen=True)
 class Settings:
     """Protocol constants; every field is a parameter a researcher may change."""
@@ -285,7 +290,8 @@ class Settings:
             table = tables.get(group)
             if not sep or table is None or key not in table:
                 why = "use --omega for ω" if name.strip() == "omega" else f"known: {known}"
-                raise ProtocolError(f"--set {item!r}: give NAME=VALUE with a protocol setting ({why})")
+                hint = _setting_hint(name.strip(), group, [n for n in known.split(", ") if "<" not in n])
+                raise ProtocolError(f"--set {item!r}: {hint}give NAME=VALUE with a protocol setting ({why})")
             typ = str(table[key].type)
             text = text.strip()
             try:
@@ -318,6 +324,29 @@ class Settings:
         d = {k: getattr(self, k) for k in self.__dataclass_fields__}
         d.update(kw)
         return Settings(**d)
+
+
+#: The groups of the press model's parameter names (`model_parameters`): a setting named after
+#: one of them (finger.c_f) is a model parameter given without its model. prefix
+_MODEL_GROUPS = ("finger", "agonist", "antagonist", "button")
+
+
+def _setting_hint(name: str, group: str, settings: list[str]) -> str:
+    """'NAME is no protocol setting (did you mean ...?); ' for an unknown setting of --set,
+    by `difflib` against the ``settings`` (test_press: test_presses), or model.NAME for a
+    parameter of the press model (x_make, finger.c_f); '' for a name known, or none given."""
+    import difflib
+
+    from .cosim import BUTTON_PARAMETERS
+
+    if not name or name == "omega" or name in settings:
+        return ""
+    if name in BUTTON_PARAMETERS or group in _MODEL_GROUPS or "[" in name:
+        near = [f"model.{name}"]
+    else:
+        near = [k for k in settings if k.lower() == name.lower()] or difflib.get_close_matches(
+            name, settings, n=3, cutoff=0.6)
+    return f"{name} is no protocol setting" + (f" (did you mean {', '.join(near)}?)" if near else "") + "; "
 
 
 @dataclass
@@ -696,6 +725,59 @@ def pc_e_problem(pc_e, settings: Settings | None = None) -> str:
     return f"--pc-e {pc_e!r}: the expected p-center is a time in the press window, 0..{window:g} s from the command"
 
 
+def _is_real(v) -> bool:
+    """A real number as the API takes one: int, float or numpy's, not a bool."""
+    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+
+
+def _check_api(caller: str, *, path="fused", settings=None, button_parameters=None, progress=None) -> None:
+    """ProtocolTypeError naming the Python argument of ``caller`` (`train`, `simulate_press`)
+    that has the wrong type, before anything is made (the command line's arguments arrive typed)."""
+    if not isinstance(path, str):
+        raise ProtocolTypeError(f"{caller}(path={path!r}): path is 'fused' or 'coupled' (a str)")
+    if settings is not None and not isinstance(settings, Settings):
+        raise ProtocolTypeError(f"{caller}(settings=...): settings must be a protocol.Settings or None (got "
+                                f"{type(settings).__name__}); Settings.from_assignments(['NAME=VALUE']) makes one")
+    if button_parameters is not None:
+        if not isinstance(button_parameters, Mapping):
+            raise ProtocolTypeError(f"{caller}(button_parameters=...): a mapping of parameter name to number, or "
+                                    f"None (got {type(button_parameters).__name__})")
+        bad = next(((k, v) for k, v in button_parameters.items() if not (isinstance(k, str) and _is_real(v))), None)
+        if bad is not None:
+            raise ProtocolTypeError(f"{caller}(button_parameters=...): entry {bad[0]!r}: {bad[1]!r} is not a "
+                                    f"parameter name with a number")
+    if progress is not None and not callable(progress):
+        raise ProtocolTypeError(f"{caller}(progress={progress!r}): progress is told each line (print, a "
+                                f"function) or None for none")
+
+
+def _check_out(out) -> None:
+    """ProtocolError (or ProtocolTypeError) naming ``out`` of `train` unless a folder can be
+    written there: not a file, nor under one, nor through a link to nothing, and writable
+    (the command line's --out is checked the same way before it gets here)."""
+    import os
+
+    if not isinstance(out, (str, os.PathLike)):
+        raise ProtocolTypeError(f"train(out={out!r}): out is the folder to write to (a str or Path), or None")
+    text = os.fspath(out)
+    if not isinstance(text, str) or not text.strip():
+        raise ProtocolError(f"train(out={out!r}): an empty folder name; give a folder to write to (e.g. runs/mine)")
+    if os.path.exists(text) and not os.path.isdir(text):
+        raise ProtocolError(f"train(out={text!r}): a file, not a folder; give a folder to write to")
+    here = os.path.abspath(text)
+    while not os.path.exists(here):
+        if os.path.islink(here):
+            raise ProtocolError(f"train(out={text!r}): {here} is a symbolic link to {os.readlink(here)}, which does "
+                                f"not exist; remove the link or give another folder")
+        here = os.path.dirname(here)
+    if not os.path.isdir(here):
+        raise ProtocolError(f"train(out={text!r}): it lies under the file {here}, not a directory; give a folder "
+                            f"to write to")
+    if not os.access(here, os.W_OK | os.X_OK):
+        raise ProtocolError(f"train(out={text!r}): cannot write in {here} (permission denied); give a folder you "
+                            f"may write to")
+
+
 def simulate_press(button: str, command=None, pc_e: float | None = None, seed: int = 1,
                    *, path: str = "fused", button_fmu=None, settings: Settings | None = None,
                    button_parameters: dict[str, float] | None = None, press_fmu=None,
@@ -705,6 +787,7 @@ def simulate_press(button: str, command=None, pc_e: float | None = None, seed: i
     `pyneuromech press` and `train` take by default). ``press_fmu``: a press model of the user's
     own (one FMU, fused path), pressed with ``button``'s start heights. ``warn``: told, as
     `train` says it, of an input device whose noise alone would activate the button."""
+    _check_api("simulate_press", path=path, settings=settings, button_parameters=button_parameters, progress=warn)
     _check_seed(seed)
     if command is None:
         command = DEFAULT_COMMANDS.get(button, DEFAULT_COMMAND)
@@ -841,16 +924,27 @@ def nan_for_null(result: dict) -> dict:
     return result
 
 
-def _preflight(button_fmu, say: Callable[[str], None], kind: str, settings: Settings | None = None) -> None:
+def _preflight(button_fmu, say: Callable[[str], None], kind: str, settings: Settings | None = None,
+               parameters: Mapping[str, float] | None = None) -> None:
     """One exercise press of a third-party button FMU before it is trained
     (`contract.exercise_button`, a Model Exchange FMU at the settings' me_step): a problem that
     makes every result meaningless stops here in one line; no make or no release (a button
-    heavier or slower than the exercise) is a warning line and training goes on."""
+    heavier or slower than the exercise) is a warning line and training goes on. The press
+    has the parameters the training sets (``parameters``, by default the settings' model
+    parameters: a design's or --set model.NAME's), so a make point the FMU's default would
+    reach but the given one does not is warned of too."""
     from .contract import COARSE_STEP, exercise_button
 
     st = settings or Settings()
     name = Path(button_fmu).name
-    check = exercise_button(button_fmu, me_step=st.me_step, interpolate=st.interpolate_inputs)
+    given = dict(st.model if parameters is None else parameters)
+    check = exercise_button(button_fmu, me_step=st.me_step, interpolate=st.interpolate_inputs,
+                            parameters=given or None)
+    if given:  # say which parameters the exercise pressed with: they, not the FMU's defaults, may be why
+        shown = [f"{k}={v:g}" for k, v in list(given.items())[:3]]
+        with_ = f" (pressed with {', '.join(shown)}{', ...' if len(given) > 3 else ''} as set for the training)"
+        check = replace(check, problems=[p + with_ for p in check.problems],
+                        blocking=[p + with_ for p in check.blocking])
     if check.blocking:
         more = f" (and {len(check.problems) - 1} more)" if len(check.problems) > 1 else ""
         first = check.blocking[0]
@@ -1246,21 +1340,32 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
     """
     from .optimizer import MotorLearner, blas_problem, command_space, environment
 
-    kind = _kind(button) if button_fmu is None else button
-    _check_seed(seed)
+    # every argument first, before anything is made (the command line's arrive typed and in range,
+    # but for --omega's upper bound, whose refusal below keeps the command line's words)
+    if not isinstance(trials, (int, np.integer)) or isinstance(trials, (bool, np.bool_)):
+        raise ProtocolTypeError(f"train(trials={trials!r}): trials must be a whole number (an int) in "
+                                f"1..{MAX_TRIALS:,}, not a {type(trials).__name__}")
     if not 1 <= trials <= MAX_TRIALS:
-        raise ProtocolError(f"--trials must lie in 1..{MAX_TRIALS:,} (got {trials}): the learner's cost grows with "
-                            f"the cube of its trials")
+        raise ProtocolError(f"train(trials={trials!r}): trials must lie in 1..{MAX_TRIALS:,}: the learner's cost "
+                            f"grows with the cube of its trials")
+    if not _is_real(omega):
+        raise ProtocolTypeError(f"train(omega={omega!r}): omega must be a number in 0..{MAX_OMEGA:g}, not a "
+                                f"{type(omega).__name__}; 0.33 is the paper's")
     if not (0 <= omega <= MAX_OMEGA):
         raise ProtocolError(f"--omega must be a number in 0..{MAX_OMEGA:g} (got {omega}); 0.33 is the paper's")
+    _check_api("train", path=path, settings=settings, button_parameters=button_parameters, progress=progress)
+    if out is not None:
+        _check_out(out)
+    kind = _kind(button) if button_fmu is None else button
+    _check_seed(seed)
     st = (settings or Settings()).with_(omega=float(omega))
     outdir = Path(out) if out is not None else None
     say = progress or (lambda s: None)
     presser = Presser(kind, path=path, button_fmu=button_fmu, settings=st,
                       button_parameters=button_parameters, press_fmu=press_fmu)
     try:
-        if button_fmu is not None:
-            _preflight(button_fmu, say, kind, st)
+        if button_fmu is not None:  # pressed with the parameters every press of the training sets
+            _preflight(button_fmu, say, kind, st, presser.parameters)
         _warn_false_activations(presser, say)
         blas = blas_problem()
         if blas:
@@ -1370,6 +1475,8 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
         "credit": credit,  # data credit (e.g. forcecurves.CREDIT when a measured curve is used)
         # a measured curve's make/break and where they come from (forcecurves.SwitchPoints.as_json)
         **({"switch_points": switch_points} if switch_points else {}),
+        # the force-curve file it is of, its switch and make/break (design_label names the run by it)
+        **({"force_curve": force_curve_record(switch_points)} if force_curve_record(switch_points) else {}),
         "command": command,
         "estimated_score": est,
         # best="retest": each candidate's point, GP mean, and score and success over its presses
@@ -1527,9 +1634,26 @@ def figure_files(animations: bool = True) -> tuple[str, ...]:
 
 
 def design_label(result: dict) -> str:
-    """What a result is of, for titles: its button FMU's or press FMU's file name, else the button."""
+    """What a result is of, for titles: its button FMU's or press FMU's file name, else its
+    measured force curve's file name (``force_curve``; the table button it drives is the
+    result's ``button``), else the button."""
     own = result.get("button_fmu") or result.get("press_fmu")
-    return Path(own).name if isinstance(own, str) and own else str(result.get("button"))
+    if isinstance(own, str) and own:
+        return Path(own).name
+    curve = result.get("force_curve")
+    if isinstance(curve, dict) and isinstance(curve.get("path"), str) and curve["path"]:
+        return Path(curve["path"]).name
+    return str(result.get("button"))
+
+
+def force_curve_record(switch_points: Mapping | None) -> dict | None:
+    """What result.json records of the measured force curve a run's table button follows:
+    the file (``path``), the switch it names and the make/break points (mm) the run used; None
+    when the run has none (or its switch points do not name their file)."""
+    if not isinstance(switch_points, Mapping) or not switch_points.get("file"):
+        return None
+    return {"path": str(switch_points["file"]), "switch": switch_points.get("switch") or "",
+            "make_mm": switch_points.get("make_mm"), "break_mm": switch_points.get("break_mm")}
 
 
 def _figures(outdir: Path, kind: str, result: dict, tests: list[Attempt], animations: bool = True) -> None:

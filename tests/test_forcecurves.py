@@ -157,6 +157,15 @@ BAD = {
     "reversed": (HEADER + "\n" + "\n".join(f"{r.split(',')[0]},{4 - float(r.split(',')[1]):.3f},0,Toy"
                                            for r in GOOD_ROWS), "the displacement starts at 4 mm of a 4 mm peak"),
     "release_cut_short": (HEADER + "\n" + "\n".join(GOOD_ROWS[:86]), "with only 5 samples after it"),
+    # a spreadsheet in a decimal-comma locale: 40,00,0,000,0,Toy, read as force 40, displacement 0
+    # and refused later for its row order; or its columns split by ';' (one column, 'force;...')
+    "decimal_comma": (HEADER + "\n" + "\n".join(r.replace(".", ",") for r in GOOD_ROWS),
+                      "line 2: 6 fields, more than the header's 4 (force, displacement, judge, name): a decimal comma?"),
+    "semicolons": ("\n".join(r.replace(",", ";").replace(".", ",") for r in [HEADER, *GOOD_ROWS]),
+                   "its columns are separated by ';', not commas"),
+    "quoted_decimal_comma": (HEADER + "\n" + "\n".join(GOOD_ROWS[:5] + ['"40,5","0,250",0,Toy'] + GOOD_ROWS[5:]),
+                             "line 7: force, displacement = '40,5', '0,250' is not a pair of numbers; a decimal "
+                             "comma or ';' between the columns?"),
 }
 
 
@@ -177,6 +186,33 @@ def test_malformed_file_gives_one_line_error(tmp_path, kind):
         fc.load(f)
     msg = str(e.value)
     assert "\n" not in msg and str(f) in msg and needle in msg, msg
+
+
+def test_a_force_beyond_any_key_switch_is_warned_of(tmp_path):
+    """A curve in mN (9.8x its gram-force) loads, with one warning line that names the file
+    and asks about the unit; the synthetic good curve (80 gf) loads without one."""
+    told: list[str] = []
+    f = tmp_path / "in_mN.csv"
+    f.write_text(HEADER + "\n" + "\n".join(f"{float(r.split(',')[0]) * 9.80665:.2f},{r.split(',', 1)[1]}"
+                                           for r in GOOD_ROWS) + "\n")
+    c = fc.load(f, warn=told.append)
+    assert c.force(2e-3) == pytest.approx(60 * 9.80665 * fc.GF, rel=0.01)  # loaded as it is
+    (line,) = told
+    assert line.startswith(f"warning: {f}: a peak force of 784.5") and "is the file in mN" in line, line
+    assert "\n" not in line and f"above {fc.FORCE_WARNING / fc.GF:g} gf" in line
+    good = tmp_path / "good.csv"
+    good.write_text(HEADER + "\n" + "\n".join(GOOD_ROWS) + "\n")
+    fc.load(good, warn=told.append)
+    assert len(told) == 1
+
+
+@needs_data
+def test_no_shared_curve_is_warned_of():
+    """The 31 measurements peak at 103-195 gf: none comes near the warning's threshold."""
+    told: list[str] = []
+    for path in FILES:
+        fc.load(path, warn=told.append)
+    assert told == []
 
 
 def test_a_byte_order_mark_is_read_past(tmp_path):
@@ -441,7 +477,9 @@ def test_a_users_own_datasheet_table_comes_before_the_shipped_one(tmp_path):
            "switch,make_mm\nA,deep\n": "line 2: make_mm = 'deep' is not a number",
            "switch,make_mm\nA,12\n": "line 2: needs a switch name and a make point in 0-10 mm",
            "switch,make_mm,reset_mm\nA,1.5,1.5\n": "0 < reset < make < travel",
-           "switch,make_mm\nA,1.5\na,1.6\n": "line 3: a is given twice"}
+           "switch,make_mm\nA,1.5\na,1.6\n": "line 3: a is given twice",
+           "switch,make_mm\ntwo_cols,1,5\n": "line 2: more fields than the header (3, not 2): a decimal comma?",
+           "switch;make_mm\nA;1,5\n": "its columns are separated by ';'"}
     for text, words in bad.items():
         f.write_text(text)
         with pytest.raises(ForceCurveError, match=re.escape(words)) as e:
@@ -463,6 +501,10 @@ BAD_DATASHEET_ROWS = {
     "reset_minus_inf": ("Cherry MX Red,2.0,4.0,-inf,,", "reset_mm = '-inf' is not a finite number of mm"),
     "reset_negative": ("Cherry MX Red,2.0,4.0,-0.1,,", "0 < reset < make < travel"),
     "make_beyond_travel": ("Cherry MX Red,4.5,4.0,,,", "0 < reset < make < travel"),
+    # a decimal comma: read as make 2 mm, travel 0 mm ... had the row fit the header
+    "make_with_a_decimal_comma": ("Cherry MX Red,2,0,4,0,,,", "more fields than the header (8, not 6): a decimal comma?"),
+    "quoted_decimal_comma": ('Cherry MX Red,"2,0",4.0,,,', "make_mm = '2,0' is not a number of mm: a decimal comma? "
+                                                           "write 2.0"),
 }
 
 
