@@ -305,8 +305,10 @@ def _curve_parameters(args) -> tuple[dict | None, str | None, dict | None]:
     curve, params, points = forcecurves.load_switch(args.force_curve, **_given_points(args),
                                                     default=TABLE_BUTTONS[args.button], table=_user_datasheets(args))
     print(f"button: {args.button} table button with the measured curve of {curve.name} ({points.describe()})")
-    print(forcecurves.CREDIT)
-    return params, forcecurves.CREDIT, points.as_json()
+    credit = forcecurves.credit_for(args.force_curve)
+    if credit:
+        print(credit)
+    return params, credit, points.as_json()
 
 
 def _user_datasheets(args) -> dict | None:
@@ -351,18 +353,21 @@ def cmd_press(args) -> int:
                        button_parameters=params, settings=_settings(args), press_fmu=args.press_fmu, warn=print)
     out.mkdir(parents=True, exist_ok=True)
     stem = f"press_{args.button}"
+    # what was pressed: a button or press FMU of the user's, a measured curve on the table button
+    label = (Path(args.button_fmu or args.press_fmu).name if args.button_fmu or args.press_fmu else
+             f"{Path(args.force_curve).name} on the {args.button} table button" if args.force_curve else args.button)
     a.trajectory.to_csv(out / f"{stem}.csv")
     c = a.command
     theta = f"θ: μ {c.mu * 1e3:.0f} ms, τ {c.tau:.3g}, σ {c.sigma * 1e3:.0f} ms"
-    title = f"{args.button}: {theta}" + (f"\n{credit}" if credit else "")
+    title = f"{label}: {theta}" + (f"\n{credit}" if credit else "")
     plots.press_timeseries(a.trajectory, out / f"{stem}.png", title=title, events=animation.Events.of(a))
     if args.animations:
-        animation.animate_press(a, out / f"{stem}.gif", args.button, title=f"{args.button}: {theta}")
+        animation.animate_press(a, out / f"{stem}.gif", args.button, title=f"{label}: {theta}")
     act = "not activated" if a.activation_time is None else f"activated at {a.activation_time * 1e3:.1f} ms"
     err = ("no p-center" if math.isnan(a.perceptual_error) else
            f"perceptual error {a.perceptual_error * 1e3:.1f} ms (pc_o {a.percept.pc_o * 1e3:.1f} ms, "
            f"pc_e {a.pc_e * 1e3:.1f} ms{'' if args.pc_e is not None else ': the commanded μ + 0.1 s; --pc-e sets it'})")
-    print(f"{args.button}: onset {a.onset * 1e3:.0f} ms, {act}, peak agonist active force "
+    print(f"{label}: onset {a.onset * 1e3:.0f} ms, {act}, peak agonist active force "
           f"{a.trajectory.muscle_force.max():.2f} N, {err}")
     print(f"trajectory: {out / (stem + '.csv')}  plot: {out / (stem + '.png')}"
           + (f"  animation: {out / (stem + '.gif')}" if args.animations else ""))
@@ -607,7 +612,8 @@ def _designs(args) -> list:
             d = dict(name=item, button=item)
         elif path.suffix.lower() == ".csv":
             _, params, points = forcecurves.load_switch(path, **given, default=default, table=table)
-            d = dict(name=path.stem, button=args.table_button, credit=forcecurves.CREDIT, button_parameters=params,
+            d = dict(name=path.stem, button=args.table_button, credit=forcecurves.credit_for(path),
+                     button_parameters=params,
                      switch_points=points.as_json())
         elif path.suffix.lower() == ".fmu":
             if not path.is_file():
@@ -627,7 +633,10 @@ def _designs(args) -> list:
         designs.append(Design(**d))
     curves = [d for d in designs if d.switch_points]
     if curves:
-        print(f"force curves on the {args.table_button} table button; {forcecurves.CREDIT}")
+        credited = [d.name for d in curves if d.credit]
+        print(f"force curves on the {args.table_button} table button"
+              + (f"; {forcecurves.CREDIT}" + (f" ({', '.join(credited)})" if len(credited) < len(curves) else "")
+                 if credited else ""))
         for d in curves:
             p = d.switch_points
             print(f"  {d.name}: make {p['make_mm']:g} mm, break {p['break_mm']:g} mm ({p['how']})")

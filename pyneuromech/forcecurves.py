@@ -480,6 +480,23 @@ def _parameters_of(path, curve: ForceCurve, x_make: float, x_break: float) -> di
         raise ForceCurveError(f"{path} ({curve.name}): {text}") from None
 
 
+def credit_for(path) -> str | None:
+    """``CREDIT`` for a curve of ThereminGoat's collection, None for any other file: a curve
+    counts as theirs when a README or MANIFEST beside it, or one folder up, names ThereminGoat
+    (the shared set, a clone of their repository or of its tidy copy); a measurement of your
+    own is not credited to them."""
+    here = Path(path).resolve().parent
+    for folder in (here, here.parent):
+        for f in sorted(folder.glob("README*")) + sorted(folder.glob("MANIFEST*")):
+            try:
+                with open(f, encoding="utf-8", errors="replace") as fh:
+                    if "ThereminGoat" in fh.read(1_000_000):
+                        return CREDIT
+            except OSError:
+                continue
+    return None
+
+
 def button_parameters(curve: ForceCurve, n: int = TABLE_POINTS, *, x_make: float = X_MAKE,
                       x_break: float = X_BREAK, x_bottom: float = X_BOTTOM) -> dict[str, float]:
     """Parameters that make the shipped table button (LinearButton or TactileButton, fused or
@@ -488,7 +505,7 @@ def button_parameters(curve: ForceCurve, n: int = TABLE_POINTS, *, x_make: float
     make/break ``x_make``, ``x_break`` (m; not in the measurements). ``n`` must be the
     table size of the FMU (TABLE_POINTS for the shipped ones). Pass the result as
     ``button_parameters=`` to ``protocol.simulate_press``/``train``, and credit the data
-    (``CREDIT``) in whatever you make from it.
+    (``CREDIT`` for ThereminGoat's curves, `credit_for`) in whatever you make from it.
     """
     tab = fd_table(curve, n, x_bottom=x_bottom)
     if not (np.isfinite(x_make) and np.isfinite(x_break) and 0 < x_break < x_make):

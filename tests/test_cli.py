@@ -1158,3 +1158,19 @@ def test_an_earlier_summary_of_the_wrong_shape_is_set_aside_not_a_traceback(env,
     r = cli(env, *command, "--trials", 1, "--set", "test_presses=2", "--no-animations", "--out", out, cwd=tmp_path)
     assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr
     assert (out / "superseded-1" / name).read_text() == text
+
+
+def test_a_force_curve_of_ones_own_is_not_credited_to_thereminGoat(env, tmp_path):
+    """press --force-curve names the curve it pressed, and credits ThereminGoat only for a
+    curve of their collection (the shared set), not for a file of one's own."""
+    shared = ROOT.parent / "shared" / "data" / "force-curves" / "cherry-mx-blue.csv"
+    if not shared.is_file():
+        pytest.skip(f"measured force curves not found at {shared.parent}")
+    (tmp_path / "mine").mkdir()
+    mine = tmp_path / "mine" / "my-switch.csv"
+    mine.write_bytes(shared.read_bytes())
+    for f, credited in ((shared, True), (mine, False)):
+        r = cli(env, "press", "--force-curve", f, "--no-animations", "--out", tmp_path / f.stem, cwd=tmp_path)
+        assert r.returncode == 0, r.stderr
+        assert ("ThereminGoat" in r.stdout) is credited, r.stdout
+        assert f"{f.name} on the linear table button: onset" in r.stdout

@@ -543,3 +543,21 @@ def test_cli_bad_datasheet_row_blames_the_datasheet_file(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err.startswith(f"pyneuromech: error: {sheet}: line 2: ") and "no room for the break" in err, err
     assert str(curve_file) not in err and "\n" not in err
+
+
+@needs_data
+def test_only_thereminGoats_curves_are_credited_to_them(tmp_path):
+    """A curve of the shared set (its README names ThereminGoat) carries their credit; the same
+    numbers in a folder of one's own are a measurement nobody credits to them; a folder of
+    their repository's (a README naming them one level up) does again."""
+    shared = DATA / "cherry-mx-blue.csv"
+    assert fc.credit_for(shared) == fc.CREDIT
+    mine = tmp_path / "mine" / "my-switch.csv"
+    mine.parent.mkdir()
+    mine.write_bytes(shared.read_bytes())
+    assert fc.credit_for(mine) is None
+    clone = tmp_path / "force-curves"
+    (clone / "Cherry MX Blue").mkdir(parents=True)
+    (clone / "README.md").write_text("Force curves measured by ThereminGoat.\n")
+    (clone / "Cherry MX Blue" / "blue.csv").write_bytes(shared.read_bytes())
+    assert fc.credit_for(clone / "Cherry MX Blue" / "blue.csv") == fc.CREDIT
