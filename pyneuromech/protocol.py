@@ -1352,7 +1352,7 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
         raise ProtocolTypeError(f"train(omega={omega!r}): omega must be a number in 0..{MAX_OMEGA:g}, not a "
                                 f"{type(omega).__name__}; 0.33 is the paper's")
     if not (0 <= omega <= MAX_OMEGA):
-        raise ProtocolError(f"--omega must be a number in 0..{MAX_OMEGA:g} (got {omega}); 0.33 is the paper's")
+        raise ProtocolError(f"omega (--omega) must be a number in 0..{MAX_OMEGA:g} (got {omega}); 0.33 is the paper's")
     _check_api("train", path=path, settings=settings, button_parameters=button_parameters, progress=progress)
     if out is not None:
         _check_out(out)
