@@ -1660,7 +1660,8 @@ def _figures(outdir: Path, kind: str, result: dict, tests: list[Attempt], animat
     from . import animation, plots
 
     trajs = [a.trajectory for a in tests]
-    label = design_label(result)
+    # which run: a figure taken out of its folder still says so
+    label = f"{design_label(result)} (ω = {result['omega']:g}, {result['trials']} trials, seed {result['seed']})"
     credit = result.get("credit")  # measured force curves: the credit goes on every figure
     sub = f"\n{credit}" if credit else ""
     feats, labels = _press_features(kind, result, tests)
@@ -1671,7 +1672,8 @@ def _figures(outdir: Path, kind: str, result: dict, tests: list[Attempt], animat
                                 pc_e=result["command"]["pc_e"])
     plots.convergence([h["score"] for h in result["history"]], outdir / "convergence.png", title=label + sub,
                       hindsight=[h.get("hindsight_score") for h in result["history"]])
-    plots.press_timeseries(trajs[0], outdir / "test_press_001.png", title=f"{label}: test press 1{sub}")
+    plots.press_timeseries(trajs[0], outdir / "test_press_001.png", title=f"{label}: test press 1{sub}",
+                           events=_events(tests, result, 0))
     if animations:
         animation.press_animation(trajs[0], outdir / ANIMATIONS[0], kind, _events(tests, result, 0),
                                   title=f"{label}: test press 1")
