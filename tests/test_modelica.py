@@ -591,3 +591,121 @@ def test_a_signal_connector_feeds_another_by_connect_not_by_an_equation():
             assert not (connector(classes, cls, m.group(1)) and connector(classes, cls, m.group(2))), (
                 f"{cls}: {m.group(0).strip()} binds two signal connectors; use connect({m.group(2)}, {m.group(1)})")
     assert seen >= 30  # the outputs' equations (s_finger = finger.s, ...) are read and pass
+
+
+def test_a_modified_final_parameter_is_refused_with_what_to_set(tmp_path):
+    """Modelica refuses a modifier of a final element (OMEdit and Dymola do); pymoca took
+    press(finger(m=0.05)) and the FMU exposed press.finger.m as settable, overriding its binding
+    rho*pi*radius^2*length. The build names the line, the parameter and what to set instead;
+    a modifier of a parameter that is not final still builds."""
+    f = tmp_path / "Fin.mo"
+    f.write_text('package Fin "final"\n'
+                 '  model M "extends with a final modified"\n'
+                 '    extends NeuroMechanic.Examples.PressLinearSwitch(press(finger(m=0.05)));\n'
+                 '  end M;\n'
+                 '  model D "a component with a final modified"\n'
+                 '    NeuroMechanic.Components.Finger finger(\n      k0 = 200,\n      m = 0.05);\n'
+                 '  end D;\n'
+                 '  model Ok "a parameter that is not final"\n'
+                 '    extends NeuroMechanic.FMUs.Finger(rho = 1000);\n'
+                 '  end Ok;\n'
+                 'end Fin;\n')
+    for cls, line, path in (("Fin.M", 3, "press.finger"), ("Fin.D", 8, "finger")):
+        with pytest.raises(BuildError) as e:
+            load_model(cls, MODELICA, (f,))
+        msg = str(e.value)
+        assert msg.startswith(f"{f}:{line}: {path}.m is final (bound to rho*pi*radius^2*length in "
+                              f"NeuroMechanic.Components.Finger) and cannot be modified"), msg
+        assert msg.endswith(f"set {path}.rho, {path}.radius, {path}.length instead") and "\n" not in msg, msg
+    ir = load_model("Fin.Ok", MODELICA, (f,))
+    rho = next(p for p in ir.parameters if p.name == "rho")
+    assert rho.start == 1000 and "finger.m" not in {p.name for p in ir.parameters}
+
+
+def test_fixed_true_on_an_algebraic_variable_is_refused(tmp_path):
+    """fixed=true on a variable an equation gives (no state) over-determines the initialization:
+    a standard tool says so; the build used to drop it (y started at 2*x, not 5)."""
+    text = ('model Fx "fixed algebraic"\n  Real x(start = 1, fixed = true) "x";\n'
+            '  Real y(start = 5, fixed = true) "y";\nequation\n  der(x) = -x;\n  y = 2*x;\nend Fx;\n')
+    (tmp_path / "Fx.mo").write_text(text)
+    with pytest.raises(BuildError) as e:
+        load_model("Fx", tmp_path)
+    msg = str(e.value)
+    assert msg.startswith(f"{tmp_path / 'Fx.mo'}:3: fixed=true on a variable that is not a state: y "), msg
+    assert "remove fixed=true" in msg and "\n" not in msg
+    (tmp_path / "Fx.mo").write_text(text.replace("start = 5, fixed = true", "start = 5"))
+    ir = load_model("Fx", tmp_path)
+    assert [float(v) for v in np.array(ir.f_out(0.0, [1.0], [], [])).ravel()] == [2.0]
+
+
+UNSUPPORTED_USES = {
+    # name: (file text, class, line of the use, words of the message)
+    "assert": ('model As "assert"\n  Real x(start = 1, fixed = true) "x";\nequation\n  der(x) = -x;\n'
+               '  assert(x > 0, "x must be positive");\nend As;\n', "As", 5, "'assert' is not supported"),
+    "assert in a function": (
+        'function lim "f"\n  input Real u;\n  output Real y;\nalgorithm\n  assert(u > -10, "too low");\n'
+        '  y := u;\nend lim;\nmodel Af "uses lim"\n  Real x(start = 1, fixed = true) "x";\nequation\n'
+        '  der(x) = -lim(x);\nend Af;\n', "Af", 5, "'assert' is not supported"),
+    "component array": ('model Ar "component arrays"\n  NeuroMechanic.Components.HillMuscle m[2](each L0=0.3);\n'
+                        'end Ar;\n', "Ar", 2,
+                        "arrays of model or block components (HillMuscle m[2]) are not supported by the pymoca "
+                        "build (it cannot flatten their equations); write the components one by one"),
+    "2-D parameter": ('model Tb "2-D"\n  parameter Real tab[4,2] = [0, 0; 1, 1; 2, 4; 3, 9];\n'
+                      '  Real x(start = 1, fixed = true) "x";\nequation\n  der(x) = -tab[2,2]*x;\nend Tb;\n',
+                      "Tb", 2, "arrays of more than one dimension (tab[4, 2]) are not supported by the pymoca "
+                               "build (it makes scalars of 1-D arrays only); declare one 1-D array per column"),
+    "enumeration": ('package En "enum"\n  model Me "uses Mode"\n    parameter Mode mode = Mode.On;\n'
+                    '    Real x(start = 1, fixed = true) "x";\n  equation\n'
+                    '    der(x) = if mode == Mode.On then -x else 0;\n  end Me;\n'
+                    '  type Mode = enumeration(Off, On);\nend En;\n', "En.Me", 8,
+                    "enumeration types (Mode) are not supported by the pymoca build; use an Integer parameter"),
+    "package constant": ('package PkgConst "constants"\n  constant Real pi = 3.14159;\n  model Mc "uses pi"\n'
+                         '    Real x(start = 1, fixed = true) "x";\n  equation\n    der(x) = -PkgConst.pi*x;\n'
+                         '  end Mc;\nend PkgConst;\n', "PkgConst.Mc", 6,
+                         "package constants (PkgConst.pi) are not visible to the pymoca build; declare the "
+                         "constant in the model that uses it (constant Real pi = ...; then pi)"),
+    "MSL import": ('model Ms "SI"\n  import Modelica.Units.SI;\n  parameter SI.Mass m = 1 "m";\n'
+                   '  Real x(start = 1, fixed = true) "x";\nequation\n  der(x) = -x/m;\nend Ms;\n', "Ms", 2,
+                   "Modelica.Units.SI is from the Modelica Standard Library, which is not available to this "
+                   "build; use NeuroMechanic.Units for SI types (import SI = NeuroMechanic.Units;"),
+    "MSL block": ('model Ms2 "step"\n  Real x(start = 1, fixed = true) "x";\n'
+                  '  Modelica.Blocks.Sources.Step step(height = 1);\nequation\n  der(x) = -x + step.y;\n'
+                  'end Ms2;\n', "Ms2", 3, "Modelica.Blocks.Sources.Step is from the Modelica Standard Library"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(UNSUPPORTED_USES))
+def test_an_unsupported_construct_is_one_line_with_its_place_and_the_way_around(tmp_path, case):
+    """Each of these failed inside pymoca or CasADi with an internal error and no line ("Tried to
+    look up expression before it was reached by the tree walker", "Matrix product with
+    incompatible dimensions", "mismatching shape", "Type SI.Mass ... not found", or "'Mode' /
+    'PkgConst' is not declared" at the wrong line); the build now refuses it before flattening,
+    in one line with the file, the line and what to write instead."""
+    text, cls, line, words = UNSUPPORTED_USES[case]
+    f = tmp_path / "U.mo"
+    f.write_text(text)
+    with pytest.raises(BuildError) as e:
+        load_model(cls, MODELICA, (f,))
+    msg = str(e.value)
+    assert msg.startswith(f"{f}:{line}: "), msg
+    assert words in msg and "\n" not in msg, msg
+    assert "pymoca cannot flatten" not in msg and "not declared" not in msg and "SX" not in msg, msg
+
+
+def test_a_function_declared_in_a_package_or_a_model_builds(tmp_path):
+    """CasADi refused the dotted name pymoca gives a function declared in a package or a model
+    ("Function name is not valid ... Got 'Fun1.sat'"); the build names it as CasADi allows, and
+    the function computes what it says."""
+    (tmp_path / "Fun1.mo").write_text(
+        'package Fun1 "functions"\n  function sat "saturate at 1"\n    input Real u;\n    output Real y;\n'
+        '  algorithm\n    y := if u > 1 then 1 else u;\n  end sat;\n'
+        '  model Mf "uses sat"\n    Real x(start = 2, fixed = true) "x";\n  equation\n    der(x) = -sat(x);\n'
+        '  end Mf;\n'
+        '  model Mi "declares its own function"\n    function twice "2 u"\n      input Real u;\n'
+        '      output Real y;\n    algorithm\n      y := 2*u;\n    end twice;\n'
+        '    Real x(start = 1, fixed = true) "x";\n  equation\n    der(x) = -twice(x);\n  end Mi;\n'
+        'end Fun1;\n')
+    ir = load_model("Fun1.Mf", tmp_path)
+    assert [float(ir.f_ode(0.0, [x], [], [])) for x in (2.0, 0.5, -3.0)] == [-1.0, -0.5, 3.0]
+    ir = load_model("Fun1.Mi", tmp_path)
+    assert [float(ir.f_ode(0.0, [x], [], [])) for x in (2.0, -0.25)] == [-4.0, 0.5]

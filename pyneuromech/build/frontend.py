@@ -3,8 +3,12 @@
 Steps of :func:`load_model`:
 
 1. Lexical scan of every ``.mo`` file under ``modelica_dir`` (``pymoca_adapter.scan_source``):
-   unsupported constructs (``when``, ``pre``, ``reinit``, ...) in the requested class or any
-   class it uses raise :class:`BuildError` with ``file:line``.
+   unsupported constructs (``when``, ``pre``, ``reinit``, ``assert``, ``enumeration``, ...) in the
+   requested class or any class it uses raise :class:`BuildError` with ``file:line``, as do the
+   uses pymoca fails on with an internal error (:func:`_unsupported_uses`: a class of the Modelica
+   Standard Library, a package constant, an array of model/block components, a 2-D array) and a
+   modifier of a ``final`` element (:func:`_check_final_modifications`), which pymoca takes.
+   ``fixed=true`` on a variable that is not a state is refused once the model is flattened.
 2. Parse all files once (pymoca), apply the adapter's workarounds, cache the merged tree
    (keyed by file paths and mtimes), and flatten the requested class with pymoca's CasADi
    generator. pymoca's ``simplify`` (alias elimination) is NOT used.
@@ -65,6 +69,7 @@ class _Library:
     scans: dict[str, adapter.SourceScan]  # file -> scan
     classes: dict[str, adapter.ClassSpan]
     files: list[str]
+    short_causal: dict[str, str] = None  # short connector class name (last component) -> prefix
 
 
 _CACHE: dict[tuple, _Library] = {}
@@ -139,7 +144,7 @@ def _library(modelica_dir: Path, extra: tuple[Path, ...] = ()) -> _Library:
             tree.extend(parsed)
     adapter.fix_short_causal_connectors(tree, short_causal)
     adapter.fix_modifier_scope(tree)
-    lib = _Library(tree, scans, classes, [_rel(f) for f in files])
+    lib = _Library(tree, scans, classes, [_rel(f) for f in files], short_causal)
     _CACHE[key] = lib
     return lib
 
@@ -155,7 +160,213 @@ def _check_constructs(class_name: str, lib: _Library) -> list[str]:
     hits = [h for scan in lib.scans.values() for h in scan.hits if h.class_name in deps]
     if hits:
         raise BuildError("; ".join(h.message() for h in hits))
+    uses = _unsupported_uses(deps, lib)
+    if uses:
+        raise BuildError("; ".join(uses))
+    _check_final_modifications(deps, lib)
     return sorted({lib.classes[c].file for c in deps})
+
+
+def _dotted(cref) -> str:
+    return ".".join(cref.to_tuple()) if hasattr(cref, "to_tuple") else str(cref)
+
+
+def _member(lib: _Library, qual: str, name: str, depth: int = 0):
+    """(symbol, qualified name of the class declaring it) of the element ``name`` of the class
+    ``qual``, its own or inherited (looked up by name, lexically); (None, None) if none."""
+    cls = adapter._find_class(lib.tree, qual) if qual else None
+    if cls is None or depth > 32:
+        return None, None
+    if name in cls.symbols:
+        return cls.symbols[name], qual
+    for ext in getattr(cls, "extends", []):
+        base = adapter.resolve(_dotted(ext.component), qual, lib.classes)
+        if base is not None:
+            sym, owner = _member(lib, base, name, depth + 1)
+            if sym is not None:
+                return sym, owner
+    return None, None
+
+
+def _final_modified(lib: _Library, cmod, qual: str, path: list[str], depth: int = 0):
+    """(path, symbol, declaring class) of the first final element the class modification ``cmod``
+    of an element of class ``qual`` modifies, else None."""
+    from pymoca import ast
+
+    if depth > 32:
+        return None
+    for arg in getattr(cmod, "arguments", []):
+        em = arg.value
+        if not isinstance(em, ast.ElementModification):
+            continue
+        cur, sym, owner = qual, None, None
+        parts = list(em.component.to_tuple())
+        for k, part in enumerate(parts):
+            sym, owner = _member(lib, cur, part)
+            if sym is None:
+                break
+            if getattr(sym, "final", False):
+                return path + parts[:k + 1], sym, owner
+            if k < len(parts) - 1:
+                cur = adapter.resolve(_dotted(sym.type), owner, lib.classes)
+                if cur is None:
+                    sym = None
+                    break
+        if sym is None:
+            continue
+        sub = [m for m in em.modifications if isinstance(m, ast.ClassModification)]
+        if sub:
+            t = adapter.resolve(_dotted(sym.type), owner, lib.classes)
+            if t is not None and lib.classes[t].kind != "type":
+                for m in sub:
+                    r = _final_modified(lib, m, t, path + parts, depth + 1)
+                    if r:
+                        return r
+    return None
+
+
+def _check_final_modifications(deps: set[str], lib: _Library) -> None:
+    """A modifier of a ``final`` element (``press(finger(m=0.05))`` where Finger declares
+    ``final parameter SI.Mass m = rho*pi*radius^2*length``) is an error in Modelica; pymoca takes
+    it, and the FMU would expose the final parameter as settable."""
+    for c in sorted(deps, key=lambda n: (lib.classes[n].file, lib.classes[n].start)):
+        cls = adapter._find_class(lib.tree, c)
+        if cls is None:
+            continue
+        found = []
+        for ext in getattr(cls, "extends", []):
+            base = adapter.resolve(_dotted(ext.component), c, lib.classes)
+            mod = getattr(ext, "class_modification", None)
+            if base is not None and mod is not None:
+                r = _final_modified(lib, mod, base, [])
+                if r:
+                    found.append(([_dotted(ext.component).rsplit(".", 1)[-1]], r))
+        for sym in cls.symbols.values():
+            mod = getattr(sym, "class_modification", None)
+            if mod is None or sym.name.startswith(adapter.ALIAS_PREFIX):
+                continue
+            t = adapter.resolve(_dotted(sym.type), c, lib.classes)
+            if t is not None and lib.classes[t].kind != "type":
+                r = _final_modified(lib, mod, t, [sym.name])
+                if r:
+                    found.append(([], r))
+        if not found:
+            continue
+        lead, (path, fsym, owner) = found[0]
+        span = lib.classes[c]
+        try:
+            masked = adapter.mask_comments_and_strings(Path(span.file).read_text(encoding="utf-8"))
+        except OSError:
+            masked = ""
+        pos, line_pos = span.start, span.start
+        for k, w in enumerate(lead + path):
+            pat = (rf"\bextends\s+(?:[\w\s.]*?\.\s*)?{re.escape(w)}\b" if lead and k == 0
+                   else rf"(?<![\w.]){re.escape(w)}\b")
+            m = re.compile(pat).search(masked, pos, span.end)
+            if m is None:
+                break
+            pos, line_pos = m.end(), m.start()
+        line = masked.count("\n", 0, line_pos) + 1
+        dotted = ".".join(path)
+        hint = "remove the modification"
+        binding = None
+        ospan = lib.classes.get(owner)
+        if ospan is not None:
+            otext = masked if ospan.file == span.file else adapter.mask_comments_and_strings(
+                Path(ospan.file).read_text(encoding="utf-8"))
+            mb = re.compile(rf"\bfinal\b[^;]*?\b{re.escape(fsym.name)}\s*(?:\([^;]*?\))?\s*=\s*([^;]+?)\s*\"?\s*;"
+                            ).search(otext, ospan.start, ospan.end)
+            if mb:
+                binding = " ".join(mb.group(1).strip(' "').split())
+        if binding:
+            names = []
+            for w in re.findall(r"(?<![\w.])[A-Za-z_]\w*(?![\w(])", binding):
+                s_, _ = _member(lib, owner, w)
+                if (s_ is not None and "parameter" in s_.prefixes and not getattr(s_, "final", False)
+                        and w not in names):
+                    names.append(w)
+            head = ".".join(path[:-1])
+            if names:
+                hint = "set " + ", ".join(f"{head}.{n}" if head else n for n in names) + " instead"
+            binding = f" (bound to {binding} in {owner})"
+        raise BuildError(f"{span.file}:{line}: {dotted} is final{binding or f' (in {owner})'} and cannot be "
+                         f"modified; {hint}")
+
+
+_SIMPLE_KINDS = ("type",)  # an array of a type (SI.Position x[2]) is an array of Reals
+
+
+def _expand_imports(token: str, scope: str, classes: dict[str, adapter.ClassSpan]) -> str:
+    """``token`` with its first name replaced by what an import of ``scope`` or an enclosing
+    class makes of it (``SI.Mass`` under ``import Modelica.Units.SI;``), else as written."""
+    head, _, rest = token.partition(".")
+    s = scope
+    while True:
+        span = classes.get(s)
+        if span is not None and head in span.imports:
+            return span.imports[head] + ("." + rest if rest else "")
+        cand = f"{s}.{head}" if s else head
+        if cand in classes or not s:
+            return token
+        s = s.rsplit(".", 1)[0] if "." in s else ""
+
+
+def _unsupported_uses(deps: set[str], lib: _Library) -> list[str]:
+    """One message (file:line first) per use of a construct that pymoca 0.12 fails on with an
+    internal error or flattens wrongly: a class of the Modelica Standard Library, a package
+    constant, an array of model or block components, an array of more than one dimension."""
+    out: list[str] = []
+    msg = adapter.UNSUPPORTED_USES
+    have_msl = "Modelica" in lib.classes
+    msl_uses = 0
+    for c in sorted(deps, key=lambda n: (lib.classes[n].file, lib.classes[n].start)):
+        span = lib.classes[c]
+        for tok, line in span.refs:
+            full = _expand_imports(tok, c, lib.classes)
+            if full.split(".", 1)[0] == "Modelica" and not have_msl:
+                msl_uses += 1
+                if msl_uses > 1:  # the first use says it all
+                    continue
+                si = full.startswith("Modelica.Units.SI") or full.startswith("Modelica.SIunits")
+                what = f"{tok} ({full})" if full != tok else tok
+                out.append(f"{span.file}:{line}: " + msg["msl"].format(
+                    what=what, example="import SI = NeuroMechanic.Units; then SI.Mass, SI.Force, ..." if si
+                    else "import SI = NeuroMechanic.Units;"))
+                continue
+            prefix, _, last = tok.rpartition(".")
+            owner = adapter.resolve(prefix, c, lib.classes)
+            if (owner is not None and lib.classes[owner].kind == "package"
+                    and adapter.resolve(tok, c, lib.classes) is None
+                    and _member(lib, c, tok.split(".", 1)[0])[0] is None):  # a component's name shadows
+                out.append(f"{span.file}:{line}: " + msg["package constant"].format(
+                    what=tok, example=f"constant Real {last} = ...; then {last}"))
+    for scan in lib.scans.values():
+        for a in scan.arrays:
+            if a.class_name not in deps or lib.classes[a.class_name].kind == "function":
+                continue
+            where = f"{a.file}:{a.line}: "
+            if len(a.dims) > 1:
+                shown = f"{a.name}[{', '.join(a.dims)}]"
+                n = a.dims[0] if a.dims[0] not in (":", "") else "n"
+                out.append(where + msg["2-D array"].format(
+                    what=shown, example=f"{a.type} {a.name}_1[{n}], {a.name}_2[{n}], ..."))
+                continue
+            cls = adapter.resolve(a.type, a.class_name, lib.classes)
+            if cls is None or lib.classes[cls].kind in _SIMPLE_KINDS or (
+                    cls.rsplit(".", 1)[-1] in lib.short_causal):
+                continue
+            # arrays of records and connectors flatten (p.a[1], c.e[1]); pymoca writes a model's or
+            # a block's equations as array equations, where a product (k*x, m*der(v)) is a matrix
+            # product of two columns and fails
+            if lib.classes[cls].kind in ("model", "block"):
+                last = a.type.rsplit(".", 1)[-1]
+                out.append(where + msg["component array"].format(
+                    what=f"{last} {a.name}[{', '.join(a.dims)}]",
+                    example=f"{last} {a.name}1(...), {last} {a.name}2(...)"))
+    if msl_uses > 1:
+        k = next(i for i, m in enumerate(out) if "Modelica Standard Library" in m)
+        out[k] += f" ({msl_uses - 1} more use{'s' if msl_uses > 2 else ''} of it in the model's classes)"
+    return out
 
 
 def _locate(pattern: str, files: list[str]) -> str:
@@ -281,10 +492,8 @@ def load_model(class_name: str, modelica_dir: Path, extra: tuple[Path, ...] = ()
         raise BuildError(f"{class_name} is a {span.kind}, not a model: an FMU is built from a model or block; "
                          f"give one{' of its models' if span.kind == 'package' else ''}{hint}")
     source_files = _check_constructs(class_name, lib)
-    from pymoca.backends.casadi import generator
-
     try:
-        model = generator.generate(lib.tree, class_name)
+        model = adapter.generate(lib.tree, class_name)
     except Exception as exc:
         undeclared = _undeclared(exc, source_files, class_name)
         if undeclared:
@@ -317,6 +526,7 @@ def _build_ir(class_name: str, model, source_files: list[str], lib: _Library) ->
     in_set = set(decl_in)
     algs = [v for v in list(model.alg_states) + list(model.inputs)
             if v.symbol.name() not in in_set]
+    _check_fixed_algebraics(algs, source_files)
     out_names = list(decl_out)
 
     # ---- parameters: free (literal) vs dependent (expression) -------------------------
@@ -586,6 +796,21 @@ def _check_discrete_outputs(outputs, f_out, x0, u0, p0, where: str, files: list[
                 raise BuildError(f"{_locate_equation(o.name, files)}: the {kind} output '{o.name}' is given a Real "
                                  f"expression (it takes the value {v:.6g}), which Modelica refuses; give it "
                                  f"{fix}, or declare '{o.name}' Real ({where})")
+
+
+def _check_fixed_algebraics(algs, files: list[str]) -> None:
+    """``fixed=true`` on a variable that is not a state (an equation gives its value) over-determines
+    the initialization: a standard tool refuses it, and the start value would silently lose here."""
+    for v in algs:
+        fixed = getattr(v, "fixed", False)
+        if isinstance(fixed, (ca.MX, ca.SX, ca.DM)) or not fixed:
+            continue
+        name = v.symbol.name()
+        last = re.escape(name.rsplit(".", 1)[-1])
+        loc = _locate(rf"\b{last}\s*(?:\[[^\]]*\])?\s*\([^;]*?\bfixed\s*=\s*true\b", files)
+        raise BuildError(f"{loc}: fixed=true on a variable that is not a state: {name} (an equation gives its "
+                         f"value, so its start value cannot also hold at the start: the initialization is "
+                         f"over-determined); remove fixed=true (its start value is then a guess, unused here)")
 
 
 def _solve_explicit(res: ca.SX, W: ca.SX, where: str, files: list[str],

@@ -25,14 +25,21 @@ read them as written); none changes what a model means.
    partial base class can hold the parameters its extending models pass on.
 4. Package constants (``P.pi``) are not visible to pymoca's generator; the Modelica declares
    the few constants it needs locally (``constant Real pi``), which is standard Modelica.
-5. Not used here, so not worked around: functions declared in a package (dotted names CasADi's
-   ``Function`` refuses), ``codegen=True`` (needs the removed ``distutils``), pymoca's
+5. Functions declared in a package or a model (``Pkg.sat``): pymoca names the CasADi
+   ``Function`` of each by its qualified name, which CasADi refuses ("Function name is not
+   valid"). :func:`generate` is pymoca's ``generate`` with each function class of the flattened
+   tree given a CasADi-valid name (``Pkg_sat``) first; the name is only a label (the front end
+   expands every call), lookup goes by the qualified name as before.
+   Not used here, so not worked around: ``codegen=True`` (needs the removed ``distutils``), pymoca's
    ``simplify`` with alias detection (can drop an output aliasing a state). The front end
    never calls ``simplify``: it solves the raw flattened DAE itself (``frontend.py``).
 6. Unsupported constructs (``when``, ``pre``, ``reinit``, ...): pymoca either rejects or
    silently ignores them, and its tree carries no line numbers. :func:`scan_source` finds
    them lexically (outside comments and strings) with their line and enclosing class, so the
-   front end can fail with ``file:line`` in the message.
+   front end can fail with ``file:line`` in the message. The scan also lists the declarations
+   with array dimensions (:class:`ArrayDecl`) and each class's dotted names with their lines
+   (``ClassSpan.refs``), from which the front end finds arrays of components, 2-D arrays, package
+   constants and the Modelica Standard Library (``UNSUPPORTED_USES``).
 7. ``integer(x)`` (the largest Integer not greater than x, the way to give an Integer output,
    such as a contact count, a value computed from Reals): pymoca fails with "Unknown function
    integer". Its value is ``floor(x)``, which pymoca knows, and the FMUs have no events, so
@@ -66,10 +73,28 @@ UNSUPPORTED = {
                  "equations beside the new one's, so the model comes out unbalanced); declare the component "
                  "with your class in a model of your own (extend the partial model, as Examples.LinearPress "
                  "extends BaseClasses.PartialPress), or change the component by modifiers",
+    "assert": "'assert' is not supported by the pymoca build (pymoca cannot read it, in an equation section "
+              "or a function, and the FMUs make no run-time checks); remove it and check the condition "
+              "outside the model",
+    "enumeration": "enumeration types are not supported by the pymoca build; use an Integer parameter "
+                   "(parameter Integer mode = 1 \"1: off, 2: on\") or a Boolean one",
+}
+# Constructs found by the front end's checks of the scan (not by a keyword), same form.
+UNSUPPORTED_USES = {
+    "component array": "arrays of model or block components ({what}) are not supported by the pymoca build "
+                       "(it cannot flatten their equations); write the components one by one ({example})",
+    "2-D array": "arrays of more than one dimension ({what}) are not supported by the pymoca build (it "
+                 "makes scalars of 1-D arrays only); declare one 1-D array per column ({example}), as "
+                 "Components.PartialTableButton declares x_tab, f_press and f_release",
+    "package constant": "package constants ({what}) are not visible to the pymoca build; declare the "
+                        "constant in the model that uses it ({example})",
+    "msl": "{what} is from the Modelica Standard Library, which is not available to this build; use "
+           "NeuroMechanic.Units for SI types ({example}) and the NeuroMechanic package's own components "
+           "and sources (NeuroMechanic.Sources)",
 }
 # Keywords that are unsupported by themselves, and those only when called like a function.
 _KEYWORDS = {"when", "elsewhen", "algorithm", "redeclare"}
-_CALLS = {"pre", "reinit", "edge", "change", "sample", "initial", "terminal"}
+_CALLS = {"pre", "reinit", "edge", "change", "sample", "initial", "terminal", "assert", "enumeration"}
 
 _CLASS_KINDS = r"(model|block|class|connector|package|function|record|type|operator)"
 _TOKEN = re.compile(r"[A-Za-z_][A-Za-z_0-9]*(?:\s*\.\s*[A-Za-z_][A-Za-z_0-9]*)*")
@@ -132,6 +157,20 @@ class ClassSpan:
     kind: str = "class"  # model, block, function, package, ...
     imports: dict[str, str] = field(default_factory=dict)  # alias -> qualified name
     body_tokens: set[str] = field(default_factory=set)
+    # (dotted name, line) of each dotted name in the class's own text outside annotations
+    refs: list[tuple[str, int]] = field(default_factory=list)
+
+
+@dataclass
+class ArrayDecl:
+    """A declaration with array dimensions (``HillMuscle m[2]``, ``Real tab[4, 2]``)."""
+
+    type: str  # the type as written (``NeuroMechanic.Components.HillMuscle``)
+    name: str
+    dims: list[str]  # each dimension's text, type dimensions (Real[4] x) first
+    file: str
+    line: int
+    class_name: str  # innermost enclosing class, fully qualified
 
 
 @dataclass
@@ -144,7 +183,10 @@ class Hit:
     class_name: str  # innermost enclosing class, fully qualified ("" if none)
 
     def message(self) -> str:
-        return f"{self.file}:{self.line}: {UNSUPPORTED[self.construct]}"
+        text = UNSUPPORTED[self.construct]
+        if self.construct == "enumeration" and self.class_name:
+            text = text.replace("enumeration types", f"enumeration types ({self.class_name.rsplit('.', 1)[-1]})")
+        return f"{self.file}:{self.line}: {text}"
 
 
 @dataclass
@@ -154,6 +196,7 @@ class SourceScan:
     short_causal: dict[str, str]  # short connector class name (last component) -> prefix
     # (line, name, open class) of each 'end NAME;' that names no class open where it stands
     mismatched_ends: list[tuple[int, str, str]] = field(default_factory=list)
+    arrays: list[ArrayDecl] = field(default_factory=list)  # declarations with dimensions
 
 
 def scan_source(text: str, file: str) -> SourceScan:
@@ -233,6 +276,9 @@ def scan_source(text: str, file: str) -> SourceScan:
             if mi.group(2) is None:
                 span.imports[mi.group(1).rsplit(".", 1)[-1]] = mi.group(1)
         span.body_tokens |= {t.replace(" ", "") for t in _TOKEN.findall(own_text)}
+        for mt in _TOKEN.finditer(blank_annotations(own_text)):
+            if "." in mt.group(0) and (mt.start() == 0 or own_text[mt.start() - 1] != "."):
+                span.refs.append((re.sub(r"\s+", "", mt.group(0)), line_of(span.start + mt.start())))
     # Unsupported constructs, attributed to the innermost enclosing class.
     hits: list[Hit] = []
     pattern = re.compile(r"\b(" + "|".join(sorted(_KEYWORDS | _CALLS)) + r")\b(\s*\()?")
@@ -252,7 +298,59 @@ def scan_source(text: str, file: str) -> SourceScan:
         if word == "algorithm" and enclosing and enclosing[0].kind == "function":
             continue  # algorithms inside functions are fine
         hits.append(Hit(word, file, line_of(mk.start()), enclosing[0].name if enclosing else ""))
-    return SourceScan(classes, hits, short_causal, mismatched)
+    arrays: list[ArrayDecl] = []
+    for md in _ARRAY_DECL.finditer(masked):
+        dims = [d for g in ("tdims", "dims") if md.group(g) for d in _split_top(md.group(g)[1:-1])]
+        enclosing = sorted((s for s in spans if s.start <= md.start("name") < s.end), key=lambda s: s.end - s.start)
+        arrays.append(ArrayDecl(re.sub(r"\s+", "", md.group("type")), md.group("name"), dims, file,
+                                line_of(md.start("name")), enclosing[0].name if enclosing else ""))
+    return SourceScan(classes, hits, short_causal, mismatched, arrays)
+
+
+# Words that start no declaration (a declaration is 'prefixes Type[dims] name[dims]').
+_NOT_A_TYPE = ("and|or|not|if|then|else|elseif|for|loop|in|while|end|equation|algorithm|initial|protected|public|"
+               "extends|import|within|return|break|each|final|der|connect|annotation|constrainedby|external|"
+               "encapsulated|partial|model|block|class|connector|package|function|record|type|operator|when|"
+               "elsewhen|redeclare|replaceable|parameter|constant|input|output|discrete|flow|stream|inner|outer|"
+               "true|false|time")
+_ARRAY_DECL = re.compile(
+    r"(?:^|(?<=[;\n]))\s*(?:(?:redeclare|final|replaceable|inner|outer|parameter|constant|discrete|input|output|"
+    r"flow|stream)\s+)*(?!(?:" + _NOT_A_TYPE + r")\b)(?P<type>[A-Za-z_]\w*(?:\s*\.\s*[A-Za-z_]\w*)*)\s*"
+    r"(?P<tdims>\[[^\]\[;]*\])?\s+(?!(?:" + _NOT_A_TYPE + r")\b)(?P<name>[A-Za-z_]\w*)\s*(?P<dims>\[[^\]\[;]*\])?")
+_ARRAY_DECL = re.compile(_ARRAY_DECL.pattern + r"(?(tdims)|(?(dims)|(?!)))")  # with dimensions only
+
+
+def _split_top(text: str) -> list[str]:
+    """``text`` split at its commas outside parentheses and braces."""
+    out, depth, last = [], 0, 0
+    for i, c in enumerate(text):
+        if c in "({":
+            depth += 1
+        elif c in ")}":
+            depth -= 1
+        elif c == "," and depth == 0:
+            out.append(text[last:i].strip())
+            last = i + 1
+    out.append(text[last:].strip())
+    return out
+
+
+def blank_annotations(masked: str) -> str:
+    """``masked`` (comments and strings already blanked) with every ``annotation(...)`` blanked too
+    (newlines kept, so offsets and lines stay)."""
+    out, i = [], 0
+    for m in re.finditer(r"\bannotation\s*\(", masked):
+        if m.start() < i:
+            continue
+        out.append(masked[i:m.start()])
+        j, depth = m.end(), 1
+        while j < len(masked) and depth:
+            depth += {"(": 1, ")": -1}.get(masked[j], 0)
+            j += 1
+        out.append(re.sub(r"[^\n]", " ", masked[m.start():j]))
+        i = j
+    out.append(masked[i:])
+    return "".join(out)
 
 
 def resolve(token: str, scope: str, classes: dict[str, ClassSpan]) -> str | None:
@@ -503,3 +601,26 @@ def top_level_causality(tree, class_name: str) -> tuple[list[str], list[str]]:
     if cls is not None:
         visit(cls, class_name.rsplit(".", 1)[0] if "." in class_name else "")
     return inputs, outputs
+
+
+def casadi_name(name: str) -> str:
+    """A valid CasADi function name for the Modelica class ``name`` (``Pkg.sat`` -> ``Pkg_sat``:
+    a letter first, then letters, digits and single underscores)."""
+    out = re.sub(r"_+", "_", re.sub(r"[^A-Za-z0-9]", "_", name)).strip("_")
+    return out if out[:1].isalpha() else "f_" + out
+
+
+def generate(tree, class_name: str):
+    """Workaround 5: pymoca's ``generator.generate(tree, class_name)``, with the functions of the
+    flattened tree named as CasADi allows."""
+    from pymoca import ast
+    from pymoca.backends.casadi import generator
+    from pymoca.tree import flatten
+
+    flat = flatten(tree, ast.ComponentRef.from_string(class_name))
+    for cls in flat.classes.values():
+        if cls.type == "function" and "." in cls.name:
+            cls.name = casadi_name(cls.name)
+    gen = generator.Generator(flat, class_name, generator._merge_default_options(None))
+    generator.GeneratorWalker().walk(gen, flat)
+    return gen.model
