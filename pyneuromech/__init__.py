@@ -2,7 +2,8 @@
 
 One-call functions: `simulate_press`, `train` and `model_parameters` (what
 ``Settings.model`` may set; `pyneuromech.protocol`); `table2`, `compare` and `sweep`
-(`pyneuromech.experiments`);
+(`pyneuromech.experiments`; `Design` a design of a comparison, ``Design("tactile")`` the
+tactile button, and `designs_of` designs read from text as ``pyneuromech compare`` reads them);
 `compare_seeds` and `sweep_seeds` (over several seeds, paired differences;
 `pyneuromech.seeds`); and
 `build_button` (a button of your own in Modelica -> an FMU; `pyneuromech.build.all`);
@@ -47,7 +48,7 @@ def __getattr__(name):  # lazy: importing the package must not load fmpy/skopt
         from . import protocol
 
         return getattr(protocol, name)
-    if name in {"table2", "compare", "sweep", "Design"}:
+    if name in {"table2", "compare", "sweep", "Design", "designs_of"}:
         from . import experiments
 
         return getattr(experiments, name)

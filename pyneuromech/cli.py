@@ -27,8 +27,6 @@ SAME_INTERRUPT = 0.02
 #: Output folder of each command when --out is not given (for the crash message).
 _DEFAULT_OUT = {"press": "runs/press", "table2": "runs/table2", "compare": "runs/compare", "sweep": "runs/sweep",
                 "run": "runs"}
-#: Buttons driven by the FD table, with their datasheet make/break (m) for --force-curve.
-TABLE_BUTTONS = {"linear": (2.0e-3, 1.9e-3), "tactile": (2.2e-3, 1.5e-3)}
 #: Units of the command parameters, for messages.
 _UNITS = {"mu": " s", "tau": "", "sigma": " s"}
 
@@ -295,6 +293,8 @@ def _curve_parameters(args) -> tuple[dict | None, str | None, dict | None]:
             raise ProtocolError("--make/--break/--datasheets need --force-curve FILE")
         return None, None, None
     from . import forcecurves
+
+    from .experiments import TABLE_BUTTONS
 
     if args.button not in TABLE_BUTTONS:
         raise ProtocolError(f"--force-curve drives the table button; use --button linear or tactile "
@@ -563,74 +563,23 @@ def _settings(args):
 
 
 def _designs(args) -> list:
-    """Designs named on the command line: a button kind, a force-curve .csv (on the linear or
-    --table-button's FD table, --make/--break in mm), a folder of them (its other CSVs are
-    skipped, each with a line) or a button or press-model .fmu (--kind's start heights); any of them with
-    parameters of the press model of its own, DESIGN:NAME=VALUE[:NAME=VALUE...]
-    (linear:x_make=0.0015:button.m_cap=0.004)."""
+    """Designs named on the command line (`experiments.designs_of`): a button kind, a
+    force-curve .csv (on the linear or --table-button's FD table, --make/--break in mm), a
+    folder of them (its other CSVs are skipped, each with a line) or a button or press-model
+    .fmu (--kind's start heights); any of them with parameters of the press model of its own,
+    DESIGN:NAME=VALUE[:NAME=VALUE...] (linear:x_make=0.0015:button.m_cap=0.004)."""
     from . import forcecurves
-    from .protocol import BUTTONS, ProtocolError
-    from .experiments import Design
+    from .experiments import designs_of
+    from .protocol import ProtocolError
 
-    designs, seen = [], {}
-    given, default, table = _given_points(args), TABLE_BUTTONS[args.table_button], _user_datasheets(args)
-    items: list[str] = []
-    for item in args.designs:  # a folder stands for the force curves and button FMUs in it
-        path = Path(item)
-        if path.is_dir():
-            csvs = sorted(path.glob("*.csv"))
-            curves = [p for p in csvs if forcecurves.is_force_curve(p)]
-            for p in csvs:
-                if p not in curves:
-                    print(f"{p}: skipped, not a force curve (no force and displacement columns)")
-            fmus = sorted(p for p in path.glob("*.fmu") if p.is_file())
-            if not curves and not fmus:
-                raise ProtocolError(f"{item}: a folder with no force-curve CSV (columns force, displacement) "
-                                    f"and no button .fmu in it; name the files or the buttons to compare")
-            items += [str(p) for p in curves + fmus]
-        else:
-            items.append(item)
-    for item in items:
-        # DESIGN:NAME=VALUE[:NAME=VALUE...]: the design with parameters of the press model of its own
-        head, *assigns = item.split(":")
-        if assigns and not Path(item).exists() and (head in BUTTONS or Path(head).exists()):
-            from .protocol import Settings
-
-            bare = [a for a in assigns if "=" not in a]
-            if bare:
-                raise ProtocolError(f"design {item}: '{bare[0]}' is no NAME=VALUE; give the design's own model "
-                                    f"parameters as {head}:NAME=VALUE[:NAME=VALUE ...]")
-            try:
-                model = Settings.from_assignments([f"model.{a}" for a in assigns]).model
-            except ProtocolError as exc:  # worded for --set: say it is the design's
-                raise ProtocolError(f"design {item}: " + re.sub(r"^--set(: | '[^']*': )", "", str(exc))) from None
-            item = head
-        else:
-            assigns, model = [], ()
-        path = Path(item)
-        if item in BUTTONS:
-            d = dict(name=item, button=item)
-        elif path.suffix.lower() == ".csv":
-            _, params, points = forcecurves.load_switch(path, **given, default=default, table=table)
-            d = dict(name=path.stem, button=args.table_button, credit=forcecurves.credit_for(path),
-                     button_parameters=params,
-                     switch_points=points.as_json())
-        elif path.suffix.lower() == ".fmu":
-            if not path.is_file():
-                raise ProtocolError(f"{item}: no such button FMU; check the path")
-            # a whole press model (build-press) runs on the fused path, a button FMU on the coupled one
-            role = "press_fmu" if _is_press_fmu(path) else "button_fmu"
-            d = dict(name=path.stem, button=args.kind, **{role: str(path)})
-        else:
-            raise ProtocolError(f"design {item!r} is neither a button ({', '.join(BUTTONS)}) nor a force-curve "
-                                f".csv nor a button .fmu")
-        if assigns:
-            d["name"] = ":".join([d["name"], *(a.replace(" ", "") for a in assigns)])
-            d["model"] = model
-        n = seen[d["name"]] = seen.get(d["name"], 0) + 1
-        if n > 1:
-            d["name"] = f"{d['name']}-{n}"
-        designs.append(Design(**d))
+    try:
+        designs = designs_of(args.designs, table_button=args.table_button, kind=args.kind, make_mm=args.make,
+                             break_mm=args.break_, datasheets=args.datasheets)
+    except ProtocolError as exc:  # worded for Python: say the command line's options
+        text = str(exc).replace("make_mm/break_mm/datasheets set", "--make/--break/--datasheets set")
+        if text == str(exc):
+            raise
+        raise ProtocolError(text) from None
     curves = [d for d in designs if d.switch_points]
     if curves:
         credited = [d.name for d in curves if d.credit]
@@ -640,22 +589,7 @@ def _designs(args) -> list:
         for d in curves:
             p = d.switch_points
             print(f"  {d.name}: make {p['make_mm']:g} mm, break {p['break_mm']:g} mm ({p['how']})")
-    elif any(v is not None for v in (args.make, args.break_, args.datasheets)):
-        raise ProtocolError("--make/--break/--datasheets set the points of force-curve designs, and none is "
-                            "compared; name a force-curve .csv (or a folder of them) among the designs")
     return designs
-
-
-def _is_press_fmu(path: Path) -> bool:
-    """True for an FMU that meets the press contract (contract.PRESS_REQUIRED); anything else,
-    unreadable files too, is taken for a button FMU, whose checks then name its problems."""
-    from .contract import press_problems
-    from .fmi import FMUError, describe
-
-    try:
-        return not press_problems(describe(path))
-    except FMUError:
-        return False
 
 
 def cmd_compare(args) -> int:
@@ -947,7 +881,7 @@ def parser() -> argparse.ArgumentParser:
     cp.add_argument("--seeds", type=_seed_list, default=None,
                     help="several seeds, e.g. 1,2,3: one comparison each, their mean ± SD and each design's "
                          "difference from the first, paired by seed, with a 95%% CI")
-    cp.add_argument("--table-button", choices=tuple(TABLE_BUTTONS), default="linear",
+    cp.add_argument("--table-button", choices=("linear", "tactile"), default="linear",
                     help="the table button a force curve is put on (default linear)")
     cp.add_argument("--make", type=_nonneg_float, metavar="MM", default=None,
                     help="make (activation) travel of every force-curve design, mm (default: each switch's datasheet "

@@ -6,7 +6,8 @@ One-call functions:
 - `table2(trials=60, seed=1, out=...)`: all four buttons, the paper's Table 2, judged
   against its findings (`SHAPE`); `table2_seeds` the same over several seeds.
 - `compare(designs, ...)`: button designs (shipped buttons, measured force curves, button
-  FMUs, press models of one's own) with the same budget and seed.
+  FMUs, press models of one's own) with the same budget and seed; `designs_of` reads them
+  from text as the command line does (``compare(["linear", "tactile"])`` takes text too).
 - `sweep(button, name, values, ...)`: one button for each value of one setting (e.g. ω).
 """
 from __future__ import annotations
@@ -21,11 +22,53 @@ import numpy as np
 
 from .fmi import FMUError
 from .objective import OMEGA
-from .protocol import (BUTTONS, COMPARE_METRICS, DEFAULT_TRIALS, MAX_OMEGA, METRICS, TEST_PRESSES_CSV, Attempt,
-                       Presser, ProtocolError, Settings, _check_seed, _events, _interrupt_as_flag, _kind, _preflight,
+from .protocol import (BUTTONS, COMPARE_METRICS, DEFAULT_TRIALS, MAX_OMEGA, MAX_SEED, MAX_TRIALS, METRICS,
+                       TEST_PRESSES_CSV, Attempt,
+                       Presser, ProtocolError, Settings, _events, _interrupt_as_flag, _kind, _preflight,
                        _set_aside,
                        _press_features, _train_all, _write_json, check_model_parameters, metrics, model_parameters,
                        simulate_press, test_press_rows, train, write_test_presses)
+
+def _whole(v) -> bool:
+    return isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
+
+
+def check_arguments(trials=1, seed=1, jobs=1, omega=OMEGA, out=None) -> None:
+    """The arguments of a one-call function as Python gives them, each refused (ProtocolError,
+    a ValueError) by its own name before anything is built or written: the command line
+    checks its flags itself, with their own messages, before it calls in."""
+    if not _whole(trials) or not 1 <= trials <= MAX_TRIALS:
+        raise ProtocolError(f"trials={trials!r}: give a whole number in 1..{MAX_TRIALS:,} (the learner's cost grows "
+                            f"with the cube of its trials)")
+    if seed is not None and (not _whole(seed) or not 0 <= seed <= MAX_SEED):
+        raise ProtocolError(f"seed={seed!r}: give a whole number in 0..{MAX_SEED} (2**32 - 1)")
+    if not _whole(jobs) or jobs < 1:
+        raise ProtocolError(f"jobs={jobs!r}: give a whole number of at least 1 (the cases trained at once)")
+    try:
+        w = float(omega)
+    except (TypeError, ValueError):
+        w = math.nan
+    if isinstance(omega, (bool, str)) or not 0 <= w <= MAX_OMEGA:
+        raise ProtocolError(f"omega={omega!r}: give a number in 0..{MAX_OMEGA:g} (0.33 is the paper's)")
+    if out is not None:
+        _check_out(out)
+
+
+def _check_out(out) -> Path:
+    """``out`` as a Path to write a table into: refused (naming ``out``) when it is empty, a
+    file, or lies under a file, before anything trains."""
+    if not isinstance(out, (str, Path)) or not str(out).strip():
+        raise ProtocolError(f"out={out!r}: give a folder to write to (e.g. 'runs/mine')")
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise ProtocolError(f"out={str(out)!r} is a file, not a folder; give a folder to write to")
+    here = path.absolute()
+    while not here.exists() and here != here.parent:
+        here = here.parent
+    if here.exists() and not here.is_dir():
+        raise ProtocolError(f"out={str(out)!r} lies under the file {here}, not a folder; give a folder to write to")
+    return path
+
 
 #: What a table, comparison or sweep writes at its top level (and its summary over seeds).
 _TABLE_FILES = re.compile(r"((table2|compare|sweep)(_seeds)?\.(json|csv|md|png|gif)|(dv_curves|fd_curves|"
@@ -106,13 +149,31 @@ def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/
            progress: Callable[[str], None] | None = print, supersede_in: Path | None = None) -> dict:
     """Train and test every button; write table2.json/.csv/.md and the figures to ``out``.
 
-    ``jobs`` > 1 trains that many buttons at once in worker processes (results are the same
-    bit for bit: every press draws from its own seeded stream). ``resume``: each button as
-    `train` resumes it from out/<button>/."""
+    ``buttons``: the shipped buttons to run, one name (``"touch"``) or several. ``jobs`` > 1
+    trains that many buttons at once in worker processes (results are the same bit for bit:
+    every press draws from its own seeded stream). ``resume``: each button as `train` resumes
+    it from out/<button>/. A bad argument is a ProtocolError (a ValueError) naming it, before
+    any folder is made.
+
+    Returns (as table2.json holds it, plus ``interrupted``):
+
+    - ``buttons``: {button: row}, each row `train`'s result without its per-trial and
+      per-press arrays: the paper's Table 2 measures (Oulasvirta, Kim & Lee, CHI 2018,
+      Table 2) ``perceptual_error_ms`` (mean |p-center error|, ms), ``perceptual_error_sd_ms``
+      (its SD, ms), ``activation_time_sd_ms`` (SD of the activation time, ms),
+      ``activation_success`` (fraction of test presses that activate, 0..1),
+      ``peak_muscle_force_n`` (mean peak muscle force, N); also ``peak_velocity_m_s`` (m/s),
+      ``test_score`` (Eq. 2's cost of the test presses, lower is better), ``command``,
+      ``trials`` (trained), ``presses`` (tested), ``interrupted``, ``tests_interrupted``, ``seed``;
+    - ``trials``, ``seed``: as asked; ``paper``: `PAPER_TABLE2`, the same measures;
+    - ``shape``: `table2_shape`, the paper's findings each with ``holds`` (True/False/None);
+    - ``interrupted``: True if a Ctrl-C stopped the table (a button cut short or not started).
+
+    table2.csv: a row per measure, a column per button, then the rows `PROGRESS_COLUMNS`."""
     from . import plots
 
-    if jobs < 1:
-        raise ProtocolError(f"--jobs must be at least 1 (got {jobs})")
+    check_arguments(trials, seed, jobs, omega, out)
+    buttons = _buttons_of(buttons)
     from .paths import ensure_fmus
 
     ensure_fmus()  # build once here, not in every worker
@@ -152,15 +213,38 @@ def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/
     return table
 
 
+def _buttons_of(buttons) -> tuple[str, ...]:
+    """``buttons=`` as a tuple of shipped buttons: one name (``"touch"``) or several, each
+    once; ProtocolError naming ``buttons`` otherwise."""
+    given = (buttons,) if isinstance(buttons, str) else buttons
+    try:
+        names = tuple(given)
+    except TypeError:
+        names = None
+    bad = [b for b in names if not isinstance(b, str) or b not in BUTTONS] if names is not None else []
+    if not names or bad or len(set(names)) != len(names):
+        why = f" ({bad[0]!r} is none)" if bad else " (each once)" if names else ""
+        raise ProtocolError(f"buttons={buttons!r}: give a shipped button or a list of them, of "
+                            f"{', '.join(BUTTONS)}{why}")
+    return names
+
+
 def table2_seeds(seeds, trials: int = DEFAULT_TRIALS, out: str | Path = "runs/table2", *,
                  omega: float = OMEGA, buttons=BUTTONS, settings: Settings | None = None, jobs: int = 1,
                  resume: bool = False, animations: bool = True,
                  progress: Callable[[str], None] | None = print) -> dict:
     """Table 2 for several seeds (out/seed-S/...) and their mean ± SD: how much of a cell is
-    the learner's luck. Writes out/table2_seeds.json and out/table2_seeds.md."""
+    the learner's luck. Writes out/table2_seeds.json and out/table2_seeds.md. Returns what
+    table2_seeds.json holds: ``seeds`` (those run), ``trials``, ``buttons`` ({button:
+    {measure: {"mean", "sd", "values"}}}, Table 2's measures in its units: ms, 0..1, N),
+    ``paired_vs_linear``, ``paper``, ``shape`` (per finding, the seeds where it holds),
+    ``complete`` (False after a Ctrl-C) and then ``cut_short`` (`seeds_cut_short`: the seed
+    cut short, its cases trained in part or not started, the seeds not run)."""
     from .seeds import _run, check_seeds
 
     seeds = check_seeds(seeds)
+    check_arguments(trials, None, jobs, omega, out)
+    buttons = _buttons_of(buttons)
     outdir = Path(out)
 
     def one(sd):
@@ -170,11 +254,13 @@ def table2_seeds(seeds, trials: int = DEFAULT_TRIALS, out: str | Path = "runs/ta
         rows = t["buttons"]
         return rows, not t["interrupted"] and not any(r.get("interrupted") for r in rows.values())
 
-    return _run(seeds, one, lambda per_seed, complete: _write_table_seeds(outdir, per_seed, complete, trials,
-                                                                           buttons), progress)
+    return _run(seeds, one, lambda per_seed, complete: _write_table_seeds(
+        outdir, per_seed, complete, trials, buttons, cut=seeds_cut_short(per_seed, buttons, trials, seeds)
+        if not complete else {}), progress)
 
 
-def _write_table_seeds(outdir: Path, per_seed: dict, complete: bool, trials: int, buttons=BUTTONS) -> dict:
+def _write_table_seeds(outdir: Path, per_seed: dict, complete: bool, trials: int, buttons=BUTTONS,
+                       cut: dict | None = None) -> dict:
     from . import plots
     from .seeds import MARKS, SHOWN, _cell, _paired_cell, adjust, figures_line, holm_summary, paired, summarise
 
@@ -193,9 +279,10 @@ def _write_table_seeds(outdir: Path, per_seed: dict, complete: bool, trials: int
     data = {"seeds": list(per_seed), "trials": trials,
             "buttons": {b: {m: full[b][m] for m in METRICS} for b in cols},
             "paired_vs_linear": {b: {m: pairs[b][m] for m in METRICS} for b in pairs},
-            "paper": PAPER_TABLE2, "shape": shape, "complete": complete}
+            "paper": PAPER_TABLE2, "shape": shape, "complete": complete, **({"cut_short": cut} if cut else {})}
     _write_json(outdir / "table2_seeds.json", data)
-    md = [f"Table 2 over seeds {list(per_seed)}: {trials} trials per button; mean ± SD (paper).", "",
+    md = [f"Table 2 over seeds {list(per_seed)}: {trials} trials per button; mean ± SD (paper)."
+          f"{seeds_cut_short_line(cut or {})}", "",
           "| | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
     for m in METRICS:  # an SD needs two seeds with the measure: without, the mean alone
         k, _, digits = SHOWN[m]
@@ -297,12 +384,18 @@ def _shape_lines(shape: list[dict]) -> list[str]:
             + [f"| {c['finding']} | {mark[c['holds']]} | {c['ours']} | {c['paper']} |" for c in shape])
 
 
+def _trained_short(r: dict, trials: int) -> bool:
+    """A case that trained fewer trials than asked (a Ctrl-C during its test presses alone
+    leaves its training whole: that is "fewer test presses")."""
+    n = r.get("trials")
+    return (isinstance(n, int) and n < trials) or (bool(r.get("interrupted")) and not r.get("tests_interrupted"))
+
+
 def _cut_short(results: dict, trials: int, missing=()) -> str:
     """' Cut short by Ctrl-C: ...' naming each case that trained fewer trials than asked
     (or tested fewer presses) and the ``missing`` ones (not started), for a table's caption;
     '' if there are none."""
-    short = [f"{n} {r.get('trials')} of {trials} trials" for n, r in results.items()
-             if r.get("interrupted") or (isinstance(r.get("trials"), int) and r["trials"] < trials)]
+    short = [f"{n} {r.get('trials')} of {trials} trials" for n, r in results.items() if _trained_short(r, trials)]
     untested = [n for n, r in results.items() if r.get("tests_interrupted")]
     if not short and not untested and not missing:
         return ""
@@ -310,12 +403,45 @@ def _cut_short(results: dict, trials: int, missing=()) -> str:
     return f" Cut short by Ctrl-C: {', '.join(parts)}; the same command with --resume goes on."
 
 
+def seeds_cut_short(per_seed: Mapping, cases, trials: int, seeds, labels: Mapping[str, str] | None = None) -> dict:
+    """What a Ctrl-C left out of a summary over seeds: per seed run, the cases it cut short
+    (fewer trials than asked, or fewer test presses) or never started (`_cut_short`'s words),
+    and the seeds not run; {} when nothing is missing."""
+    labels = labels or {}
+    out: dict = {}
+    for sd, rows in per_seed.items():
+        parts = [f"{labels.get(c, c)} {r.get('trials')} of {trials} trials" for c, r in rows.items()
+                 if _trained_short(r, trials)]
+        parts += [f"{labels.get(c, c)} fewer test presses" for c, r in rows.items() if r.get("tests_interrupted")]
+        parts += [f"{labels.get(c, c)} not started" for c in cases if c not in rows]
+        if parts:
+            out.setdefault("seeds", {})[sd] = parts
+    rest = [sd for sd in seeds if sd not in per_seed]
+    if rest and (out or per_seed):
+        out["not_run"] = rest
+    return out
+
+
+def seeds_cut_short_line(cut: dict) -> str:
+    """' Cut short by Ctrl-C: seed 2 (linear 2 of 5 trials, tactile not started); seed 3 not
+    run; ...' for a summary's caption, '' if `seeds_cut_short` found nothing."""
+    if not cut:
+        return ""
+    parts = [f"seed {sd} ({', '.join(p)}; its rows count in the means as far as they ran)"
+             for sd, p in cut.get("seeds", {}).items()]
+    if cut.get("not_run"):
+        rest = cut["not_run"]
+        parts.append(f"seed{'s' * (len(rest) > 1)} {', '.join(map(str, rest))} not run")
+    return f" Cut short by Ctrl-C: {'; '.join(parts)}; the same command with --resume goes on."
+
+
 def _write_table(outdir: Path, results: dict, trials: int, seed: int, drawn: bool = True, missing=()) -> dict:
     table = {"buttons": {b: _row(r) for b, r in results.items()},
              "trials": trials, "seed": seed, "paper": PAPER_TABLE2, "shape": table2_shape(results)}
     _write_json(outdir / "table2.json", table)
     cols = list(results)
-    _write_csv(outdir / "table2.csv", ["metric", *cols], [[m, *(results[b][m] for b in cols)] for m in METRICS])
+    _write_csv(outdir / "table2.csv", ["metric", *cols], [[m, *(results[b][m] for b in cols)] for m in METRICS]
+               + [[k, *(_progress_cells(results[b])[i] for b in cols)] for i, k in enumerate(PROGRESS_COLUMNS)])
     fmt = {"perceptual_error_ms": "{:.0f} ms", "perceptual_error_sd_ms": "{:.0f} ms",
            "activation_time_sd_ms": "{:.0f} ms", "activation_success": "{:.0%}",
            "peak_muscle_force_n": "{:.2f} N"}
@@ -376,7 +502,10 @@ class Design:
     of the user's own (`press_fmu`, fused path, the same conventions)."""
 
     name: str
-    button: str = "linear"
+    #: the shipped button the design is pressed on (a force curve's table button, an FMU's
+    #: start-height convention); None: the name's button when the name is a shipped button
+    #: (``Design("tactile")`` is the tactile button), else linear
+    button: str | None = None
     button_fmu: str | None = None
     #: a whole press model of the user's own as one FMU (fused path; `button` names its
     #: start-height and make/break conventions), e.g. from `pyneuromech build-press`
@@ -389,6 +518,20 @@ class Design:
     #: a measured curve's make/break and where they come from (forcecurves.SwitchPoints.as_json)
     switch_points: dict | None = None
 
+    def __post_init__(self):
+        if not isinstance(self.name, str):
+            raise ProtocolError(f"Design(name={self.name!r}): a design's name is text (a shipped button, or a folder "
+                                f"name of your own)")
+        if self.button is None:
+            object.__setattr__(self, "button", self.name if self.name in BUTTONS else "linear")
+        elif (self.name in BUTTONS and self.button != self.name and self.button_fmu is None and self.press_fmu is None
+              and self.button_parameters is None and not self.model):
+            # nothing of its own: its row would read as the shipped button it is named after
+            raise ProtocolError(f"Design({self.name!r}, button={self.button!r}): named after the shipped button "
+                                f"{self.name} but pressed on {self.button}, with nothing of its own; give "
+                                f"Design({self.name!r}) for the {self.name} button, or another name for a "
+                                f"{self.button} design")
+
     def settings(self, base: Settings | None) -> Settings:
         """``base`` with this design's model parameters added (ProtocolError if both set one)."""
         base = base or Settings()
@@ -396,6 +539,183 @@ class Design:
         if both:
             raise ProtocolError(f"design {self.name}: model.{both[0]} is set for it and by --set too; set it in one place")
         return base.with_(model=tuple(base.model) + tuple(self.model)) if self.model else base
+
+
+#: The table buttons a force curve can drive, with their datasheet make/break (m) for a curve
+#: whose switch has no datasheet entry (press --force-curve and compare alike)
+TABLE_BUTTONS = {"linear": (2.0e-3, 1.9e-3), "tactile": (2.2e-3, 1.5e-3)}
+
+
+def designs_of(specs, *, table_button: str = "linear", kind: str = "linear", make_mm: float | None = None,
+               break_mm: float | None = None, datasheets=None,
+               progress: Callable[[str], None] | None = print) -> list[Design]:
+    """Designs as the command line reads its DESIGN arguments (``pyneuromech compare
+    DESIGN...``): each a `Design` (kept as it is) or text: a shipped button (``"tactile"``),
+    a force-curve .csv (on ``table_button``'s FD table, at the switch's datasheet make/break,
+    or ``make_mm``/``break_mm``, or those of the ``datasheets`` CSV of your own), a button or
+    press-model .fmu (``kind``'s start heights; the press contract tells them apart), a folder
+    of curves and FMUs (its other CSVs skipped, each with a line to ``progress``), any of them
+    with model parameters of its own, ``DESIGN:NAME=VALUE[:NAME=VALUE...]``. One design (a
+    `Design` or text) is a list of one. Every spec is read before the error, which names each
+    one that cannot be (ProtocolError, ForceCurveError or FMUError)."""
+    designs, problems = _read_designs(specs, table_button, kind, make_mm, break_mm, datasheets, progress)
+    _raise_all(problems, "designs cannot be read")
+    return designs
+
+
+def _read_designs(specs, table_button: str = "linear", kind: str = "linear", make_mm: float | None = None,
+                  break_mm: float | None = None, datasheets=None,
+                  progress: Callable[[str], None] | None = print) -> tuple[list[Design], list[Exception]]:
+    """`designs_of`'s designs, and the problem of each spec it could not read."""
+    from . import forcecurves
+
+    say = progress or (lambda msg: None)
+    if isinstance(specs, (str, Path, Design)):
+        specs = [specs]
+    try:
+        specs = list(specs)
+    except TypeError:
+        raise ProtocolError(f"designs={specs!r}: give a design or a list of them (Design objects, shipped buttons, "
+                            f"force-curve .csv or button .fmu paths)") from None
+    if not specs:
+        raise ProtocolError("compare needs one or more designs with distinct names (got [])")
+    if all(isinstance(x, Design) for x in specs):
+        return specs, []
+    if table_button not in TABLE_BUTTONS:
+        raise ProtocolError(f"table_button={table_button!r}: force curves drive the table button, linear or tactile")
+    _kind(kind)
+    given = {"make": None if make_mm is None else make_mm * 1e-3, "brk": None if break_mm is None else break_mm * 1e-3}
+    table = forcecurves.read_datasheets(datasheets) if datasheets else None
+    default = TABLE_BUTTONS[table_button]
+    problems: list[Exception] = []
+    items: list = []
+    for item in specs:  # a folder stands for the force curves and button FMUs in it
+        if isinstance(item, Design):
+            items.append(item)
+            continue
+        if not isinstance(item, (str, Path)) or not str(item).strip():
+            problems.append(ProtocolError(f"design {item!r}: give a Design, a shipped button ({', '.join(BUTTONS)}), "
+                                          f"a force-curve .csv, a button .fmu or a folder of them"))
+            continue
+        path = Path(item)
+        if path.is_dir():
+            csvs = sorted(path.glob("*.csv"))
+            curves = [p for p in csvs if forcecurves.is_force_curve(p)]
+            for p in csvs:
+                if p not in curves:
+                    say(f"{p}: skipped, not a force curve (no force and displacement columns)")
+            fmus = sorted(p for p in path.glob("*.fmu") if p.is_file())
+            if not curves and not fmus:
+                problems.append(ProtocolError(f"{item}: a folder with no force-curve CSV (columns force, displacement) "
+                                              f"and no button .fmu in it; name the files or the buttons to compare"))
+            items += [str(p) for p in curves + fmus]
+        else:
+            items.append(str(item))
+    designs, seen = [], {}
+    for item in items:
+        try:
+            d = item if isinstance(item, Design) else _design_of(item, table_button, kind, given, default, table)
+        except (ProtocolError, forcecurves.ForceCurveError, FMUError) as exc:
+            problems.append(exc)
+            continue
+        n = seen[d.name] = seen.get(d.name, 0) + 1
+        if n > 1 and not isinstance(item, Design):
+            from dataclasses import replace
+
+            d = replace(d, name=f"{d.name}-{n}")
+        designs.append(d)
+    if not problems and not any(d.switch_points for d in designs) and any(
+            v is not None for v in (make_mm, break_mm, datasheets)):
+        problems.append(ProtocolError("make_mm/break_mm/datasheets set the points of force-curve designs, and none "
+                                      "is compared; name a force-curve .csv (or a folder of them) among the designs"))
+    return designs, problems
+
+
+def _design_of(item: str, table_button: str, kind: str, given: dict, default, table) -> Design:
+    """One design of text (`designs_of`): a button, a .csv, a .fmu, with :NAME=VALUE parameters."""
+    from . import forcecurves
+
+    head, *assigns = item.split(":")
+    if assigns and not Path(item).exists() and (head in BUTTONS or Path(head).exists()):
+        bare = [a for a in assigns if "=" not in a]
+        if bare:
+            raise ProtocolError(f"design {item}: '{bare[0]}' is no NAME=VALUE; give the design's own model "
+                                f"parameters as {head}:NAME=VALUE[:NAME=VALUE ...]")
+        try:
+            model = Settings.from_assignments([f"model.{a}" for a in assigns]).model
+        except ProtocolError as exc:  # worded for --set: say it is the design's
+            raise ProtocolError(f"design {item}: " + re.sub(r"^--set(: | '[^']*': )", "", str(exc))) from None
+        item = head
+    else:
+        assigns, model = [], ()
+    path = Path(item)
+    if item in BUTTONS:
+        d = dict(name=item, button=item)
+    elif path.suffix.lower() == ".csv":
+        _, params, points = forcecurves.load_switch(path, **given, default=default, table=table)
+        d = dict(name=path.stem, button=table_button, credit=forcecurves.credit_for(path), button_parameters=params,
+                 switch_points=points.as_json())
+    elif path.suffix.lower() == ".fmu":
+        if not path.is_file():
+            raise ProtocolError(f"{item}: no such button FMU; check the path")
+        # a whole press model (build-press) runs on the fused path, a button FMU on the coupled one
+        role = "press_fmu" if _is_press_fmu(path) else "button_fmu"
+        d = dict(name=path.stem, button=kind, **{role: str(path)})
+    else:
+        raise ProtocolError(f"design {item!r} is neither a button ({', '.join(BUTTONS)}) nor a force-curve "
+                            f".csv nor a button .fmu")
+    if assigns:
+        d["name"] = ":".join([d["name"], *(a.replace(" ", "") for a in assigns)])
+        d["model"] = model
+    return Design(**d)
+
+
+def _is_press_fmu(path: Path) -> bool:
+    """True for an FMU that meets the press contract (contract.PRESS_REQUIRED); anything else,
+    unreadable files too, is taken for a button FMU, whose checks then name its problems."""
+    from .contract import press_problems
+    from .fmi import describe
+
+    try:
+        return not press_problems(describe(path))
+    except FMUError:
+        return False
+
+
+def _design_problems(d: Design, settings: Settings | None) -> Exception | None:
+    """What keeps design ``d`` from training (its model parameters, its button FMU's exercise
+    press, its press FMU's contract), as the exception its check raised, or None."""
+    if d.button_fmu is not None and d.press_fmu is not None:
+        return ProtocolError(f"design {d.name}: a button FMU or a press FMU, not both")
+    try:
+        check_model_parameters(d.button, d.settings(settings), button_fmu=d.button_fmu, press_fmu=d.press_fmu)
+    except ProtocolError as exc:
+        return ProtocolError(str(exc) if str(exc).startswith("design ") else f"design {d.name}: {exc}")
+    except FMUError as exc:
+        return exc
+    try:
+        if d.button_fmu is not None:
+            _preflight(d.button_fmu, lambda msg: None, d.name, d.settings(settings))
+        if d.press_fmu is not None:
+            from .contract import check_press
+
+            check_press(d.press_fmu, d.button)
+    except (FMUError, ProtocolError) as exc:
+        return exc
+    return None
+
+
+def _raise_all(problems, what: str = "designs cannot be compared") -> None:
+    """Raise the one problem of ``problems`` (exceptions or None) as it is; several as one
+    error naming how many and each on a line of its own (of their type if they share one,
+    else a ProtocolError; the command line joins the lines into one); nothing when all are None."""
+    found = [p for p in problems if p is not None]
+    if len(found) == 1:
+        raise found[0]
+    if found:
+        kind = type(found[0]) if len({type(p) for p in found}) == 1 else ProtocolError
+        lines = "".join(f"\n  {i}. {p}" for i, p in enumerate(found, 1))
+        raise kind(f"{len(found)} {what} (each below; nothing was trained):{lines}") from None
 
 
 def compare(designs: list[Design], trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/compare",
@@ -406,13 +726,34 @@ def compare(designs: list[Design], trials: int = DEFAULT_TRIALS, seed: int = 1, 
     and testing"), side by side: out/<name>/ as `train` writes it, plus compare.json/.csv/.md
     and compare.png (perceptual error ± SD, success, force, test score per design),
     dv_curves.png and fd_curves.png. Same seed streams as `train`: a design's row equals
-    `train` of that design with that seed, bit for bit."""
+    `train` of that design with that seed, bit for bit.
+
+    ``designs``: `Design` objects, or text as the command line reads it (`designs_of`:
+    ``"tactile"``, a force-curve .csv, a button .fmu, a folder of them, ``"linear:x_make=0.0015"``),
+    or one of either. Every design is read and checked before any trains; an error names each
+    one that fails. A bad argument is a ProtocolError (a ValueError) naming it, before any folder.
+
+    Returns (as compare.json holds it, plus ``interrupted``):
+
+    - ``designs``: {design name: row}, each row `train`'s result without its per-trial and
+      per-press arrays: ``button`` (the shipped button it is pressed on; of an FMU design its
+      start-height convention), the paper's Table 2 measures (Oulasvirta, Kim & Lee, CHI
+      2018, Table 2) ``perceptual_error_ms`` (ms), ``perceptual_error_sd_ms`` (ms),
+      ``activation_time_sd_ms`` (ms), ``activation_success`` (0..1), ``peak_muscle_force_n``
+      (N); also ``peak_velocity_m_s`` (m/s), ``peak_contact_force_n`` (N), ``test_score``
+      (Eq. 2's cost, lower is better), ``command``, ``trials`` (trained), ``presses`` (tested),
+      ``interrupted``, ``tests_interrupted``;
+    - ``trials``, ``seed``: as asked; ``credit``: the force-curve data's credits;
+      ``switch_points``: each measured curve's make/break (mm) and their source, if any;
+    - ``interrupted``: True if a Ctrl-C stopped the comparison.
+
+    compare.csv: a row per design: ``design``, ``button``, `COMPARE_METRICS`, `PROGRESS_COLUMNS`."""
     from . import plots
 
-    if jobs < 1:
-        raise ProtocolError(f"--jobs must be at least 1 (got {jobs})")
+    check_arguments(trials, seed, jobs, omega, out)
+    designs, problems = _read_designs(designs, progress=progress)
     names = [d.name for d in designs]
-    if not designs or len(set(names)) != len(names):
+    if len(set(names)) != len(names):
         raise ProtocolError(f"compare needs one or more designs with distinct names (got {names})")
     for d in designs:
         check_design_name(d.name)
@@ -422,21 +763,9 @@ def compare(designs: list[Design], trials: int = DEFAULT_TRIALS, seed: int = 1, 
 
     ensure_fmus()
     # every button FMU is checked and pressed once before any design is trained: a bad one
-    # stops the comparison now, not after the designs before it (train presses it again)
-    for d in designs:
-        if d.button_fmu is not None and d.press_fmu is not None:
-            raise ProtocolError(f"design {d.name}: a button FMU or a press FMU, not both")
-        try:
-            check_model_parameters(d.button, d.settings(settings), button_fmu=d.button_fmu, press_fmu=d.press_fmu)
-        except ProtocolError as exc:
-            raise ProtocolError(str(exc) if str(exc).startswith("design ") else f"design {d.name}: {exc}") from None
-    for d in designs:
-        if d.button_fmu is not None:
-            _preflight(d.button_fmu, lambda msg: None, d.name, d.settings(settings))
-        if d.press_fmu is not None:
-            from .contract import check_press
-
-            check_press(d.press_fmu, d.button)
+    # stops the comparison now, not after the designs before it (train presses it again);
+    # all of them are read and checked, and the error names every one that fails (a folder batch)
+    _raise_all(problems + [_design_problems(d, settings) for d in designs])
     outdir = Path(out)
     if not resume:  # every design is checked: an earlier comparison there goes aside
         supersede_earlier_table(supersede_in or outdir, progress)
@@ -555,17 +884,30 @@ def _row(r: dict) -> dict:
     return {k: v for k, v in _public(r).items() if k not in ("history", "p_centers", "pc_o")}
 
 
+#: The columns of a table's CSV after its measures: trials trained, test presses made, and 1
+#: for a case a Ctrl-C cut short (its training or its test presses), else 0
+PROGRESS_COLUMNS = ("trials", "presses", "interrupted")
+
+
+def _progress_cells(r: dict) -> list:
+    return [r.get("trials"), r.get("presses"), int(bool(r.get("interrupted") or r.get("tests_interrupted")))]
+
+
 def _write_cases(outdir: Path, stem: str, column: str, rows: dict[str, dict], caption: str,
-                 tail: list[str] | None = None) -> None:
-    """<stem>.csv and <stem>.md: one line per case (its label in ``column``), COMPARE_METRICS;
+                 tail: list[str] | None = None, button_column: bool = False) -> None:
+    """<stem>.csv and <stem>.md: one line per case (its label in ``column``; ``button_column``:
+    then the button it is pressed on), COMPARE_METRICS, and in the CSV `PROGRESS_COLUMNS`;
     ``tail``: lines after the table (e.g. the data credits)."""
-    _write_csv(outdir / f"{stem}.csv", [column, *COMPARE_METRICS],
-               [[n, *(r[m] for m in COMPARE_METRICS)] for n, r in rows.items()])
+    button = ["button"] if button_column else []
+    _write_csv(outdir / f"{stem}.csv", [column, *button, *COMPARE_METRICS, *PROGRESS_COLUMNS],
+               [[n, *([r.get("button")] if button_column else []), *(r[m] for m in COMPARE_METRICS),
+                 *_progress_cells(r)] for n, r in rows.items()])
     md = [caption, "",
-          f"| {column} | perceptual error | SD | SD of activation time | success | peak force | peak velocity "
-          "| test score |", "|---|---|---|---|---|---|---|---|"]
+          f"| {column} | {'button | ' * bool(button)}perceptual error | SD | SD of activation time | success "
+          "| peak force | peak velocity | test score |", "|---|" * (1 + len(button)) + "---|" * 7]
     for n, r in rows.items():
-        md.append(f"| {n} | {_ms(r['perceptual_error_ms'])} | {_ms(r['perceptual_error_sd_ms'])} | "
+        b = f" {r.get('button')} |" if button_column else ""
+        md.append(f"| {n} |{b} {_ms(r['perceptual_error_ms'])} | {_ms(r['perceptual_error_sd_ms'])} | "
                   f"{_ms(r['activation_time_sd_ms'])} | {r['activation_success']:.0%} | "
                   f"{r['peak_muscle_force_n']:.2f} N | {r['peak_velocity_m_s']:.2f} m/s | {r['test_score']:.3f} |")
     if tail is not None:
@@ -617,7 +959,7 @@ def _write_comparison(outdir: Path, results: dict, trials: int, seed: int, credi
             **({"switch_points": points} if points else {})}
     _write_json(outdir / "compare.json", data)
     attempts, presses = _protocol_sizes(results)
-    _write_cases(outdir, "compare", "design", results,
+    _write_cases(outdir, "compare", "design", results, button_column=True, caption=
                  f"Button designs compared: {trials} trials x {attempts} attempts each, {presses} test presses, "
                  f"seed {seed}.{_cut_short(results, trials, missing)}", tail=[*credits, *switch_points_lines(points or {}), _figure_links(["compare.png", "dv_curves.png", "fd_curves.png"]
                                                                 + ["compare.gif"] * animations,
@@ -628,6 +970,15 @@ def _write_comparison(outdir: Path, results: dict, trials: int, seed: int, credi
 def _sweep_values(name: str, values, settings: Settings | None, omega: float) -> list[tuple[str, Settings, float]]:
     """(label, settings, ω) per value of the swept setting, each validated before anything runs."""
     base = settings or Settings()
+    if not isinstance(name, str) or not name.strip():
+        raise ProtocolError(f"name={name!r}: give the setting to sweep, 'omega' or a name --set takes "
+                            f"(e.g. 'noise.sigma_v', 'model.x_make')")
+    if isinstance(values, (str, int, float, np.number)):  # one value: a sweep of one
+        values = [values]
+    try:
+        values = list(values)
+    except TypeError:
+        raise ProtocolError(f"values={values!r}: give the values of {name} to sweep, a list (or one value)") from None
     vals = [v if isinstance(v, str) else repr(v) for v in values]
     if not vals or len({v.strip() for v in vals}) != len(vals):
         raise ProtocolError(f"a sweep needs one or more distinct values of {name} (got {list(values)})")
@@ -643,19 +994,32 @@ def _sweep_values(name: str, values, settings: Settings | None, omega: float) ->
                 raise ProtocolError(f"sweep omega={text!r}: ω must be a number in 0..{MAX_OMEGA:g}")
             runs.append((f"omega={text}", base, w))
         else:
+            # (the command line refuses --set NAME beside a sweep of NAME itself, in its own words)
+            both = f"sweep {name}: settings= sets {name} too; sweep it or set it, not both"
             if name.startswith("model.") and name[len("model."):] in dict(base.model):
-                raise ProtocolError(f"sweep {name}: --set {name} gives it too; sweep it or set it, not both")
+                raise ProtocolError(both)
             group, _, key = name.rpartition(".")
             here, default = (getattr(base, group, None), getattr(Settings(), group, None)) if group else (base, Settings())
             if not name.startswith("model.") and hasattr(default, key) and getattr(here, key) != getattr(default, key):
-                raise ProtocolError(f"sweep {name}: --set {name} gives it too; sweep it or set it, not both")
+                raise ProtocolError(both)
             try:
                 st = Settings.from_assignments([f"{name}={text}"], base=base)
-            except ProtocolError as exc:  # worded for --set: say it is the sweep's
-                msg = re.sub(r"^--set(: | '[^']*': )", "", str(exc))
+            except ProtocolError as exc:  # worded for --set: say it is the sweep's (omega sweeps too)
+                msg = re.sub(r"^--set(: | '[^']*': )", "", str(exc)).replace("(known: ", "(known: omega, ", 1)
                 raise ProtocolError(f"sweep {name}={text}: {msg}") from None
             runs.append((f"{name}={text}", st, omega))
     return runs
+
+
+def _setting_value(name: str, st: Settings, omega: float):
+    """The value a sweep's case gives the swept setting, as the settings hold it (a number for
+    a numeric setting, text for one like rest_pose, True/False for a switch)."""
+    if name == "omega":
+        return omega
+    if name.startswith("model."):
+        return dict(st.model)[name[len("model."):]]
+    group, _, key = name.rpartition(".")
+    return getattr(getattr(st, group) if group else st, key)
 
 
 def sweep(button: str, name: str, values, trials: int = DEFAULT_TRIALS, seed: int = 1,
@@ -669,13 +1033,31 @@ def sweep(button: str, name: str, values, trials: int = DEFAULT_TRIALS, seed: in
     force and peak velocity against the value), dv_curves.png and fd_curves.png. A row equals
     `train` with that value and seed, bit for bit. With ``button_fmu`` the button is that FMU
     (coupled path; ``button`` names its start-height convention), checked and pressed once
-    before the first value trains."""
+    before the first value trains.
+
+    ``values``: a list of values (numbers or text, as ``--set`` reads them), or one value. A
+    bad argument is a ProtocolError (a ValueError) naming it, before any folder is made.
+
+    Returns (as sweep.json holds it, but ``values`` as the settings hold them):
+
+    - ``button``: the button (or the FMU's name); ``setting``: ``name``;
+    - ``values``: each finished value as the setting takes it (a number for ω or any numeric
+      setting: ``[0.0, 0.33]``; text for e.g. ``rest_pose``; True/False for a switch), in the
+      order of ``rows``; ``labels``: the same as given, text (``["0", "0.33"]``), which
+      sweep.json keeps as its ``values`` and the rows' keys use;
+    - ``rows``: {"<name>=<label>": row} (e.g. ``rows["omega=0.33"]``), each row `train`'s
+      result without its per-trial and per-press arrays: the paper's Table 2 measures
+      (Oulasvirta, Kim & Lee, CHI 2018, Table 2) ``perceptual_error_ms`` (ms),
+      ``perceptual_error_sd_ms`` (ms), ``activation_time_sd_ms`` (ms), ``activation_success``
+      (0..1), ``peak_muscle_force_n`` (N); also ``peak_velocity_m_s`` (m/s), ``test_score``
+      (Eq. 2's cost), ``settings`` (with the value), ``trials``, ``presses``, ``interrupted``;
+    - ``trials``, ``seed``: as asked; ``interrupted``: True if a Ctrl-C stopped the sweep.
+
+    sweep.csv: a row per value: the label under ``name``, `COMPARE_METRICS`, `PROGRESS_COLUMNS`."""
     from . import plots
 
     _kind(button)
-    _check_seed(seed)
-    if jobs < 1:
-        raise ProtocolError(f"--jobs must be at least 1 (got {jobs})")
+    check_arguments(trials, seed, jobs, omega, out)
     runs = _sweep_values(name, values, settings, omega)
     from .paths import ensure_fmus
 
@@ -710,6 +1092,9 @@ def sweep(button: str, name: str, values, trials: int = DEFAULT_TRIALS, seed: in
                            animations=animations)
     data = _write_sweep(outdir, label_of, name, done, trials, seed, animations, drawn,
                         missing=[n.partition("=")[2] for n in jobs_kw if n not in done] if hit or late["hit"] else ())
+    typed = {label: _setting_value(name, st, w) for label, st, w in runs}
+    # sweep.json keeps each value as given (the rows' labels); the caller gets them as numbers
+    data = {**data, "values": [typed[n] for n in data["rows"]], "labels": list(data["values"])}
     data["interrupted"] = bool(hit or late["hit"])
     return data
 
@@ -731,4 +1116,5 @@ def _write_sweep(outdir: Path, button: str, name: str, results: dict, trials: in
 
 
 __all__ = ["simulate_press", "train", "table2", "table2_seeds", "compare", "sweep", "model_parameters", "Design",
+           "designs_of", "check_arguments",
            "Settings", "Presser", "Attempt", "metrics", "ProtocolError", "BUTTONS", "PAPER_TABLE2"]

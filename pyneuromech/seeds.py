@@ -30,7 +30,8 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from .fmi import FMUError
-from .experiments import Design, compare, sweep, switch_points_lines, switch_points_of
+from .experiments import (Design, compare, seeds_cut_short, seeds_cut_short_line, sweep, switch_points_lines,
+                          switch_points_of)
 from .protocol import (COMPARE_METRICS, DEFAULT_TRIALS, OMEGA, ProtocolError, Settings, _check_seed,
                        _interrupt_as_flag, _write_json)
 
@@ -55,9 +56,13 @@ PAIRED_METRICS = ("perceptual_error_ms", "perceptual_error_sd_ms", "activation_s
 
 def check_seeds(seeds) -> list[int]:
     """The seeds as ints: one or more, distinct, each a valid seed (ProtocolError otherwise)."""
-    seeds = [int(x) for x in seeds]
+    given = seeds  # (the command line reads --seeds itself, in its own words, before it calls in)
+    try:
+        seeds = [int(x) for x in ([seeds] if isinstance(seeds, (int, np.integer)) else seeds)]
+    except (TypeError, ValueError):
+        raise ProtocolError(f"seeds={given!r}: give one or more distinct whole-number seeds, e.g. [1, 2, 3]") from None
     if not seeds or len(set(seeds)) != len(seeds):
-        raise ProtocolError(f"--seeds needs one or more distinct seeds (got {seeds})")
+        raise ProtocolError(f"seeds={given!r}: give one or more distinct seeds, e.g. [1, 2, 3]")
     for sd in seeds:
         _check_seed(sd)
     return seeds
@@ -313,7 +318,9 @@ def compare_seeds(designs: list[Design], seeds, trials: int = DEFAULT_TRIALS, ou
                   progress: Callable[[str], None] | None = print) -> dict:
     """`compare` for each seed (out/seed-S/, each as `compare` writes it), then
     out/compare_seeds.json/.md/.png: each design's measures as mean ± SD over the seeds and
-    each design's paired difference from the first design (module docstring)."""
+    each design's paired difference from the first design (module docstring). After a
+    Ctrl-C, ``complete`` is False and ``cut_short`` (and the .md's caption) names the seed cut
+    short, its designs trained in part or not started, and the seeds not run."""
     from . import plots
 
     seeds = check_seeds(seeds)
@@ -330,11 +337,12 @@ def compare_seeds(designs: list[Design], seeds, trials: int = DEFAULT_TRIALS, ou
     points = switch_points_of(designs)
 
     def write(per_seed, complete):
+        cut = {} if complete else seeds_cut_short(per_seed, names, trials, seeds)
         data = _write(outdir, "compare_seeds", "design", per_seed, names,
-                      f"Button designs over seeds {list(per_seed)}: {trials} trials each.",
+                      f"Button designs over seeds {list(per_seed)}: {trials} trials each.{seeds_cut_short_line(cut)}",
                       tail=[*credits, *switch_points_lines(points)],
                       extra={"trials": trials, "credit": credits, "complete": complete,
-                             **({"switch_points": points} if points else {})})
+                             **({"switch_points": points} if points else {}), **({"cut_short": cut} if cut else {})})
         plots.over_seeds(data["cases"], outdir / "compare_seeds.png", paired=data["paired"], reference=data["reference"],
                          title=f"{trials} trials per design, seeds {list(per_seed)}", note="; ".join(credits) or None)
         return data
@@ -352,6 +360,7 @@ def sweep_seeds(button: str, name: str, values, seeds, trials: int = DEFAULT_TRI
 
     seeds = check_seeds(seeds)
     outdir = Path(out)
+    values = [values] if isinstance(values, (str, int, float, np.number)) else values  # one value, as sweep takes it
     vals = [str(v).strip() for v in values]
     cases = [f"{name}={v}" for v in vals]
 
@@ -366,10 +375,12 @@ def sweep_seeds(button: str, name: str, values, seeds, trials: int = DEFAULT_TRI
     labels = dict(zip(cases, vals))
 
     def write(per_seed, complete):
+        cut = {} if complete else seeds_cut_short(per_seed, cases, trials, seeds, labels)
         data = _write(outdir, "sweep_seeds", name, per_seed, cases,
-                      f"{label_of} for each value of {name} over seeds {list(per_seed)}: {trials} trials per value.",
+                      f"{label_of} for each value of {name} over seeds {list(per_seed)}: {trials} trials per value."
+                      f"{seeds_cut_short_line(cut)}",
                       labels=labels, extra={"button": label_of, "setting": name, "values": vals, "trials": trials,
-                                            "complete": complete})
+                                            "complete": complete, **({"cut_short": cut} if cut else {})})
         plots.over_seeds(data["cases"], outdir / "sweep_seeds.png", labels=labels, paired=data["paired"],
                          reference=data["reference"],
                          title=f"{label_of}, {name}: {trials} trials per value, seeds {list(per_seed)}")

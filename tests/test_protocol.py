@@ -570,7 +570,7 @@ def test_sweep_gives_each_value_the_result_train_gives_it(fmu_dir, tmp_path):
 
     st = Settings(test_presses=12)
     table = sweep("tactile", "omega", [0, "0.33"], trials=4, seed=3, out=tmp_path / "sw", settings=st, progress=None)
-    assert table["values"] == ["0", "0.33"] and list(table["rows"]) == ["omega=0", "omega=0.33"]
+    assert table["values"] == [0.0, 0.33] and list(table["rows"]) == ["omega=0", "omega=0.33"]
     for w, label in ((0.0, "omega=0"), (0.33, "omega=0.33")):
         r = train("tactile", trials=4, omega=w, seed=3, settings=st, figures=False, progress=None)
         row = table["rows"][label]

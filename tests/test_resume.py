@@ -591,3 +591,49 @@ def test_a_force_curves_credit_goes_aside_with_its_run(fmu_dir, tmp_path):
     assert {"CREDIT.txt", "result.json", "test_press_002.csv"} <= set(_run_outputs(tmp_path))
     _supersede_earlier_run(tmp_path, "linear", lambda s: None)
     assert (tmp_path / "superseded-1" / "CREDIT.txt").is_file() and not (tmp_path / "CREDIT.txt").exists()
+
+
+@pytest.mark.parametrize("kind", ["table2", "compare", "sweep"])
+def test_a_ctrl_c_during_a_later_seed_is_named_in_the_summary_over_seeds(fmu_dir, tmp_path, kind):
+    """A Ctrl-C during seed 2's first case: the summary over seeds (table2_seeds, compare_seeds,
+    sweep_seeds .md and .json) names seed 2 as cut short, its case as trained in part and the
+    next as not started, and seed 2's own CSV gives that row's trials and interruption."""
+    import csv
+    import os
+    import signal
+
+    from pyneuromech.experiments import table2_seeds
+    from pyneuromech.seeds import compare_seeds, sweep_seeds
+
+    seed = {"now": None}
+
+    def ctrl_c_in_seed_2(msg):
+        if msg.startswith("== seed "):
+            seed["now"] = int(msg.split()[2])
+        elif seed["now"] == 2 and "[linear] trial 2/3" in msg:
+            os.kill(os.getpid(), signal.SIGINT)  # as a Ctrl-C lands here
+
+    kw = dict(trials=3, out=tmp_path, settings=ST, progress=ctrl_c_in_seed_2, animations=False)
+    if kind == "table2":
+        data, first, second, col = table2_seeds([1, 2], buttons=("linear", "tactile"), **kw), "linear", "tactile", None
+    elif kind == "compare":
+        data, first, second, col = compare_seeds([Design("linear"), Design("tactile")], [1, 2], **kw), "linear", \
+            "tactile", "design"
+    else:
+        data, first, second, col = sweep_seeds("linear", "omega", ["0", "0.33"], [1, 2], **kw), "0", "0.33", "omega"
+    assert data["complete"] is False and data["seeds"] == [1, 2]
+    assert data["cut_short"] == {"seeds": {2: [f"{first} 2 of 3 trials", f"{second} not started"]}}
+    caption = (tmp_path / f"{kind}_seeds.md").read_text().splitlines()[0]
+    assert "over seeds [1, 2]" in caption, caption
+    assert (f"Cut short by Ctrl-C: seed 2 ({first} 2 of 3 trials, {second} not started; its rows count in the means "
+            f"as far as they ran); the same command with --resume goes on.") in caption, caption
+    saved = json.loads((tmp_path / f"{kind}_seeds.json").read_text())
+    assert saved["cut_short"] == {"seeds": {"2": [f"{first} 2 of 3 trials", f"{second} not started"]}}
+    rows = list(csv.DictReader((tmp_path / "seed-2" / f"{kind}.csv").read_text().splitlines()))
+    if kind == "table2":  # a row per measure, a column per button: trials and interrupted are rows too
+        by = {r["metric"]: r for r in rows}
+        assert by["trials"][first] == "2" and by["interrupted"][first] == "1"
+    else:
+        assert [(r[col], r["trials"], r["interrupted"]) for r in rows] == [(first, "2", "1")]
+    full = list(csv.DictReader((tmp_path / "seed-1" / f"{kind}.csv").read_text().splitlines()))
+    assert all(r["interrupted"] == "0" for r in full if kind != "table2") and len(full) >= 2
