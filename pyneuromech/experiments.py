@@ -203,7 +203,7 @@ def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/
                             features={b: _press_features(b, results[b], t)[0] for b, t in tests.items()})
             plots.fd_curves({b: [a.trajectory for a in t] for b, t in tests.items()}, outdir / "fd_curves.png")
         if drawn and done:
-            head = f"{trials} trials per button, seed {seed}"
+            head = f"{trials} trials per button, ω = {omega:g}, seed {seed}"
             plots.table2_figure(done, PAPER_TABLE2, outdir / "table2.png", title=f"Table 2: {head}")
             plots.error_distributions(done, outdir / "p_center_errors.png", paper=PAPER_TABLE2,
                                       title=f"Signed perceptual error of the test presses: {head}")
@@ -436,8 +436,11 @@ def seeds_cut_short_line(cut: dict) -> str:
 
 
 def _write_table(outdir: Path, results: dict, trials: int, seed: int, drawn: bool = True, missing=()) -> dict:
+    omegas = sorted({float(r["omega"]) for r in results.values() if "omega" in r})
     table = {"buttons": {b: _row(r) for b, r in results.items()},
              "trials": trials, "seed": seed, "paper": PAPER_TABLE2, "shape": table2_shape(results)}
+    if omegas:
+        table["omega"] = omegas[0] if len(omegas) == 1 else omegas
     _write_json(outdir / "table2.json", table)
     cols = list(results)
     _write_csv(outdir / "table2.csv", ["metric", *cols], [[m, *(results[b][m] for b in cols)] for m in METRICS]
@@ -447,8 +450,9 @@ def _write_table(outdir: Path, results: dict, trials: int, seed: int, drawn: boo
            "peak_muscle_force_n": "{:.2f} N"}
     label = METRIC_LABELS
     attempts, presses = _protocol_sizes(results)
+    weight = f"ω = {', '.join(f'{w:g}' for w in omegas)}, " if omegas else ""
     md = [f"Table 2 reproduced: {trials} trials x {attempts} attempts per button, {presses} test presses, "
-          f"seed {seed}.{_cut_short(results, trials, missing)}",
+          f"{weight}seed {seed}.{_cut_short(results, trials, missing)}",
           "Each cell: pyneuromech (paper).", "",
           "| | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
     for m in METRICS:
