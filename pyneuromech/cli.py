@@ -137,22 +137,13 @@ _design = _nonempty("an empty design; give a button, a force-curve .csv, a butto
 
 
 def _folder(text: str) -> str:
+    from .paths import folder_problem
+
     if not text.strip():
         raise argparse.ArgumentTypeError("an empty folder name; give a folder to write to (e.g. runs/mine)")
-    if os.path.exists(text) and not os.path.isdir(text):
-        raise argparse.ArgumentTypeError(f"'{text}' is a file, not a folder; give a folder to write to")
-    # the nearest folder that exists must take new files: found now, not after a training
-    here = os.path.abspath(text)
-    while not os.path.exists(here):
-        if os.path.islink(here):  # a link to nothing: no folder can be made in its place
-            raise argparse.ArgumentTypeError(f"'{text}': {here} is a symbolic link to {os.readlink(here)}, which "
-                                             f"does not exist; remove the link or give another folder")
-        here = os.path.dirname(here)
-    if not os.path.isdir(here):
-        raise argparse.ArgumentTypeError(f"'{text}' lies under the file {here}, not a directory; give a folder to write to")
-    if not os.access(here, os.W_OK | os.X_OK):
-        raise argparse.ArgumentTypeError(f"'{text}': cannot write in {here} (permission denied); "
-                                         f"give a folder you may write to")
+    why = folder_problem(text)
+    if why:
+        raise argparse.ArgumentTypeError(f"'{text}' {why}")
     return text
 
 

@@ -22,24 +22,23 @@ import numpy as np
 
 from .fmi import FMUError
 from .objective import OMEGA
-from .protocol import (BUTTONS, COMPARE_METRICS, DEFAULT_TRIALS, MAX_OMEGA, MAX_SEED, MAX_TRIALS, METRICS,
+from .protocol import (BUTTONS, COMPARE_METRICS, DEFAULT_TRIALS, MAX_OMEGA, MAX_SEED, METRICS,
                        TEST_PRESSES_CSV, Attempt,
                        Presser, ProtocolError, Settings, _events, _interrupt_as_flag, _kind, _preflight,
                        _set_aside,
-                       _press_features, _train_all, _write_json, check_model_parameters, metrics, model_parameters,
+                       _press_features, _train_all, _write_json, check_model_parameters, check_trials, metrics,
+                       model_parameters,
                        simulate_press, test_press_rows, train, write_test_presses)
 
 def _whole(v) -> bool:
     return isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
 
 
-def check_arguments(trials=1, seed=1, jobs=1, omega=OMEGA, out=None) -> None:
-    """The arguments of a one-call function as Python gives them, each refused (ProtocolError,
-    a ValueError) by its own name before anything is built or written: the command line
-    checks its flags itself, with their own messages, before it calls in."""
-    if not _whole(trials) or not 1 <= trials <= MAX_TRIALS:
-        raise ProtocolError(f"trials={trials!r}: give a whole number in 1..{MAX_TRIALS:,} (the learner's cost grows "
-                            f"with the cube of its trials)")
+def check_arguments(trials=1, seed=1, jobs=1, omega=OMEGA, out=None, caller: str = "table2") -> None:
+    """The arguments of the one-call function ``caller`` as Python gives them, each refused
+    (ProtocolError, a ValueError) by its own name before anything is built or written: the
+    command line checks its flags itself, with their own messages, before it calls in."""
+    check_trials(trials, caller)
     if seed is not None and (not _whole(seed) or not 0 <= seed <= MAX_SEED):
         raise ProtocolError(f"seed={seed!r}: give a whole number in 0..{MAX_SEED} (2**32 - 1)")
     if not _whole(jobs) or jobs < 1:
@@ -55,19 +54,16 @@ def check_arguments(trials=1, seed=1, jobs=1, omega=OMEGA, out=None) -> None:
 
 
 def _check_out(out) -> Path:
-    """``out`` as a Path to write a table into: refused (naming ``out``) when it is empty, a
-    file, or lies under a file, before anything trains."""
+    """``out`` as a Path to write a table into: refused (naming ``out``) when it is empty or no
+    folder can be written there (`paths.folder_problem`), before anything trains."""
+    from .paths import folder_problem
+
     if not isinstance(out, (str, Path)) or not str(out).strip():
         raise ProtocolError(f"out={out!r}: give a folder to write to (e.g. 'runs/mine')")
-    path = Path(out)
-    if path.exists() and not path.is_dir():
-        raise ProtocolError(f"out={str(out)!r} is a file, not a folder; give a folder to write to")
-    here = path.absolute()
-    while not here.exists() and here != here.parent:
-        here = here.parent
-    if here.exists() and not here.is_dir():
-        raise ProtocolError(f"out={str(out)!r} lies under the file {here}, not a folder; give a folder to write to")
-    return path
+    why = folder_problem(str(out))
+    if why:
+        raise ProtocolError(f"out={str(out)!r} {why}")
+    return Path(out)
 
 
 #: What a table, comparison or sweep writes at its top level (and its summary over seeds).
@@ -172,7 +168,7 @@ def table2(trials: int = DEFAULT_TRIALS, seed: int = 1, out: str | Path = "runs/
     table2.csv: a row per measure, a column per button, then the rows `PROGRESS_COLUMNS`."""
     from . import plots
 
-    check_arguments(trials, seed, jobs, omega, out)
+    check_arguments(trials, seed, jobs, omega, out, caller="table2")
     buttons = _buttons_of(buttons)
     from .paths import ensure_fmus
 
@@ -243,7 +239,7 @@ def table2_seeds(seeds, trials: int = DEFAULT_TRIALS, out: str | Path = "runs/ta
     from .seeds import _run, check_seeds
 
     seeds = check_seeds(seeds)
-    check_arguments(trials, None, jobs, omega, out)
+    check_arguments(trials, None, jobs, omega, out, caller="table2_seeds")
     buttons = _buttons_of(buttons)
     outdir = Path(out)
 
@@ -754,7 +750,7 @@ def compare(designs: list[Design], trials: int = DEFAULT_TRIALS, seed: int = 1, 
     compare.csv: a row per design: ``design``, ``button``, `COMPARE_METRICS`, `PROGRESS_COLUMNS`."""
     from . import plots
 
-    check_arguments(trials, seed, jobs, omega, out)
+    check_arguments(trials, seed, jobs, omega, out, caller="compare")
     designs, problems = _read_designs(designs, progress=progress)
     names = [d.name for d in designs]
     if len(set(names)) != len(names):
@@ -1061,7 +1057,7 @@ def sweep(button: str, name: str, values, trials: int = DEFAULT_TRIALS, seed: in
     from . import plots
 
     _kind(button)
-    check_arguments(trials, seed, jobs, omega, out)
+    check_arguments(trials, seed, jobs, omega, out, caller="sweep")
     runs = _sweep_values(name, values, settings, omega)
     from .paths import ensure_fmus
 

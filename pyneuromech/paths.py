@@ -14,6 +14,26 @@ BUILD_SOURCES = Path(__file__).resolve().parent / "build"
 TMP_ENV = "PYNEUROMECH_TMP"
 
 
+def folder_problem(text: str) -> str | None:
+    """Why no folder can be written at ``text`` (a non-empty path), as the rest of a sentence
+    whose subject is the folder ("is a file, not a folder; ..."), or None if one can: not a
+    file, not under one, not through a link to nothing, and the nearest existing folder
+    writable. Found before a training, not after it."""
+    if os.path.exists(text) and not os.path.isdir(text):
+        return "is a file, not a folder; give a folder to write to"
+    here = os.path.abspath(text)
+    while not os.path.exists(here):
+        if os.path.islink(here):  # a link to nothing: no folder can be made in its place
+            return (f"goes through {here}, which is a symbolic link to {os.readlink(here)} and does not exist; "
+                    f"remove the link or give another folder")
+        here = os.path.dirname(here)
+    if not os.path.isdir(here):
+        return f"lies under the file {here}, not a directory; give a folder to write to"
+    if not os.access(here, os.W_OK | os.X_OK):
+        return f"cannot be written: {here} is not writable (permission denied); give a folder you may write to"
+    return None
+
+
 def fmu_dir() -> Path:
     """The folder of built FMUs: $PYNEUROMECH_FMU_DIR, else the repository's fmus/."""
     return Path(os.environ.get("PYNEUROMECH_FMU_DIR", ROOT / "fmus"))

@@ -730,6 +730,17 @@ def _is_real(v) -> bool:
     return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
 
 
+def check_trials(trials, caller: str) -> None:
+    """ProtocolError (ProtocolTypeError for another type) naming ``trials`` of ``caller`` unless
+    it is a whole number in 1..MAX_TRIALS."""
+    if not isinstance(trials, (int, np.integer)) or isinstance(trials, (bool, np.bool_)):
+        raise ProtocolTypeError(f"{caller}(trials={trials!r}): trials must be a whole number (an int) in "
+                                f"1..{MAX_TRIALS:,}, not a {type(trials).__name__}")
+    if not 1 <= trials <= MAX_TRIALS:
+        raise ProtocolError(f"{caller}(trials={trials!r}): trials must lie in 1..{MAX_TRIALS:,}: the learner's cost "
+                            f"grows with the cube of its trials")
+
+
 def _check_api(caller: str, *, path="fused", settings=None, button_parameters=None, progress=None) -> None:
     """ProtocolTypeError naming the Python argument of ``caller`` (`train`, `simulate_press`)
     that has the wrong type, before anything is made (the command line's arguments arrive typed)."""
@@ -753,29 +764,19 @@ def _check_api(caller: str, *, path="fused", settings=None, button_parameters=No
 
 def _check_out(out) -> None:
     """ProtocolError (or ProtocolTypeError) naming ``out`` of `train` unless a folder can be
-    written there: not a file, nor under one, nor through a link to nothing, and writable
-    (the command line's --out is checked the same way before it gets here)."""
+    written there (`paths.folder_problem`, as the command line's --out is checked)."""
     import os
+
+    from .paths import folder_problem
 
     if not isinstance(out, (str, os.PathLike)):
         raise ProtocolTypeError(f"train(out={out!r}): out is the folder to write to (a str or Path), or None")
     text = os.fspath(out)
     if not isinstance(text, str) or not text.strip():
         raise ProtocolError(f"train(out={out!r}): an empty folder name; give a folder to write to (e.g. runs/mine)")
-    if os.path.exists(text) and not os.path.isdir(text):
-        raise ProtocolError(f"train(out={text!r}): a file, not a folder; give a folder to write to")
-    here = os.path.abspath(text)
-    while not os.path.exists(here):
-        if os.path.islink(here):
-            raise ProtocolError(f"train(out={text!r}): {here} is a symbolic link to {os.readlink(here)}, which does "
-                                f"not exist; remove the link or give another folder")
-        here = os.path.dirname(here)
-    if not os.path.isdir(here):
-        raise ProtocolError(f"train(out={text!r}): it lies under the file {here}, not a directory; give a folder "
-                            f"to write to")
-    if not os.access(here, os.W_OK | os.X_OK):
-        raise ProtocolError(f"train(out={text!r}): cannot write in {here} (permission denied); give a folder you "
-                            f"may write to")
+    why = folder_problem(text)
+    if why:
+        raise ProtocolError(f"train(out={text!r}): it {why}")
 
 
 def simulate_press(button: str, command=None, pc_e: float | None = None, seed: int = 1,
@@ -1342,12 +1343,7 @@ def train(button: str, trials: int = DEFAULT_TRIALS, omega: float = OMEGA, seed:
 
     # every argument first, before anything is made (the command line's arrive typed and in range,
     # but for --omega's upper bound, whose refusal below keeps the command line's words)
-    if not isinstance(trials, (int, np.integer)) or isinstance(trials, (bool, np.bool_)):
-        raise ProtocolTypeError(f"train(trials={trials!r}): trials must be a whole number (an int) in "
-                                f"1..{MAX_TRIALS:,}, not a {type(trials).__name__}")
-    if not 1 <= trials <= MAX_TRIALS:
-        raise ProtocolError(f"train(trials={trials!r}): trials must lie in 1..{MAX_TRIALS:,}: the learner's cost "
-                            f"grows with the cube of its trials")
+    check_trials(trials, "train")
     if not _is_real(omega):
         raise ProtocolTypeError(f"train(omega={omega!r}): omega must be a number in 0..{MAX_OMEGA:g}, not a "
                                 f"{type(omega).__name__}; 0.33 is the paper's")

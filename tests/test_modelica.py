@@ -64,6 +64,13 @@ def irs():
     return out
 
 
+def _refused(*args) -> str:
+    """The BuildError that load_model(*args) raises, as its text."""
+    with pytest.raises(BuildError) as e:
+        load_model(*args)
+    return str(e.value)
+
+
 def test_fmu_model_list():
     assert len(FMU_MODELS) == 10 and len(set(map(identifier, FMU_MODELS))) == 10
     assert set(EXPECTED) == set(FMU_MODELS)
@@ -156,9 +163,7 @@ end BadPre;
 def test_when_raises_builderror(tmp_path):
     f = tmp_path / "BadWhen.mo"
     f.write_text(BAD_WHEN)
-    with pytest.raises(BuildError) as e:
-        load_model("BadWhen", tmp_path)
-    msg = str(e.value)
+    msg = _refused("BadWhen", tmp_path)
     assert "BadWhen.mo:8:" in msg and "'when'" in msg, msg
     assert "BadWhen.mo:9:" in msg and "'reinit'" in msg, msg
     assert "noEvent" in msg
@@ -168,9 +173,7 @@ def test_when_raises_builderror(tmp_path):
 def test_pre_raises_builderror(tmp_path):
     f = tmp_path / "BadPre.mo"
     f.write_text(BAD_PRE)
-    with pytest.raises(BuildError) as e:
-        load_model("BadPre", tmp_path)
-    msg = str(e.value)
+    msg = _refused("BadPre", tmp_path)
     assert "BadPre.mo:7:" in msg and "'pre'" in msg, msg
     assert ":4:" not in msg  # the string
 
@@ -244,9 +247,7 @@ def test_a_redeclare_is_named_with_its_line_and_the_way_around_it(tmp_path):
         '  model B "b"\n    Real x(start = 0, fixed = true) "x";\n  equation\n    der(x) = -x;\n  end B;\n'
         '  model C "c"\n    extends B;\n  end C;\n'
         '  model D "d"\n    extends A(redeclare C b);\n  end D;\nend R;\n')
-    with pytest.raises(BuildError) as e:
-        load_model("R.D", tmp_path)
-    msg = str(e.value)
+    msg = _refused("R.D", tmp_path)
     assert msg.startswith(f"{tmp_path / 'R.mo'}:14: 'redeclare' is not supported"), msg
     assert "declare the component with your class" in msg and "\n" not in msg
 
@@ -257,9 +258,7 @@ def test_an_undeclared_name_is_named_with_its_line(tmp_path):
     (tmp_path / "Undeclared.mo").write_text(
         'model Undeclared "uses k_spring, which it never declares"\n  Real x(start = 0, fixed = true) "x";\n'
         '  // k_spring is meant to be a parameter\nequation\n  der(x) = -k_spring*x;\nend Undeclared;\n')
-    with pytest.raises(BuildError) as e:
-        load_model("Undeclared", tmp_path)
-    msg = str(e.value)
+    msg = _refused("Undeclared", tmp_path)
     assert msg.startswith(f"{tmp_path / 'Undeclared.mo'}:5: 'k_spring' is not declared"), msg
     assert "declare it or correct the name" in msg and "\n" not in msg
 
@@ -272,9 +271,7 @@ def test_a_class_ended_with_another_name_is_named_with_its_line(tmp_path):
         'model Mism "ends with another name"\n  Real x(start = 1, fixed = true) "x";\n'
         '  model Inner "a nested class, ended rightly"\n  end Inner;\nequation\n'
         '  der(x) = if x > 0 then -x else 0;\nend Other;\n')
-    with pytest.raises(BuildError) as e:
-        load_model("Mism", tmp_path)
-    msg = str(e.value)
+    msg = _refused("Mism", tmp_path)
     assert msg.startswith(f"{tmp_path / 'Mism.mo'}:7: 'end Other;' closes no class open there (Mism is)"), msg
     assert "write 'end Mism;'" in msg and "\n" not in msg
     (tmp_path / "Mism.mo").write_text((tmp_path / "Mism.mo").read_text().replace("end Other;", "end Mism;"))
@@ -611,9 +608,7 @@ def test_a_modified_final_parameter_is_refused_with_what_to_set(tmp_path):
                  '  end Ok;\n'
                  'end Fin;\n')
     for cls, line, path in (("Fin.M", 3, "press.finger"), ("Fin.D", 8, "finger")):
-        with pytest.raises(BuildError) as e:
-            load_model(cls, MODELICA, (f,))
-        msg = str(e.value)
+        msg = _refused(cls, MODELICA, (f,))
         assert msg.startswith(f"{f}:{line}: {path}.m is final (bound to rho*pi*radius^2*length in "
                               f"NeuroMechanic.Components.Finger) and cannot be modified"), msg
         assert msg.endswith(f"set {path}.rho, {path}.radius, {path}.length instead") and "\n" not in msg, msg
@@ -628,9 +623,7 @@ def test_fixed_true_on_an_algebraic_variable_is_refused(tmp_path):
     text = ('model Fx "fixed algebraic"\n  Real x(start = 1, fixed = true) "x";\n'
             '  Real y(start = 5, fixed = true) "y";\nequation\n  der(x) = -x;\n  y = 2*x;\nend Fx;\n')
     (tmp_path / "Fx.mo").write_text(text)
-    with pytest.raises(BuildError) as e:
-        load_model("Fx", tmp_path)
-    msg = str(e.value)
+    msg = _refused("Fx", tmp_path)
     assert msg.startswith(f"{tmp_path / 'Fx.mo'}:3: fixed=true on a variable that is not a state: y "), msg
     assert "remove fixed=true" in msg and "\n" not in msg
     (tmp_path / "Fx.mo").write_text(text.replace("start = 5, fixed = true", "start = 5"))
@@ -684,9 +677,7 @@ def test_an_unsupported_construct_is_one_line_with_its_place_and_the_way_around(
     text, cls, line, words = UNSUPPORTED_USES[case]
     f = tmp_path / "U.mo"
     f.write_text(text)
-    with pytest.raises(BuildError) as e:
-        load_model(cls, MODELICA, (f,))
-    msg = str(e.value)
+    msg = _refused(cls, MODELICA, (f,))
     assert msg.startswith(f"{f}:{line}: "), msg
     assert words in msg and "\n" not in msg, msg
     assert "pymoca cannot flatten" not in msg and "not declared" not in msg and "SX" not in msg, msg

@@ -313,11 +313,12 @@ _NOT_A_TYPE = ("and|or|not|if|then|else|elseif|for|loop|in|while|end|equation|al
                "encapsulated|partial|model|block|class|connector|package|function|record|type|operator|when|"
                "elsewhen|redeclare|replaceable|parameter|constant|input|output|discrete|flow|stream|inner|outer|"
                "true|false|time")
+# a declaration with dimensions only (the trailing conditional fails one with neither)
 _ARRAY_DECL = re.compile(
     r"(?:^|(?<=[;\n]))\s*(?:(?:redeclare|final|replaceable|inner|outer|parameter|constant|discrete|input|output|"
     r"flow|stream)\s+)*(?!(?:" + _NOT_A_TYPE + r")\b)(?P<type>[A-Za-z_]\w*(?:\s*\.\s*[A-Za-z_]\w*)*)\s*"
-    r"(?P<tdims>\[[^\]\[;]*\])?\s+(?!(?:" + _NOT_A_TYPE + r")\b)(?P<name>[A-Za-z_]\w*)\s*(?P<dims>\[[^\]\[;]*\])?")
-_ARRAY_DECL = re.compile(_ARRAY_DECL.pattern + r"(?(tdims)|(?(dims)|(?!)))")  # with dimensions only
+    r"(?P<tdims>\[[^\]\[;]*\])?\s+(?!(?:" + _NOT_A_TYPE + r")\b)(?P<name>[A-Za-z_]\w*)\s*(?P<dims>\[[^\]\[;]*\])?"
+    r"(?(tdims)|(?(dims)|(?!)))")
 
 
 def _split_top(text: str) -> list[str]:
